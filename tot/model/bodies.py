@@ -1,0 +1,117 @@
+"""Rigid bodies of Sec. 7 as CasADi SX expressions: serial-link chains and free links.
+
+Each body owns a slice of q and contributes nodes (named positions), its kinetic energy K
+(translational m/2 |pdot_c|^2 plus rotational J/2 |betadot|^2 of a thin bar, eq. 6) and its
+potential energy U = -m gravity . p_c.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+
+from ..spec import ChainSpec, FreeBarSpec
+
+
+def beta(theta: ca.SX, phi: ca.SX | float) -> ca.SX:
+    """Bar direction beta_i = [c theta c phi, s theta c phi, -s phi] (Sec. 7)."""
+    return ca.vertcat(ca.cos(theta) * ca.cos(phi), ca.sin(theta) * ca.cos(phi), -ca.sin(phi))
+
+
+@dataclass
+class Bar:
+    """One bar's geometry as expressions in q: its nodes, mass centre and direction."""
+
+    name: str
+    mass: float
+    length: float
+    inertia: float  # about the mass centre, perpendicular to the bar
+    tail: ca.SX
+    tip: ca.SX
+    p_c: ca.SX
+    beta: ca.SX
+    theta: ca.SX  # absolute angles (expressions in q)
+    phi: ca.SX
+
+
+@dataclass
+class Body:
+    name: str
+    coords: list[str]
+    bars: list[Bar] = field(default_factory=list)
+    # joint name -> (theta, phi) joint angles relative to the previous bar (for pulleys)
+    joints: dict[str, tuple[ca.SX, ca.SX]] = field(default_factory=dict)
+
+    def nodes(self) -> dict[str, ca.SX]:
+        out: dict[str, ca.SX] = {}
+        for b in self.bars:
+            out[f"{b.name}.tail"] = b.tail
+            out[f"{b.name}.tip"] = b.tip
+        return out
+
+
+def _inertia(spec_inertia: float | None, mass: float, length: float) -> float:
+    return spec_inertia if spec_inertia is not None else mass * length**2 / 12.0
+
+
+def chain(spec: ChainSpec, q: ca.SX) -> Body:
+    """Serial-link model (Fig. 4b): p_i = p_o + sum_k a_k beta_k, p_ci = p_(i-1) + a_ci beta_i."""
+    per = 1 if spec.planar else 2
+    body = Body(spec.name, [])
+    p = ca.SX(ca.DM(spec.base))
+    prev = (ca.SX(0), ca.SX(0))
+    for i, bs in enumerate(spec.bars):
+        theta = q[per * i]
+        phi = ca.SX(0) if spec.planar else q[per * i + 1]
+        name = f"{spec.name}.{bs.name}"
+        body.coords += [f"{name}.theta"] + ([] if spec.planar else [f"{name}.phi"])
+        b = beta(theta, phi)
+        a_c = bs.com if bs.com is not None else bs.length / 2
+        tip = p + bs.length * b
+        body.bars.append(Bar(name, bs.mass, bs.length, _inertia(bs.inertia, bs.mass, bs.length),
+                             p, tip, p + a_c * b, b, theta, phi))
+        body.joints[name] = (theta - prev[0], phi - prev[1])
+        prev = (theta, phi)
+        p = tip
+    return body
+
+
+def free_bar(spec: FreeBarSpec, q: ca.SX) -> Body:
+    """Free-link model (Fig. 4a): q = [p_c; theta; phi], nodes p_c -/+ (a/2) beta."""
+    if spec.planar:
+        p_c = ca.vertcat(q[0], q[1], 0)
+        theta, phi = q[2], ca.SX(0)
+        coords = ["x", "y", "theta"]
+    else:
+        p_c = q[0:3]
+        theta, phi = q[3], q[4]
+        coords = ["x", "y", "z", "theta", "phi"]
+    b = beta(theta, phi)
+    half = spec.length / 2
+    bar = Bar(spec.name, spec.mass, spec.length, _inertia(spec.inertia, spec.mass, spec.length),
+              p_c - half * b, p_c + half * b, p_c, b, theta, phi)
+    return Body(spec.name, [f"{spec.name}.{c}" for c in coords], [bar])
+
+
+def n_coords(spec: ChainSpec | FreeBarSpec) -> int:
+    if isinstance(spec, ChainSpec):
+        return len(spec.bars) * (1 if spec.planar else 2)
+    return 3 if spec.planar else 5
+
+
+def kinetic_energy(body: Body, q: ca.SX, qdot: ca.SX) -> ca.SX:
+    """K = 1/2 sum_i (m_i |pdot_ci|^2 + J_i |betadot_i|^2), eq. (6)."""
+    K = ca.SX(0)
+    for b in body.bars:
+        v_c = ca.jtimes(b.p_c, q, qdot)
+        w = ca.jtimes(b.beta, q, qdot)
+        K += 0.5 * b.mass * ca.dot(v_c, v_c) + 0.5 * b.inertia * ca.dot(w, w)
+    return K
+
+
+def potential_energy(body: Body, gravity: ca.DM) -> ca.SX:
+    """U = -sum_i m_i gravity . p_ci (the paper's V = sum p_ci^T f_gi with f_gi = -m_i gravity)."""
+    U = ca.SX(0)
+    for b in body.bars:
+        U -= b.mass * ca.dot(gravity, b.p_c)
+    return U

@@ -1,0 +1,183 @@
+"""Spec -> Model: symbolic derivation (CasADi SX) compiled into named ca.Functions.
+
+    K = 1/2 qdot^T M qdot                       M = hessian of K in qdot        (eq. 6)
+    V_kj = 1/2 sum_i (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) qdot_i              (eq. 7)
+    g = dU/dq                                    U potential energy
+    l = C_o p_o + C p, d_j = l_j / |l_j|         tendon vectors, direction cosines
+    H = [dp_1/dq^T ... dp_N/dq^T]                virtual work, tau = H f
+    f = -C^T D t                                 a tendon pulls its end nodes together
+    G = -H C^T D   (straight tendons),  G_j = r_j (pulley-routed: L_j = L0_j - r_j . q)
+
+Sign: the paper writes G = H C^T D with f = C^T D t; we use the pulling convention
+f = -C^T D t, so that G = -dL/dq for every tendon and t >= 0 means tension.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..spec import ChainSpec, Spec, SpecError
+from .bodies import Body, chain, free_bar, kinetic_energy, n_coords, potential_energy
+
+
+@dataclass(frozen=True)
+class Model:
+    """A plant as compiled CasADi functions plus its names and tendon bounds.
+
+    Functions (all numeric in, numeric out; call with np arrays or DM):
+      M(q) n x n, V(q, qdot) n x n, g(q) n, G(q) n x m, L(q) m (tendon lengths),
+      nodes(q) 3 x N_nodes (columns in the order of ``node_names``),
+      path_coeffs(q, qs, qss) -> (m_s, c_s, g_s, G) of the path dynamics (eq. 4).
+    """
+
+    spec: Spec
+    n: int
+    m: int
+    coords: tuple[str, ...]
+    tendon_names: tuple[str, ...]
+    node_names: tuple[str, ...]
+    t_min: np.ndarray
+    t_max: np.ndarray
+    M: ca.Function
+    V: ca.Function
+    g: ca.Function
+    G: ca.Function
+    L: ca.Function
+    nodes: ca.Function
+    K: ca.Function
+    U: ca.Function
+    path_coeffs: ca.Function
+
+    @property
+    def f_y(self) -> np.ndarray:
+        return self.t_max
+
+    def node_positions(self, q) -> dict[str, list[float]]:
+        P = np.asarray(self.nodes(q))
+        return {name: P[:, k].tolist() for k, name in enumerate(self.node_names)}
+
+    def eval(self, name: str, *args) -> np.ndarray:
+        """Evaluate one function to a numpy array (vectors flattened)."""
+        out = np.asarray(getattr(self, name)(*args))
+        return out.ravel() if out.shape[1:] == (1,) else out
+
+
+def _bodies(spec: Spec, q: ca.SX) -> list[Body]:
+    out, k = [], 0
+    for b in spec.bodies:
+        nq = n_coords(b)
+        qi = q[k:k + nq]
+        out.append(chain(b, qi) if isinstance(b, ChainSpec) else free_bar(b, qi))
+        k += nq
+    return out
+
+
+def _node_table(spec: Spec, bodies: list[Body]) -> dict[str, ca.SX]:
+    nodes: dict[str, ca.SX] = {}
+    for a in spec.anchors:
+        nodes[a.name] = ca.SX(ca.DM(a.position))
+    for b, bs in zip(bodies, spec.bodies):
+        nodes.update(b.nodes())
+        if isinstance(bs, ChainSpec):
+            nodes[f"{bs.name}.base"] = ca.SX(ca.DM(bs.base))
+    return nodes
+
+
+def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
+    """Return (G, L) expressions: G = -H C^T D for straight tendons, routing for pulleys."""
+    n = q.shape[0]
+    joints = {k: v for b in bodies for k, v in b.joints.items()}
+    moving = [k for k, p in nodes.items() if ca.depends_on(p, q)]
+    idx = {k: i for i, k in enumerate(moving)}
+    P = ca.vertcat(*[nodes[k] for k in moving]) if moving else ca.SX(0, 1)
+    H = ca.jacobian(P, q).T if moving else ca.SX(n, 0)  # n x 3N, tau = H f
+    cols, lengths = [], []
+    for t in spec.tendons:
+        if t.nodes is not None:
+            a, b = t.nodes
+            for nm in (a, b):
+                if nm not in nodes:
+                    raise SpecError(f"tendons.{t.name}.nodes: unknown node {nm!r}")
+            if a == b:
+                raise SpecError(f"tendons.{t.name}.nodes: both ends are {a!r}")
+            l = nodes[b] - nodes[a]  # l_j = C_o p_o + C p (row j of C: -1 at a, +1 at b)
+            Lj = ca.sqrt(ca.dot(l, l))
+            d = l / Lj
+            # column j of -H C^T D: force +d t on node a (pulled toward b), -d t on node b
+            col = ca.SX.zeros(n, 1)
+            for nm, sign in ((a, +1.0), (b, -1.0)):
+                if nm in idx:
+                    k = idx[nm]
+                    col += sign * H[:, 3 * k:3 * k + 3] @ d
+            cols.append(col)
+            lengths.append(Lj)
+        else:
+            Lj = ca.SX(t.rest_length if t.rest_length is not None else 1.0)
+            for pl in t.pulleys:
+                if pl.joint not in joints:
+                    raise SpecError(f"tendons.{t.name}.pulleys: unknown joint {pl.joint!r}")
+                ang = joints[pl.joint][0 if pl.angle == "theta" else 1]
+                Lj = Lj - pl.radius * ang
+            cols.append(-ca.jacobian(Lj, q).T)
+            lengths.append(Lj)
+    G = ca.horzcat(*cols) if cols else ca.SX(n, 0)
+    L = ca.vertcat(*lengths) if lengths else ca.SX(0, 1)
+    return G, L
+
+
+def build_model(spec: Spec) -> Model:
+    """Derive M, V, g, G, L symbolically from the spec and compile them (Sec. 7)."""
+    n = sum(n_coords(b) for b in spec.bodies)
+    q = ca.SX.sym("q", n)
+    qdot = ca.SX.sym("qdot", n)
+    bodies = _bodies(spec, q)
+    gravity = ca.DM(spec.gravity)
+
+    K = sum((kinetic_energy(b, q, qdot) for b in bodies), ca.SX(0))
+    U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
+    M = ca.hessian(K, qdot)[0]
+    M = ca.simplify(M) if n <= 4 else M
+    Mdot = ca.jtimes(M, q, qdot)  # sum_i dM/dq_i qdot_i
+    Jmq = ca.jacobian(M @ qdot, q)  # [k, j] = sum_i dM_ki/dq_j qdot_i
+    V = 0.5 * (Mdot + Jmq - Jmq.T)  # Christoffel form, eq. (7)
+    g = ca.gradient(U, q)
+
+    nodes = _node_table(spec, bodies)
+    G, L = _tendons(spec, q, bodies, nodes)
+    m = G.shape[1]
+
+    names = tuple(nodes)
+    P = ca.horzcat(*[nodes[k] for k in names])
+
+    # path dynamics (eq. 4): qdot = qs sdot, qddot = qs a + qss b  =>  tau = m_s a + c_s b + g_s
+    qs = ca.SX.sym("qs", n)
+    qss = ca.SX.sym("qss", n)
+    Mq = ca.substitute(M, qdot, qs)
+    Vq = ca.substitute(V, qdot, qs)  # V is linear in qdot: V(q, qs sdot) qs sdot = V(q, qs) qs b
+    m_s = Mq @ qs
+    c_s = Mq @ qss + Vq @ qs
+
+    f = ca.Function
+    t_min = np.array([t.t_min if t.t_min is not None else spec.tendon_defaults.t_min for t in spec.tendons])
+    t_max = np.array([t.f_y if t.f_y is not None else spec.tendon_defaults.f_y for t in spec.tendons], dtype=float)
+    for t, lo, hi in zip(spec.tendons, t_min, t_max):
+        if lo >= hi:
+            raise SpecError(f"tendons.{t.name}: t_min {lo} must be below f_y {hi}")
+    coords = tuple(c for b in bodies for c in b.coords)
+    return Model(
+        spec=spec, n=n, m=m, coords=coords,
+        tendon_names=tuple(t.name for t in spec.tendons), node_names=names,
+        t_min=t_min.astype(float), t_max=t_max,
+        M=f("M", [q], [M], ["q"], ["M"]),
+        V=f("V", [q, qdot], [V], ["q", "qdot"], ["V"]),
+        g=f("g", [q], [g], ["q"], ["g"]),
+        G=f("G", [q], [G], ["q"], ["G"]),
+        L=f("L", [q], [L], ["q"], ["L"]),
+        nodes=f("nodes", [q], [P], ["q"], ["nodes"]),
+        K=f("K", [q, qdot], [K], ["q", "qdot"], ["K"]),
+        U=f("U", [q], [U], ["q"], ["U"]),
+        path_coeffs=f("path_coeffs", [q, qs, qss], [m_s, c_s, g, G],
+                      ["q", "qs", "qss"], ["m_s", "c_s", "g_s", "G"]),
+    )

@@ -1,0 +1,217 @@
+"""Problem specification: YAML -> validated, frozen pydantic objects.
+
+The format is documented in docs/spec.md. Units are SI (m, kg, s, N, rad). Every
+physical quantity that matters is given explicitly; the only defaults are documented
+conventions (tendon lower bound 0, Definition 1; thin-rod inertia m a^2 / 12, Sec. 7).
+
+Validation errors are raised as :class:`SpecError` with one line naming the key.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+
+class SpecError(ValueError):
+    """A problem specification is malformed; the message is one line naming the key."""
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=False)
+
+
+Vec3 = tuple[float, float, float]
+
+
+class BarSpec(_Frozen):
+    """One rigid bar of a chain (serial-link model, Fig. 4b)."""
+
+    name: str
+    length: float = Field(gt=0, description="a_i [m]")
+    mass: float = Field(gt=0, description="m_i [kg]")
+    com: float | None = Field(default=None, ge=0, description="a_ci: proximal node to mass centre [m]; default length/2")
+    inertia: float | None = Field(default=None, gt=0, description="moment of inertia about the mass centre, perpendicular to the bar [kg m^2]; default m a^2/12")
+
+
+class ChainSpec(_Frozen):
+    """A serial chain of bars from a fixed base point; absolute angles q_i = [theta_i, phi_i]."""
+
+    type: Literal["chain"]
+    name: str
+    base: Vec3
+    planar: bool = Field(description="phi_i = 0: one angle theta_i per bar, motion in the x-y plane")
+    bars: list[BarSpec] = Field(min_length=1)
+
+
+class FreeBarSpec(_Frozen):
+    """An inertially isolated bar (free-link model, Fig. 4a): q = [p_c; theta; phi]."""
+
+    type: Literal["free_bar"]
+    name: str
+    length: float = Field(gt=0)
+    mass: float = Field(gt=0)
+    inertia: float | None = Field(default=None, gt=0)
+    planar: bool = Field(description="planar: q = [x_c, y_c, theta] (3 DOF) instead of 5")
+
+
+BodySpec = Annotated[Union[ChainSpec, FreeBarSpec], Field(discriminator="type")]
+
+
+class AnchorSpec(_Frozen):
+    name: str
+    position: Vec3
+
+
+class PulleySpec(_Frozen):
+    """A pulley of (signed) radius r at a chain joint; the tendon shortens by r * joint angle."""
+
+    joint: str = Field(description="bar name 'chain.bar': the joint at that bar's proximal end")
+    radius: float = Field(description="signed radius [m]; positive: pulling rotates the joint positively")
+    angle: Literal["theta", "phi"] = "theta"
+
+
+class TendonSpec(_Frozen):
+    """A straight tendon between two nodes, or a pulley-routed tendon.
+
+    A tendon can only pull: its generalized force is G_j t_j with G_j = -dL_j/dq.
+    """
+
+    name: str
+    nodes: tuple[str, str] | None = Field(default=None, description="straight tendon between two nodes")
+    pulleys: list[PulleySpec] | None = Field(default=None, description="pulley-routed tendon (Fig. 1a,b)")
+    rest_length: float | None = Field(default=None, gt=0, description="routed tendon length at q = 0 [m]")
+    f_y: float | None = Field(default=None, gt=0, description="yield force, the upper tension bound [N]")
+    t_min: float | None = Field(default=None, ge=0, description="lower tension bound [N]; default 0")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> "TendonSpec":
+        if (self.nodes is None) == (self.pulleys is None):
+            raise ValueError("give exactly one of 'nodes' (straight) or 'pulleys' (routed)")
+        if self.pulleys is not None and len(self.pulleys) == 0:
+            raise ValueError("'pulleys' must not be empty")
+        return self
+
+
+class TendonDefaults(_Frozen):
+    f_y: float | None = Field(default=None, gt=0)
+    t_min: float = Field(default=0.0, ge=0)
+
+
+class WaypointPath(_Frozen):
+    """Joint-space cubic spline through waypoints (scipy CubicSpline)."""
+
+    type: Literal["waypoints"]
+    q: list[list[float]] = Field(min_length=2)
+    s: list[float] | None = None
+    bc: Literal["not-a-knot", "clamped", "natural"] = "not-a-knot"
+
+
+class ExpressionPath(_Frozen):
+    """Joint-space path given as expressions in s (numpy/casadi syntax: sin, cos, exp, sqrt, pi, **)."""
+
+    type: Literal["expression"]
+    q: list[str] = Field(min_length=1)
+
+
+class TaskPath(_Frozen):
+    """Task-space path r(s) followed by a node (Sec. 5): q(s) by kinematic inversion."""
+
+    type: Literal["task"]
+    node: str
+    r: list[str] = Field(min_length=1, max_length=3, description="expressions in s for x, y (, z)")
+    q_seed: list[float] = Field(description="configuration near r(0), selects the inverse-kinematics branch")
+
+
+PathSpec = Annotated[Union[WaypointPath, ExpressionPath, TaskPath], Field(discriminator="type")]
+
+
+class LimitsSpec(_Frozen):
+    """Ordinary robot limits, symmetric: |qdot_i| <= qdot_i etc. A scalar applies to every joint."""
+
+    qdot: float | list[float] | None = None
+    qddot: float | list[float] | None = None
+    tau: float | list[float] | None = None
+
+
+class Spec(_Frozen):
+    """A whole problem: plant (bodies, anchors, tendons) and, optionally, a path to follow."""
+
+    name: str
+    description: str = ""
+    gravity: Vec3 = Field(description="gravity acceleration vector in the world frame [m/s^2]")
+    bodies: list[BodySpec] = Field(min_length=1)
+    anchors: list[AnchorSpec] = []
+    tendon_defaults: TendonDefaults = TendonDefaults()
+    tendons: list[TendonSpec] = []
+    q0: list[float] | None = Field(default=None, description="initial configuration; default q(0) of the path")
+    path: PathSpec | None = None
+    allocation: Literal["free", "minmax", "least_squares"] = "free"
+    margin: float = Field(default=1.0, gt=0, le=1, description="delta of Theorem 1: ||D (t - t_d)||_inf <= delta")
+    limits: LimitsSpec = LimitsSpec()
+    sdot_start: float = Field(default=0.0, ge=0)
+    sdot_end: float = Field(default=0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _names(self) -> "Spec":
+        names = [b.name for b in self.bodies] + [a.name for a in self.anchors]
+        dup = {x for x in names if names.count(x) > 1}
+        if dup:
+            raise ValueError(f"duplicate body/anchor name {sorted(dup)[0]!r}")
+        tn = [t.name for t in self.tendons]
+        dup = {x for x in tn if tn.count(x) > 1}
+        if dup:
+            raise ValueError(f"duplicate tendon name {sorted(dup)[0]!r}")
+        for t in self.tendons:
+            if t.f_y is None and self.tendon_defaults.f_y is None:
+                raise ValueError(f"tendon {t.name!r} has no f_y and tendon_defaults gives none")
+        return self
+
+
+def _format_error(err: ValidationError, source: str) -> str:
+    e = err.errors()[0]
+    loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-"))
+    # drop pydantic's union tags such as 'chain' inside bodies.0.chain.bars
+    msg = e["msg"]
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif e["type"] == "missing":
+        msg = "required key missing"
+    where = f"{source}: " if source else ""
+    return f"{where}{loc or '<top>'}: {msg}"
+
+
+def parse_spec(data: Any, source: str = "") -> Spec:
+    """Validate a mapping (parsed YAML) into a :class:`Spec`; raise SpecError on any problem."""
+    if not isinstance(data, dict):
+        raise SpecError(f"{source}: the spec must be a YAML mapping, got {type(data).__name__}")
+    try:
+        spec = Spec.model_validate(data)
+    except ValidationError as err:
+        raise SpecError(_format_error(err, source)) from None
+    return spec
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a YAML spec file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise SpecError(f"{path}: cannot read ({err.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise SpecError(f"{path}: malformed YAML{where}") from None
+    return parse_spec(data, str(path))
+
+
+def default_spec_path() -> Path:
+    """The built-in default problem: the two-link pulley manipulator of Sec. 8."""
+    from importlib.resources import files
+
+    return Path(str(files("tot.problems").joinpath("two_link_pulley.yaml")))

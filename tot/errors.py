@@ -1,0 +1,17 @@
+"""Errors that the CLI turns into one-line messages (no traceback)."""
+from .spec import SpecError
+
+
+class TotError(RuntimeError):
+    """A well-formed problem that tot cannot solve as posed (exit code 1)."""
+
+
+class InfeasibleError(TotError):
+    """No admissible tensions exist somewhere on the path; ``s`` says where."""
+
+    def __init__(self, message: str, s: float | None = None):
+        super().__init__(message)
+        self.s = s
+
+
+__all__ = ["SpecError", "TotError", "InfeasibleError"]

@@ -1,0 +1,183 @@
+"""Paths q(s), s in [0, 1]. A path is a callable taking the derivative order, as in toppra:
+``path(ss, 0)`` is q(s), ``path(ss, 1)`` is q'(s), ``path(ss, 2)`` is q''(s); each (N, n).
+"""
+from __future__ import annotations
+
+import ast
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..errors import TotError
+from ..spec import SpecError
+
+_ALLOWED = {"sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "arctan", "atan",
+            "arcsin", "asin", "arccos", "acos", "pi", "s", "fabs", "abs"}
+
+
+def parse_expression(text: str, s: ca.SX, where: str) -> ca.SX:
+    """Parse an expression in s (``^`` or ``**`` for powers) into CasADi SX; names are whitelisted."""
+    src = text.replace("^", "**")
+    try:
+        tree = ast.parse(src, mode="eval")
+    except SyntaxError:
+        raise SpecError(f"{where}: cannot parse expression {text!r}") from None
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id not in _ALLOWED:
+            raise SpecError(f"{where}: unknown name {node.id!r} in {text!r}")
+        if isinstance(node, (ast.Attribute, ast.Subscript, ast.Lambda, ast.Call)) and not (
+                isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
+            raise SpecError(f"{where}: unsupported syntax in {text!r}")
+    ns = {"s": s, "pi": np.pi, "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp,
+          "log": ca.log, "sqrt": ca.sqrt, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh,
+          "arctan": ca.atan, "atan": ca.atan, "arcsin": ca.asin, "asin": ca.asin,
+          "arccos": ca.acos, "acos": ca.acos, "fabs": ca.fabs, "abs": ca.fabs}
+    try:
+        return ca.SX(eval(compile(tree, where, "eval"), {"__builtins__": {}}, ns))  # noqa: S307
+    except Exception as err:  # the whitelist leaves only arithmetic; report anything else plainly
+        raise SpecError(f"{where}: cannot evaluate {text!r} ({err})") from None
+
+
+class Path:
+    """Base class: subclasses implement ``_eval(s, order)`` on a 1-D float array."""
+
+    n: int
+    knots: np.ndarray = np.array([])  # spline knots (q''' jumps there)
+
+    def __call__(self, s, order: int = 0) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return self._eval(s, order)
+
+    def _eval(self, s: np.ndarray, order: int) -> np.ndarray:
+        raise NotImplementedError
+
+
+class SplinePath(Path):
+    """Joint-space cubic spline through waypoints (scipy CubicSpline)."""
+
+    def __init__(self, q: np.ndarray, s: np.ndarray | None = None, bc: str = "not-a-knot"):
+        q = np.asarray(q, dtype=float)
+        s = np.linspace(0.0, 1.0, len(q)) if s is None else np.asarray(s, dtype=float)
+        if len(s) != len(q):
+            raise SpecError(f"path.s: {len(s)} values for {len(q)} waypoints")
+        if abs(s[0]) > 1e-12 or abs(s[-1] - 1) > 1e-12 or np.any(np.diff(s) <= 0):
+            raise SpecError("path.s: must increase strictly from 0 to 1")
+        self.n = q.shape[1]
+        bc_type = "clamped" if bc == "clamped" else ("natural" if bc == "natural" else "not-a-knot")
+        if len(q) == 2 and bc_type == "not-a-knot":
+            bc_type = "natural"  # two points: a straight line
+        self._cs = CubicSpline(s, q, bc_type=bc_type, axis=0)  # C2: q'' continuous at knots
+        self.knots = s[1:-1]
+
+    def _eval(self, s, order):
+        return self._cs(s, order)
+
+
+class ExpressionPath(Path):
+    """q(s) given as expressions; q' and q'' by CasADi AD."""
+
+    def __init__(self, exprs: list[str], where: str = "path.q"):
+        s = ca.SX.sym("s")
+        q = ca.vertcat(*[parse_expression(e, s, f"{where}.{i}") for i, e in enumerate(exprs)])
+        qs = ca.jacobian(q, s)
+        qss = ca.jacobian(qs, s)
+        self.n = q.shape[0]
+        self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss))]
+
+    def _eval(self, s, order):
+        if order > 2:
+            raise ValueError("order <= 2")
+        return np.asarray(self._f[order](s[None, :])).reshape(self.n, -1).T
+
+
+class TaskPath(Path):
+    """A node follows r(s) (Sec. 5): q(s) by Newton continuation, r_q q' = r_s,
+    r_q q'' = r_ss - (d r_q / ds) q'. Raises where the path leaves the workspace or meets a
+    kinematic singularity (r_q loses rank)."""
+
+    GRID = 2001
+    COND_MAX = 1e8
+
+    def __init__(self, model, node: str, exprs: list[str], q_seed):
+        if node not in model.node_names:
+            raise SpecError(f"path.node: unknown node {node!r}")
+        k = model.node_names.index(node)
+        d = len(exprs)
+        if d != model.n:
+            raise SpecError(f"path.r: {d} task coordinates for {model.n} generalized coordinates "
+                            "(kinematic inversion needs as many)")
+        if len(q_seed) != model.n:
+            raise SpecError(f"path.q_seed: {len(q_seed)} values, expected {model.n}")
+        s = ca.SX.sym("s")
+        q = ca.SX.sym("q", model.n)
+        qs = ca.SX.sym("qs", model.n)
+        r_tilde = ca.vertcat(*[parse_expression(e, s, f"path.r.{i}") for i, e in enumerate(exprs)])
+        r = model.nodes(q)[:d, k]
+        r_q = ca.jacobian(r, q)
+        self._rt = ca.Function("rt", [s], [r_tilde, ca.jacobian(r_tilde, s),
+                                           ca.jacobian(ca.jacobian(r_tilde, s), s)])
+        self._r = ca.Function("r", [q], [r, r_q])
+        self._rqdot = ca.Function("rqdot", [q, qs], [ca.jacobian(r_q @ qs, q) @ qs])
+        self.n = model.n
+        self._grid = np.linspace(0, 1, self.GRID)
+        self._qgrid = self._continuation(np.asarray(q_seed, dtype=float))
+
+    def _newton(self, q, s_val, iters=30, tol=1e-12):
+        target = np.asarray(self._rt(s_val)[0]).ravel()
+        for _ in range(iters):
+            r, J = (np.asarray(x) for x in self._r(q))
+            err = target - r.ravel()
+            if np.max(np.abs(err)) < tol:
+                return q, J
+            q = q + np.linalg.lstsq(J, err, rcond=None)[0]
+        return None, None
+
+    def _continuation(self, q):
+        out = np.empty((self.GRID, self.n))
+        for i, sv in enumerate(self._grid):
+            q_new, J = self._newton(q, sv)
+            if q_new is None:
+                raise TotError(f"task path leaves the workspace near s = {sv:.4g} "
+                               f"(no configuration reaches r(s))")
+            c = np.linalg.cond(J)
+            if not np.isfinite(c) or c > self.COND_MAX:
+                raise TotError(f"task path meets a kinematic singularity at s = {sv:.4g} "
+                               f"(cond(r_q) = {c:.3g})")
+            out[i] = q = q_new
+        return out
+
+    def _eval(self, s, order):
+        q0 = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)]).T
+        res = np.empty((len(s), self.n))
+        for i, (sv, qi) in enumerate(zip(s, q0)):
+            qi, J = self._newton(qi, sv)
+            if qi is None:
+                raise TotError(f"task path: inverse kinematics failed at s = {sv:.6g}")
+            if order == 0:
+                res[i] = qi
+                continue
+            _, r_s, r_ss = (np.asarray(x).ravel() for x in self._rt(sv))
+            q_s = np.linalg.solve(J, r_s)
+            if order == 1:
+                res[i] = q_s
+            else:
+                res[i] = np.linalg.solve(J, r_ss - np.asarray(self._rqdot(qi, q_s)).ravel())
+        return res
+
+
+def make_path(spec, model) -> Path | None:
+    """Build the path of a spec (None if the spec has none)."""
+    p = spec.path
+    if p is None:
+        return None
+    if p.type == "waypoints":
+        q = np.asarray(p.q, dtype=float)
+        if q.ndim != 2 or q.shape[1] != model.n:
+            raise SpecError(f"path.q: each waypoint needs {model.n} values")
+        return SplinePath(q, None if p.s is None else np.asarray(p.s), p.bc)
+    if p.type == "expression":
+        if len(p.q) != model.n:
+            raise SpecError(f"path.q: {len(p.q)} expressions, expected {model.n}")
+        return ExpressionPath(list(p.q))
+    return TaskPath(model, p.node, list(p.r), p.q_seed)

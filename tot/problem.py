@@ -1,0 +1,120 @@
+"""Problem: model + path + limits + allocation mode, solver-agnostic (Sec. 5).
+
+A Problem is rebuilt from its spec alone (``Problem.from_spec``), so it can be re-created
+inside a worker process of a design sweep.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+
+import numpy as np
+
+from .errors import TotError
+from .model import Model, build_model
+from .path import Path, make_path
+from .spec import Spec, SpecError, load_spec
+
+ALLOCATIONS = ("free", "minmax", "least_squares")
+
+
+@dataclass(frozen=True)
+class PathCoeffs:
+    """Path dynamics on a set of s values (eq. 4 in canonical form), all arrays over s:
+    q, qs = q', qss = q'' (N, n); m_s, c_s, g_s (N, n): tau = m_s a + c_s b + g_s; G (N, n, m)."""
+
+    s: np.ndarray
+    q: np.ndarray
+    qs: np.ndarray
+    qss: np.ndarray
+    m_s: np.ndarray
+    c_s: np.ndarray
+    g_s: np.ndarray
+    G: np.ndarray
+
+
+def _vec(value, n: int, key: str) -> np.ndarray | None:
+    if value is None:
+        return None
+    v = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if v.shape != (n,):
+        raise SpecError(f"limits.{key}: {v.size} values, expected {n}")
+    if np.any(v <= 0):
+        raise SpecError(f"limits.{key}: limits must be positive")
+    return v.copy()
+
+
+@dataclass(frozen=True)
+class Problem:
+    spec: Spec
+    model: Model
+    path: Path | None
+    allocation: str
+    margin: float
+    qdot_max: np.ndarray | None = None
+    qddot_max: np.ndarray | None = None
+    tau_max: np.ndarray | None = None
+    sdot_start: float = 0.0
+    sdot_end: float = 0.0
+    _map_cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def from_spec(cls, spec: Spec, model: Model | None = None) -> "Problem":
+        model = model or build_model(spec)
+        n = model.n
+        if spec.q0 is not None and len(spec.q0) != n:
+            raise SpecError(f"q0: {len(spec.q0)} values, expected {n}")
+        return cls(spec=spec, model=model, path=make_path(spec, model), allocation=spec.allocation,
+                   margin=spec.margin, qdot_max=_vec(spec.limits.qdot, n, "qdot"),
+                   qddot_max=_vec(spec.limits.qddot, n, "qddot"), tau_max=_vec(spec.limits.tau, n, "tau"),
+                   sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)
+
+    @classmethod
+    def from_file(cls, path: str | FsPath) -> "Problem":
+        return cls.from_spec(load_spec(path))
+
+    def replace(self, **changes) -> "Problem":
+        if "allocation" in changes and changes["allocation"] not in ALLOCATIONS:
+            raise SpecError(f"allocation: {changes['allocation']!r} is not one of {ALLOCATIONS}")
+        return dataclasses.replace(self, **changes, _map_cache={})
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def has_tendons(self) -> bool:
+        return self.model.m > 0
+
+    @property
+    def q0(self) -> np.ndarray:
+        if self.spec.q0 is not None:
+            return np.asarray(self.spec.q0, dtype=float)
+        if self.path is not None:
+            return self.path(0.0)[0]
+        return np.zeros(self.model.n)
+
+    def tension_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tension bounds shrunk by the margin delta: t_d -/+ delta (f_y - t_min)/2 (Theorem 1)."""
+        t_d = 0.5 * (self.model.t_min + self.model.t_max)
+        half = 0.5 * self.margin * (self.model.t_max - self.model.t_min)
+        return t_d - half, t_d + half
+
+    def require_path(self) -> Path:
+        if self.path is None:
+            raise TotError(f"{self.name}: the spec has no path to follow")
+        return self.path
+
+    def coeffs(self, s) -> PathCoeffs:
+        """Evaluate the path dynamics at every s in one mapped CasADi call."""
+        path = self.require_path()
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+        N, n, m = len(s), self.model.n, self.model.m
+        fn = self._map_cache.get(N)
+        if fn is None:
+            fn = self._map_cache[N] = self.model.path_coeffs.map(N)
+        m_s, c_s, g_s, G = (np.asarray(x) for x in fn(q.T, qs.T, qss.T))
+        G = G.reshape(n, N, m).transpose(1, 0, 2) if m else np.zeros((N, n, 0))
+        return PathCoeffs(s, q, qs, qss, m_s.T, c_s.T, g_s.T, G)

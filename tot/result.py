@@ -1,0 +1,109 @@
+"""One result type for every solver: status, phase-plane profile, time samples, certificate."""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+
+class Status(str, Enum):
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class SwitchPoint:
+    s: float
+    sdot: float
+    kind: str  # "tangent", "discontinuity", "singular", "acc-dec" (where g switches to f)
+
+
+@dataclass
+class Certificate:
+    """Independent check of a returned trajectory: tau recomputed from M, V, g of the model on a
+    dense resampling (every node with the accelerations of both adjacent segments, and every
+    segment midpoint), tensions allocated by the problem's mode, bounds checked."""
+
+    max_violation: float = float("nan")  # N, worst tension beyond the (margin-shrunk) box
+    max_violation_rel: float = float("nan")  # / max f_y
+    worst_s: float | None = None
+    worst_tendon: str | None = None
+    max_residual: float = float("nan")  # |G t - tau|_inf, N m
+    limit_violation: float = 0.0  # worst relative excess of qdot / qddot / tau limits
+    sdot_start: float = float("nan")
+    sdot_end: float = float("nan")
+    boundary_error: float = float("nan")
+    samples: int = 0
+    ok: bool = False
+    tolerance: float = 1e-6
+
+
+@dataclass
+class Result:
+    solver: str
+    allocation: str
+    grid: int
+    status: Status
+    duration: float = float("nan")
+    solve_time_s: float = float("nan")
+    message: str = ""
+    fail_s: float | None = None
+    s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sdot: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sddot: np.ndarray = field(default_factory=lambda: np.zeros(0))  # a per segment (len(s) - 1)
+    mvc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # sdot on the MVC at s
+    switch_points: list[SwitchPoint] = field(default_factory=list)
+    time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # at the nodes s
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    qdot: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    qddot: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    tensions: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    saturation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    certificate: Certificate = field(default_factory=Certificate)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OPTIMAL and self.certificate.ok
+
+    def summary(self) -> dict:
+        """The JSON summary (keys are a contract: add freely, never rename or drop)."""
+        cert = asdict(self.certificate)
+        return {
+            "solver": self.solver,
+            "allocation": self.allocation,
+            "grid": self.grid,
+            "status": self.status.value,
+            "duration": _num(self.duration),
+            "solve_time_s": _num(self.solve_time_s),
+            "switch_points": [sp.s for sp in self.switch_points],
+            "switch_point_details": [asdict(sp) for sp in self.switch_points],
+            "message": self.message,
+            "fail_s": self.fail_s,
+            "certificate": {k: _num(v) if isinstance(v, float) else v for k, v in cert.items()},
+            **{k: v for k, v in self.extra.items() if isinstance(v, (int, float, str, bool, type(None)))},
+        }
+
+    def save_samples(self, path: str | Path) -> None:
+        np.savez_compressed(path, s=self.s, sdot=self.sdot, sddot=self.sddot, mvc=self.mvc, time=self.time,
+                            q=self.q, qdot=self.qdot, qddot=self.qddot, tensions=self.tensions,
+                            saturation=self.saturation)
+
+
+def _num(x):
+    if x is None:
+        return None
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def write_json(path: str | Path, payload: dict) -> None:
+    """Write atomically: a crash leaves no half-written file."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(payload, indent=2))
+    tmp.replace(path)

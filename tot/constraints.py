@@ -116,12 +116,13 @@ def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
     return A[:, keep], B[:, keep], C[:, keep], tuple(l for l, k in zip(labels, keep) if k)
 
 
-def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None) -> Canonical:
-    """All rows of the problem at the s values of ``c``."""
+def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
+              tendons: bool = True) -> Canonical:
+    """All rows of the problem at the s values of ``c`` (``tendons=False``: joint limits only)."""
     mode = allocation or problem.allocation
     N, n = c.q.shape
     rows: list[tuple] = []
-    if problem.has_tendons:
+    if problem.has_tendons and tendons:
         check_rank(c)
         lo, hi = problem.tension_box()
         rows.append(least_squares_rows(c, lo, hi) if mode == "least_squares" else zonotope_rows(c, lo, hi))
@@ -133,11 +134,12 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None) ->
         lim = problem.tau_max
         rows.append((np.hstack([c.m_s, -c.m_s]), np.hstack([c.c_s, -c.c_s]),
                      np.hstack([c.g_s - lim, -c.g_s - lim]), tuple(f"tau {i}{sg}" for sg in "+-" for i in range(n))))
-    if not rows:
+    if not rows and tendons:
         raise TotError(f"{problem.name}: no constraints (no tendons and no limits): the minimum time is zero")
-    A = np.hstack([r[0] for r in rows])
-    B = np.hstack([r[1] for r in rows])
-    C = np.hstack([r[2] for r in rows])
+    empty = np.zeros((N, 0))
+    A = np.hstack([empty] + [r[0] for r in rows])
+    B = np.hstack([empty] + [r[1] for r in rows])
+    C = np.hstack([empty] + [r[2] for r in rows])
     labels = sum((r[3] for r in rows), ())
     b_max = np.full(N, np.inf)
     if problem.qdot_max is not None:

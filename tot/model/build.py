@@ -29,7 +29,8 @@ class Model:
     Functions (all numeric in, numeric out; call with np arrays or DM):
       M(q) n x n, V(q, qdot) n x n, g(q) n, G(q) n x m, L(q) m (tendon lengths),
       nodes(q) 3 x N_nodes (columns in the order of ``node_names``),
-      path_coeffs(q, qs, qss) -> (m_s, c_s, g_s, G) of the path dynamics (eq. 4).
+      path_coeffs(q, qs, qss) -> (m_s, c_s, g_s, G) of the path dynamics (eq. 4),
+      inverse_dynamics(q, qdot, qddot) -> tau = M qddot + V qdot + g.
     """
 
     spec: Spec
@@ -49,6 +50,7 @@ class Model:
     K: ca.Function
     U: ca.Function
     path_coeffs: ca.Function
+    inverse_dynamics: ca.Function
 
     @property
     def f_y(self) -> np.ndarray:
@@ -159,6 +161,9 @@ def build_model(spec: Spec) -> Model:
     m_s = Mq @ qs
     c_s = Mq @ qss + Vq @ qs
 
+    qddot = ca.SX.sym("qddot", n)
+    tau = M @ qddot + V @ qdot + g
+
     f = ca.Function
     t_min = np.array([t.t_min if t.t_min is not None else spec.tendon_defaults.t_min for t in spec.tendons])
     t_max = np.array([t.f_y if t.f_y is not None else spec.tendon_defaults.f_y for t in spec.tendons], dtype=float)
@@ -180,4 +185,6 @@ def build_model(spec: Spec) -> Model:
         U=f("U", [q], [U], ["q"], ["U"]),
         path_coeffs=f("path_coeffs", [q, qs, qss], [m_s, c_s, g, G],
                       ["q", "qs", "qss"], ["m_s", "c_s", "g_s", "G"]),
+        inverse_dynamics=f("inverse_dynamics", [q, qdot, qddot], [tau, G],
+                           ["q", "qdot", "qddot"], ["tau", "G"]),
     )

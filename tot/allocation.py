@@ -1,0 +1,575 @@
+"""Tendon allocation: admissible tensions for tau = G t (paper Sec. 2-4).
+
+Notation (paper Sec. 2-4, generalised to per-tendon bounds t_min,i <= t_i <= f_y,i):
+
+    A     = {t : t_min <= t <= f_y}                  admissible set (Definition 1: t_min = 0)
+    D     = diag(2 / (f_y - t_min))                  scaling of Theorem 1
+    t_d   = (t_min + f_y) / 2                        mid-range tensions (50 % yield)
+    e     = [1 ... 1]^T
+    S(t)  = ||D (t - t_d)||_inf                      percent saturation (eq. 3), as a fraction:
+                                                     S = 1 means a tendon at slack or at yield
+    t in A  <=>  S(t) <= 1;  robust margin delta:  S(t) <= delta   (Theorem 1 (ii))
+    gamma = min_i min(t_i - t_min,i, f_y,i - t_i)  (Corollary 1: f_y/2 - ||t - t_d||_inf)
+
+With t_min = 0 these are the paper's D = diag(2/f_y), ||D t - e||_inf and t_d = D^{-1} e.
+
+Solutions of G t = tau (Sec. 3), from the SVD G = U Sigma V^T with rank r:
+
+    exists     <=>  G_L tau = 0,  G_L = U[:, r:]^T          (rank-revealing)
+    t(eta)      =   G_pinv tau + G_perp eta                  (eq. 2, G_perp = V[:, r:] orthonormal)
+    rho(G)      =   m - r                                    null-space dimension
+    eta_2       =   G_perp^T t_d                             argmin ||t(eta) - t_d||_2 (closed form)
+    eta_inf     =   argmin_eta ||D (t(eta) - t_d)||_inf      linear program (HiGHS)
+
+Tolerances (stated once, used everywhere):
+  * rank: singular values sigma_i <= tol count as zero, tol = max(n, m) * eps * sigma_1
+    (the numpy.linalg.matrix_rank convention) unless given.
+  * existence: ||G_L tau||_2 <= EXIST_RTOL * max(||tau||_2, TINY)   with EXIST_RTOL = 1e-9.
+  * admissibility: S <= delta + FEAS_TOL with FEAS_TOL = 1e-9 (the closed set; the paper's
+    Definition 1 is the open set, S < 1).
+
+Sign convention (see tot.model.build): G = -dL/dq, t >= 0 pulls.
+
+For eta_2 with non-uniform bounds note that G_perp^T t_d minimises the unscaled distance
+||t - t_d||_2 (the paper's formula); eta_inf minimises the scaled distance S.
+"""
+from __future__ import annotations
+
+import enum
+from bisect import bisect_left
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+
+EXIST_RTOL = 1e-9
+FEAS_TOL = 1e-9
+_TINY = 1e-300
+
+__all__ = [
+    "EXIST_RTOL", "FEAS_TOL", "Status", "Allocation", "scaling", "decompose", "rho", "exists",
+    "eta_2", "eta_inf", "tensions", "saturation", "gamma", "allocate", "least_squares_batch",
+    "minmax_1d", "MinMaxAllocator", "pulley_bound", "leverage_k", "tensegrity_bound",
+]
+
+
+class Status(enum.Enum):
+    """Outcome of an allocation."""
+
+    ADMISSIBLE = "admissible"      # S <= delta: t in A (with margin delta)
+    SATURATED = "saturated"        # G t = tau solvable, but every solution has S > delta
+    NO_SOLUTION = "no_solution"    # G t = tau has no solution (G_L tau != 0)
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """Tensions for one (G, tau).
+
+    t: (m,) tensions (NaN if no solution); S: saturation ||D (t - t_d)||_inf (inf if no
+    solution); eta: free parameters in the G_perp basis (None where not computed);
+    feasible: S <= delta; status: a :class:`Status`; message: one line for humans.
+    """
+
+    t: np.ndarray
+    S: float
+    eta: np.ndarray | None
+    feasible: bool
+    status: Status
+    message: str
+
+
+# ----------------------------------------------------------------------------- scaling
+
+def scaling(t_min, t_max) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Theorem 1 scaling for bounds t_min <= t <= t_max: return (D, e, t_d).
+
+    D = diag(2 / (t_max - t_min)) as an (m, m) array, e = ones(m), t_d = (t_min + t_max) / 2.
+    """
+    t_min, t_max = _bounds(t_min, t_max)
+    return np.diag(2.0 / (t_max - t_min)), np.ones(t_min.size), 0.5 * (t_min + t_max)
+
+
+def _bounds(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:
+    t_min = np.atleast_1d(np.asarray(t_min, dtype=float))
+    t_max = np.atleast_1d(np.asarray(t_max, dtype=float))
+    t_min, t_max = np.broadcast_arrays(t_min, t_max)
+    if np.any(~(t_max > t_min)):
+        k = int(np.flatnonzero(~(t_max > t_min))[0])
+        raise ValueError(f"tension bounds: t_max[{k}] = {t_max[k]} must exceed t_min[{k}] = {t_min[k]}")
+    return t_min.astype(float), t_max.astype(float)
+
+
+def _d_td(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:
+    """The diagonal of D and t_d as vectors."""
+    t_min, t_max = _bounds(t_min, t_max)
+    return 2.0 / (t_max - t_min), 0.5 * (t_min + t_max)
+
+
+def saturation(t, t_min, t_max) -> float:
+    """Percent saturation S = ||D (t - t_d)||_inf as a fraction (eq. 3); inf for NaN tensions."""
+    d, t_d = _d_td(t_min, t_max)
+    t = np.asarray(t, dtype=float)
+    if np.any(~np.isfinite(t)):
+        return float("inf")
+    return float(np.max(np.abs(d * (t - t_d)))) if t.size else 0.0
+
+
+def gamma(t, t_min, t_max) -> float:
+    """Saturation margin (Corollary 1): the smallest ||d||_inf with t + d on the boundary of A.
+
+    gamma = min_i min(t_i - t_min,i, t_max,i - t_i); for uniform bounds f_y/2 - ||t - t_d||_inf.
+    Negative when t is outside A.
+    """
+    t_min, t_max = _bounds(t_min, t_max)
+    t = np.asarray(t, dtype=float)
+    return float(np.min(np.minimum(t - t_min, t_max - t)))
+
+
+# ----------------------------------------------------------------------------- G = U S V^T
+
+def decompose(G, tol: float | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """SVD of G (n x m): return (G_pinv (m x n), G_perp (m x rho) orthonormal, rank).
+
+    Singular values <= tol count as zero; default tol = max(n, m) * eps * sigma_1.
+    G G_pinv G = G, G G_perp = 0, G_perp^T G_perp = I, rho(G) = m - rank.
+    """
+    G = np.atleast_2d(np.asarray(G, dtype=float))
+    n, m = G.shape
+    U, sv, Vt = np.linalg.svd(G)
+    r = _rank(sv, n, m, tol)
+    G_pinv = (Vt[:r].T / sv[:r]) @ U[:, :r].T
+    return G_pinv, Vt[r:].T.copy(), r
+
+
+def _rank(sv, n, m, tol) -> int:
+    if sv.size == 0:
+        return 0
+    if tol is None:
+        tol = max(n, m) * np.finfo(float).eps * sv[0]
+    return int(np.sum(sv > tol))
+
+
+def rho(G, tol: float | None = None) -> int:
+    """Null-space dimension rho(G) = m - rank(G) (Sec. 3)."""
+    return decompose(G, tol)[1].shape[1]
+
+
+def exists(G, tau, tol: float | None = None, rank_tol: float | None = None) -> bool:
+    """Is G t = tau solvable?  ||G_L tau||_2 <= tol * ||tau||_2 with G_L = U[:, rank:]^T.
+
+    tol defaults to EXIST_RTOL = 1e-9 (relative to ||tau||_2); rank_tol as in :func:`decompose`.
+    tau = 0 always has a solution.
+    """
+    G = np.atleast_2d(np.asarray(G, dtype=float))
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    n, m = G.shape
+    U, sv, _ = np.linalg.svd(G)
+    r = _rank(sv, n, m, rank_tol)
+    return _exists_from_u(U, r, tau, tol)
+
+
+def _exists_from_u(U, r, tau, tol) -> bool:
+    tol = EXIST_RTOL if tol is None else tol
+    if r == U.shape[0]:
+        return True
+    res = np.linalg.norm(U[:, r:].T @ tau)
+    return bool(res <= tol * max(np.linalg.norm(tau), _TINY))
+
+
+# ----------------------------------------------------------------------------- eta
+
+def eta_2(G_perp, t_d) -> np.ndarray:
+    """Least-squares free parameters eta_2 = G_perp^T t_d (argmin ||t(eta) - t_d||_2).
+
+    Exact because G_pinv tau lies in range(G^T), orthogonal to null(G) = range(G_perp).
+    """
+    return np.asarray(G_perp).T @ np.asarray(t_d, dtype=float)
+
+
+def eta_inf(G_pinv, G_perp, tau, t_min, t_max) -> np.ndarray:
+    """Min-max free parameters: argmin_eta ||D (G_perp eta + G_pinv tau - t_d)||_inf.
+
+    The linear program in (eta, theta) of Sec. 4, solved by HiGHS (scipy.optimize.linprog):
+        min theta   s.t.   -theta e <= A eta + b <= theta e,   A = D G_perp, b = D (G_pinv tau - t_d)
+    """
+    d, t_d = _d_td(t_min, t_max)
+    G_perp = np.asarray(G_perp, dtype=float)
+    rho_ = G_perp.shape[1]
+    if rho_ == 0:
+        return np.zeros(0)
+    A = d[:, None] * G_perp
+    b = d * (np.asarray(G_pinv) @ np.atleast_1d(np.asarray(tau, dtype=float)) - t_d)
+    m = A.shape[0]
+    c = np.r_[np.zeros(rho_), 1.0]
+    ones = np.ones((m, 1))
+    A_ub = np.block([[A, -ones], [-A, -ones]])
+    b_ub = np.r_[-b, b]
+    bounds = [(None, None)] * rho_ + [(0, None)]
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if res.status != 0:  # cannot happen for a bounded, always-feasible LP; say so if it does
+        raise RuntimeError(f"eta_inf: HiGHS returned status {res.status}: {res.message}")
+    return res.x[:rho_]
+
+
+def tensions(G_pinv, G_perp, tau, eta) -> np.ndarray:
+    """t(eta) = G_pinv tau + G_perp eta (eq. 2)."""
+    return np.asarray(G_pinv) @ np.atleast_1d(np.asarray(tau, dtype=float)) + np.asarray(G_perp) @ np.asarray(eta)
+
+
+# ----------------------------------------------------------------------------- allocate
+
+_MSG = {
+    Status.ADMISSIBLE: "admissible tensions",
+    Status.SATURATED: "G t = tau is solvable but no admissible tensions exist (S > delta)",
+    Status.NO_SOLUTION: "G t = tau has no solution (tau not in range(G))",
+}
+
+
+def _result(t, S, eta, delta) -> Allocation:
+    status = Status.ADMISSIBLE if S <= delta + FEAS_TOL else Status.SATURATED
+    return Allocation(t, S, eta, status is Status.ADMISSIBLE, status, _MSG[status])
+
+
+def _no_solution(m) -> Allocation:
+    return Allocation(np.full(m, np.nan), float("inf"), None, False, Status.NO_SOLUTION,
+                      _MSG[Status.NO_SOLUTION])
+
+
+def allocate(G, tau, t_min, t_max, mode: str = "minmax", delta: float = 1.0,
+             tol: float | None = None) -> Allocation:
+    """Tensions for tau = G t with eta_inf (mode="minmax") or eta_2 (mode="least_squares").
+
+    feasible is S <= delta (Theorem 1 with margin delta; delta = 1 is t in A).
+    If G t = tau has no solution (see :func:`exists`), status is NO_SOLUTION, t is NaN, S inf.
+    tol is the rank tolerance of :func:`decompose`.
+    """
+    if mode not in ("minmax", "least_squares"):
+        raise ValueError(f"allocate: mode must be 'minmax' or 'least_squares', got {mode!r}")
+    G = np.atleast_2d(np.asarray(G, dtype=float))
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    n, m = G.shape
+    if tau.shape != (n,):
+        raise ValueError(f"allocate: tau has shape {tau.shape}, G is {n} x {m}")
+    t_min, t_max = _bounds(t_min, t_max)
+    if t_min.size != m:
+        raise ValueError(f"allocate: {t_min.size} tension bounds for {m} tendons")
+    U, sv, Vt = np.linalg.svd(G)
+    r = _rank(sv, n, m, tol)
+    if not _exists_from_u(U, r, tau, None):
+        return _no_solution(m)
+    G_pinv = (Vt[:r].T / sv[:r]) @ U[:, :r].T
+    G_perp = Vt[r:].T
+    _, t_d = _d_td(t_min, t_max)
+    if mode == "least_squares":
+        eta = eta_2(G_perp, t_d)
+    else:
+        eta = eta_inf(G_pinv, G_perp, tau, t_min, t_max)
+    t = tensions(G_pinv, G_perp, tau, eta)
+    return _result(t, saturation(t, t_min, t_max), eta, delta)
+
+
+def least_squares_batch(G, tau, t_min, t_max, tol: float | None = None) -> np.ndarray:
+    """Vectorised least-squares allocation over a grid: G (N, n, m), tau (N, n) -> t (N, m).
+
+    t = G_pinv tau + G_perp G_perp^T t_d = t_d + G_pinv (tau - G t_d), one batched SVD.
+    Rows where G t = tau has no solution (same test as :func:`exists`) are NaN.
+    """
+    G = np.asarray(G, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if G.ndim != 3 or tau.shape != G.shape[:2]:
+        raise ValueError(f"least_squares_batch: need G (N, n, m) and tau (N, n), got {G.shape}, {tau.shape}")
+    N, n, m = G.shape
+    _, t_d = _d_td(t_min, t_max)
+    U, sv, Vt = np.linalg.svd(G)                        # (N,n,n), (N,k), (N,m,m)
+    k = sv.shape[1]
+    thr = (max(n, m) * np.finfo(float).eps * sv[:, :1]) if tol is None else np.full((N, 1), tol)
+    keep = sv > thr                                     # (N, k)
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    rhs = tau - G @ t_d                                 # (N, n)
+    Ut_rhs = np.einsum("nij,ni->nj", U[:, :, :k], rhs)  # U^T rhs, (N, k)
+    t = t_d + np.einsum("nji,nj->ni", Vt[:, :k, :], inv * Ut_rhs)
+    # existence: the part of tau outside range(G): components of U^T tau on dropped directions
+    Ut_tau = np.einsum("nij,ni->nj", U, tau)            # (N, n)
+    drop = np.ones((N, n), dtype=bool)
+    drop[:, :k] = ~keep
+    res = np.sqrt(np.sum(np.where(drop, Ut_tau, 0.0) ** 2, axis=1))
+    ok = res <= EXIST_RTOL * np.maximum(np.linalg.norm(tau, axis=1), _TINY)
+    t[~ok] = np.nan
+    return t
+
+
+# ----------------------------------------------------------------------------- rho = 1
+
+def _envelope(p, c):
+    """Upper envelope of lines y = p_k x + c_k with p_k > 0: (slopes, intercepts, breakpoints).
+
+    Convex-hull trick after sorting by slope: O(m log m). Line j is the maximum on
+    [X[j-1], X[j]] (X[-1] = -inf, X[len] = +inf).
+    """
+    order = np.lexsort((c, p))
+    P: list[float] = []
+    C: list[float] = []
+    for k in order:
+        pk, ck = float(p[k]), float(c[k])
+        if P and pk == P[-1]:          # equal slope: sorted by intercept, the later one wins
+            P.pop(); C.pop()
+        while len(P) >= 2 and (ck - C[-2]) * (P[-1] - P[-2]) >= (C[-1] - C[-2]) * (pk - P[-2]):
+            P.pop(); C.pop()
+        P.append(pk); C.append(ck)
+    X = [(C[j] - C[j + 1]) / (P[j + 1] - P[j]) for j in range(len(P) - 1)]
+    return P, C, X
+
+
+def _env_line(env, x):
+    P, C, X = env
+    j = bisect_left(X, x)
+    return P[j], C[j]
+
+
+def minmax_1d(a, b) -> tuple[float, float]:
+    """Exact argmin_x max_k |a_k x + b_k| for a null space of dimension 1: return (x, value).
+
+    f(x) = max(U_plus(x), U_minus(x), C0) with U_plus = max_k(|a_k| x + sgn(a_k) b_k)
+    increasing, U_minus = max_k(-|a_k| x - sgn(a_k) b_k) decreasing, C0 = max |b_k| over a_k = 0.
+    The minimum of max(U_plus, U_minus) is their unique crossing, found by bisection over the
+    merged breakpoints of the two envelopes: O(m log m), no iteration tolerance.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    nz = a != 0.0
+    C0 = float(np.max(np.abs(b[~nz]))) if np.any(~nz) else 0.0
+    if not np.any(nz):
+        return 0.0, C0
+    p = np.abs(a[nz])
+    c = np.sign(a[nz]) * b[nz]
+    up = _envelope(p, c)        # U_plus(x)
+    um = _envelope(p, -c)       # U_minus(x) = V(-x), V(u) = max_k(p_k u - c_k)
+
+    def h(x):
+        pp, cp = _env_line(up, x)
+        pm, cm = _env_line(um, -x)
+        return (pp * x + cp) - (-pm * x + cm)
+
+    B = sorted(up[2] + [-x for x in um[2]])
+    lo, hi = 0, len(B)          # first breakpoint index with h >= 0
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if h(B[mid]) >= 0:
+            hi = mid
+        else:
+            lo = mid + 1
+    # on the interval (B[lo-1], B[lo]) both envelopes are single lines
+    if not B:
+        xm = 0.0
+    elif lo == 0:
+        xm = B[0] - 1.0
+    elif lo == len(B):
+        xm = B[-1] + 1.0
+    else:
+        xm = 0.5 * (B[lo - 1] + B[lo])
+    pp, cp = _env_line(up, xm)
+    pm, cm = _env_line(um, -xm)
+    x = (cm - cp) / (pp + pm)
+    return x, max(pp * x + cp, C0)
+
+
+# ----------------------------------------------------------------------------- real time
+
+class MinMaxAllocator:
+    """Real-time min-max allocation: ``alloc(G, tau) -> Allocation`` (eta_inf tensions).
+
+    Bounds are fixed at construction; G (n x m) and tau change every call. Per call:
+
+    * rho = 1 (m = n + 1, full rank): exact 1-D convex piecewise-linear minimum
+      (:func:`minmax_1d`), O(m log m).
+    * otherwise the LP in t-space,  min s  s.t.  G t = tau,  -s <= D_k (t_k - t_d,k) <= s:
+      1. basis reuse: the previous optimal active set {(k, sigma_k)} (sigma_k D_k (t_k - t_d,k) = s)
+         gives a square KKT system  [G 0; E -1] [t; s] = [tau; E t_d],  E_k = sigma_k D_k e_k^T;
+         its solution is optimal iff it is primal feasible and the multipliers from the transposed
+         system  [G 0; E -1]^T [lam; y] = [0; -1]  have y >= 0 (LP optimality certificate).
+      2. otherwise a persistent HiGHS object, warm-started from the previous basis, with only the
+         n rows G t = tau replaced; its active set is then polished by the same KKT solve.
+
+    The active set is stored as tendon indices and signs, so it does not depend on the (non-unique)
+    basis of null(G). eta is not computed (None) except for rho = 1.
+    """
+
+    def __init__(self, t_min, t_max, delta: float = 1.0):
+        t_min, t_max = _bounds(t_min, t_max)
+        self.t_min, self.t_max = t_min, t_max
+        self.m = t_min.size
+        self.d, self.t_d = _d_td(t_min, t_max)
+        self.delta = float(delta)
+        self._active: tuple[np.ndarray, np.ndarray] | None = None   # (k indices, signs)
+        self._highs = None
+        self._n = None
+        self._basis = None
+        self.stats = {"1d": 0, "reuse": 0, "highs": 0, "rank0": 0}
+
+    # -- public
+    def __call__(self, G, tau) -> Allocation:
+        G = np.asarray(G, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        n, m = G.shape
+        if m != self.m:
+            raise ValueError(f"MinMaxAllocator: G has {m} columns, bounds are for {self.m} tendons")
+        if m - n == 1:
+            U, sv, Vt = np.linalg.svd(G)
+            r = _rank(sv, n, m, None)
+            if r == n:
+                self.stats["1d"] += 1
+                return self._one_dim(U, sv, Vt, tau)
+        if m <= n:
+            self.stats["rank0"] += 1
+            return allocate(G, tau, self.t_min, self.t_max, "minmax", self.delta)
+        if self._active is not None and self._n == n:
+            out = self._kkt(G, tau, *self._active)
+            if out is not None:
+                self.stats["reuse"] += 1
+                return out
+        self.stats["highs"] += 1
+        return self._solve_highs(G, tau)
+
+    # -- rho = 1
+    def _one_dim(self, U, sv, Vt, tau) -> Allocation:
+        n = sv.size
+        t_p = Vt[:n].T @ ((U.T @ tau) / sv)
+        g_perp = Vt[n]
+        x, _ = minmax_1d(self.d * g_perp, self.d * (t_p - self.t_d))
+        t = t_p + g_perp * x
+        return _result(t, float(np.max(np.abs(self.d * (t - self.t_d)))), np.array([x]), self.delta)
+
+    # -- basis reuse / polishing
+    def _kkt(self, G, tau, ks, sg, tol: float = 1e-10) -> Allocation | None:
+        n, m = G.shape
+        p = ks.size
+        if n + p != m + 1:
+            return None
+        K = np.zeros((m + 1, m + 1))
+        K[:n, :m] = G
+        K[n + np.arange(p), ks] = sg * self.d[ks]
+        K[n:, m] = -1.0
+        rhs = np.empty(m + 1)
+        rhs[:n] = tau
+        rhs[n:] = sg * self.d[ks] * self.t_d[ks]
+        c = np.zeros(m + 1)
+        c[m] = -1.0
+        try:
+            z = np.linalg.solve(K, rhs)
+            w = np.linalg.solve(K.T, c)
+        except np.linalg.LinAlgError:
+            return None
+        t, s = z[:m], z[m]
+        y = w[n:]
+        dev = np.abs(self.d * (t - self.t_d))
+        S = float(np.max(dev))
+        scale = max(1.0, abs(s))
+        if s < -tol or S > s + tol * scale or np.any(y < -tol) or not np.all(np.isfinite(z)):
+            return None
+        return _result(t, S, None, self.delta)
+
+    # -- HiGHS, persistent and warm-started
+    def _setup_highs(self, n: int) -> None:
+        import highspy
+
+        m, inf = self.m, highspy.kHighsInf
+        h = highspy.Highs()
+        h.silent()
+        h.setOptionValue("presolve", "off")
+        d, td = self.d, self.t_d
+        lp = highspy.HighsLp()
+        lp.num_col_ = m + 1
+        lp.num_row_ = 2 * m
+        lp.col_cost_ = np.r_[np.zeros(m), 1.0]
+        lp.col_lower_ = np.r_[np.full(m, -inf), 0.0]
+        lp.col_upper_ = np.full(m + 1, inf)
+        # rows 0..m-1:  d_k t_k - s <= d_k td_k;  rows m..2m-1:  d_k t_k + s >= d_k td_k
+        lp.row_lower_ = np.r_[np.full(m, -inf), d * td]
+        lp.row_upper_ = np.r_[d * td, np.full(m, inf)]
+        start = np.r_[np.arange(0, 2 * m + 1, 2), 4 * m].astype(np.int32)
+        index = np.r_[np.c_[np.arange(m), np.arange(m) + m].ravel(), np.arange(2 * m)].astype(np.int32)
+        value = np.r_[np.repeat(d, 2), -np.ones(m), np.ones(m)]
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = start
+        lp.a_matrix_.index_ = index
+        lp.a_matrix_.value_ = value
+        h.passModel(lp)
+        # placeholder equality rows G t = tau, replaced on every call
+        self._row_start = (np.arange(n) * m).astype(np.int32)
+        self._row_index = np.tile(np.arange(m, dtype=np.int32), n)
+        h.addRows(n, np.zeros(n), np.zeros(n), n * m, self._row_start, self._row_index,
+                  np.ones(n * m))
+        self._eq_rows = np.arange(2 * m, 2 * m + n, dtype=np.int32)
+        self._highs, self._n, self._basis = h, n, None
+        self._hs = highspy
+
+    def _solve_highs(self, G, tau) -> Allocation:
+        n, m = G.shape
+        if self._highs is None or self._n != n:
+            self._setup_highs(n)
+        h, hs = self._highs, self._hs
+        h.deleteRows(n, self._eq_rows)
+        h.addRows(n, tau, tau, n * m, self._row_start, self._row_index, G.ravel())
+        if self._basis is not None:
+            h.setBasis(self._basis)
+        h.run()
+        st = h.getModelStatus()
+        if st == hs.HighsModelStatus.kInfeasible:
+            self._basis = None
+            self._active = None
+            return _no_solution(m)
+        if st != hs.HighsModelStatus.kOptimal:
+            # fall back to the reference LP (rare: numerical trouble in the warm start)
+            self._basis = None
+            self._active = None
+            return allocate(G, tau, self.t_min, self.t_max, "minmax", self.delta)
+        basis = h.getBasis()
+        self._basis = basis
+        rs = np.array([int(x) for x in basis.row_status[:2 * m]])
+        nonbasic = rs != int(hs.HighsBasisStatus.kBasic)
+        ks = np.flatnonzero(nonbasic)
+        self._active = (ks % m, np.where(ks < m, 1.0, -1.0))
+        out = self._kkt(G, tau, *self._active)
+        if out is not None:
+            return out
+        self._active = None
+        t = np.asarray(h.getSolution().col_value[:m])
+        return _result(t, float(np.max(np.abs(self.d * (t - self.t_d)))), None, self.delta)
+
+
+# ----------------------------------------------------------------------------- Sec. 4 bounds
+
+def pulley_bound(tau, r: float, f_y: float) -> float:
+    """Leverage bound for pulley robots (Sec. 4): S_1 <= (||tau||_inf / r) (2 / f_y)."""
+    return float(np.max(np.abs(np.atleast_1d(tau)))) / r * 2.0 / f_y
+
+
+def leverage_k(G, t_min, t_max, a: float, tol: float | None = None) -> tuple[float, float]:
+    """The constants of the tensegrity bound S_2 <= (k_1 + k_2 ||tau||_inf / a) 2 / f_y (Sec. 4).
+
+    From the triangle inequality at eta = eta_2 (S(eta_inf) <= S(eta_2)):
+      k_1 = ||t_d - G_perp G_perp^T t_d||_inf = ||G_pinv G t_d||_inf    (force units)
+      k_2 = a ||G_pinv||_inf                                            (induced inf-norm)
+    Uniform bounds are assumed for the 2/f_y factor (f_y - t_min = f_y).
+    """
+    G_pinv, _, _ = decompose(G, tol)
+    _, t_d = _d_td(t_min, t_max)
+    G = np.atleast_2d(np.asarray(G, dtype=float))
+    k_1 = float(np.max(np.abs(G_pinv @ (G @ t_d))))
+    k_2 = a * float(np.max(np.sum(np.abs(G_pinv), axis=1)))
+    return k_1, k_2
+
+
+def tensegrity_bound(G, tau, t_min, t_max, tol: float | None = None) -> float:
+    """The Sec. 4 bound on S(eta_inf), generalised to non-uniform bounds (D scaling):
+
+        S(eta_inf) <= S(eta_2) <= ||D G_pinv G t_d||_inf + ||D G_pinv||_inf ||tau||_inf
+
+    which for uniform bounds is (k_1 + k_2 ||tau||_inf / a) 2 / f_y with k_1, k_2 of leverage_k.
+    """
+    G_pinv, _, _ = decompose(G, tol)
+    d, t_d = _d_td(t_min, t_max)
+    G = np.atleast_2d(np.asarray(G, dtype=float))
+    DGp = d[:, None] * G_pinv
+    return float(np.max(np.abs(DGp @ (G @ t_d)))
+                 + np.max(np.sum(np.abs(DGp), axis=1)) * np.max(np.abs(np.atleast_1d(tau))))

@@ -1,0 +1,102 @@
+"""From a phase-plane profile to a certified Result.
+
+The certificate does not trust the solver's path dynamics: it samples q(s), qdot = q' sdot,
+qddot = q' a + q'' b from the returned profile, recomputes tau = M qddot + V qdot + g with
+the model (inverse dynamics), allocates tensions by the problem's mode and checks them against
+the tension box (shrunk by the margin), the joint limits and the boundary speeds.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import allocation as alloc
+from .problem import Problem
+from .result import Certificate, Result, Status
+from .solvers.base import Profile
+
+TOL_REL = 1e-6
+
+
+def _inverse_dynamics(problem: Problem, s, a, b):
+    path = problem.path
+    q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+    sdot = np.sqrt(np.maximum(b, 0.0))
+    qdot = qs * sdot[:, None]
+    qddot = qs * a[:, None] + qss * b[:, None]
+    N, n, m = len(s), problem.model.n, problem.model.m
+    tau, G = (np.asarray(x) for x in problem.model.inverse_dynamics.map(N)(q.T, qdot.T, qddot.T))
+    G = G.reshape(n, N, m).transpose(1, 0, 2) if m else np.zeros((N, n, 0))
+    return q, qdot, qddot, tau.T, G
+
+
+def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | None = None):
+    """Tensions (N, m) and saturation S (N,) by the allocation mode: least_squares by
+    Corollary 2, free and minmax by eta_inf (the min-max choice among all admissible t)."""
+    mode = mode or problem.allocation
+    t_min, t_max = problem.model.t_min, problem.model.t_max
+    if mode == "least_squares":
+        t = alloc.least_squares_batch(G, tau, t_min, t_max)
+    else:
+        t = np.array([alloc.allocate(Gk, tk, t_min, t_max, mode="minmax").t for Gk, tk in zip(G, tau)])
+    S = np.max(np.abs(2 * (t - 0.5 * (t_min + t_max)) / (t_max - t_min)), axis=1)
+    return t, S
+
+
+def certify(problem: Problem, s, a_seg, b) -> Certificate:
+    """Check the profile at every node with both adjacent segment accelerations and at every
+    segment midpoint."""
+    s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
+    ss = np.concatenate([s[:-1], s[1:], 0.5 * (s[:-1] + s[1:])])
+    aa = np.concatenate([a_seg, a_seg, a_seg])
+    bb = np.concatenate([b[:-1], b[1:], 0.5 * (b[:-1] + b[1:])])
+    q, qdot, qddot, tau, G = _inverse_dynamics(problem, ss, aa, bb)
+    cert = Certificate(samples=len(ss), tolerance=TOL_REL)
+    scale = float(np.max(problem.model.t_max)) if problem.has_tendons else 1.0
+    viol = 0.0
+    if problem.has_tendons:
+        lo, hi = problem.tension_box()
+        t, _ = tensions_for(problem, G, tau)
+        excess = np.maximum(t - hi, lo - t)
+        k, j = np.unravel_index(np.argmax(excess), excess.shape)
+        viol = max(float(excess[k, j]), 0.0)
+        cert.worst_s = float(ss[k])
+        cert.worst_tendon = problem.model.tendon_names[j]
+        cert.max_residual = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
+    cert.max_violation = viol
+    cert.max_violation_rel = viol / scale
+    lim = 0.0
+    for val, cap in ((qdot, problem.qdot_max), (qddot, problem.qddot_max), (tau, problem.tau_max)):
+        if cap is not None:
+            lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
+    cert.limit_violation = max(lim, 0.0)
+    cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
+    cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
+    res_ok = not problem.has_tendons or cert.max_residual <= 1e-6 * max(1.0, float(np.max(np.abs(tau))))
+    cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
+                   and cert.boundary_error <= 1e-6 and res_ok)
+    return cert
+
+
+def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: float) -> Result:
+    """Time samples at the nodes, tensions, saturation, certificate."""
+    s, b, a = prof.s, prof.b, prof.a
+    v = np.sqrt(b)
+    dt = 2 * np.diff(s) / (v[:-1] + v[1:])
+    time = np.concatenate([[0.0], np.cumsum(dt)])
+    a_node = np.concatenate([a, a[-1:]])
+    q, qdot, qddot, tau, G = _inverse_dynamics(problem, s, a_node, b)
+    res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
+                 duration=float(prof.extra.get("duration_exact", time[-1])), s=s, sdot=v, sddot=a,
+                 mvc=np.sqrt(np.maximum(prof.mvc_b, 0.0)) if prof.mvc_b is not None else np.zeros(0),
+                 switch_points=prof.switch_points, time=time, q=q, qdot=qdot, qddot=qddot)
+    res.extra = {k: val for k, val in prof.extra.items() if k != "duration_exact"}
+    res.extra["duration_grid"] = float(time[-1])
+    if problem.has_tendons:
+        res.tensions, res.saturation = tensions_for(problem, G, tau)
+    res.certificate = certify(problem, s, a, b)
+    if not res.certificate.ok:
+        c = res.certificate
+        res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}, "
+                       f"tendon {c.worst_tendon}; limit excess {c.limit_violation:.3g}; "
+                       f"boundary error {c.boundary_error:.3g}")
+    return res

@@ -1,0 +1,219 @@
+"""Direct transcription in s with b = sdot^2, a = sddot (CasADi + IPOPT).
+
+Grid s_0 < ... < s_N; variables b_k (nodes), a_k (segments), v_k = sdot_k, and per allocation
+mode the tension variables:
+
+    b_{k+1} - b_k = 2 a_k ds_k                      (constant a on each segment)
+    duration = sum_k 2 ds_k / (v_k + v_{k+1}),       v_k^2 <= b_k, v_k >= 0   (convex)
+    at both ends of every segment (node j, segment k):
+      free           G_j t = m_j a_k + c_j b_j + g_j,     lo <= t <= hi        (t variables)
+      minmax         lo <= G_pinv_j tau + G_perp_j eta <= hi                 (eta variables)
+      least_squares  A_j a_k + B_j b_j + C_j <= 0                           (Corollary 2 rows)
+    joint limits as canonical rows, b_j <= b_max(s_j).
+
+Enforcing both ends makes the returned piecewise-constant-acceleration trajectory feasible at
+every node from both sides (as certified). The NLP is convex; IPOPT solves it from a small
+positive b or from a warm start.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from ..constraints import Canonical, canonical, check_rank, mvc
+from ..errors import InfeasibleError, TotError
+from ..problem import Problem
+from .base import Profile, Solver, register
+
+
+class _Rows:
+    """Accumulates sparse linear rows lb <= A x <= ub (avoids hand-kept parallel lists)."""
+
+    def __init__(self, nx: int):
+        self.nx = nx
+        self.blocks: list[tuple[sp.spmatrix, np.ndarray, np.ndarray]] = []
+
+    def add(self, terms, nrows, lb, ub):
+        """terms: (rows, cols, vals) triples that together form one block of ``nrows`` rows."""
+        rows = np.concatenate([np.ravel(t[0]) for t in terms])
+        cols = np.concatenate([np.ravel(t[1]) for t in terms])
+        vals = np.concatenate([np.ravel(t[2]) for t in terms])
+        A = sp.coo_matrix((vals, (rows, cols)), shape=(nrows, self.nx))
+        self.blocks.append((A, np.broadcast_to(lb, (nrows,)).astype(float), np.broadcast_to(ub, (nrows,)).astype(float)))
+
+    def stack(self):
+        A = sp.vstack([b[0] for b in self.blocks]).tocsc()
+        return A, np.concatenate([b[1] for b in self.blocks]), np.concatenate([b[2] for b in self.blocks])
+
+
+def _ab_term(rr, a_col, b_col, A, B):
+    """Entries A a_col + B b_col on rows rr (E, R); a_col, b_col (E,) column indices."""
+    return (np.stack([rr, rr], -1),
+            np.stack([np.broadcast_to(a_col[:, None], rr.shape), np.broadcast_to(b_col[:, None], rr.shape)], -1),
+            np.stack([A, B], -1))
+
+
+def _dm(A: sp.csc_matrix) -> ca.DM:
+    A = A.tocsc()
+    A.sort_indices()
+    return ca.DM(ca.Sparsity(A.shape[0], A.shape[1], A.indptr.tolist(), A.indices.tolist()), A.data.tolist())
+
+
+@register
+class CollocationSolver(Solver):
+    name = "collocation"
+
+    def _solve(self, problem: Problem, grid: int, warm_start: Profile | None = None,
+               tol: float = 1e-9, print_level: int = 0, **_):
+        path = problem.require_path()
+        N = int(grid)
+        s = np.linspace(0.0, 1.0, N + 1)
+        c = problem.coeffs(s)
+        ds = np.diff(s)
+        mode = problem.allocation
+        n, m = problem.model.n, problem.model.m
+        tendon_vars = problem.has_tendons and mode in ("free", "minmax")
+        # rows in (a, b): everything except the tendon rows of free/minmax
+        can = canonical(problem, c, tendons=not tendon_vars)
+        if tendon_vars:
+            check_rank(c)
+        else:
+            _check_rest(can)
+
+        K = N + 1
+        E = 2 * N  # evaluation points: (node k, seg k) and (node k+1, seg k)
+        node = np.empty(E, dtype=int)
+        node[0::2], node[1::2] = np.arange(N), np.arange(1, N + 1)
+        seg = np.repeat(np.arange(N), 2)
+        ib, iv, ia = 0, K, 2 * K
+        it = 2 * K + N
+        if tendon_vars:
+            lo, hi = problem.tension_box()
+            if mode == "free":
+                p = m
+            else:
+                P = np.linalg.pinv(c.G)  # (K, m, n)
+                U, S, Vt = np.linalg.svd(c.G)  # null space basis: rows n.. of Vt
+                G_perp = np.transpose(Vt[:, n:, :], (0, 2, 1))  # (K, m, m-n)
+                p = m - n
+        else:
+            p = 0
+        nx = it + E * p
+        rows = _Rows(nx)
+
+        # dynamics of b: b_{k+1} - b_k - 2 ds a_k = 0
+        r = np.arange(N)
+        rows.add([(np.repeat(r, 3), np.stack([ib + r + 1, ib + r, ia + r], 1),
+                   np.stack([np.ones(N), -np.ones(N), -2 * ds], 1))], N, 0.0, 0.0)
+        # canonical rows at every evaluation point
+        if can.A.shape[1]:
+            R = can.A.shape[1]
+            e = np.arange(E)
+            rr = (e[:, None] * R + np.arange(R)[None, :])
+            rows.add([_ab_term(rr, ia + seg, ib + node, can.A[node], can.B[node])], E * R,
+                     -np.inf, -can.C[node].ravel())
+        if tendon_vars and mode == "free":
+            # G_j t_e - m_j a - c_j b = g_j   (n rows per e)
+            e = np.arange(E)
+            rr = e[:, None] * n + np.arange(n)[None, :]  # (E, n)
+            tcols = it + e[:, None] * m + np.arange(m)[None, :]  # (E, m)
+            rows.add([(np.broadcast_to(rr[:, :, None], (E, n, m)), np.broadcast_to(tcols[:, None, :], (E, n, m)),
+                       c.G[node]),
+                      _ab_term(rr, ia + seg, ib + node, -c.m_s[node], -c.c_s[node])],
+                     E * n, c.g_s[node].ravel(), c.g_s[node].ravel())
+        elif tendon_vars:
+            # lo - P g <= P m a + P c b + G_perp eta <= hi - P g   (m rows per e)
+            e = np.arange(E)
+            Pm = np.einsum("kmn,kn->km", P, c.m_s)[node]
+            Pc = np.einsum("kmn,kn->km", P, c.c_s)[node]
+            Pg = np.einsum("kmn,kn->km", P, c.g_s)[node]
+            rr = e[:, None] * m + np.arange(m)[None, :]
+            terms = [_ab_term(rr, ia + seg, ib + node, Pm, Pc)]
+            if p:
+                ecols = it + e[:, None] * p + np.arange(p)[None, :]
+                terms.append((np.broadcast_to(rr[:, :, None], (E, m, p)),
+                              np.broadcast_to(ecols[:, None, :], (E, m, p)), G_perp[node]))
+            rows.add(terms, E * m, (lo - Pg).ravel(), (hi - Pg).ravel())
+
+        Alin, lbg_lin, ubg_lin = rows.stack()
+        x = ca.SX.sym("x", nx)
+        b, v = x[ib:ib + K], x[iv:iv + K]
+        J = ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:]))
+        g = ca.vertcat(_dm(Alin) @ x, v**2 - b)
+        lbg = np.concatenate([lbg_lin, np.full(K, -np.inf)])
+        ubg = np.concatenate([ubg_lin, np.zeros(K)])
+
+        lbx = np.full(nx, -np.inf)
+        ubx = np.full(nx, np.inf)
+        lbx[ib:ib + K] = 0.0
+        ubx[ib:ib + K] = np.where(np.isfinite(can.b_max), can.b_max, np.inf)
+        lbx[iv:iv + K] = 0.0
+        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        lbx[ib], ubx[ib] = b0, b0
+        lbx[ib + N], ubx[ib + N] = b1, b1
+        lbx[iv], ubx[iv] = problem.sdot_start, problem.sdot_start
+        lbx[iv + N], ubx[iv + N] = problem.sdot_end, problem.sdot_end
+        if tendon_vars and mode == "free":
+            lbx[it:] = np.tile(lo, E)
+            ubx[it:] = np.tile(hi, E)
+
+        x0 = np.zeros(nx)
+        if warm_start is not None:
+            bw = np.interp(s, warm_start.s, warm_start.b)
+        else:
+            bw = np.full(K, 1e-2)
+            cap = ubx[ib:ib + K]
+            bw = np.minimum(bw, 0.5 * np.where(np.isfinite(cap), cap, 1.0))
+        bw[0], bw[-1] = b0, b1
+        x0[ib:ib + K] = bw
+        x0[iv:iv + K] = np.sqrt(np.maximum(bw, 1e-8))
+        x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
+        x0[ia:ia + N] = np.diff(bw) / (2 * ds)
+        if tendon_vars and mode == "free":
+            x0[it:] = np.tile(0.5 * (lo + hi), E)
+
+        nlp = {"x": x, "f": J, "g": g}
+        opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
+        solver = ca.nlpsol("collocation", "ipopt", nlp, opts)
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        status = stats.get("return_status", "")
+        xs = np.asarray(sol["x"]).ravel()
+        if not stats.get("success", False):
+            if "Infeasible" in status:
+                s_bad = _locate_infeasible(problem, c, can, tendon_vars)
+                raise InfeasibleError(f"collocation: IPOPT reports the problem infeasible ({status})"
+                                      + (f"; no admissible tensions at rest at s = {s_bad:.6g}" if s_bad is not None else ""),
+                                      s=s_bad)
+            raise TotError(f"collocation: IPOPT failed ({status}) after {stats.get('iter_count')} iterations")
+        bs = xs[ib:ib + K]
+        a = xs[ia:ia + N]
+        mvc_b = mvc(can) if not tendon_vars else None
+        return Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=int(stats.get("iter_count", -1)),
+                       ipopt_status=status)
+
+
+def _check_rest(can: Canonical) -> None:
+    b = mvc(can)
+    if np.any(b < 0):
+        k = int(np.argmax(b < 0))
+        raise InfeasibleError(f"the path cannot even be held at rest at s = {can.s[k]:.6g}: "
+                              "no admissible tensions / limits there", s=float(can.s[k]))
+
+
+def _locate_infeasible(problem, c, can, tendon_vars) -> float | None:
+    """First grid s where no admissible tensions hold the path at rest (b = 0, a = 0)."""
+    if not tendon_vars:
+        b = mvc(can)
+        return float(can.s[int(np.argmax(b < 0))]) if np.any(b < 0) else None
+    from scipy.optimize import linprog
+
+    lo, hi = problem.tension_box()
+    for k in range(len(c.s)):
+        res = linprog(np.zeros(problem.model.m), A_eq=c.G[k], b_eq=c.g_s[k], bounds=list(zip(lo, hi)),
+                      method="highs")
+        if res.status != 0:
+            return float(c.s[k])
+    return None

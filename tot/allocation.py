@@ -464,7 +464,12 @@ class MinMaxAllocator:
         dev = np.abs(self.d * (t - self.t_d))
         S = float(np.max(dev))
         scale = max(1.0, abs(s))
-        if s < -tol or S > s + tol * scale or np.any(y < -tol) or not np.all(np.isfinite(z)):
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(y))):
+            return None
+        if s < -tol or S > s + tol * scale or np.any(y < -tol):
+            return None
+        res = np.max(np.abs(G @ t - tau)) if n else 0.0
+        if res > 1e-9 * max(1.0, np.max(np.abs(tau)), np.max(np.abs(G)) * np.max(np.abs(t))):
             return None
         return _result(t, S, None, self.delta)
 

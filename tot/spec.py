@@ -212,6 +212,10 @@ def load_spec(path: str | Path) -> Spec:
 
 def default_spec_path() -> Path:
     """The built-in default problem: the two-link pulley manipulator of Sec. 8."""
+    name = "two_link_pulley.yaml"
+    source_tree = Path(__file__).resolve().parent.parent / "problems" / name
+    if source_tree.exists():
+        return source_tree
     from importlib.resources import files
 
-    return Path(str(files("tot.problems").joinpath("two_link_pulley.yaml")))
+    return Path(str(files("tot.problems").joinpath(name)))

@@ -1,0 +1,69 @@
+"""``tot model``: build a plant's model and report n, m, rank(G), null-space dimension."""
+from __future__ import annotations
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from ..constraints import RANK_TOL
+from ..problem import Problem
+from ..result import write_json
+from .common import load, parse_vector, spec_path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("model", help="build the model of a spec and report its structure")
+    p.add_argument("spec", nargs="?", help="YAML problem spec (default: built-in two-link manipulator)")
+    p.add_argument("--q", help="configuration, n comma-separated values (default: the spec's q0)")
+    p.add_argument("--qdot", help="velocity, n comma-separated values (default: zero)")
+    p.add_argument("--json", help="write M, V, g, G, tendon lengths and nodes at (q, qdot) to FILE")
+    p.set_defaults(func=run)
+
+
+def rank(G: np.ndarray) -> int:
+    if G.size == 0:
+        return 0
+    sv = np.linalg.svd(G, compute_uv=False)
+    return int(np.sum(sv > RANK_TOL * max(sv[0], 1e-300)))
+
+
+def run(args) -> int:
+    spec = load(args.spec)
+    problem = Problem.from_spec(spec)
+    model = problem.model
+    n, m = model.n, model.m
+    q = parse_vector(args.q, n, "--q")
+    q = problem.q0 if q is None else q
+    qdot = parse_vector(args.qdot, n, "--qdot")
+    qdot = np.zeros(n) if qdot is None else qdot
+    G = model.eval("G", q) if m else np.zeros((n, 0))
+    r0 = rank(G)
+
+    table = Table(title=f"{spec.name}  ({spec_path(args.spec)})", show_header=False)
+    table.add_row("generalized coordinates n", str(n))
+    table.add_row("tendons m", str(m))
+    table.add_row("rank G at q", str(r0))
+    table.add_row("null-space dimension m - rank", str(m - r0))
+    if problem.path is not None and m:
+        ss = np.linspace(0, 1, 201)
+        c = problem.coeffs(ss)
+        ranks = [rank(Gk) for Gk in c.G]
+        sv = np.linalg.svd(c.G, compute_uv=False)
+        k = int(np.argmin(sv[:, -1] / sv[:, 0]))
+        table.add_row("worst rank G along path", f"{min(ranks)} (smallest sigma_min/sigma_max "
+                      f"{sv[k, -1] / sv[k, 0]:.3g} at s = {ss[k]:.3f})")
+        table.add_row("null-space dimension along path", str(m - min(ranks)))
+    Console().print(table)
+
+    if args.json:
+        M = model.eval("M", q)
+        payload = {
+            "n": n, "m": m, "q": q.tolist(), "qdot": qdot.tolist(),
+            "M": M.tolist(), "V": model.eval("V", q, qdot).tolist(), "g": model.eval("g", q).tolist(),
+            "G": G.tolist(), "tendon_lengths": model.eval("L", q).tolist() if m else [],
+            "nodes": model.node_positions(q),
+            "coords": list(model.coords), "tendons": list(model.tendon_names), "rank_G": r0,
+        }
+        write_json(args.json, payload)
+        print(f"wrote {args.json}")
+    return 0

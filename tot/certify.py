@@ -37,7 +37,8 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
     if mode == "least_squares":
         t = alloc.least_squares_batch(G, tau, t_min, t_max)
     else:
-        t = np.array([alloc.allocate(Gk, tk, t_min, t_max, mode="minmax").t for Gk, tk in zip(G, tau)])
+        allocator = alloc.MinMaxAllocator(t_min, t_max)  # warm-started along the path
+        t = np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
     S = np.max(np.abs(2 * (t - 0.5 * (t_min + t_max)) / (t_max - t_min)), axis=1)
     return t, S
 
@@ -56,7 +57,7 @@ def certify(problem: Problem, s, a_seg, b) -> Certificate:
     if problem.has_tendons:
         lo, hi = problem.tension_box()
         t, _ = tensions_for(problem, G, tau)
-        excess = np.maximum(t - hi, lo - t)
+        excess = np.nan_to_num(np.maximum(t - hi, lo - t), nan=np.inf)  # NaN: G t = tau unsolvable
         k, j = np.unravel_index(np.argmax(excess), excess.shape)
         viol = max(float(excess[k, j]), 0.0)
         cert.worst_s = float(ss[k])

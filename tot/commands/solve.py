@@ -1,0 +1,104 @@
+"""``tot solve``: minimum-time path following with one or every solver (Sec. 5)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from ..errors import TotError
+from ..problem import ALLOCATIONS, Problem
+from ..result import Result, Status, write_json
+from ..solvers.base import get_solver, solver_names
+from .common import load, spec_path
+
+SOLVER_CHOICES = ("collocation", "integrator", "toppra", "all")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("solve", help="time-optimal tensions along the spec's path")
+    p.add_argument("spec", nargs="?", help="YAML problem spec (default: built-in two-link manipulator, Sec. 8)")
+    p.add_argument("--solver", choices=SOLVER_CHOICES, default="all")
+    p.add_argument("--allocation", choices=ALLOCATIONS, help="override the spec's allocation mode")
+    p.add_argument("--grid", type=int, default=1000, help="number of grid segments N (default 1000)")
+    p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>)")
+    p.add_argument("--json", help="write {problem, results} summaries to FILE")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=run)
+
+
+def _problem_info(problem: Problem, path: Path) -> dict:
+    lo, hi = problem.tension_box() if problem.has_tendons else (np.zeros(0), np.zeros(0))
+    return {"name": problem.name, "spec": str(path), "n": problem.model.n, "m": problem.model.m,
+            "allocation": problem.allocation, "margin": problem.margin,
+            "tension_bounds": [lo.tolist(), hi.tolist()], "tendons": list(problem.model.tendon_names)}
+
+
+def _table(results: list[Result], title: str) -> Table:
+    ref = next((r for r in results if r.status == Status.OPTIMAL), None)
+    t = Table(title=title)
+    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve [s]",
+                "violation [N]", "certified", "switch points"):
+        t.add_column(col, justify="right" if col not in ("solver", "status", "allocation") else "left")
+    for r in results:
+        rel = (r.duration - ref.duration) / ref.duration if ref is not None and r.status == Status.OPTIMAL else math.nan
+        c = r.certificate
+        t.add_row(r.solver, r.allocation, str(r.grid), r.status.value,
+                  f"{r.duration:.7g}" if r.status == Status.OPTIMAL else "-",
+                  f"{rel:+.2e}" if math.isfinite(rel) else "-",
+                  f"{r.solve_time_s:.3f}",
+                  f"{c.max_violation:.2e}" if math.isfinite(c.max_violation) else "-",
+                  ("yes" if c.ok else "NO") if r.status == Status.OPTIMAL else "-",
+                  ", ".join(f"{sp.s:.3f} ({sp.kind})" for sp in r.switch_points) or "-")
+    return t
+
+
+def run(args) -> int:
+    path = spec_path(args.spec)
+    spec = load(args.spec)
+    if args.grid < 2:
+        from ..spec import SpecError
+
+        raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=150)
+    problem = Problem.from_spec(spec)
+    problem.require_path()
+    if args.allocation:
+        problem = problem.replace(allocation=args.allocation)
+    names = solver_names() if args.solver == "all" else [args.solver]
+    results: list[Result] = []
+    for name in names:
+        solver = get_solver(name)
+        with console.status(f"[bold]{name}[/bold] on {problem.name} (N = {args.grid}, {problem.allocation})"):
+            r = solver.solve(problem, grid=args.grid)
+        results.append(r)
+        if r.status != Status.OPTIMAL or not r.certificate.ok:
+            console.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}"
+                          + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
+    console.print(_table(results, f"{problem.name}: minimum time along the path"))
+
+    out = Path(args.out) if args.out else Path("tot_out") / problem.name
+    out.mkdir(parents=True, exist_ok=True)
+    payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
+    write_json(out / "summary.json", payload)
+    for r in results:
+        if r.status == Status.OPTIMAL:
+            r.save_samples(out / f"samples_{r.solver}.npz")
+    if not args.no_plots and any(r.status == Status.OPTIMAL for r in results):
+        from .. import plotting
+
+        ok = [r for r in results if r.status == Status.OPTIMAL]
+        plotting.phase_plane(ok, out / "phase_plane.png", f"{problem.name}: phase plane")
+        if problem.has_tendons:
+            best = ok[0]
+            plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), out / "tensions.png",
+                              f"{problem.name}: tendon forces ({best.solver}, {best.allocation})")
+    if args.json:
+        write_json(args.json, payload)
+    console.print(f"results in {out}/")
+    all_ok = all(r.status == Status.OPTIMAL and r.certificate.ok for r in results)
+    return 0 if all_ok else 1

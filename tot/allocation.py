@@ -40,10 +40,12 @@ from bisect import bisect_left
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgecon as _gecon, dgetrf as _getrf, dgetrs as _getrs
 from scipy.optimize import linprog
 
 EXIST_RTOL = 1e-9
 FEAS_TOL = 1e-9
+KKT_RCOND = 1e-10   # basis reuse is refused when the KKT matrix has 1-norm rcond below this
 _TINY = 1e-300
 
 __all__ = [
@@ -394,12 +396,13 @@ class MinMaxAllocator:
     basis of null(G). eta is not computed (None) except for rho = 1.
     """
 
-    def __init__(self, t_min, t_max, delta: float = 1.0):
+    def __init__(self, t_min, t_max, delta: float = 1.0, warm_start: bool = True):
         t_min, t_max = _bounds(t_min, t_max)
         self.t_min, self.t_max = t_min, t_max
         self.m = t_min.size
         self.d, self.t_d = _d_td(t_min, t_max)
         self.delta = float(delta)
+        self.warm_start = bool(warm_start)
         self._active: tuple[np.ndarray, np.ndarray] | None = None   # (k indices, signs)
         self._highs = None
         self._n = None
@@ -447,29 +450,32 @@ class MinMaxAllocator:
             return None
         K = np.zeros((m + 1, m + 1))
         K[:n, :m] = G
-        K[n + np.arange(p), ks] = sg * self.d[ks]
+        dk = sg * self.d[ks]
+        K[n + np.arange(p), ks] = dk
         K[n:, m] = -1.0
         rhs = np.empty(m + 1)
         rhs[:n] = tau
-        rhs[n:] = sg * self.d[ks] * self.t_d[ks]
+        rhs[n:] = dk * self.t_d[ks]
         c = np.zeros(m + 1)
         c[m] = -1.0
-        try:
-            z = np.linalg.solve(K, rhs)
-            w = np.linalg.solve(K.T, c)
-        except np.linalg.LinAlgError:
+        lu, piv, info = _getrf(K)                    # one LU for K and K^T (LAPACK, no checks)
+        if info != 0:
             return None
+        rcond, _ = _gecon(lu, np.abs(K).sum(axis=0).max())
+        if rcond < KKT_RCOND:                        # (near-)singular: G rank-deficient or bad guess
+            return None
+        z, info1 = _getrs(lu, piv, rhs)
+        w, info2 = _getrs(lu, piv, c, trans=1)
         t, s = z[:m], z[m]
         y = w[n:]
         dev = np.abs(self.d * (t - self.t_d))
-        S = float(np.max(dev))
-        scale = max(1.0, abs(s))
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(y))):
+        S = float(dev.max())
+        if not (np.isfinite(S) and np.isfinite(s) and np.isfinite(w).all()):
             return None
-        if s < -tol or S > s + tol * scale or np.any(y < -tol):
+        if s < -tol or S > s + tol * max(1.0, abs(s)) or y.min() < -tol:
             return None
-        res = np.max(np.abs(G @ t - tau)) if n else 0.0
-        if res > 1e-9 * max(1.0, np.max(np.abs(tau)), np.max(np.abs(G)) * np.max(np.abs(t))):
+        res = float(np.abs(G @ t - tau).max())
+        if res > 1e-9 * max(1.0, float(np.abs(tau).max()), float(np.abs(G).max() * np.abs(t).max())):
             return None
         return _result(t, S, None, self.delta)
 
@@ -528,17 +534,19 @@ class MinMaxAllocator:
             self._basis = None
             self._active = None
             return allocate(G, tau, self.t_min, self.t_max, "minmax", self.delta)
-        basis = h.getBasis()
-        self._basis = basis
-        rs = np.array([int(x) for x in basis.row_status[:2 * m]])
-        nonbasic = rs != int(hs.HighsBasisStatus.kBasic)
-        ks = np.flatnonzero(nonbasic)
+        self._basis = h.getBasis() if self.warm_start else None
+        sol = h.getSolution()
+        ks = np.flatnonzero(np.abs(np.asarray(sol.row_dual[:2 * m])) > 1e-12)   # active rows
+        if ks.size != m + 1 - n:   # degenerate vertex: take the nonbasic rows instead
+            rs = self._basis.row_status if self._basis is not None else h.getBasis().row_status
+            kb = hs.HighsBasisStatus.kBasic
+            ks = np.array([k for k in range(2 * m) if rs[k] != kb], dtype=int)
         self._active = (ks % m, np.where(ks < m, 1.0, -1.0))
         out = self._kkt(G, tau, *self._active)
         if out is not None:
             return out
         self._active = None
-        t = np.asarray(h.getSolution().col_value[:m])
+        t = np.asarray(sol.col_value[:m])
         return _result(t, float(np.max(np.abs(self.d * (t - self.t_d)))), None, self.delta)
 
 

@@ -97,7 +97,7 @@ class TaskPath(Path):
     kinematic singularity (r_q loses rank)."""
 
     GRID = 2001
-    COND_MAX = 1e8
+    COND_MAX = 1e6
 
     def __init__(self, model, node: str, exprs: list[str], q_seed):
         if node not in model.node_names:

@@ -1,0 +1,207 @@
+"""Phase-plane machinery for the switching-point integrator (Sec. 5, Theorem 2).
+
+With a = sddot and b = sdot^2 every constraint at s is a row (tot.constraints.canonical)
+
+    A_i(s) a + B_i(s) b + C_i(s) <= 0,        0 <= b <= b_max(s)   (velocity limits)
+
+At fixed (s, b) each row is a 1-D LP in a with a closed-form answer:
+
+    A_i > 0:  a <= -(B_i b + C_i) / A_i          (an upper bound: enters g)
+    A_i < 0:  a >= -(B_i b + C_i) / A_i          (a lower bound: enters f)
+    A_i = 0:  B_i b + C_i <= 0                   (a bound on b only)
+
+    g(s, b) = min over upper rows,   f(s, b) = max over lower rows.
+
+h(b) = g - f is concave in b (a min of affine functions minus a max of affine functions), so
+{b >= 0 : f <= g} is an interval and the maximum-velocity curve (MVC) b_mvc(s) is its upper
+end. It is found exactly by Newton's method from the right: on a piecewise-linear concave
+function each step lands on the root of the currently active pair of rows, and the iteration
+stops after finitely many steps (``mvc_rows``).
+
+``PhaseTable`` holds the rows on a fine table in s (uniform plus the path's knots) and
+interpolates them piecewise-linearly for the ODE right-hand sides; ``exact`` re-evaluates the
+rows from the path dynamics where accuracy matters (switch-point location).
+"""
+from __future__ import annotations
+
+from bisect import bisect_right
+
+import numpy as np
+
+from ..constraints import Canonical, canonical
+from ..problem import Problem
+
+
+def bounds(A: np.ndarray, B: np.ndarray, C: np.ndarray, b: np.ndarray):
+    """(f, g) for rows (K, r) at b (K,). Rows with A = 0 do not bound a (they bound b)."""
+    rhs = -(B * b[:, None] + C)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = rhs / A
+    g = np.where(A > 0, ratio, np.inf).min(axis=1)
+    f = np.where(A < 0, ratio, -np.inf).max(axis=1)
+    return f, g
+
+
+def mvc_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """Largest b in [0, cap] with f(b) <= g(b) for each of K rows sets (K, r); -1 if none.
+
+    Lines a = P b + Q with P = -B/A, Q = -C/A. Rows with A = 0 shrink [lo, cap]. Where the cap
+    is infinite the start is the root of the pair active as b -> inf (or +inf if the interval
+    never closes). Then Newton from the right: b <- root of the active (upper, lower) pair."""
+    K, r = A.shape
+    up, dn = A > 0, A < 0
+    zr = ~(up | dn)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        P = np.where(zr, 0.0, -B / A)
+        Q = np.where(zr, 0.0, -C / A)
+        zb = -C / B
+    hi = np.asarray(cap, dtype=float).copy()
+    lo = np.zeros(K)
+    hi = np.minimum(hi, np.where(zr & (B > 0), zb, np.inf).min(axis=1, initial=np.inf))
+    lo = np.maximum(lo, np.where(zr & (B < 0), zb, -np.inf).max(axis=1, initial=-np.inf))
+    dead = np.any(zr & (B == 0) & (C > 0), axis=1)
+    has_up, has_dn = up.any(axis=1), dn.any(axis=1)
+    both = has_up & has_dn
+    b = hi.copy()
+    rows = np.arange(K)
+    # asymptotic start where the cap is infinite
+    inf = both & ~np.isfinite(b)
+    if np.any(inf):
+        # upper line with the smallest slope (ties: smallest offset), lower with the largest
+        keyu = np.where(up, P, np.inf)
+        iu = _argbest(keyu, np.where(up, Q, np.inf), min)
+        keyl = np.where(dn, P, -np.inf)
+        il = _argbest(keyl, np.where(dn, Q, -np.inf), max)
+        Pu, Qu, Pl, Ql = P[rows, iu], Q[rows, iu], P[rows, il], Q[rows, il]
+        slope = Pu - Pl
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = (Ql - Qu) / slope
+        open_ = (slope > 0) | ((slope == 0) & (Qu >= Ql))
+        b = np.where(inf & ~open_, root, b)
+        b = np.where(inf & open_, np.inf, b)
+    active = both & np.isfinite(b)
+    for _ in range(r + 8):
+        if not np.any(active):
+            break
+        bb = np.where(active, b, 0.0)
+        lu = np.where(up, P * bb[:, None] + Q, np.inf)
+        ll = np.where(dn, P * bb[:, None] + Q, -np.inf)
+        iu, il = lu.argmin(axis=1), ll.argmax(axis=1)
+        gv, fv = lu[rows, iu], ll[rows, il]
+        ok = gv - fv >= -1e-12 * (np.abs(gv) + np.abs(fv) + 1e-300)
+        slope = P[rows, iu] - P[rows, il]
+        step = active & ~ok
+        bad = step & (slope >= 0)  # h < 0 and not decreasing to the right: no root left of b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = (Q[rows, il] - Q[rows, iu]) / slope
+        # a Newton step must move left; if rounding makes it stall, accept the point
+        stall = step & ~bad & ~(root < b)
+        b = np.where(step & ~bad & ~stall, root, b)
+        b = np.where(bad, -1.0, b)
+        active = step & ~bad & ~stall
+    out = np.where(dead | (b < lo) | (b < 0), -1.0, b)
+    return out
+
+
+def _argbest(key: np.ndarray, tie: np.ndarray, how) -> np.ndarray:
+    """Row-wise argmin (how=min) or argmax of key, ties broken by tie in the same sense."""
+    if how is min:
+        best = key.min(axis=1, keepdims=True)
+        return np.where(key == best, tie, np.inf).argmin(axis=1)
+    best = key.max(axis=1, keepdims=True)
+    return np.where(key == best, tie, -np.inf).argmax(axis=1)
+
+
+class PhaseTable:
+    """Rows, velocity caps and the MVC on a fine table in s, with fast scalar interpolation.
+
+    mvc = min(b_dyn, b_max): b_dyn from the acceleration rows, b_max from velocity limits."""
+
+    def __init__(self, problem: Problem, size: int = 2000):
+        self.problem = problem
+        s = np.linspace(0.0, 1.0, size + 1)
+        knots = np.asarray(getattr(problem.require_path(), "knots", []), dtype=float)
+        if knots.size:
+            s = np.union1d(s, knots[(knots > 0) & (knots < 1)])
+        can = self.exact(s)
+        self.n_rows = can.A.shape[1]
+        self.labels = can.labels
+        self._set(s, can)
+
+    # -- construction -------------------------------------------------------------------------
+    def exact(self, s) -> Canonical:
+        """Rows evaluated from the path dynamics at arbitrary s (no interpolation)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return canonical(self.problem, self.problem.coeffs(s))
+
+    def _set(self, s: np.ndarray, can: Canonical) -> None:
+        self.s = s
+        self.A, self.B, self.C = can.A, can.B, can.C
+        self.b_max = can.b_max
+        self.b_dyn = mvc_rows(can.A, can.B, can.C, np.full(len(s), np.inf))
+        self.mvc = np.where(self.b_dyn < 0, -1.0, np.minimum(self.b_dyn, self.b_max))
+        self._sl = s.tolist()
+        self._dA, self._dB, self._dC = np.diff(self.A, axis=0), np.diff(self.B, axis=0), np.diff(self.C, axis=0)
+        self._h = np.diff(s)
+        self._mvc_l = self.mvc.tolist()
+        # row scale for relative violations
+        self.row_scale = np.maximum(np.max(np.abs(self.C), axis=0), 1e-12)
+
+    def exact_mvc(self, s) -> tuple[np.ndarray, Canonical]:
+        can = self.exact(s)
+        if can.A.shape[1] != self.n_rows:
+            raise RuntimeError("row set changed between evaluations")
+        dyn = mvc_rows(can.A, can.B, can.C, np.full(len(can.s), np.inf))
+        return np.where(dyn < 0, -1.0, np.minimum(dyn, can.b_max)), can
+
+    # -- fast scalar access (the ODE right-hand sides) ------------------------------------------
+    def _index(self, s: float) -> tuple[int, float]:
+        j = bisect_right(self._sl, s) - 1
+        j = min(max(j, 0), len(self._sl) - 2)
+        return j, (s - self._sl[j]) / self._h[j]
+
+    def rows(self, s: float):
+        j, w = self._index(s)
+        return (self.A[j] + w * self._dA[j], self.B[j] + w * self._dB[j], self.C[j] + w * self._dC[j])
+
+    def g(self, s: float, b: float) -> float:
+        A, B, C = self.rows(s)
+        up = A > 0
+        return float(np.min(-(B[up] * b + C[up]) / A[up])) if up.any() else np.inf
+
+    def f(self, s: float, b: float) -> float:
+        A, B, C = self.rows(s)
+        dn = A < 0
+        return float(np.max(-(B[dn] * b + C[dn]) / A[dn])) if dn.any() else -np.inf
+
+    def mvc_at(self, s: float) -> float:
+        j, w = self._index(s)
+        m0, m1 = self._mvc_l[j], self._mvc_l[j + 1]
+        if m0 == np.inf or m1 == np.inf:
+            return np.inf if (w > 0.5 and m1 == np.inf) or (w <= 0.5 and m0 == np.inf) else min(m0, m1)
+        return m0 + w * (m1 - m0)
+
+    def mvc_on(self, s: np.ndarray) -> np.ndarray:
+        """MVC linearly interpolated on an array of s (inf stays inf)."""
+        s = np.asarray(s, dtype=float)
+        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        w = (s - self.s[j]) / self._h[j]
+        m0, m1 = self.mvc[j], self.mvc[j + 1]
+        fin = np.isfinite(m0) & np.isfinite(m1)
+        with np.errstate(invalid="ignore"):
+            lin = m0 + w * (m1 - m0)
+        near = np.where(w <= 0.5, m0, m1)
+        return np.where(fin, lin, near)
+
+    def rows_on(self, s: np.ndarray):
+        """Rows linearly interpolated on an array of s: (K, r) each."""
+        s = np.asarray(s, dtype=float)
+        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        w = ((s - self.s[j]) / self._h[j])[:, None]
+        return (self.A[j] + w * self._dA[j], self.B[j] + w * self._dB[j], self.C[j] + w * self._dC[j])
+
+    def violation(self, s: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Worst relative row excess max_i (A_i a + B_i b + C_i)_+ / scale_i at each point."""
+        A, B, C = self.rows_on(s)
+        v = (A * a[:, None] + B * b[:, None] + C) / self.row_scale
+        return np.maximum(v.max(axis=1), 0.0)

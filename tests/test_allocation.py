@@ -165,6 +165,14 @@ def test_system1_closed_form(fig2):
         np.testing.assert_allclose(out.t, F_Y / 2 + tau / (2 * R) * np.array([1, -1]), atol=1e-9)
         assert out.S == pytest.approx(abs(tau) / (R * F_Y), abs=1e-12)
         assert out.feasible == (abs(tau) <= R * F_Y)
+    alloc = al.MinMaxAllocator(m1.t_min, m1.t_max)             # rho = 1: the exact 1-D path
+    for th in np.linspace(0.1, 3.0, 5):
+        G = m1.eval("G", [th])           # SVD null vector entries differ in the last bit here
+        for tau in np.linspace(-0.3, 0.3, 31) * F_Y:
+            out = alloc(G, np.array([tau]))
+            np.testing.assert_allclose(out.t, F_Y / 2 + tau / (2 * R) * np.array([1, -1]), atol=1e-9)
+            assert out.S == pytest.approx(abs(tau) / (R * F_Y), abs=1e-12)
+    assert alloc.stats["1d"] == 5 * 31
 
 
 def test_minmax_never_worse_than_least_squares(fig2):
@@ -256,6 +264,9 @@ def test_minmax_1d_exact():
         b = rng.normal(size=m) * 3
         if k % 7 == 0:
             a[: m // 2] = a[0]                               # equal slopes
+        if k % 5 == 0:                                       # equal up to rounding, one sign flipped
+            a[: m // 2 + 1] = a[0] * (1 + 2e-16 * rng.integers(-2, 3, m // 2 + 1))
+            a[0] = -a[0]
         x, val = al.minmax_1d(a, b)
         assert val == pytest.approx(np.max(np.abs(a * x + b)), abs=1e-12)
         res = linprog([0, 1], A_ub=np.c_[np.r_[a, -a], -np.ones(2 * m)], b_ub=np.r_[-b, b],

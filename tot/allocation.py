@@ -36,7 +36,7 @@ For eta_2 with non-uniform bounds note that G_perp^T t_d minimises the unscaled 
 from __future__ import annotations
 
 import enum
-from bisect import bisect_left
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +47,7 @@ EXIST_RTOL = 1e-9
 FEAS_TOL = 1e-9
 KKT_RCOND = 1e-10   # basis reuse is refused when the KKT matrix has 1-norm rcond below this
 _TINY = 1e-300
+_SLOPE_RTOL = 1e-13   # minmax_1d: slopes this close (relative) are merged as parallel
 
 __all__ = [
     "EXIST_RTOL", "FEAS_TOL", "Status", "Allocation", "scaling", "decompose", "rho", "exists",
@@ -313,7 +314,9 @@ def _envelope(p, c):
     C: list[float] = []
     for k in order:
         pk, ck = float(p[k]), float(c[k])
-        if P and pk == P[-1]:          # equal slope: sorted by intercept, the later one wins
+        if P and pk - P[-1] <= _SLOPE_RTOL * pk:   # equal slope (to rounding): the higher one wins
+            if ck <= C[-1]:
+                continue
             P.pop(); C.pop()
         while len(P) >= 2 and (ck - C[-2]) * (P[-1] - P[-2]) >= (C[-1] - C[-2]) * (pk - P[-2]):
             P.pop(); C.pop()
@@ -360,17 +363,12 @@ def minmax_1d(a, b) -> tuple[float, float]:
             hi = mid
         else:
             lo = mid + 1
-    # on the interval (B[lo-1], B[lo]) both envelopes are single lines
-    if not B:
-        xm = 0.0
-    elif lo == 0:
-        xm = B[0] - 1.0
-    elif lo == len(B):
-        xm = B[-1] + 1.0
-    else:
-        xm = 0.5 * (B[lo - 1] + B[lo])
-    pp, cp = _env_line(up, xm)
-    pm, cm = _env_line(um, -xm)
+    # on the interval (B[lo-1], B[lo]) both envelopes are single lines; pick them by counting
+    # breakpoints (no arithmetic on the interval ends, which may be huge for near-parallel lines)
+    j_up = bisect_right(up[2], B[lo - 1]) if lo > 0 else 0
+    j_um = bisect_right(um[2], -B[lo]) if lo < len(B) else 0
+    pp, cp = up[0][j_up], up[1][j_up]
+    pm, cm = um[0][j_um], um[1][j_um]
     x = (cm - cp) / (pp + pm)
     return x, max(pp * x + cp, C0)
 

@@ -31,7 +31,7 @@ def register(sub) -> None:
     p = sub.add_parser("saturation", help="percent-saturation level curves (Fig. 3) and maps")
     p.add_argument("spec", nargs="+", help="YAML problem spec(s); two one-DOF specs also give fig3.png")
     p.add_argument("--out", help="output directory (default ./tot_out/<name> or ./tot_out/saturation)")
-    p.add_argument("--tau-max", type=float, default=0.5, help="one DOF: |tau| / f_y range (default 0.5)")
+    p.add_argument("--tau-max", type=float, default=0.6, help="one DOF: |tau| / f_y range (default 0.6)")
     p.add_argument("--theta", default="5,175", help="one DOF: theta range in degrees (default 5,175)")
     p.add_argument("--points", type=int, default=101, help="grid points per axis (default 101; theta: 1 deg steps)")
     p.set_defaults(func=run)

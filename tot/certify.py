@@ -43,13 +43,18 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
     return t, S
 
 
+SUBSAMPLES = (0.0, 0.5, 1.0)  # positions within each segment that are checked
+
+
 def certify(problem: Problem, s, a_seg, b) -> Certificate:
-    """Check the profile at every node with both adjacent segment accelerations and at every
-    segment midpoint."""
+    """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
+    is checked with the accelerations of both adjacent segments). Along a segment a is
+    constant and b linear in s, so b is exact there."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
-    ss = np.concatenate([s[:-1], s[1:], 0.5 * (s[:-1] + s[1:])])
-    aa = np.concatenate([a_seg, a_seg, a_seg])
-    bb = np.concatenate([b[:-1], b[1:], 0.5 * (b[:-1] + b[1:])])
+    w = np.asarray(SUBSAMPLES)
+    ss = (s[:-1, None] + w[None, :] * np.diff(s)[:, None]).ravel()
+    aa = np.repeat(a_seg, len(w))
+    bb = (b[:-1, None] + w[None, :] * np.diff(b)[:, None]).ravel()
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, ss, aa, bb)
     cert = Certificate(samples=len(ss), tolerance=TOL_REL)
     scale = float(np.max(problem.model.t_max)) if problem.has_tendons else 1.0
@@ -60,8 +65,9 @@ def certify(problem: Problem, s, a_seg, b) -> Certificate:
         excess = np.nan_to_num(np.maximum(t - hi, lo - t), nan=np.inf)  # NaN: G t = tau unsolvable
         k, j = np.unravel_index(np.argmax(excess), excess.shape)
         viol = max(float(excess[k, j]), 0.0)
-        cert.worst_s = float(ss[k])
-        cert.worst_tendon = problem.model.tendon_names[j]
+        if viol > 0:
+            cert.worst_s = float(ss[k])
+            cert.worst_tendon = problem.model.tendon_names[j]
         cert.max_residual = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
     cert.max_violation = viol
     cert.max_violation_rel = viol / scale

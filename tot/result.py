@@ -25,8 +25,8 @@ class SwitchPoint:
 @dataclass
 class Certificate:
     """Independent check of a returned trajectory: tau recomputed from M, V, g of the model on a
-    dense resampling (every node with the accelerations of both adjacent segments, and every
-    segment midpoint), tensions allocated by the problem's mode, bounds checked."""
+    dense resampling (start, midpoint and end of every segment, so every node with the accelerations of both
+    adjacent segments), tensions allocated by the problem's mode, bounds checked."""
 
     max_violation: float = float("nan")  # N, worst tension beyond the (margin-shrunk) box
     max_violation_rel: float = float("nan")  # / max f_y

@@ -5,14 +5,14 @@ mode the tension variables:
 
     b_{k+1} - b_k = 2 a_k ds_k                      (constant a on each segment)
     duration = sum_k 2 ds_k / (v_k + v_{k+1}),       v_k^2 <= b_k, v_k >= 0   (convex)
-    at both ends of every segment (node j, segment k):
+    at the start, midpoint and end of every segment k (b there is linear in b_k, b_k+1):
       free           G_j t = m_j a_k + c_j b_j + g_j,     lo <= t <= hi        (t variables)
       minmax         lo <= G_pinv_j tau + G_perp_j eta <= hi                 (eta variables)
       least_squares  A_j a_k + B_j b_j + C_j <= 0                           (Corollary 2 rows)
     joint limits as canonical rows, b_j <= b_max(s_j).
 
-Enforcing both ends makes the returned piecewise-constant-acceleration trajectory feasible at
-every node from both sides (as certified). The NLP is convex; IPOPT solves it from a small
+Enforcing three points per segment makes the returned piecewise-constant-acceleration
+trajectory feasible at every node from both sides and between nodes up to O(ds^2 / 32). The NLP is convex; IPOPT solves it from a small
 positive b or from a warm start.
 """
 from __future__ import annotations
@@ -47,11 +47,11 @@ class _Rows:
         return A, np.concatenate([b[1] for b in self.blocks]), np.concatenate([b[2] for b in self.blocks])
 
 
-def _ab_term(rr, a_col, b_col, A, B):
-    """Entries A a_col + B b_col on rows rr (E, R); a_col, b_col (E,) column indices."""
-    return (np.stack([rr, rr], -1),
-            np.stack([np.broadcast_to(a_col[:, None], rr.shape), np.broadcast_to(b_col[:, None], rr.shape)], -1),
-            np.stack([A, B], -1))
+def _ab_term(rr, a_col, b0_col, b1_col, w0, w1, A, B):
+    """Entries A a + B (w0 b0 + w1 b1) on rows rr (E, R); columns and weights are (E,)."""
+    col = [np.broadcast_to(x[:, None], rr.shape) for x in (a_col, b0_col, b1_col)]
+    return (np.stack([rr, rr, rr], -1), np.stack(col, -1),
+            np.stack([A, B * w0[:, None], B * w1[:, None]], -1))
 
 
 def _dm(A: sp.csc_matrix) -> ca.DM:
@@ -82,10 +82,14 @@ class CollocationSolver(Solver):
             _check_rest(can)
 
         K = N + 1
-        E = 2 * N  # evaluation points: (node k, seg k) and (node k+1, seg k)
-        node = np.empty(E, dtype=int)
-        node[0::2], node[1::2] = np.arange(N), np.arange(1, N + 1)
-        seg = np.repeat(np.arange(N), 2)
+        # evaluation points: start, midpoint and end of every segment, all with the segment's a;
+        # b there is w0 b_k + w1 b_{k+1} (exact: b is linear in s when a is constant)
+        E = 3 * N
+        seg = np.repeat(np.arange(N), 3)
+        w1 = np.tile([0.0, 0.5, 1.0], N)
+        s_e = s[seg] + w1 * ds[seg]
+        ce = problem.coeffs(s_e)
+        ca_e = canonical(problem, ce, tendons=not tendon_vars)
         ib, iv, ia = 0, K, 2 * K
         it = 2 * K + N
         if tendon_vars:
@@ -93,47 +97,49 @@ class CollocationSolver(Solver):
             if mode == "free":
                 p = m
             else:
-                P = np.linalg.pinv(c.G)  # (K, m, n)
-                U, S, Vt = np.linalg.svd(c.G)  # null space basis: rows n.. of Vt
-                G_perp = np.transpose(Vt[:, n:, :], (0, 2, 1))  # (K, m, m-n)
+                P = np.linalg.pinv(ce.G)  # (E, m, n)
+                _, _, Vt = np.linalg.svd(ce.G)  # null-space basis: rows n.. of Vt
+                G_perp = np.transpose(Vt[:, n:, :], (0, 2, 1))  # (E, m, m-n)
                 p = m - n
         else:
             p = 0
         nx = it + E * p
         rows = _Rows(nx)
+        e = np.arange(E)
+
+        def ab(rr, A, B):
+            return _ab_term(rr, ia + seg, ib + seg, ib + seg + 1, 1.0 - w1, w1, A, B)
 
         # dynamics of b: b_{k+1} - b_k - 2 ds a_k = 0
         r = np.arange(N)
         rows.add([(np.repeat(r, 3), np.stack([ib + r + 1, ib + r, ia + r], 1),
                    np.stack([np.ones(N), -np.ones(N), -2 * ds], 1))], N, 0.0, 0.0)
-        # canonical rows at every evaluation point
-        if can.A.shape[1]:
-            R = can.A.shape[1]
-            e = np.arange(E)
-            rr = (e[:, None] * R + np.arange(R)[None, :])
-            rows.add([_ab_term(rr, ia + seg, ib + node, can.A[node], can.B[node])], E * R,
-                     -np.inf, -can.C[node].ravel())
+        vel = np.isfinite(ca_e.b_max)
+        if np.any(vel):  # b <= b_max between the nodes too (the nodes are variable bounds)
+            ev = e[vel]
+            rr = np.arange(len(ev))
+            rows.add([(np.stack([rr, rr], -1), np.stack([ib + seg[ev], ib + seg[ev] + 1], -1),
+                       np.stack([1.0 - w1[ev], w1[ev]], -1))], len(ev), -np.inf, ca_e.b_max[ev])
+        if ca_e.A.shape[1]:  # canonical rows A a + B b <= -C
+            R = ca_e.A.shape[1]
+            rows.add([ab(e[:, None] * R + np.arange(R)[None, :], ca_e.A, ca_e.B)], E * R, -np.inf, -ca_e.C.ravel())
         if tendon_vars and mode == "free":
-            # G_j t_e - m_j a - c_j b = g_j   (n rows per e)
-            e = np.arange(E)
+            # G_e t_e - m_e a - c_e b = g_e   (n rows per e)
             rr = e[:, None] * n + np.arange(n)[None, :]  # (E, n)
             tcols = it + e[:, None] * m + np.arange(m)[None, :]  # (E, m)
             rows.add([(np.broadcast_to(rr[:, :, None], (E, n, m)), np.broadcast_to(tcols[:, None, :], (E, n, m)),
-                       c.G[node]),
-                      _ab_term(rr, ia + seg, ib + node, -c.m_s[node], -c.c_s[node])],
-                     E * n, c.g_s[node].ravel(), c.g_s[node].ravel())
+                       ce.G), ab(rr, -ce.m_s, -ce.c_s)], E * n, ce.g_s.ravel(), ce.g_s.ravel())
         elif tendon_vars:
             # lo - P g <= P m a + P c b + G_perp eta <= hi - P g   (m rows per e)
-            e = np.arange(E)
-            Pm = np.einsum("kmn,kn->km", P, c.m_s)[node]
-            Pc = np.einsum("kmn,kn->km", P, c.c_s)[node]
-            Pg = np.einsum("kmn,kn->km", P, c.g_s)[node]
+            Pm = np.einsum("kmn,kn->km", P, ce.m_s)
+            Pc = np.einsum("kmn,kn->km", P, ce.c_s)
+            Pg = np.einsum("kmn,kn->km", P, ce.g_s)
             rr = e[:, None] * m + np.arange(m)[None, :]
-            terms = [_ab_term(rr, ia + seg, ib + node, Pm, Pc)]
+            terms = [ab(rr, Pm, Pc)]
             if p:
                 ecols = it + e[:, None] * p + np.arange(p)[None, :]
                 terms.append((np.broadcast_to(rr[:, :, None], (E, m, p)),
-                              np.broadcast_to(ecols[:, None, :], (E, m, p)), G_perp[node]))
+                              np.broadcast_to(ecols[:, None, :], (E, m, p)), G_perp))
             rows.add(terms, E * m, (lo - Pg).ravel(), (hi - Pg).ravel())
 
         Alin, lbg_lin, ubg_lin = rows.stack()

@@ -40,7 +40,7 @@ from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
-from .phase import PhaseTable, bounds, mvc_rows
+from .phase import PhaseTable, bounds, grid_profile, mvc_rows
 
 MVC_TOL = 1e-6  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 
@@ -121,7 +121,8 @@ class IntegratorSolver(Solver):
     def _solve(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
                **options) -> Profile:
         problem.require_path()
-        tab = PhaseTable(problem, size=table)
+        # the table contains the output nodes and their midpoints (exact rows for grid_profile)
+        tab = PhaseTable(problem, size=2 * grid * max(1, -(-table // (2 * grid))))
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
         self._check_mvc(tab, b0, b1)
         h_tab = float(np.max(np.diff(tab.s)))
@@ -186,7 +187,7 @@ class IntegratorSolver(Solver):
 
         switch = self._switch_points(S, b, who, curves, used)
         s_out = np.linspace(0.0, 1.0, grid + 1)
-        b_out = np.interp(s_out, S, b)
+        b_out = grid_profile(tab, s_out, np.interp(s_out, S, b), b0, b1)
         return Profile(s_out, b_out, mvc_b=tab.mvc_on(s_out), switch_points=switch,
                        duration_exact=duration, curves=len(curves), candidates=len(cands),
                        table=len(tab.s))

@@ -375,6 +375,24 @@ def minmax_1d(a, b) -> tuple[float, float]:
 
 # ----------------------------------------------------------------------------- real time
 
+def _quiet_highs(highspy):
+    """A silent Highs object: its constructor prints a banner on the C-level stdout."""
+    import os
+    import sys
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    h.silent()
+    return h
+
+
 class MinMaxAllocator:
     """Real-time min-max allocation: ``alloc(G, tau) -> Allocation`` (eta_inf tensions).
 
@@ -482,8 +500,7 @@ class MinMaxAllocator:
         import highspy
 
         m, inf = self.m, highspy.kHighsInf
-        h = highspy.Highs()
-        h.silent()
+        h = _quiet_highs(highspy)
         h.setOptionValue("presolve", "off")
         d, td = self.d, self.t_d
         lp = highspy.HighsLp()

@@ -122,6 +122,7 @@ class TaskPath(Path):
         self.n = model.n
         self._grid = np.linspace(0, 1, self.GRID)
         self._qgrid = self._continuation(np.asarray(q_seed, dtype=float))
+        self._cache: dict = {}
 
     def _newton(self, q, s_val, iters=30, tol=1e-12):
         target = np.asarray(self._rt(s_val)[0]).ravel()
@@ -147,23 +148,42 @@ class TaskPath(Path):
             out[i] = q = q_new
         return out
 
+    def _solve_batch(self, s: np.ndarray, iters: int = 12, tol: float = 1e-12):
+        """Vectorized Newton from the continuation grid: q, r_q, r_s, r_ss at every s."""
+        N = len(s)
+        q = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)])  # (n, N)
+        rt, r_s, r_ss = (np.asarray(x) for x in self._rt.map(N)(s[None, :]))
+        rmap = self._r.map(N)
+        for _ in range(iters):
+            r, J = (np.asarray(x) for x in rmap(q))
+            J = J.reshape(self.n, N, self.n).transpose(1, 0, 2)
+            err = rt - r
+            if np.max(np.abs(err)) < tol:
+                break
+            q = q + np.linalg.solve(J, err.T[:, :, None])[:, :, 0].T
+        else:
+            k = int(np.argmax(np.max(np.abs(err), axis=0)))
+            raise TotError(f"task path: inverse kinematics failed at s = {s[k]:.6g}")
+        return q, J, r_s, r_ss
+
     def _eval(self, s, order):
-        q0 = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)]).T
-        res = np.empty((len(s), self.n))
-        for i, (sv, qi) in enumerate(zip(s, q0)):
-            qi, J = self._newton(qi, sv)
-            if qi is None:
-                raise TotError(f"task path: inverse kinematics failed at s = {sv:.6g}")
-            if order == 0:
-                res[i] = qi
-                continue
-            _, r_s, r_ss = (np.asarray(x).ravel() for x in self._rt(sv))
-            q_s = np.linalg.solve(J, r_s)
+        key = (order, s.tobytes())
+        if key in self._cache:
+            return self._cache[key]
+        q, J, r_s, r_ss = self._solve_batch(s)
+        if order == 0:
+            out = q.T
+        else:
+            q_s = np.linalg.solve(J, r_s.T[:, :, None])[:, :, 0]  # r_q q' = r_s
             if order == 1:
-                res[i] = q_s
-            else:
-                res[i] = np.linalg.solve(J, r_ss - np.asarray(self._rqdot(qi, q_s)).ravel())
-        return res
+                out = q_s
+            else:  # r_q q'' = r_ss - (d r_q / ds) q'
+                rqdot = np.asarray(self._rqdot.map(len(s))(q, q_s.T))
+                out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
+        if len(self._cache) > 16:
+            self._cache.clear()
+        self._cache[key] = out
+        return out
 
 
 def make_path(spec, model) -> Path | None:

@@ -143,7 +143,8 @@ class CollocationSolver(Solver):
             rows.add(terms, E * m, (lo - Pg).ravel(), (hi - Pg).ravel())
 
         Alin, lbg_lin, ubg_lin = rows.stack()
-        x = ca.SX.sym("x", nx)
+        # MX keeps the sparse constant matrix as one node: its Jacobian is the matrix itself
+        x = ca.MX.sym("x", nx)
         b, v = x[ib:ib + K], x[iv:iv + K]
         J = ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:]))
         g = ca.vertcat(_dm(Alin) @ x, v**2 - b)

@@ -128,7 +128,8 @@ class IntegratorSolver(Solver):
         h_tab = float(np.max(np.diff(tab.s)))
         self._max_step = 10 * h_tab
         self._rtol = rtol
-        scale = float(np.nanmax(np.where(np.isfinite(tab.mvc), tab.mvc, np.nan))) if np.any(np.isfinite(tab.mvc)) else 1.0
+        fin = tab.mvc[np.isfinite(tab.mvc) & (tab.mvc > 0)]
+        scale = float(np.median(fin)) if fin.size else 1.0  # robust to near-infinite MVC spikes
         self._atol = 1e-12 * max(scale, 1e-6, b0, b1)
 
         cands = self._candidates(tab)
@@ -434,8 +435,15 @@ class IntegratorSolver(Solver):
             x = cv.stop_s if cv.stop == "meet" and abs(cv.stop_s - S[k]) < 2 * (S[k + 1] - S[k]) + 1e-12 else x
             if not any(abs(sp.s - x) < 1e-6 for sp in out):
                 out.append(SwitchPoint(x, float(np.sqrt(env_at(x))), "acc-dec"))
-        out.sort(key=lambda sp: sp.s)
-        return out
+        # one switch point per location: a singular point also shows as a sign change of Delta
+        rank = {"singular": 0, "discontinuity": 1, "tangent": 2, "acc-dec": 3}
+        out.sort(key=lambda sp: (rank[sp.kind], sp.s))
+        kept: list[SwitchPoint] = []
+        for sp in out:
+            if not any(abs(sp.s - k.s) < 1e-4 for k in kept):
+                kept.append(sp)
+        kept.sort(key=lambda sp: sp.s)
+        return kept
 
 
 def _duration(s: np.ndarray, b: np.ndarray) -> float:

@@ -216,9 +216,9 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
     Each segment's rows are affine in (y, x) = (b_k, b_k+1): alpha x + beta y + gamma <= 0, so
     one backward pass (largest y given x) and one forward pass (largest x given y) do it in
     closed form. The rows at s and at the midpoints are taken from the table (exact there)."""
-    idx = np.searchsorted(tab.s, s)
+    idx = np.searchsorted(tab.s, s - 1e-12)
     mid = 0.5 * (s[:-1] + s[1:])
-    im = np.searchsorted(tab.s, mid)
+    im = np.searchsorted(tab.s, mid - 1e-12)
     if not (np.allclose(tab.s[np.minimum(idx, len(tab.s) - 1)], s, rtol=0, atol=1e-12)
             and np.allclose(tab.s[np.minimum(im, len(tab.s) - 1)], mid, rtol=0, atol=1e-12)):
         can_n, can_m = tab.exact(s), tab.exact(mid)

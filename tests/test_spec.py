@@ -392,3 +392,28 @@ def test_parse_does_not_mutate_input():
     before = copy.deepcopy(data)
     parse_spec(data)
     assert data == before
+
+
+def test_docs_example_is_valid():
+    """The short example of docs/spec.md parses, builds and has a path."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "spec.md").read_text()
+    example = text.split("```yaml\n", 1)[1].split("```", 1)[0]
+    problem = Problem.from_spec(parse_spec(yaml.safe_load(example), "docs/spec.md"))
+    assert (problem.model.n, problem.model.m) == (1, 2)
+    assert problem.path is not None
+
+
+@pytest.mark.xfail(strict=True, reason="bar names are not checked for uniqueness within a chain: "
+                   "two bars 'b1' silently share node names ('arm1.b1.tip' is the second bar's tip)")
+def test_duplicate_bar_names():
+    msg = _message(put(("bodies", 0, "bars", 1, "name"), "b1"))
+    assert "'b1'" in msg
+
+
+@pytest.mark.xfail(strict=True, reason="an anchor named like a chain node ('arm1.base') is silently "
+                   "replaced by that node in model._node_table; node names should be unique")
+def test_anchor_named_like_a_node():
+    data = plant1()
+    data["anchors"] = [{"name": "arm1.base", "position": [5.0, 5.0, 0.0]}]
+    with pytest.raises(SpecError, match="arm1.base"):
+        build_model(parse_spec(data))

@@ -175,7 +175,7 @@ class IntegratorSolver(Solver):
             raise InfeasibleError(f"the path cannot be followed: maximum deceleration into s = 1 reaches "
                                   f"sdot = 0 at s = {last.stop_s:.6g}", s=last.stop_s)
         if last.stop == "start" and last(np.array([0.0]))[0] < b0 * (1 - 1e-9):
-            raise InfeasibleError("sdot_start is too fast to reach the end state", s=0.0)
+            raise InfeasibleError("sdot_start is too fast to reach the end state from s = 0", s=0.0)
 
         # final envelope on the fine grid plus every curve end and intersection
         pts = [c.lo for c in curves] + [c.hi for c in curves] + [c.s for c in cands]
@@ -204,8 +204,10 @@ class IntegratorSolver(Solver):
         interior = tab.mvc[1:-1] <= 0
         if np.any(interior):
             k = int(np.argmax(interior)) + 1
-            raise TotError(f"the MVC reaches zero at s = {tab.s[k]:.6g}: the path cannot be followed "
+            err = TotError(f"the MVC reaches zero at s = {tab.s[k]:.6g}: the path cannot be followed "
                            f"without stopping there")
+            err.s = float(tab.s[k])
+            raise err
         if b0 > tab.mvc[0] * (1 + 1e-9):
             raise InfeasibleError(f"sdot_start^2 = {b0:g} is above the MVC {tab.mvc[0]:g} at s = 0", s=0.0)
         if b1 > tab.mvc[-1] * (1 + 1e-9):
@@ -225,13 +227,19 @@ class IntegratorSolver(Solver):
             sk = float(S[k])
             sing = [c.s for c in cands if c.kind == "singular" and abs(c.s - sk) < 0.02]
             if sing:
-                raise TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
+                err = TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
                                f"curve leaves the MVC there")
-            raise TotError(f"no switch point found: the profile would have to follow the MVC at "
+                err.s = sing[0]
+                raise err
+            err = TotError(f"no switch point found: the profile would have to follow the MVC at "
                            f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g})")
+            err.s = sk
+            raise err
         if np.any(b[1:-1] <= 0):
             k = int(np.argmax(b[1:-1] <= 0)) + 1
-            raise TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}")
+            err = TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}")
+            err.s = float(S[k])
+            raise err
 
     # -- candidates ---------------------------------------------------------------------------
     def _candidates(self, tab: PhaseTable) -> list[Candidate]:
@@ -335,7 +343,7 @@ class IntegratorSolver(Solver):
                 Aa, Ab = can.A[0, i], can.A[1, i]
                 if Ab == Aa:
                     break
-                x = float(np.clip(x - e - 2 * e * Aa / (Ab - Aa) + e, sa, sb))
+                x = float(np.clip(x - e - 2 * e * Aa / (Ab - Aa), sa, sb))
             can = tab.exact(np.array([x - e, x, x + e]))
             if can.A.shape[1] != tab.n_rows:
                 raise RuntimeError

@@ -85,8 +85,6 @@ def test_good_spec_exit_0():
     assert res.stderr == ""
 
 
-@pytest.mark.xfail(strict=True, reason="paths.make_path: ragged waypoints raise numpy's ValueError, "
-                   "so the CLI prints a traceback instead of a one-line SpecError")
 def test_ragged_waypoints_exit_2(tmp_path):
     f = tmp_path / "ragged.yaml"
     f.write_text(_with(_set(("path",), {"type": "waypoints", "q": [[0, 0, 0, 0], [1, 1, 1]]})))
@@ -94,8 +92,6 @@ def test_ragged_waypoints_exit_2(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="Model.eval flattens an n x 1 G (one tendon) to shape (n,), "
-                   "and tot model's rank() then fails in np.linalg.svd")
 def test_single_tendon_plant_exit_0(tmp_path):
     spec = {
         "name": "one_tendon", "gravity": [0, 0, 0],

@@ -697,9 +697,6 @@ def test_fig2_system2_G_is_minus_printed(rng):
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(strict=True, reason="Model.eval flattens every n x 1 result, so M of a 1-DOF "
-                   "plant comes back as shape (1,) and G of a 1-tendon plant as (n,) (tot model "
-                   "then fails in np.linalg.svd); only vector outputs g, L should be flattened")
 def test_eval_keeps_matrix_shapes():
     one_dof = zoo_model("fig2_system1")
     assert one_dof.eval("M", [0.3]).shape == (1, 1)

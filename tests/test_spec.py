@@ -57,10 +57,7 @@ def add_body(body: dict):
 
 # pydantic reports a discriminated union member as an extra location component: the message
 # reads 'bodies.0.chain.bars.0.mass' (and 'path.waypoints.q', 'limits.qdot.float').
-UNION_TAG = pytest.mark.xfail(
-    strict=True,
-    reason="spec._format_error keeps pydantic's union tags in the key ('bodies.0.chain.bars.0.mass' "
-           "for 'bodies.0.bars.0.mass'), although its comment says they are dropped")
+# (fixed: _format_error drops the union tags; the tag column is kept for the record)
 
 # (id, mutation, key the message must name, union tag in the way)
 CASES = [
@@ -162,7 +159,7 @@ def _is_subsequence(part: list[str], whole: list[str]) -> bool:
 
 
 @pytest.mark.parametrize("mutation, key", [
-    pytest.param(m, k, id=i, marks=[UNION_TAG] if tag else []) for i, m, k, tag in CASES])
+    pytest.param(m, k, id=i) for i, m, k, tag in CASES])
 def test_bad_spec_names_key(mutation, key):
     msg = _message(mutation)
     assert "\n" not in msg
@@ -181,23 +178,16 @@ def test_bad_spec_one_line_error(mutation, key):
 
 
 @pytest.mark.parametrize("value", [True, "1.0"], ids=["bool", "numeric-string"])
-@pytest.mark.xfail(strict=True, reason="_Frozen uses strict=False, so pydantic coerces YAML booleans "
-                   "and quoted numbers to floats (mass: true is a 1 kg bar); use StrictFloat")
 def test_non_numeric_scalars_are_rejected(value):
     msg = _message(put(("bodies", 0, "bars", 0, "mass"), value))
     assert "mass" in msg
 
 
-@pytest.mark.xfail(strict=True, reason="a too-short vector reads 'gravity.2: required key missing'; "
-                   "_format_error should say how many values were expected")
 def test_short_vector_message_says_expected_size():
     msg = _message(put(("gravity",), [0, -9.81]))
     assert "missing" not in msg and "3" in msg
 
 
-@pytest.mark.xfail(strict=True, reason="for 'float | list[float]' limits the first union branch's "
-                   "error is reported: [1, nan] reads 'limits.qdot.float: Input should be a valid "
-                   "number' instead of naming item 1 as non-finite")
 def test_limits_list_with_nan_names_the_item():
     msg = _message(put(("limits",), {"qdot": [1.0, NAN, 1.0, 1.0]}))
     assert "limits.qdot.1" in msg and "finite" in msg
@@ -289,10 +279,7 @@ PROBLEM_CASES = [
     _case("task-node", put(("path",), {"type": "task", "node": "arm9.tip", "r": ["s"] * 3, "q_seed": [0] * 4}),
      "path.node"),
     pytest.param(put(("path",), {"type": "waypoints", "q": [[0, 0, 0, 0], [1, 1, 1]]}), "path.q",
-                 id="path-waypoints-ragged",
-                 marks=pytest.mark.xfail(strict=True, raises=ValueError, reason=(
-                     "paths.make_path: np.asarray(p.q, dtype=float) on ragged waypoints raises "
-                     "numpy's ValueError (traceback in the CLI) instead of SpecError"))),
+                 id="path-waypoints-ragged"),
 ]
 
 
@@ -403,15 +390,11 @@ def test_docs_example_is_valid():
     assert problem.path is not None
 
 
-@pytest.mark.xfail(strict=True, reason="bar names are not checked for uniqueness within a chain: "
-                   "two bars 'b1' silently share node names ('arm1.b1.tip' is the second bar's tip)")
 def test_duplicate_bar_names():
     msg = _message(put(("bodies", 0, "bars", 1, "name"), "b1"))
     assert "'b1'" in msg
 
 
-@pytest.mark.xfail(strict=True, reason="an anchor named like a chain node ('arm1.base') is silently "
-                   "replaced by that node in model._node_table; node names should be unique")
 def test_anchor_named_like_a_node():
     data = plant1()
     data["anchors"] = [{"name": "arm1.base", "position": [5.0, 5.0, 0.0]}]

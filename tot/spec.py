@@ -8,11 +8,13 @@ Validation errors are raised as :class:`SpecError` with one line naming the key.
 """
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_validator
 
 
 class SpecError(ValueError):
@@ -20,20 +22,24 @@ class SpecError(ValueError):
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-Vec3 = tuple[float, float, float]
+# numbers must be numbers: YAML booleans and quoted strings are rejected, ints accepted
+Num = Annotated[Union[StrictInt, StrictFloat], Field(allow_inf_nan=False)]
+
+
+Vec3 = tuple[Num, Num, Num]
 
 
 class BarSpec(_Frozen):
     """One rigid bar of a chain (serial-link model, Fig. 4b)."""
 
     name: str
-    length: float = Field(gt=0, description="a_i [m]")
-    mass: float = Field(gt=0, description="m_i [kg]")
-    com: float | None = Field(default=None, ge=0, description="a_ci: proximal node to mass centre [m]; default length/2")
-    inertia: float | None = Field(default=None, gt=0, description="moment of inertia about the mass centre, perpendicular to the bar [kg m^2]; default m a^2/12")
+    length: Num = Field(gt=0, description="a_i [m]")
+    mass: Num = Field(gt=0, description="m_i [kg]")
+    com: Num | None = Field(default=None, ge=0, description="a_ci: proximal node to mass centre [m]; default length/2")
+    inertia: Num | None = Field(default=None, gt=0, description="moment of inertia about the mass centre, perpendicular to the bar [kg m^2]; default m a^2/12")
 
 
 class ChainSpec(_Frozen):
@@ -51,9 +57,9 @@ class FreeBarSpec(_Frozen):
 
     type: Literal["free_bar"]
     name: str
-    length: float = Field(gt=0)
-    mass: float = Field(gt=0)
-    inertia: float | None = Field(default=None, gt=0)
+    length: Num = Field(gt=0)
+    mass: Num = Field(gt=0)
+    inertia: Num | None = Field(default=None, gt=0)
     planar: bool = Field(description="planar: q = [x_c, y_c, theta] (3 DOF) instead of 5")
 
 
@@ -69,7 +75,7 @@ class PulleySpec(_Frozen):
     """A pulley of (signed) radius r at a chain joint; the tendon shortens by r * joint angle."""
 
     joint: str = Field(description="bar name 'chain.bar': the joint at that bar's proximal end")
-    radius: float = Field(description="signed radius [m]; positive: pulling rotates the joint positively")
+    radius: Num = Field(description="signed radius [m]; positive: pulling rotates the joint positively")
     angle: Literal["theta", "phi"] = "theta"
 
 
@@ -82,9 +88,9 @@ class TendonSpec(_Frozen):
     name: str
     nodes: tuple[str, str] | None = Field(default=None, description="straight tendon between two nodes")
     pulleys: list[PulleySpec] | None = Field(default=None, description="pulley-routed tendon (Fig. 1a,b)")
-    rest_length: float | None = Field(default=None, gt=0, description="routed tendon length at q = 0 [m]")
-    f_y: float | None = Field(default=None, gt=0, description="yield force, the upper tension bound [N]")
-    t_min: float | None = Field(default=None, ge=0, description="lower tension bound [N]; default 0")
+    rest_length: Num | None = Field(default=None, gt=0, description="routed tendon length at q = 0 [m]")
+    f_y: Num | None = Field(default=None, gt=0, description="yield force, the upper tension bound [N]")
+    t_min: Num | None = Field(default=None, ge=0, description="lower tension bound [N]; default 0")
 
     @model_validator(mode="after")
     def _one_kind(self) -> "TendonSpec":
@@ -96,16 +102,16 @@ class TendonSpec(_Frozen):
 
 
 class TendonDefaults(_Frozen):
-    f_y: float | None = Field(default=None, gt=0)
-    t_min: float = Field(default=0.0, ge=0)
+    f_y: Num | None = Field(default=None, gt=0)
+    t_min: Num = Field(default=0.0, ge=0)
 
 
 class WaypointPath(_Frozen):
     """Joint-space cubic spline through waypoints (scipy CubicSpline)."""
 
     type: Literal["waypoints"]
-    q: list[list[float]] = Field(min_length=2)
-    s: list[float] | None = None
+    q: list[list[Num]] = Field(min_length=2)
+    s: list[Num] | None = None
     bc: Literal["not-a-knot", "clamped", "natural"] = "not-a-knot"
 
 
@@ -122,18 +128,26 @@ class TaskPath(_Frozen):
     type: Literal["task"]
     node: str
     r: list[str] = Field(min_length=1, max_length=3, description="expressions in s for x, y (, z)")
-    q_seed: list[float] = Field(description="configuration near r(0), selects the inverse-kinematics branch")
+    q_seed: list[Num] = Field(description="configuration near r(0), selects the inverse-kinematics branch")
 
 
 PathSpec = Annotated[Union[WaypointPath, ExpressionPath, TaskPath], Field(discriminator="type")]
 
 
+def _limit_branch(v: Any) -> str:
+    return "list" if isinstance(v, (list, tuple)) else "scalar"
+
+
+Limit = Annotated[Union[Annotated[Num, Tag("scalar")], Annotated[list[Num], Tag("list")]],
+                  Discriminator(_limit_branch)] | None
+
+
 class LimitsSpec(_Frozen):
     """Ordinary robot limits, symmetric: |qdot_i| <= qdot_i etc. A scalar applies to every joint."""
 
-    qdot: float | list[float] | None = None
-    qddot: float | list[float] | None = None
-    tau: float | list[float] | None = None
+    qdot: Limit = None
+    qddot: Limit = None
+    tau: Limit = None
 
 
 class Spec(_Frozen):
@@ -146,13 +160,13 @@ class Spec(_Frozen):
     anchors: list[AnchorSpec] = []
     tendon_defaults: TendonDefaults = TendonDefaults()
     tendons: list[TendonSpec] = []
-    q0: list[float] | None = Field(default=None, description="initial configuration; default q(0) of the path")
+    q0: list[Num] | None = Field(default=None, description="initial configuration; default q(0) of the path")
     path: PathSpec | None = None
     allocation: Literal["free", "minmax", "least_squares"] = "free"
-    margin: float = Field(default=1.0, gt=0, le=1, description="delta of Theorem 1: ||D (t - t_d)||_inf <= delta")
+    margin: Num = Field(default=1.0, gt=0, le=1, description="delta of Theorem 1: ||D (t - t_d)||_inf <= delta")
     limits: LimitsSpec = LimitsSpec()
-    sdot_start: float = Field(default=0.0, ge=0)
-    sdot_end: float = Field(default=0.0, ge=0)
+    sdot_start: Num = Field(default=0.0, ge=0)
+    sdot_end: Num = Field(default=0.0, ge=0)
 
     @model_validator(mode="after")
     def _names(self) -> "Spec":
@@ -160,6 +174,19 @@ class Spec(_Frozen):
         dup = {x for x in names if names.count(x) > 1}
         if dup:
             raise ValueError(f"duplicate body/anchor name {sorted(dup)[0]!r}")
+        for b in self.bodies:
+            if isinstance(b, ChainSpec):
+                bn = [x.name for x in b.bars]
+                dup = {x for x in bn if bn.count(x) > 1}
+                if dup:
+                    raise ValueError(f"chain {b.name!r}: duplicate bar name {sorted(dup)[0]!r}")
+        generated = {f"{b.name}.base" for b in self.bodies if isinstance(b, ChainSpec)}
+        generated |= {f"{b.name}.{x.name}.{end}" for b in self.bodies if isinstance(b, ChainSpec)
+                      for x in b.bars for end in ("tail", "tip")}
+        generated |= {f"{b.name}.{end}" for b in self.bodies if isinstance(b, FreeBarSpec) for end in ("tail", "tip")}
+        clash = sorted(a.name for a in self.anchors if a.name in generated)
+        if clash:
+            raise ValueError(f"anchor name {clash[0]!r} is also the name of a body node")
         tn = [t.name for t in self.tendons]
         dup = {x for x in tn if tn.count(x) > 1}
         if dup:
@@ -170,15 +197,29 @@ class Spec(_Frozen):
         return self
 
 
+_TAGS = {"chain", "free_bar", "waypoints", "expression", "task", "float", "int", "list[float]",
+         "scalar", "list", "union[int,float]", "function-after[_one_kind(), TendonSpec]"}
+
+
 def _format_error(err: ValidationError, source: str) -> str:
     e = err.errors()[0]
-    loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-"))
-    # drop pydantic's union tags such as 'chain' inside bodies.0.chain.bars
+    # drop pydantic's union tags such as 'chain' in bodies.0.chain.bars or 'int' in mass.int
+    loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-") and str(x) not in _TAGS)
     msg = e["msg"]
     if e["type"] == "extra_forbidden":
         msg = "unknown key"
     elif e["type"] == "missing":
+        parent, last = e["loc"][:-1], e["loc"][-1]
         msg = "required key missing"
+        if isinstance(last, int):  # a tuple too short: say how many values are expected
+            loc = ".".join(str(x) for x in parent if str(x) not in _TAGS)
+            msg = f"expected {last + 1} values"
+    elif e["type"] in ("int_type", "float_type", "finite_number"):
+        x = e.get("input")
+        if isinstance(x, float) and not math.isfinite(x):
+            msg = "Input should be a finite number"
+        else:
+            msg = f"Input should be a number, got {type(x).__name__} {x!r}"
     where = f"{source}: " if source else ""
     return f"{where}{loc or '<top>'}: {msg}"
 

@@ -60,10 +60,13 @@ class Model:
         P = np.asarray(self.nodes(q))
         return {name: P[:, k].tolist() for k, name in enumerate(self.node_names)}
 
+    VECTORS = ("g", "L", "K", "U")
+
     def eval(self, name: str, *args) -> np.ndarray:
-        """Evaluate one function to a numpy array (vectors flattened)."""
+        """Evaluate one function to a numpy array: g, L (and the scalars K, U) flattened,
+        matrices (M, V, G, nodes) kept 2-D whatever their size."""
         out = np.asarray(getattr(self, name)(*args))
-        return out.ravel() if out.shape[1:] == (1,) else out
+        return out.ravel() if name in self.VECTORS else out
 
 
 def _bodies(spec: Spec, q: ca.SX) -> list[Body]:

@@ -192,9 +192,10 @@ def make_path(spec, model) -> Path | None:
     if p is None:
         return None
     if p.type == "waypoints":
+        for i, w in enumerate(p.q):
+            if len(w) != model.n:
+                raise SpecError(f"path.q: waypoint {i} has {len(w)} values, expected {model.n}")
         q = np.asarray(p.q, dtype=float)
-        if q.ndim != 2 or q.shape[1] != model.n:
-            raise SpecError(f"path.q: each waypoint needs {model.n} values")
         return SplinePath(q, None if p.s is None else np.asarray(p.s), p.bc)
     if p.type == "expression":
         if len(p.q) != model.n:

@@ -48,11 +48,11 @@ def facet_count(m: int, n: int) -> int:
     return 2 * comb(m, n - 1) if n >= 1 else 0
 
 
-def check_rank(c: PathCoeffs) -> None:
+def check_rank(c: PathCoeffs, svd=None) -> None:
     """Raise InfeasibleError at the first s where G(q(s)) drops row rank."""
     if c.G.shape[2] == 0:
         return
-    sv = np.linalg.svd(c.G, compute_uv=False)
+    sv = np.linalg.svd(c.G, compute_uv=False) if svd is None else svd[1]
     bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)
     if np.any(bad):
         k = int(np.argmax(bad))
@@ -60,10 +60,13 @@ def check_rank(c: PathCoeffs) -> None:
                               f"< n = {c.G.shape[1]}): the tendons cannot produce every torque there", s=float(c.s[k]))
 
 
-def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
+def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, svd=None):
     """t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d; rows t - hi <= 0, lo - t <= 0."""
     t_d = 0.5 * (lo + hi)
-    P = np.linalg.pinv(c.G)  # (N, m, n)
+    if svd is None:
+        svd = np.linalg.svd(c.G, full_matrices=False)
+    U, S, Vt = svd  # G full row rank here (check_rank): G_pinv = V S^-1 U^T
+    P = np.einsum("kji,kj,klj->kil", Vt, 1.0 / S, U)  # (N, m, n)
     t0 = t_d - np.einsum("kmn,knj,j->km", P, c.G, t_d)  # (I - G_pinv G) t_d
     Pa = np.einsum("kmn,kn->km", P, c.m_s)
     Pb = np.einsum("kmn,kn->km", P, c.c_s)
@@ -123,9 +126,10 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     N, n = c.q.shape
     rows: list[tuple] = []
     if problem.has_tendons and tendons:
-        check_rank(c)
+        svd = np.linalg.svd(c.G, full_matrices=False)
+        check_rank(c, svd)
         lo, hi = problem.tension_box()
-        rows.append(least_squares_rows(c, lo, hi) if mode == "least_squares" else zonotope_rows(c, lo, hi))
+        rows.append(least_squares_rows(c, lo, hi, svd) if mode == "least_squares" else zonotope_rows(c, lo, hi))
     if problem.qddot_max is not None:
         lim = problem.qddot_max
         rows.append((np.hstack([c.qs, -c.qs]), np.hstack([c.qss, -c.qss]),

@@ -88,6 +88,11 @@ class Problem:
         return self.model.m > 0
 
     @property
+    def needs_dynamics(self) -> bool:
+        """Whether any constraint involves tau (tendons or torque limits)."""
+        return self.has_tendons or self.tau_max is not None
+
+    @property
     def q0(self) -> np.ndarray:
         if self.spec.q0 is not None:
             return np.asarray(self.spec.q0, dtype=float)
@@ -112,9 +117,13 @@ class Problem:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
         N, n, m = len(s), self.model.n, self.model.m
+        if not self.needs_dynamics:  # kinematic limits only: tau is never formed
+            z = np.zeros((N, n))
+            return PathCoeffs(s, q, qs, qss, z, z, z, np.zeros((N, n, 0)))
         fn = self._map_cache.get(N)
         if fn is None:
-            fn = self._map_cache[N] = self.model.path_coeffs.map(N)
+            fn = self._map_cache[N] = (self.model.path_coeffs.map(N, "thread", 2) if N >= 200
+                                       else self.model.path_coeffs.map(N))
         m_s, c_s, g_s, G = (np.asarray(x) for x in fn(q.T, qs.T, qss.T))
         G = G.reshape(n, N, m).transpose(1, 0, 2) if m else np.zeros((N, n, 0))
         return PathCoeffs(s, q, qs, qss, m_s.T, c_s.T, g_s.T, G)

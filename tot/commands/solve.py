@@ -14,7 +14,7 @@ from ..result import Result, Status, write_json
 from ..solvers.base import get_solver, solver_names
 from .common import load, spec_path
 
-SOLVER_CHOICES = ("collocation", "integrator", "toppra", "all")
+SOLVER_CHOICES = ("collocation", "integrator", "reachability", "toppra", "all")
 
 
 def register(sub) -> None:

@@ -84,11 +84,15 @@ class ExpressionPath(Path):
         qss = ca.jacobian(qs, s)
         self.n = q.shape[0]
         self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss))]
+        self._maps: dict = {}
 
     def _eval(self, s, order):
         if order > 2:
             raise ValueError("order <= 2")
-        return np.asarray(self._f[order](s[None, :])).reshape(self.n, -1).T
+        f = self._f[order]
+        if len(s) > 1:
+            f = self._maps.get((order, len(s))) or self._maps.setdefault((order, len(s)), f.map(len(s)))
+        return np.asarray(f(s[None, :])).reshape(self.n, -1).T
 
 
 class TaskPath(Path):
@@ -123,6 +127,7 @@ class TaskPath(Path):
         self._grid = np.linspace(0, 1, self.GRID)
         self._qgrid = self._continuation(np.asarray(q_seed, dtype=float))
         self._cache: dict = {}
+        self._maps: dict = {}
 
     def _newton(self, q, s_val, iters=30, tol=1e-12):
         target = np.asarray(self._rt(s_val)[0]).ravel()
@@ -148,12 +153,18 @@ class TaskPath(Path):
             out[i] = q = q_new
         return out
 
+    def _mapped(self, name: str, N: int):
+        key = (name, N)
+        if key not in self._maps:
+            self._maps[key] = getattr(self, f"_{name}").map(N)
+        return self._maps[key]
+
     def _solve_batch(self, s: np.ndarray, iters: int = 12, tol: float = 1e-12):
         """Vectorized Newton from the continuation grid: q, r_q, r_s, r_ss at every s."""
         N = len(s)
         q = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)])  # (n, N)
-        rt, r_s, r_ss = (np.asarray(x) for x in self._rt.map(N)(s[None, :]))
-        rmap = self._r.map(N)
+        rt, r_s, r_ss = (np.asarray(x) for x in self._mapped("rt", N)(s[None, :]))
+        rmap = self._mapped("r", N)
         for _ in range(iters):
             r, J = (np.asarray(x) for x in rmap(q))
             J = J.reshape(self.n, N, self.n).transpose(1, 0, 2)
@@ -178,7 +189,7 @@ class TaskPath(Path):
             if order == 1:
                 out = q_s
             else:  # r_q q'' = r_ss - (d r_q / ds) q'
-                rqdot = np.asarray(self._rqdot.map(len(s))(q, q_s.T))
+                rqdot = np.asarray(self._mapped("rqdot", len(s))(q, q_s.T))
                 out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
         if len(self._cache) > 16:
             self._cache.clear()

@@ -89,7 +89,7 @@ def get_solver(name: str) -> Solver:
 
 def solver_names() -> list[str]:
     _load_all()
-    order = ["integrator", "collocation", "toppra"]
+    order = ["integrator", "reachability", "collocation", "toppra"]
     names = [n for n in order if n in REGISTRY] + sorted(set(REGISTRY) - set(order))
     return [n for n in names if REGISTRY[n].available()]
 
@@ -97,7 +97,7 @@ def solver_names() -> list[str]:
 def _load_all() -> None:
     import importlib
 
-    for mod in ("collocation", "integrator", "toppra_adapter"):
+    for mod in ("collocation", "integrator", "reachability", "toppra_adapter"):
         try:
             importlib.import_module(f"tot.solvers.{mod}")
         except ModuleNotFoundError as err:

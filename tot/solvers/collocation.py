@@ -182,7 +182,8 @@ class CollocationSolver(Solver):
 
         nlp = {"x": x, "f": J, "g": g}
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
+                "ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive",
+                "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
         solver = ca.nlpsol("collocation", "ipopt", nlp, opts)
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         stats = solver.stats()

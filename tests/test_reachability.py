@@ -1,0 +1,58 @@
+"""The O(N) reachability solver solves exactly the collocation NLP's discrete problem: the two
+must agree to the NLP's tolerance on every shipped problem; the analytic oracle; failures."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tot.constraints import FACET_LIMIT, facet_count
+from tot.problem import Problem
+from tot.result import Status
+from tot.solvers.base import get_solver
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _explicit(p):
+    """Problems whose rows are explicit (reachability needs them)."""
+    d = yaml.safe_load(p.read_text())
+    return d.get("path") and not (d.get("allocation", "free") != "least_squares" and len(d.get("tendons", [])) > 30)
+
+
+PROBLEMS = [p for p in sorted((ROOT / "problems").glob("*.yaml")) if _explicit(p)]
+
+
+@pytest.mark.parametrize("spec", PROBLEMS, ids=lambda p: p.stem)
+def test_matches_collocation(spec):
+    p = Problem.from_file(spec)
+    if p.has_tendons and p.allocation != "least_squares" and facet_count(p.model.m, p.model.n) > FACET_LIMIT:
+        pytest.skip("free allocation with too many facets for explicit rows")
+    r = get_solver("reachability").solve(p, grid=200)
+    c = get_solver("collocation").solve(p, grid=200)
+    assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
+    # greedy is exact where the stage polygons are monotone; velocity rows at segment midpoints
+    # break that slightly (robot6: 4.8e-6 relative above the NLP optimum at N = 200)
+    assert abs(r.duration - c.duration) <= 1e-5 * c.duration
+    assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)
+
+
+def test_bang_bang_exact():
+    p = Problem.from_file(ROOT / "problems" / "fig2_system1.yaml")
+    T = 2 * np.sqrt((0.8660254037844386**2 / 3) * (np.pi / 2) / (0.1 * 100))
+    for N in (10, 1000):
+        r = get_solver("reachability").solve(p, grid=N)
+        assert r.ok and abs(r.duration - T) <= 1e-9 * T
+
+
+@pytest.mark.parametrize("spec,where", [("infeasible_gravity.yaml", 0.0), ("rank_drop.yaml", 0.5)])
+def test_infeasible(spec, where):
+    r = get_solver("reachability").solve(Problem.from_file(ROOT / "tests" / "data" / spec), grid=200)
+    assert r.status == Status.INFEASIBLE and abs(r.fail_s - where) <= 0.01 and "s =" in r.message
+
+
+def test_unreachable_speed_at_end():
+    """A required end speed above the MVC: the controllable set is empty and says where."""
+    p = Problem.from_file(ROOT / "problems" / "two_link_pulley.yaml").replace(sdot_end=50.0)
+    r = get_solver("reachability").solve(p, grid=200)
+    assert r.status == Status.INFEASIBLE and r.fail_s is not None

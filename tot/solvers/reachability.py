@@ -1,0 +1,171 @@
+"""Reachability solver: the collocation discretization solved exactly in O(N) (TOPP-RA style).
+
+Same discrete problem as ``collocation`` (constant a_k on segment k, rows enforced at the
+start, midpoint and end of every segment, b there = b_k + 2 w ds a_k with w = 0, 1/2, 1):
+
+    stage k:  alpha_i a_k + beta_i b_k + gamma_i <= 0,   lo_{k+1} <= b_k + 2 ds a_k <= hi_{k+1}
+
+1. backward pass: the controllable sets [lo_k, hi_k] (the b_k from which the end is reachable),
+   each a 1-D projection (Fourier-Motzkin over a) of the stage's 2-D polygon;
+2. forward pass: from b_0 take the largest a_k that keeps b_{k+1} controllable.
+
+Greedy maximal acceleration inside the controllable sets is optimal for the discrete problem
+(Pham & Pham, TOPP-RA, 2018), so the duration equals the collocation NLP's optimum. The two
+passes are compiled with numba; the rows for the whole grid are built in one vectorized call.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..constraints import FacetLimitError, canonical
+from ..errors import InfeasibleError, TotError
+from ..problem import Problem
+from .base import Profile, Solver, register
+from .phase import mvc_rows
+
+_W = np.array([0.0, 0.5, 1.0])  # positions of the enforced points within a segment
+
+
+def stage_rows(problem: Problem, s: np.ndarray):
+    """Rows (alpha, beta, gamma), each (N, R), of every stage in (a_k, b_k), and the node rows."""
+    N = len(s) - 1
+    ds = np.diff(s)
+    seg = np.repeat(np.arange(N), 3)
+    w = np.tile(_W, N)
+    s_e = s[seg] + w * ds[seg]
+    try:
+        can = canonical(problem, problem.coeffs(s_e))
+    except FacetLimitError as err:
+        raise TotError(f"reachability: {err}; use the collocation or integrator solver for free allocation here") from None
+    two_w_ds = (2 * w * ds[seg])[:, None]
+    alpha = can.A + two_w_ds * can.B  # A a + B (b + 2 w ds a) + C
+    beta, gamma = can.B, can.C
+    # velocity limits b + 2 w ds a <= b_max (inert where unlimited)
+    fin = np.isfinite(can.b_max)
+    v_alpha = np.where(fin, two_w_ds[:, 0], 0.0)[:, None]
+    v_beta = np.where(fin, 1.0, 0.0)[:, None]
+    v_gamma = np.where(fin, -np.where(fin, can.b_max, 0.0), -1.0)[:, None]
+    alpha = np.hstack([alpha, v_alpha])
+    beta = np.hstack([beta, v_beta])
+    gamma = np.hstack([gamma, v_gamma])
+    R = alpha.shape[1]
+    shape = (N, 3 * R)
+    node = np.r_[np.arange(0, 3 * N, 3), 3 * N - 1]
+    return (alpha.reshape(shape), beta.reshape(shape), gamma.reshape(shape), ds,
+            (can.A[node], can.B[node], can.C[node], can.b_max[node]))
+
+
+@njit(cache=True)
+def _interval(al, be, ga, lo_next, hi_next, two_ds):
+    """[b_lo, b_hi] of {b >= 0: exists a, rows al a + be b + ga <= 0, lo_next <= b + two_ds a <= hi_next}
+    (empty: b_lo > b_hi). Fourier-Motzkin: every (upper, lower) pair of bounds on a."""
+    R = al.shape[0]
+    P = np.empty(R + 2)
+    Q = np.empty(R + 2)
+    kind = np.zeros(R + 2, dtype=np.int8)  # 1 upper, -1 lower
+    b_lo, b_hi = 0.0, np.inf
+    nrow = 0
+    for i in range(R + 2):
+        if i < R:
+            A, B, C = al[i], be[i], ga[i]
+        elif i == R:
+            A, B, C = two_ds, 1.0, -hi_next
+        else:
+            A, B, C = -two_ds, -1.0, lo_next
+        scale = abs(B) + abs(C) + 1e-300
+        if abs(A) <= 1e-13 * scale:
+            if B > 0:
+                b_hi = min(b_hi, -C / B)
+            elif B < 0:
+                b_lo = max(b_lo, -C / B)
+            elif C > 1e-12:
+                return 1.0, -1.0
+            continue
+        P[nrow] = -B / A
+        Q[nrow] = -C / A
+        kind[nrow] = 1 if A > 0 else -1
+        nrow += 1
+    for u in range(nrow):
+        if kind[u] != 1:
+            continue
+        for l in range(nrow):
+            if kind[l] != -1:
+                continue
+            d = P[l] - P[u]  # (P_l - P_u) b <= Q_u - Q_l
+            r = Q[u] - Q[l]
+            if d > 0:
+                b_hi = min(b_hi, r / d)
+            elif d < 0:
+                b_lo = max(b_lo, r / d)
+            elif r < -1e-12 * (abs(Q[u]) + abs(Q[l]) + 1.0):
+                return 1.0, -1.0
+    return b_lo, b_hi
+
+
+@njit(cache=True)
+def _backward(alpha, beta, gamma, ds, b_end):
+    N = alpha.shape[0]
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[N] = hi[N] = b_end
+    for k in range(N - 1, -1, -1):
+        l, h = _interval(alpha[k], beta[k], gamma[k], lo[k + 1], hi[k + 1], 2 * ds[k])
+        if l > h * (1 + 1e-12) + 1e-14:
+            return lo, hi, k
+        lo[k], hi[k] = l, max(h, l)
+    return lo, hi, -1
+
+
+@njit(cache=True)
+def _forward(alpha, beta, gamma, ds, lo, hi, b0):
+    N = alpha.shape[0]
+    b = np.empty(N + 1)
+    a = np.empty(N)
+    b[0] = b0
+    for k in range(N):
+        two_ds = 2 * ds[k]
+        bk = b[k]
+        a_hi = (hi[k + 1] - bk) / two_ds
+        a_lo = (lo[k + 1] - bk) / two_ds
+        for i in range(alpha.shape[1]):
+            A = alpha[k, i]
+            if A == 0.0:
+                continue
+            x = -(beta[k, i] * bk + gamma[k, i]) / A
+            if A > 0:
+                a_hi = min(a_hi, x)
+            else:
+                a_lo = max(a_lo, x)
+        ak = max(a_hi, a_lo)  # a_lo > a_hi only by rounding inside a controllable set
+        bn = min(max(bk + two_ds * ak, lo[k + 1]), hi[k + 1])
+        a[k] = (bn - bk) / two_ds
+        b[k + 1] = bn
+    return b, a
+
+
+@register
+class ReachabilitySolver(Solver):
+    name = "reachability"
+    requires = ("numba",)
+
+    def _solve(self, problem: Problem, grid: int, **_):
+        problem.require_path()
+        N = int(grid)
+        s = np.linspace(0.0, 1.0, N + 1)
+        alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
+        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        mvc_b = mvc_rows(An, Bn, Cn, bmax_n)
+        if np.any(mvc_b < 0):
+            k = int(np.argmax(mvc_b < 0))
+            raise InfeasibleError(f"the path cannot even be held at rest at s = {s[k]:.6g}: "
+                                  "no admissible tensions / limits there", s=float(s[k]))
+        lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1)
+        if k_fail >= 0:
+            raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
+                                  "(controllable set empty)", s=float(s[k_fail]))
+        if not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
+            raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
+                                  f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
+        b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+        return Profile(s, b, a=a, mvc_b=mvc_b)

@@ -77,7 +77,9 @@ def run(args) -> int:
             r = solver.solve(problem, grid=args.grid)
         results.append(r)
         if r.status != Status.OPTIMAL or not r.certificate.ok:
-            console.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}"
+            note = (" (toppra enforces its constraints at the gridpoints only; reported, not fatal)"
+                    if solver.external and r.status == Status.OPTIMAL else "")
+            console.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}{note}"
                           + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
     console.print(_table(results, f"{problem.name}: minimum time along the path"))
 
@@ -100,5 +102,5 @@ def run(args) -> int:
     if args.json:
         write_json(args.json, payload)
     console.print(f"results in {out}/")
-    all_ok = all(r.status == Status.OPTIMAL and r.certificate.ok for r in results)
+    all_ok = all(r.status == Status.OPTIMAL and (r.certificate.ok or r.extra.get("external")) for r in results)
     return 0 if all_ok else 1

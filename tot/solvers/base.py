@@ -20,6 +20,7 @@ class Solver(ABC):
     name: str = ""
     allocations: tuple[str, ...] = ("free", "minmax", "least_squares")
     requires: tuple[str, ...] = ()  # importable modules this back-end needs
+    external: bool = False  # an outside reference: its certificate is reported, not enforced
 
     @classmethod
     def available(cls) -> bool:
@@ -42,7 +43,9 @@ class Solver(ABC):
             return Result(self.name, problem.allocation, grid, Status.FAILED, message=str(err),
                           fail_s=getattr(err, "s", None), solve_time_s=time.perf_counter() - t0)
         elapsed = time.perf_counter() - t0
-        return finish(problem, self.name, grid, prof, elapsed)
+        res = finish(problem, self.name, grid, prof, elapsed)
+        res.extra["external"] = self.external
+        return res
 
     @abstractmethod
     def _solve(self, problem: Problem, grid: int, **options) -> "Profile":

@@ -193,6 +193,9 @@ class ToppraSolver(Solver):
 
     name = "toppra"
     requires = ("toppra",)
+    # toppra enforces constraints at its gridpoints only; between them its trajectory may exceed
+    # a bound by O(ds^2). Its certificate is reported, but a failure there is not tot's error.
+    external = True
 
     def constraints(self, problem: Problem, gridpoints: np.ndarray, path=None) -> list:
         """toppra constraint objects for the problem (tendons, then joint limits); ``path`` is

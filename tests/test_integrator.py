@@ -101,6 +101,9 @@ def test_integrator_is_the_reference_the_grid_methods_approach(runs, name):
         err_c = coarse.duration / ref.duration - 1
         assert abs(err_f) < 5e-3, (solver, err_f)
         assert abs(err_f) <= max(abs(err_c), 1e-6), (solver, err_c, err_f)
+    # collocation and toppra agree with each other within 0.5% at N = 1000
+    col, top = r["collocation", 1000], r["toppra", 1000]
+    assert abs(col.duration - top.duration) < 5e-3 * col.duration
 
 
 # -- designed switch points -----------------------------------------------------------------------

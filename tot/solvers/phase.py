@@ -21,6 +21,11 @@ stops after finitely many steps (``mvc_rows``).
 ``PhaseTable`` holds the rows on a fine table in s (uniform plus the path's knots) and
 interpolates them piecewise-linearly for the ODE right-hand sides; ``exact`` re-evaluates the
 rows from the path dynamics where accuracy matters (switch-point location).
+
+Free / minmax allocation with more zonotope facets than ``FACET_LIMIT``: the tendon rows are
+the facets that are edges of the admissible polygon P(s) at some table point, found by LP
+(tot.solvers.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
+set in closed form at any s.
 """
 from __future__ import annotations
 
@@ -28,8 +33,9 @@ from bisect import bisect_right
 
 import numpy as np
 
-from ..constraints import Canonical, canonical
+from ..constraints import Canonical, FacetLimitError, canonical
 from ..problem import Problem
+from .polygon import PolygonRows
 
 
 def bounds(A: np.ndarray, B: np.ndarray, C: np.ndarray, b: np.ndarray):
@@ -123,7 +129,13 @@ class PhaseTable:
         knots = np.asarray(getattr(problem.require_path(), "knots", []), dtype=float)
         if knots.size:
             s = np.union1d(s, knots[(knots > 0) & (knots < 1)])
-        can = self.exact(s)
+        self.polygons: PolygonRows | None = None
+        c = problem.coeffs(s)
+        try:
+            can = canonical(problem, c)
+        except FacetLimitError:  # too many facets to list: the polygon edges by LP instead
+            self.polygons = PolygonRows(problem, c)
+            can = self.polygons.canonical(c)
         self.n_rows = can.A.shape[1]
         self.labels = can.labels
         self._set(s, can)
@@ -132,7 +144,8 @@ class PhaseTable:
     def exact(self, s) -> Canonical:
         """Rows evaluated from the path dynamics at arbitrary s (no interpolation)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        return canonical(self.problem, self.problem.coeffs(s))
+        c = self.problem.coeffs(s)
+        return canonical(self.problem, c) if self.polygons is None else self.polygons.canonical(c)
 
     def _set(self, s: np.ndarray, can: Canonical) -> None:
         self.s = s

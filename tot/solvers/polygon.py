@@ -218,6 +218,7 @@ class PolygonRows:
         if np.any(np.diff(self.s) <= 0):
             raise ValueError("PolygonRows: the table s must be strictly increasing")
         self.book = _RowBook(n)
+        self._span: dict = {}  # zero set of a facet -> its first n-1 independent columns
         self.stats = PolygonStats(points=N)
         lp = _LP(lo, hi, n)
         edges_at: list[set[int]] = []
@@ -356,47 +357,52 @@ class PolygonRows:
                 return False
         return True
 
-    def _facet_row_at(self, pt, S, sigma):
+    def _null_normal(self, G, cols) -> np.ndarray | None:
+        """Unit nu orthogonal to the columns cols if they have rank exactly n-1, else None."""
+        n = self.n
+        if len(cols) < n - 1:
+            return None
+        if n == 1:
+            return np.ones(1)
+        U, sv, _ = np.linalg.svd(G[:, cols], full_matrices=True)
+        rank = int(np.sum(sv > 1e-9 * sv[0]))
+        return U[:, n - 1] if rank == n - 1 else None
+
+    def _try_facet(self, k, pt, nu, u, v) -> int | None:
+        """The facet row with normal +-nu if it is tight at u and v (then u -> v is an edge).
+
+        The facet is named by the whole zero set Z = {j : nu . G_j = 0} and the side, so it gets
+        the same key wherever it is found (tendon columns are often dependent: several tendons
+        on one node span a 2-D subspace, and a facet can hold more than n-1 columns)."""
         G, m_s, c_s, g_s = pt
-        nu = _facet_nu(G[None], S, sigma)
-        A, B, C = _rows_from_nu(nu, G[None], m_s[None], c_s[None], g_s[None], self.t_c, self.r)
-        return float(A[0]), float(B[0]), float(C[0])
-
-    def _facet_key(self, pt, S, u) -> tuple | None:
-        """(S, sigma) of the facet spanned by columns S, oriented by the bound pattern at u.
-        S is renamed to the first n-1 independent columns of the facet's whole zero set
-        {j : nu . G_j = 0}, so the same facet has the same key wherever it is found."""
-        G = pt[0]
-        nu = _facet_nu(G[None], S, 1.0)[0]
         NG = nu @ G
-        zero = np.abs(NG) <= ZERO * np.linalg.norm(G, axis=0)
-        if zero.all():
+        if not np.any(np.abs(NG) > 0):
             return None
-        S2 = _independent(G, np.where(zero)[0], self.n, tol=1e-7)
-        if S2 is not None and not np.array_equal(S2, S):
-            S = S2
-            nu = _facet_nu(G[None], S, 1.0)[0]
-            NG = nu @ G
         j = int(np.argmax(np.abs(NG)))
-        at_hi = u.t[j] > self.t_c[j]
-        sign = 1.0 if (NG[j] > 0) == at_hi else -1.0
-        return tuple(int(x) for x in S), sign
-
-    def _try_facet(self, k, pt, S, u, v) -> int | None:
-        key = self._facet_key(pt, S, u)
-        if key is None:
+        if (NG[j] > 0) != (u.t[j] > self.t_c[j]):  # outward: nu . G_j > 0 where t_j is at hi
+            nu, NG = -nu, -NG
+        abc = _rows_from_nu(nu[None], G[None], m_s[None], c_s[None], g_s[None], self.t_c, self.r)
+        if not self._tight(tuple(float(x[0]) for x in abc), (u.x, v.x)):
             return None
-        abc = self._facet_row_at(pt, np.array(key[0]), key[1])
-        if not self._tight(abc, (u.x, v.x)):
+        zero = np.abs(NG) <= ZERO * np.linalg.norm(G, axis=0)
+        zkey = tuple(np.where(zero)[0].tolist())
+        S = self._span.get(zkey)
+        if S is None:
+            S = np.zeros(0, dtype=int) if self.n == 1 else _independent(G, np.where(zero)[0], self.n, tol=1e-7)
+            if S is None:
+                return None
+            self._span[zkey] = S
+        # the row function of key (S, sigma) is sigma * unit cofactor of G_S(s); check it is nu here
+        sigma = float(np.sign(nu[0])) if self.n == 1 else float(np.sign(np.linalg.det(np.column_stack([nu, G[:, S]]))))
+        if sigma == 0 or _facet_nu(G[None], S, sigma)[0] @ nu < 1 - 1e-9:
             return None
-        return self.book.add(key, ("facet", key[0], key[1]))
+        key = (tuple(int(x) for x in S), sigma)
+        return self.book.add(key, ("facet", key[0], sigma))
 
     def _facet_by_free(self, k, pt, u, v) -> int | None:
         S = np.where(self._free(u.t) | self._free(v.t))[0]
-        if len(S) < self.n - 1:
-            return None
-        S = _independent(pt[0], S, self.n)
-        return None if S is None else self._try_facet(k, pt, S, u, v)
+        nu = self._null_normal(pt[0], S)
+        return None if nu is None else self._try_facet(k, pt, nu, u, v)
 
     def _edge_row(self, lp, k, pt, u, v, w) -> int:
         """The row of a confirmed edge u -> v with outward normal w (the LP just solved in w)."""
@@ -409,9 +415,9 @@ class PolygonRows:
                 nu = -nu
             NG = nu @ G
             zero = np.where(np.abs(NG) <= ZERO * np.linalg.norm(G, axis=0))[0]
-            S = _independent(G, zero, self.n, tol=1e-7) if len(zero) >= self.n - 1 else None
-            if S is not None:
-                row = self._try_facet(k, pt, S, u, v)
+            nf = self._null_normal(G, zero)
+            if nf is not None:
+                row = self._try_facet(k, pt, nf, u, v)
                 if row is not None:
                     return row
             abc = _rows_from_nu(nu[None], G[None], m_s[None], c_s[None], pt[3][None], self.t_c, self.r)

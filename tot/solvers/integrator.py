@@ -5,7 +5,9 @@ Phase plane (s, b = sdot^2), db/ds = 2 sddot = 2 a. Admissible a: f(s, b) <= a <
 (maximum deceleration) and switches between them at points on the MVC (Bobrow; Slotine & Yang;
 Pham's TOPP for dynamic singularities):
 
-    1. MVC on a fine table, located exactly (Newton on the concave h = g - f).
+    1. MVC on a fine table, located exactly (Newton on the concave h = g - f). Free / minmax
+       allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
+       polygons P(s) at the table points (tot.solvers.polygon), exact there.
     2. Switch-point candidates on the MVC:
          tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to -
                         (refined by Brent's method on exactly evaluated rows);

@@ -143,7 +143,6 @@ class _Vertex:
 class _RowBook:
     """The union row set: facets (S, sigma), fixed normals nu, and local half-planes."""
 
-    n: int
     facets: dict = field(default_factory=dict)    # (S tuple, sigma) -> row index
     normals: dict = field(default_factory=dict)   # rounded nu -> row index
     kinds: list = field(default_factory=list)     # per row: ("facet", S, sigma) / ("normal", nu) / ("local", k, abc)
@@ -217,7 +216,7 @@ class PolygonRows:
         self.s = np.asarray(coeffs.s, dtype=float)
         if np.any(np.diff(self.s) <= 0):
             raise ValueError("PolygonRows: the table s must be strictly increasing")
-        self.book = _RowBook(n)
+        self.book = _RowBook()
         self._span: dict = {}  # zero set of a facet -> its first n-1 independent columns
         self.stats = PolygonStats(points=N)
         lp = _LP(lo, hi, n)
@@ -393,9 +392,15 @@ class PolygonRows:
                 return None
             self._span[zkey] = S
         # the row function of key (S, sigma) is sigma * unit cofactor of G_S(s); check it is nu here
-        sigma = float(np.sign(nu[0])) if self.n == 1 else float(np.sign(np.linalg.det(np.column_stack([nu, G[:, S]]))))
-        if sigma == 0 or _facet_nu(G[None], S, sigma)[0] @ nu < 1 - 1e-9:
-            return None
+        # (if c(s) changes sign along the path, so does this det: the key follows the facet)
+        if self.n == 1:
+            sigma = float(np.sign(nu[0]))
+        else:
+            GS = G[:, S]
+            d = np.linalg.det(np.column_stack([nu, GS]))
+            if abs(d) <= 1e-10 * np.prod(np.linalg.norm(GS, axis=0)):
+                return None  # G_S nearly rank-deficient here: the orientation is not reliable
+            sigma = float(np.sign(d))
         key = (tuple(int(x) for x in S), sigma)
         return self.book.add(key, ("facet", key[0], sigma))
 

@@ -1,5 +1,5 @@
 name: plant1
-description: Two planar double-link arms joined by 6 tendons (paper Fig. 5, Sec. 8 Plant 1).
+description: Two planar double-link arms joined by 6 tendons (paper Fig. 5, Sec. 8 Plant 1). Gravity is along z, orthogonal to the plane of motion (g = 0 in-plane). The path joins two prestressed rest configurations; b2 and b4 cross like the bars of a planar tensegrity X (they lie in parallel planes).
 gravity: [0, 0, -9.81]
 bodies:
   - type: chain
@@ -24,4 +24,14 @@ tendons:
   - {name: t4, nodes: [arm1.b2.tip, arm2.b3.tip]}
   - {name: t5, nodes: [arm1.b1.tip, arm2.b4.tip]}
   - {name: t6, nodes: [arm1.b2.tip, arm2.b4.tip]}
-q0: [1.2, 0.3, 1.94, 2.84]
+# Rest configurations A -> B (absolute angles [theta1, theta2, theta3, theta4]); along the straight
+# joint-space segment G (4 x 6) has full row rank (sigma_min >= 0.29) and a prestress G t = 0 exists
+# with every tension at least 35 N inside [0, 100] N (LP margin, 200 samples); the least-squares
+# tensions t = (I - G^+ G) t_d at rest stay >= 30 N inside the bounds (tests/test_plants.py).
+q0: [0.702, 0.532, 2.29, 2.975]
+path:
+  type: waypoints
+  q:
+    - [0.702, 0.532, 2.29, 2.975]
+    - [0.852, 0.166, 2.44, 2.609]
+allocation: least_squares

@@ -6,11 +6,11 @@ description: >-
 gravity: [0.0, 0.0, 0.0]
 bodies:
   - {type: chain, name: s1, base: [0.0000, 0.6000, 0.0000], planar: false,
-     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5117}]}
+     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5115}]}
   - {type: chain, name: s2, base: [-0.5196, -0.3000, 0.0000], planar: false,
-     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5117}]}
+     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5115}]}
   - {type: chain, name: s3, base: [0.5196, -0.3000, 0.0000], planar: false,
-     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5117}]}
+     bars: [{name: bar, length: 1.023, mass: 1.0, com: 0.5115}]}
   - {type: free_bar, name: f1, length: 1.006, mass: 0.8, planar: false}
   - {type: free_bar, name: f2, length: 1.006, mass: 0.8, planar: false}
   - {type: free_bar, name: f3, length: 1.006, mass: 0.8, planar: false}

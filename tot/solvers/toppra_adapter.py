@@ -109,6 +109,16 @@ class _RowTable:
 
     def _rows(self, q: np.ndarray, first: bool = False):
         G = self._G(q)
+        bad = ~np.all(np.isfinite(G), axis=(1, 2))
+        if np.any(bad):
+            # toppra probes F(0) for its shape; a configuration off the path may have
+            # coincident nodes (tendon direction undefined). Those rows are inert (0 <= 1).
+            G = np.where(bad[:, None, None], 0.0, G)
+        F, h = self._finite_rows(G, first)
+        F[bad], h[bad] = 0.0, 1.0
+        return F, h
+
+    def _finite_rows(self, G: np.ndarray, first: bool):
         lo, hi = self.lo, self.hi
         if self.mode == "least_squares":
             t_d = 0.5 * (lo + hi)

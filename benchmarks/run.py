@@ -46,7 +46,7 @@ from tot.spec import SpecError, load_spec  # noqa: E402
 
 PROBLEMS = ("robot6_vel_acc", "two_link_pulley", "plant1", "plant2")
 PLANTS = ("fig2_system1", "fig2_system2", "robot6_vel_acc", "two_link_pulley", "plant1", "plant2")
-FAST = ("integrator", "toppra", "toppra-direct")  # solvers also run at the largest N
+FAST = ("reachability", "integrator", "toppra", "toppra-direct")  # solvers also run at the largest N
 SLOW_LIMIT_S = 60.0  # stop growing N for a solver once one run takes this long
 TOPPRA = "toppra-direct"
 
@@ -408,9 +408,9 @@ class Report:
                 out.append((f"{p}: collocation within {COLLOCATION_RATIO:g}x toppra (e2e)", "met" if not bad else "missed",
                             ", ".join(f"N={n}: x{x:.3g}" for n, x in ratios)))
         for p, s, sl_all, sl_hi, Ns in self.slopes():
-            if s == "integrator":
+            if s in ("integrator", "reachability"):
                 ok = math.isfinite(sl_hi) and sl_hi <= SLOPE_MAX
-                out.append((f"{p}: integrator time linear in N (slope <= {SLOPE_MAX})", "met" if ok else "missed",
+                out.append((f"{p}: {s} time linear in N (slope <= {SLOPE_MAX})", "met" if ok else "missed",
                             f"slope {_g(sl_all, '.2f')} (all N), {_g(sl_hi, '.2f')} (N >= 1000)"))
         for name, nm, t, note in self.builds:
             if name == "plant2":

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from tot.cli import main
 
@@ -51,7 +52,11 @@ def test_one_spec_default_files(tmp_path):
 
 
 def test_multi_dof_without_path(tmp_path, capsys):
-    rc = main(["saturation", str(PROBLEMS / "plant1.yaml"), "--out", str(tmp_path), "--points", "15"])
+    data = yaml.safe_load((PROBLEMS / "plant1.yaml").read_text())
+    data.pop("path")
+    spec = tmp_path / "plant1_no_path.yaml"
+    spec.write_text(yaml.safe_dump(data))
+    rc = main(["saturation", str(spec), "--out", str(tmp_path), "--points", "15"])
     assert rc == 0
     header, _ = read_csv_text(tmp_path / "saturation_q0.csv")
     assert header == ["direction", "tau", "S_inf", "S_2"]

@@ -355,10 +355,13 @@ def test_problem_library_parses_and_builds(name):
 
 
 def test_documented_defaults():
-    spec = parse_spec(plant1())
+    data = plant1()
+    for key in ("allocation", "margin", "path", "description", "sdot_start", "sdot_end", "anchors"):
+        data.pop(key, None)
+    spec = parse_spec(data)
     assert spec.allocation == "free" and spec.margin == 1.0
     assert spec.sdot_start == spec.sdot_end == 0.0
-    assert spec.anchors == [] and spec.path is None and spec.description == "Two planar double-link arms joined by 6 tendons (paper Fig. 5, Sec. 8 Plant 1)."
+    assert spec.anchors == [] and spec.path is None and spec.description == ""
     bar = spec.bodies[0].bars[0]
     assert bar.inertia is None  # the model uses m a^2 / 12
     model = build_model(spec)

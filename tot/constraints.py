@@ -43,16 +43,31 @@ class Canonical:
     b_max: np.ndarray
     labels: tuple[str, ...]  # what each row is, for error messages
 
+    def take(self, idx: np.ndarray) -> "Canonical":
+        return Canonical(self.s[idx], self.A[idx], self.B[idx], self.C[idx], self.b_max[idx], self.labels)
+
+
+def segment_points(s: np.ndarray):
+    """Start, midpoint and end of every segment: the 2N+1 distinct points (nodes and midpoints)
+    and, for the 3N evaluation points (segment k: 3k, 3k+1, 3k+2), their index into them, the
+    segment and the position w = 0, 1/2, 1 within it."""
+    N = len(s) - 1
+    fine = np.empty(2 * N + 1)
+    fine[0::2], fine[1::2] = s, 0.5 * (s[:-1] + s[1:])
+    seg = np.repeat(np.arange(N), 3)
+    w = np.tile([0.0, 0.5, 1.0], N)
+    return fine, (2 * seg + 2 * w).astype(int), seg, w
+
 
 def facet_count(m: int, n: int) -> int:
     return 2 * comb(m, n - 1) if n >= 1 else 0
 
 
-def check_rank(c: PathCoeffs, svd=None) -> None:
-    """Raise InfeasibleError at the first s where G(q(s)) drops row rank."""
+def check_rank(c: PathCoeffs, sv=None) -> None:
+    """Raise InfeasibleError at the first s where G(q(s)) drops row rank (sv: singular values)."""
     if c.G.shape[2] == 0:
         return
-    sv = np.linalg.svd(c.G, compute_uv=False) if svd is None else svd[1]
+    sv = np.linalg.svd(c.G, compute_uv=False) if sv is None else sv
     bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)
     if np.any(bad):
         k = int(np.argmax(bad))
@@ -60,23 +75,17 @@ def check_rank(c: PathCoeffs, svd=None) -> None:
                               f"< n = {c.G.shape[1]}): the tendons cannot produce every torque there", s=float(c.s[k]))
 
 
-def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, svd=None):
-    """t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d; rows t - hi <= 0, lo - t <= 0."""
+def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Corollary 2 as rows F tau <= h: t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d,
+    lo <= t <= hi. F (N, 2m, n), h (N, 2m). G has full row rank here (check_rank), so
+    G_pinv = G^T (G G^T)^-1."""
     t_d = 0.5 * (lo + hi)
-    if svd is None:
-        svd = np.linalg.svd(c.G, full_matrices=False)
-    U, S, Vt = svd  # G full row rank here (check_rank): G_pinv = V S^-1 U^T
-    P = np.einsum("kji,kj,klj->kil", Vt, 1.0 / S, U)  # (N, m, n)
-    t0 = t_d - np.einsum("kmn,knj,j->km", P, c.G, t_d)  # (I - G_pinv G) t_d
-    Pa = np.einsum("kmn,kn->km", P, c.m_s)
-    Pb = np.einsum("kmn,kn->km", P, c.c_s)
-    Pc = np.einsum("kmn,kn->km", P, c.g_s) + t0
-    A = np.concatenate([Pa, -Pa], axis=1)
-    B = np.concatenate([Pb, -Pb], axis=1)
-    C = np.concatenate([Pc - hi, lo - Pc], axis=1)
-    m = len(lo)
-    labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
-    return A, B, C, labels
+    try:
+        P = np.swapaxes(np.linalg.solve(G @ np.swapaxes(G, 1, 2), G), 1, 2)  # (N, m, n)
+    except np.linalg.LinAlgError:  # rank-deficient somewhere (callers off the checked path)
+        P = np.linalg.pinv(G)
+    t0 = t_d - (P @ (G @ t_d)[:, :, None])[:, :, 0]  # (I - G_pinv G) t_d
+    return np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1)
 
 
 def _facet_normals(G: np.ndarray) -> np.ndarray:
@@ -99,21 +108,44 @@ def _facet_normals(G: np.ndarray) -> np.ndarray:
     return np.where(ok, out / np.where(ok, norm, 1.0), 0.0)
 
 
-def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
-    """tau = G t with lo <= t <= hi, as facet rows nu . tau <= h(nu)."""
-    N, n, m = c.G.shape
+def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """tau = G t with lo <= t <= hi as facet rows nu . tau <= h(nu) = nu . G t_c + |nu . G| r.
+    F (N, 2 C(m, n-1), n), h (N, 2 C(m, n-1)); rows of degenerate subsets are zero."""
+    N, n, m = G.shape
     F = facet_count(m, n)
     if F > FACET_LIMIT:
         raise FacetLimitError(f"free allocation: the tension zonotope has up to {F} facets "
                               f"(2 C({m}, {n - 1})), more than the explicit limit {FACET_LIMIT}")
-    nu = _facet_normals(c.G)  # (N, F/2, n)
+    nu = _facet_normals(G)  # (N, F/2, n)
     nu = np.concatenate([nu, -nu], axis=1)
     t_c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    NG = np.einsum("kfn,knm->kfm", nu, c.G)
-    h = NG @ t_c + np.abs(NG) @ r
-    A = np.einsum("kfn,kn->kf", nu, c.m_s)
-    B = np.einsum("kfn,kn->kf", nu, c.c_s)
-    C = np.einsum("kfn,kn->kf", nu, c.g_s) - h
+    NG = np.einsum("kfn,knm->kfm", nu, G)
+    return nu, NG @ t_c + np.abs(NG) @ r
+
+
+def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str):
+    """Rows F tau <= h of the tension constraint for an allocation mode (free and minmax share
+    the zonotope: minmax is feasible exactly where free is)."""
+    return least_squares_tau_rows(G, lo, hi) if mode == "least_squares" else zonotope_tau_rows(G, lo, hi)
+
+
+def _ab_rows(c: PathCoeffs, F: np.ndarray, h: np.ndarray):
+    """F tau <= h with tau = m_s a + c_s b + g_s  ->  A a + B b + C <= 0."""
+    X = F @ np.stack([c.m_s, c.c_s, c.g_s], axis=2)  # (N, r, 3)
+    return X[:, :, 0], X[:, :, 1], X[:, :, 2] - h
+
+
+def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
+    """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon."""
+    m = len(lo)
+    labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
+    return (*_ab_rows(c, *least_squares_tau_rows(c.G, lo, hi)), labels)
+
+
+def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
+    """Free / minmax rows in (a, b): the zonotope facets, degenerate subsets dropped."""
+    nu, h = zonotope_tau_rows(c.G, lo, hi)
+    A, B, C = _ab_rows(c, nu, h)
     keep = np.any(np.abs(nu) > 0, axis=(0, 2))
     labels = tuple(f"facet {f}" for f in range(nu.shape[1]))
     return A[:, keep], B[:, keep], C[:, keep], tuple(l for l, k in zip(labels, keep) if k)
@@ -126,10 +158,9 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     N, n = c.q.shape
     rows: list[tuple] = []
     if problem.has_tendons and tendons:
-        svd = np.linalg.svd(c.G, full_matrices=False)
-        check_rank(c, svd)
+        check_rank(c)
         lo, hi = problem.tension_box()
-        rows.append(least_squares_rows(c, lo, hi, svd) if mode == "least_squares" else zonotope_rows(c, lo, hi))
+        rows.append(least_squares_rows(c, lo, hi) if mode == "least_squares" else zonotope_rows(c, lo, hi))
     if problem.qddot_max is not None:
         lim = problem.qddot_max
         rows.append((np.hstack([c.qs, -c.qs]), np.hstack([c.qss, -c.qss]),

@@ -33,6 +33,11 @@ class PathCoeffs:
     g_s: np.ndarray
     G: np.ndarray
 
+    def take(self, idx: np.ndarray) -> "PathCoeffs":
+        """The coefficients at the points ``idx`` (e.g. to repeat shared points)."""
+        return PathCoeffs(*(getattr(self, f)[idx] for f in
+                            ("s", "q", "qs", "qss", "m_s", "c_s", "g_s", "G")))
+
 
 def _vec(value, n: int, key: str) -> np.ndarray | None:
     if value is None:

@@ -8,7 +8,6 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..errors import TotError
 from ..problem import ALLOCATIONS, Problem
 from ..result import Result, Status, write_json
 from ..solvers.base import get_solver, solver_names

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints import Canonical, canonical, check_rank, mvc
+from ..constraints import Canonical, canonical, check_rank, mvc, segment_points
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -66,30 +66,26 @@ class CollocationSolver(Solver):
 
     def _solve(self, problem: Problem, grid: int, warm_start: Profile | None = None,
                tol: float = 1e-9, print_level: int = 0, **_):
-        path = problem.require_path()
+        problem.require_path()
         N = int(grid)
         s = np.linspace(0.0, 1.0, N + 1)
-        c = problem.coeffs(s)
         ds = np.diff(s)
         mode = problem.allocation
         n, m = problem.model.n, problem.model.m
         tendon_vars = problem.has_tendons and mode in ("free", "minmax")
-        # rows in (a, b): everything except the tendon rows of free/minmax
-        can = canonical(problem, c, tendons=not tendon_vars)
-        if tendon_vars:
-            check_rank(c)
-        else:
-            _check_rest(can)
-
-        K = N + 1
         # evaluation points: start, midpoint and end of every segment, all with the segment's a;
         # b there is w0 b_k + w1 b_{k+1} (exact: b is linear in s when a is constant)
-        E = 3 * N
-        seg = np.repeat(np.arange(N), 3)
-        w1 = np.tile([0.0, 0.5, 1.0], N)
-        s_e = s[seg] + w1 * ds[seg]
-        ce = problem.coeffs(s_e)
-        ca_e = canonical(problem, ce, tendons=not tendon_vars)
+        K, E = N + 1, 3 * N
+        fine, idx, seg, w1 = segment_points(s)
+        c_fine = problem.coeffs(fine)
+        can_fine = canonical(problem, c_fine, tendons=not tendon_vars)  # rows in (a, b)
+        nodes = np.arange(0, 2 * N + 1, 2)
+        c, can = c_fine.take(nodes), can_fine.take(nodes)
+        if tendon_vars:
+            check_rank(c_fine)
+        else:
+            _check_rest(can)
+        ce, ca_e = c_fine.take(idx), can_fine.take(idx)
         ib, iv, ia = 0, K, 2 * K
         it = 2 * K + N
         if tendon_vars:

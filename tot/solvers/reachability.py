@@ -18,24 +18,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..constraints import FacetLimitError, canonical
+from ..constraints import FacetLimitError, canonical, segment_points
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
 from .phase import mvc_rows
 
-_W = np.array([0.0, 0.5, 1.0])  # positions of the enforced points within a segment
-
-
 def stage_rows(problem: Problem, s: np.ndarray):
     """Rows (alpha, beta, gamma), each (N, R), of every stage in (a_k, b_k), and the node rows."""
     N = len(s) - 1
     ds = np.diff(s)
-    seg = np.repeat(np.arange(N), 3)
-    w = np.tile(_W, N)
-    s_e = s[seg] + w * ds[seg]
+    fine, idx, seg, w = segment_points(s)
     try:
-        can = canonical(problem, problem.coeffs(s_e))
+        can = canonical(problem, problem.coeffs(fine)).take(idx)
     except FacetLimitError as err:
         raise TotError(f"reachability: {err}; use the collocation or integrator solver for free allocation here") from None
     two_w_ds = (2 * w * ds[seg])[:, None]

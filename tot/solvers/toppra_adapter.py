@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..constraints import FACET_LIMIT, RANK_TOL, _facet_normals, facet_count
+from ..constraints import FACET_LIMIT, RANK_TOL, facet_count, tension_rows
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -119,23 +119,12 @@ class _RowTable:
         return F, h
 
     def _finite_rows(self, G: np.ndarray, first: bool):
-        lo, hi = self.lo, self.hi
+        F, h = tension_rows(G, self.lo, self.hi, self.mode)
         if self.mode == "least_squares":
-            t_d = 0.5 * (lo + hi)
-            P = np.linalg.pinv(G)  # (N, m, n)
-            t0 = t_d - np.einsum("kmn,knj,j->km", P, G, t_d)  # (I - G_pinv G) t_d
-            F = np.concatenate([P, -P], axis=1)  # P tau + t0 <= hi, -(P tau + t0) <= -lo
-            h = np.concatenate([hi - t0, t0 - lo], axis=1)
             return F, h
-        nu = _facet_normals(G)  # (N, C(m, n-1), n), unit rows, zero for degenerate subsets
-        nu = np.concatenate([nu, -nu], axis=1)
-        if first:
-            self.keep = np.any(np.abs(nu) > 0, axis=(0, 2))
-        nu = nu[:, self.keep]
-        t_c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        NG = np.einsum("kfn,knm->kfm", nu, G)
-        h = NG @ t_c + np.abs(NG) @ r
-        return nu, h
+        if first:  # drop the facets of subsets degenerate all along the path
+            self.keep = np.any(np.abs(F) > 0, axis=(0, 2))
+        return F[:, self.keep], h[:, self.keep]
 
     def _lookup(self, q):
         q = np.ascontiguousarray(q, dtype=float)

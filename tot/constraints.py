@@ -197,49 +197,86 @@ def accel_bounds(can: Canonical, b: np.ndarray, k: slice | np.ndarray | None = N
 
 
 def mvc(can: Canonical) -> np.ndarray:
-    """Maximum-velocity curve b_MVC(s): the largest b with f(s, b) <= g(s, b) (and b <= b_max).
+    """Maximum-velocity curve b_MVC(s): the largest b with f(s, b) <= g(s, b) and b <= b_max,
+    -1 where even b = 0 is infeasible (exact, vectorized over s: ``mvc_rows``)."""
+    return mvc_rows(can.A, can.B, can.C, can.b_max)
 
-    For each pair of rows with A_k > 0 > A_l the interval closes at
-    b_kl = (A_k C_l - A_l C_k) / (A_l B_k - A_k B_l) when it shrinks as b grows; the MVC is the
-    smallest such bound. Returns -1 where even b = 0 is infeasible."""
-    A, B, C = can.A, can.B, can.C
-    N = A.shape[0]
-    # normalise rows by |A| where A != 0: a <= -(B b + C)/A (upper) or a >= ... (lower)
+
+def bounds(A: np.ndarray, B: np.ndarray, C: np.ndarray, b: np.ndarray):
+    """(f, g) for rows (K, r) at b (K,). Rows with A = 0 do not bound a (they bound b)."""
+    rhs = -(B * b[:, None] + C)
     with np.errstate(divide="ignore", invalid="ignore"):
-        Bn = B / np.abs(A)
-        Cn = C / np.abs(A)
-    up = A > 0
-    dn = A < 0
-    zero = A == 0
-    out = np.empty(N)
-    for k in range(N):
-        # upper bound on a: a <= -Bn b - Cn (rows up); lower bound a >= Bn b + Cn (rows dn)
-        bu, cu = -Bn[k, up[k]], -Cn[k, up[k]]
-        bl, cl = Bn[k, dn[k]], Cn[k, dn[k]]
-        bmax = can.b_max[k]
-        # rows with A = 0: B b + C <= 0
-        bz, cz = B[k, zero[k]], C[k, zero[k]]
-        lo_b = 0.0
-        for bb, cc in zip(bz, cz):
-            if bb > 0:
-                bmax = min(bmax, -cc / bb)
-            elif bb < 0:
-                lo_b = max(lo_b, -cc / bb)
-            elif cc > 0:
-                bmax = -1.0
-        if len(bu) and len(bl):
-            # feasible iff for all pairs: bl b + cl <= bu b + cu  <=>  (bl - bu) b <= cu - cl
-            d = bl[None, :] - bu[:, None]
-            r = cu[:, None] - cl[None, :]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                lim = r / d
-            if np.any((d == 0) & (r < 0)):
-                bmax = -1.0
-            pos = d > 0
-            if np.any(pos):
-                bmax = min(bmax, float(np.min(lim[pos])))
-            neg = d < 0
-            if np.any(neg):
-                lo_b = max(lo_b, float(np.max(lim[neg])))
-        out[k] = bmax if bmax >= lo_b else -1.0
+        ratio = rhs / A
+    g = np.where(A > 0, ratio, np.inf).min(axis=1)
+    f = np.where(A < 0, ratio, -np.inf).max(axis=1)
+    return f, g
+
+
+def mvc_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """Largest b in [0, cap] with f(b) <= g(b) for each of K rows sets (K, r); -1 if none.
+
+    Lines a = P b + Q with P = -B/A, Q = -C/A. Rows with A = 0 shrink [lo, cap]. Where the cap
+    is infinite the start is the root of the pair active as b -> inf (or +inf if the interval
+    never closes). Then Newton from the right: b <- root of the active (upper, lower) pair."""
+    K, r = A.shape
+    up, dn = A > 0, A < 0
+    zr = ~(up | dn)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        P = np.where(zr, 0.0, -B / A)
+        Q = np.where(zr, 0.0, -C / A)
+        zb = -C / B
+    hi = np.asarray(cap, dtype=float).copy()
+    lo = np.zeros(K)
+    hi = np.minimum(hi, np.where(zr & (B > 0), zb, np.inf).min(axis=1, initial=np.inf))
+    lo = np.maximum(lo, np.where(zr & (B < 0), zb, -np.inf).max(axis=1, initial=-np.inf))
+    dead = np.any(zr & (B == 0) & (C > 0), axis=1)
+    has_up, has_dn = up.any(axis=1), dn.any(axis=1)
+    both = has_up & has_dn
+    b = hi.copy()
+    rows = np.arange(K)
+    # asymptotic start where the cap is infinite
+    inf = both & ~np.isfinite(b)
+    if np.any(inf):
+        # upper line with the smallest slope (ties: smallest offset), lower with the largest
+        keyu = np.where(up, P, np.inf)
+        iu = _argbest(keyu, np.where(up, Q, np.inf), min)
+        keyl = np.where(dn, P, -np.inf)
+        il = _argbest(keyl, np.where(dn, Q, -np.inf), max)
+        Pu, Qu, Pl, Ql = P[rows, iu], Q[rows, iu], P[rows, il], Q[rows, il]
+        slope = Pu - Pl
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = (Ql - Qu) / slope
+        open_ = (slope > 0) | ((slope == 0) & (Qu >= Ql))
+        b = np.where(inf & ~open_, root, b)
+        b = np.where(inf & open_, np.inf, b)
+    active = both & np.isfinite(b)
+    for _ in range(r + 8):
+        if not np.any(active):
+            break
+        bb = np.where(active, b, 0.0)
+        lu = np.where(up, P * bb[:, None] + Q, np.inf)
+        ll = np.where(dn, P * bb[:, None] + Q, -np.inf)
+        iu, il = lu.argmin(axis=1), ll.argmax(axis=1)
+        gv, fv = lu[rows, iu], ll[rows, il]
+        ok = gv - fv >= -1e-12 * (np.abs(gv) + np.abs(fv) + 1e-300)
+        slope = P[rows, iu] - P[rows, il]
+        step = active & ~ok
+        bad = step & (slope >= 0)  # h < 0 and not decreasing to the right: no root left of b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = (Q[rows, il] - Q[rows, iu]) / slope
+        # a Newton step must move left; if rounding makes it stall, accept the point
+        stall = step & ~bad & ~(root < b)
+        b = np.where(step & ~bad & ~stall, root, b)
+        b = np.where(bad, -1.0, b)
+        active = step & ~bad & ~stall
+    out = np.where(dead | (b < lo) | (b < 0), -1.0, b)
     return out
+
+
+def _argbest(key: np.ndarray, tie: np.ndarray, how) -> np.ndarray:
+    """Row-wise argmin (how=min) or argmax of key, ties broken by tie in the same sense."""
+    if how is min:
+        best = key.min(axis=1, keepdims=True)
+        return np.where(key == best, tie, np.inf).argmin(axis=1)
+    best = key.max(axis=1, keepdims=True)
+    return np.where(key == best, tie, -np.inf).argmax(axis=1)

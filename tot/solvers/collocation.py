@@ -64,7 +64,7 @@ def _dm(A: sp.csc_matrix) -> ca.DM:
 class CollocationSolver(Solver):
     name = "collocation"
 
-    def _solve(self, problem: Problem, grid: int, warm_start: Profile | None = None,
+    def _solve(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
                tol: float = 1e-9, print_level: int = 0, **_):
         problem.require_path()
         N = int(grid)
@@ -139,13 +139,6 @@ class CollocationSolver(Solver):
             rows.add(terms, E * m, (lo - Pg).ravel(), (hi - Pg).ravel())
 
         Alin, lbg_lin, ubg_lin = rows.stack()
-        # MX keeps the sparse constant matrix as one node: its Jacobian is the matrix itself
-        x = ca.MX.sym("x", nx)
-        b, v = x[ib:ib + K], x[iv:iv + K]
-        J = ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:]))
-        g = ca.vertcat(_dm(Alin) @ x, v**2 - b)
-        lbg = np.concatenate([lbg_lin, np.full(K, -np.inf)])
-        ubg = np.concatenate([ubg_lin, np.zeros(K)])
 
         lbx = np.full(nx, -np.inf)
         ubx = np.full(nx, np.inf)
@@ -161,6 +154,8 @@ class CollocationSolver(Solver):
             lbx[it:] = np.tile(lo, E)
             ubx[it:] = np.tile(hi, E)
 
+        if warm_start == "auto":
+            warm_start = _fast_start(problem, N)
         x0 = np.zeros(nx)
         if warm_start is not None:
             bw = np.interp(s, warm_start.s, warm_start.b)
@@ -176,27 +171,81 @@ class CollocationSolver(Solver):
         if tendon_vars and mode == "free":
             x0[it:] = np.tile(0.5 * (lo + hi), E)
 
-        nlp = {"x": x, "f": J, "g": g}
+        # Inequality rows enter lazily when a warm start is known: first those near-active there,
+        # then any the solution violates, until none does (the optimum of the relaxed convex NLP
+        # that satisfies every row is the optimum of the full NLP).
+        lazy = lbg_lin < ubg_lin
+        active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0) if warm_start is not None else np.ones_like(lazy)
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
-        solver = ca.nlpsol("collocation", "ipopt", nlp, opts)
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        stats = solver.stats()
-        status = stats.get("return_status", "")
-        xs = np.asarray(sol["x"]).ravel()
+        iters, rounds = 0, 0
+        while True:
+            rounds += 1
+            xs, stats = _ipopt(Alin[active], lbg_lin[active], ubg_lin[active], ds, ib, iv, K, nx,
+                               x0, lbx, ubx, opts)
+            iters += int(stats.get("iter_count", 0))
+            status = stats.get("return_status", "")
+            if not stats.get("success", False):
+                break
+            r = Alin @ xs
+            scale = 1e-8 * (1.0 + np.abs(np.where(np.isfinite(ubg_lin), ubg_lin, 0.0)))
+            viol = (r - ubg_lin > scale) | (lbg_lin - r > scale)
+            if not np.any(viol & ~active) or rounds >= 8:
+                break
+            active |= viol | _near_active(Alin, lbg_lin, ubg_lin, xs)
+            x0 = xs
         if not stats.get("success", False):
             if "Infeasible" in status:
                 s_bad = _locate_infeasible(problem, c, can, tendon_vars)
                 raise InfeasibleError(f"collocation: IPOPT reports the problem infeasible ({status})"
                                       + (f"; no admissible tensions at rest at s = {s_bad:.6g}" if s_bad is not None else ""),
                                       s=s_bad)
-            raise TotError(f"collocation: IPOPT failed ({status}) after {stats.get('iter_count')} iterations")
+            raise TotError(f"collocation: IPOPT failed ({status}) after {iters} iterations")
         bs = xs[ib:ib + K]
         a = xs[ia:ia + N]
         mvc_b = mvc(can) if not tendon_vars else None
-        return Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=int(stats.get("iter_count", -1)),
-                       ipopt_status=status)
+        return Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=iters, ipopt_status=status,
+                       ipopt_rounds=rounds, rows_used=int(np.sum(active)), rows_total=int(active.size),
+                       warm_started=warm_start is not None)
+
+
+def _ipopt(A, lbg_lin, ubg_lin, ds, ib, iv, K, nx, x0, lbx, ubx, opts):
+    """One IPOPT solve of: min sum 2 ds / (v_k + v_k+1)  s.t.  lbg <= A x <= ubg, v^2 <= b, bounds.
+    MX keeps the sparse constant matrix as one node: its Jacobian is the matrix itself."""
+    x = ca.MX.sym("x", nx)
+    b, v = x[ib:ib + K], x[iv:iv + K]
+    J = ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:]))
+    g = ca.vertcat(_dm(A) @ x, v**2 - b)
+    lbg = np.concatenate([lbg_lin, np.full(K, -np.inf)])
+    ubg = np.concatenate([ubg_lin, np.zeros(K)])
+    solver = ca.nlpsol("collocation", "ipopt", {"x": x, "f": J, "g": g}, opts)
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    return np.asarray(sol["x"]).ravel(), solver.stats()
+
+
+def _near_active(A, lbg, ubg, x, frac: float = 0.05) -> np.ndarray:
+    """Rows whose slack at x is within ``frac`` of their size |A| |x| + |bound|."""
+    r = A @ x
+    size = abs(A) @ np.abs(x)
+    up = np.where(np.isfinite(ubg), ubg, np.inf)
+    lo = np.where(np.isfinite(lbg), lbg, -np.inf)
+    slack = np.minimum(up - r, r - lo)
+    return slack <= frac * (size + np.abs(np.where(np.isfinite(up), up, 0.0))) + 1e-9
+
+
+def _fast_start(problem: Problem, N: int) -> Profile | None:
+    """The reachability solution of the same discrete problem, if it can be had (explicit rows)."""
+    from importlib.util import find_spec
+
+    if find_spec("numba") is None:
+        return None
+    from .reachability import ReachabilitySolver
+
+    try:
+        return ReachabilitySolver()._solve(problem, N)
+    except TotError:  # infeasible or not representable: collocation diagnoses on its own
+        return None
 
 
 def _check_rest(can: Canonical) -> None:

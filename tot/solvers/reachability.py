@@ -18,11 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..constraints import FacetLimitError, canonical, segment_points
+from ..constraints import FacetLimitError, canonical, mvc_rows, segment_points
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
-from .phase import mvc_rows
 
 def stage_rows(problem: Problem, s: np.ndarray):
     """Rows (alpha, beta, gamma), each (N, R), of every stage in (a_k, b_k), and the node rows."""

@@ -74,3 +74,17 @@ def test_infeasible_reported_with_s(spec, where):
     assert r.status == Status.INFEASIBLE
     assert r.fail_s is not None and abs(r.fail_s - where) <= 0.01
     assert "s =" in r.message
+
+
+@pytest.mark.parametrize("name", ["two_link_pulley.yaml", "robot6_vel_acc.yaml"])
+def test_lazy_rows_same_optimum(name):
+    """Warm start + lazy rows (the default) and the cold full NLP reach the same optimum, and the
+    lazy solve keeps every row satisfied."""
+    p = Problem.from_file(PROBLEMS / name)
+    sol = get_solver("collocation")
+    warm = sol.solve(p, grid=200)
+    cold = sol.solve(p, grid=200, warm_start=None)
+    assert warm.extra["warm_started"] and warm.extra["rows_used"] < warm.extra["rows_total"]
+    assert not cold.extra["warm_started"] and cold.extra["rows_used"] == cold.extra["rows_total"]
+    assert warm.certificate.ok and cold.certificate.ok
+    assert abs(warm.duration - cold.duration) <= 1e-6 * cold.duration

@@ -29,7 +29,7 @@ def test_matches_collocation(spec):
     if p.has_tendons and p.allocation != "least_squares" and facet_count(p.model.m, p.model.n) > FACET_LIMIT:
         pytest.skip("free allocation with too many facets for explicit rows")
     r = get_solver("reachability").solve(p, grid=200)
-    c = get_solver("collocation").solve(p, grid=200)
+    c = get_solver("collocation").solve(p, grid=200, warm_start=None)  # cold: independent of reachability
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
     # greedy is exact where the stage polygons are monotone; velocity rows at segment midpoints
     # break that slightly (robot6: 4.8e-6 relative above the NLP optimum at N = 200)

@@ -184,7 +184,8 @@ class CollocationSolver(Solver):
             rounds += 1
             xs, stats = _ipopt(Alin[active], lbg_lin[active], ubg_lin[active], ds, ib, iv, K, nx,
                                x0, lbx, ubx, opts)
-            iters += int(stats.get("iter_count", 0))
+            it_k = int(stats.get("iter_count", 0) or 0)
+            iters += it_k if 0 <= it_k < 10**6 else 0  # undefined when IPOPT stops before iterating
             status = stats.get("return_status", "")
             if not stats.get("success", False):
                 break

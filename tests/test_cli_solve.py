@@ -72,3 +72,22 @@ def test_bad_arguments_exit_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+def test_unsupported_backends_do_not_fail_all(monkeypatch, tmp_path):
+    """Free allocation beyond the explicit facet limit: reachability and toppra say they cannot
+    pose it (status failed, unsupported), integrator (LP polygons) and collocation solve it, and
+    `--solver all` exits 0; asking for an unsupported solver alone exits 1."""
+    import tot.constraints
+
+    monkeypatch.setattr(tot.constraints, "FACET_LIMIT", 1)
+    spec = str(ROOT / "problems" / "two_link_pulley.yaml")
+    out = tmp_path / "s.json"
+    args = ["solve", spec, "--allocation", "free", "--grid", "100", "--no-plots", "--out", str(tmp_path)]
+    assert main(args + ["--json", str(out)]) == 0
+    res = {r["solver"]: r for r in json.loads(out.read_text())["results"]}
+    for name in ("reachability", "toppra"):
+        assert res[name]["status"] == "failed" and res[name]["unsupported"] and "facets" in res[name]["message"]
+    for name in ("integrator", "collocation"):
+        assert res[name]["status"] == "optimal" and res[name]["certificate"]["ok"]
+    assert main(args + ["--solver", "reachability"]) == 1

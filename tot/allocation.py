@@ -375,7 +375,7 @@ def minmax_1d(a, b) -> tuple[float, float]:
 
 # ----------------------------------------------------------------------------- real time
 
-def _quiet_highs(highspy):
+def quiet_highs(highspy):
     """A silent Highs object: its constructor prints a banner on the C-level stdout."""
     import os
     import sys
@@ -500,7 +500,7 @@ class MinMaxAllocator:
         import highspy
 
         m, inf = self.m, highspy.kHighsInf
-        h = _quiet_highs(highspy)
+        h = quiet_highs(highspy)
         h.setOptionValue("presolve", "off")
         d, td = self.d, self.t_d
         lp = highspy.HighsLp()

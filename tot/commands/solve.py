@@ -101,5 +101,9 @@ def run(args) -> int:
     if args.json:
         write_json(args.json, payload)
     console.print(f"results in {out}/")
-    all_ok = all(r.status == Status.OPTIMAL and (r.certificate.ok or r.extra.get("external")) for r in results)
+    # with --solver all, a back-end that cannot pose this problem (too many facets) is reported
+    # but does not fail the run as long as another solver solved it
+    considered = [r for r in results if not (len(results) > 1 and r.extra.get("unsupported"))]
+    all_ok = bool(considered) and all(
+        r.status == Status.OPTIMAL and (r.certificate.ok or r.extra.get("external")) for r in considered)
     return 0 if all_ok else 1

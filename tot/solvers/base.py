@@ -11,6 +11,7 @@ from importlib.util import find_spec
 
 import numpy as np
 
+from ..constraints import FacetLimitError
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import Result, Status, SwitchPoint
@@ -31,7 +32,7 @@ class Solver(ABC):
         from ..certify import finish
 
         if problem.allocation not in self.allocations:
-            return Result(self.name, problem.allocation, grid, Status.FAILED,
+            return Result(self.name, problem.allocation, grid, Status.FAILED, extra={"unsupported": True},
                           message=f"{self.name} does not support allocation {problem.allocation!r}")
         t0 = time.perf_counter()
         try:
@@ -39,6 +40,9 @@ class Solver(ABC):
         except InfeasibleError as err:
             return Result(self.name, problem.allocation, grid, Status.INFEASIBLE, message=str(err),
                           fail_s=err.s, solve_time_s=time.perf_counter() - t0)
+        except FacetLimitError as err:  # this back-end cannot pose the problem; others can
+            return Result(self.name, problem.allocation, grid, Status.FAILED, message=str(err),
+                          solve_time_s=time.perf_counter() - t0, extra={"unsupported": True})
         except TotError as err:
             return Result(self.name, problem.allocation, grid, Status.FAILED, message=str(err),
                           fail_s=getattr(err, "s", None), solve_time_s=time.perf_counter() - t0)

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..allocation import quiet_highs
 from ..constraints import Canonical, canonical, check_rank
 from ..errors import TotError
 from ..problem import PathCoeffs, Problem
@@ -80,7 +81,7 @@ class _LP:
 
         self._hs = highspy
         self.lo, self.hi, self.n, self.m = lo, hi, n, len(lo)
-        h = highspy.Highs()
+        h = quiet_highs(highspy)  # the constructor prints a banner otherwise
         h.setOptionValue("output_flag", False)
         h.setOptionValue("presolve", "off")
         h.setOptionValue("primal_feasibility_tolerance", 1e-10)

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ..constraints import FacetLimitError, canonical, mvc_rows, segment_points
-from ..errors import InfeasibleError, TotError
+from ..errors import InfeasibleError
 from ..problem import Problem
 from .base import Profile, Solver, register
 
@@ -31,7 +31,8 @@ def stage_rows(problem: Problem, s: np.ndarray):
     try:
         can = canonical(problem, problem.coeffs(fine)).take(idx)
     except FacetLimitError as err:
-        raise TotError(f"reachability: {err}; use the collocation or integrator solver for free allocation here") from None
+        raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
+                              "free allocation here") from None
     two_w_ds = (2 * w * ds[seg])[:, None]
     alpha = can.A + two_w_ds * can.B  # A a + B (b + 2 w ds a) + C
     beta, gamma = can.B, can.C

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..constraints import FACET_LIMIT, RANK_TOL, facet_count, tension_rows
+from ..constraints import FACET_LIMIT, RANK_TOL, FacetLimitError, facet_count, tension_rows
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -219,7 +219,7 @@ class ToppraSolver(Solver):
                 F = facet_count(m, n)
                 mem = 2 * len(gridpoints) * F * n * 8
                 if F > FACET_LIMIT or mem > MEMORY_LIMIT_BYTES:
-                    raise TotError(
+                    raise FacetLimitError(
                         f"toppra: allocation {mode!r} is out of the toppra adapter's reach for "
                         f"{problem.name}: the tension zonotope (n = {n}, m = {m}) has up to {F:.4g} "
                         f"facets (2 C({m}, {n - 1})), which toppra would need as explicit rows "

@@ -43,42 +43,56 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
     return t, S
 
 
-SUBSAMPLES = (0.0, 0.5, 1.0)  # positions within each segment that are checked
+SUBSAMPLES = (0.0, 0.5, 1.0)  # positions within each segment that are checked (and enforced)
+BETWEEN = (0.25, 0.75)  # further positions, reported only: the O(ds^2) interpolation error
 
 
-def certify(problem: Problem, s, a_seg, b) -> Certificate:
-    """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
-    is checked with the accelerations of both adjacent segments). Along a segment a is
-    constant and b linear in s, so b is exact there."""
-    s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
-    w = np.asarray(SUBSAMPLES)
+def _sample(s, a_seg, b, w):
+    """Points at positions w of every segment: s, a (the segment's), b (linear in s: exact)."""
+    w = np.asarray(w)
     ss = (s[:-1, None] + w[None, :] * np.diff(s)[:, None]).ravel()
-    aa = np.repeat(a_seg, len(w))
     bb = (b[:-1, None] + w[None, :] * np.diff(b)[:, None]).ravel()
+    return ss, np.repeat(a_seg, len(w)), bb
+
+
+def _excess(problem: Problem, ss, aa, bb):
+    """Worst tension excess beyond the box (N) with (sample, tendon), |G t - tau|, and the worst
+    relative excess of the joint limits, at the given points."""
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, ss, aa, bb)
-    cert = Certificate(samples=len(ss), tolerance=TOL_REL)
-    scale = float(np.max(problem.model.t_max)) if problem.has_tendons else 1.0
-    viol = 0.0
+    viol, worst, resid = 0.0, None, float("nan")
     if problem.has_tendons:
         lo, hi = problem.tension_box()
         t, _ = tensions_for(problem, G, tau)
         excess = np.nan_to_num(np.maximum(t - hi, lo - t), nan=np.inf)  # NaN: G t = tau unsolvable
         k, j = np.unravel_index(np.argmax(excess), excess.shape)
         viol = max(float(excess[k, j]), 0.0)
-        if viol > 0:
-            cert.worst_s = float(ss[k])
-            cert.worst_tendon = problem.model.tendon_names[j]
-        cert.max_residual = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
-    cert.max_violation = viol
-    cert.max_violation_rel = viol / scale
+        worst = (float(ss[k]), problem.model.tendon_names[j]) if viol > 0 else None
+        resid = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
     lim = 0.0
     for val, cap in ((qdot, problem.qdot_max), (qddot, problem.qddot_max), (tau, problem.tau_max)):
         if cap is not None:
             lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
-    cert.limit_violation = max(lim, 0.0)
+    return viol, worst, resid, max(lim, 0.0), float(np.max(np.abs(tau))) if tau.size else 0.0
+
+
+def certify(problem: Problem, s, a_seg, b) -> Certificate:
+    """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
+    is checked with the accelerations of both adjacent segments); the verdict ``ok`` is taken
+    there. The quarter points BETWEEN are checked too and reported (``*_between``): what the
+    piecewise-constant-acceleration trajectory does between the points a grid method enforces."""
+    s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
+    scale = float(np.max(problem.model.t_max)) if problem.has_tendons else 1.0
+    ss, aa, bb = _sample(s, a_seg, b, SUBSAMPLES)
+    viol, worst, resid, lim, tau_max = _excess(problem, ss, aa, bb)
+    cert = Certificate(samples=len(ss), tolerance=TOL_REL, max_violation=viol, max_violation_rel=viol / scale,
+                       max_residual=resid, limit_violation=lim)
+    if worst is not None:
+        cert.worst_s, cert.worst_tendon = worst
+    viol_b, _, _, lim_b, _ = _excess(problem, *_sample(s, a_seg, b, BETWEEN))
+    cert.max_violation_between, cert.limit_violation_between = viol_b, lim_b
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
-    res_ok = not problem.has_tendons or cert.max_residual <= 1e-6 * max(1.0, float(np.max(np.abs(tau))))
+    res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
     cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
                    and cert.boundary_error <= 1e-6 and res_ok)
     return cert

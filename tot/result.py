@@ -37,6 +37,8 @@ class Certificate:
     sdot_start: float = float("nan")
     sdot_end: float = float("nan")
     boundary_error: float = float("nan")
+    max_violation_between: float = float("nan")  # N, at the quarter points of every segment (reported only)
+    limit_violation_between: float = float("nan")
     samples: int = 0
     ok: bool = False
     tolerance: float = 1e-6

@@ -339,3 +339,85 @@ def test_least_squares_batch_matches_pointwise():
             t_ls = t_d + np.linalg.lstsq(G[k], tau[k] - G[k] @ t_d, rcond=None)[0]
             np.testing.assert_allclose(t[k], t_ls, atol=1e-9)
     assert np.isnan(t[5]).all() and not np.isnan(t[0]).any()
+
+
+def degenerate_case(rng, kind):
+    """Independent cases for the compiled dual simplex, including degenerate LPs."""
+    n = int(rng.integers(1, 8))
+    m = n + int(rng.integers(2, 9))
+    t_min = rng.uniform(0, 5, m) * (rng.random() < 0.7)
+    t_max = t_min + rng.uniform(1, 20, m)
+    G = rng.normal(size=(n, m))
+    tau = rng.normal(size=n) * rng.uniform(0.1, 15)
+    if kind == "repeated":              # repeated columns (same tendon twice), equal bounds too
+        j = rng.integers(1, m, size=int(rng.integers(1, m // 2 + 1)))
+        G[:, j] = G[:, [0]]
+        t_min[j], t_max[j] = t_min[0], t_max[0]
+    elif kind == "integer":             # small integers, uniform bounds: many exact ties
+        G = rng.integers(-2, 3, size=(n, m)).astype(float)
+        G[:, 0] += (~G.any(axis=1)).astype(float)           # no zero row
+        t_min, t_max = np.zeros(m), np.full(m, 10.0)
+        tau = rng.integers(-3, 4, size=n).astype(float)
+    elif kind == "centred":             # tau = G t_d: optimum S = 0, every row active
+        tau = G @ ((t_min + t_max) / 2)
+    elif kind == "plant2":
+        n, m = 21, 40
+        G = rng.normal(size=(n, m))
+        t_min, t_max = np.full(m, 5.0), np.full(m, 95.0)
+        tau = rng.normal(size=n) * 4
+    return G, tau, t_min, t_max
+
+
+def test_fast_path_agrees_with_lp_independent():
+    """1200 unrelated cases, one allocator per case (no warm start): the compiled dual simplex
+    alone must reproduce the LP, degenerate cases included; fallbacks to HiGHS stay rare."""
+    rng = np.random.default_rng(8)
+    kinds = ("generic", "repeated", "integer", "centred", "plant2")
+    total = {"fast": 0, "fallback": 0, "reuse": 0, "highs": 0, "svd": 0}
+    statuses = set()
+    for i in range(1200):
+        G, tau, t_min, t_max = degenerate_case(rng, kinds[i % len(kinds)])
+        alloc = al.MinMaxAllocator(t_min, t_max)
+        statuses.add(check_against_lp(alloc, G, tau, t_min, t_max).status)
+        for key in total:
+            total[key] += alloc.stats[key]
+    assert {al.Status.ADMISSIBLE, al.Status.SATURATED} <= statuses
+    assert total["svd"] < 60                             # integer G is sometimes rank-deficient
+    assert total["fast"] >= 1200 - 12 and total["fallback"] == total["highs"] <= 12
+    assert total["reuse"] == 0
+
+
+def test_fast_path_reused_allocator_and_rank_deficient():
+    """One allocator over unrelated cases (warm basis usually not dual feasible) and repeated
+    rows of G: rank and existence are decided by the SVD, the LP still by the dual simplex."""
+    rng = np.random.default_rng(9)
+    n, m = 5, 11
+    t_min = rng.uniform(0, 5, m)
+    t_max = t_min + rng.uniform(1, 20, m)
+    alloc = al.MinMaxAllocator(t_min, t_max)
+    statuses = set()
+    for i in range(300):
+        G = rng.normal(size=(n, m))
+        tau = rng.normal(size=n) * rng.uniform(0.1, 15)
+        if i % 3 == 0:
+            G[-1] = G[0]
+            if i % 2 == 0:
+                tau = G @ rng.uniform(t_min, t_max)
+        statuses.add(check_against_lp(alloc, G, tau, t_min, t_max).status)
+    assert statuses == set(al.Status)
+    st = alloc.stats
+    assert st["svd"] == 100 and st["fast"] + st["reuse"] + st["fallback"] == 200
+    assert st["fallback"] <= 3 and st["highs"] == st["fallback"]
+
+
+def test_cheb_kernel_certificate():
+    """_cheb on a hand-made Chebyshev problem: min_x max(|x|, |x - 2|, |x + 1|) = 1.5 at x = 0.5."""
+    Z = np.array([[1.0], [1.0], [1.0]])
+    up = np.array([0.0, -2.0, 1.0])
+    code, u, bk, bs, piv, warm = al._cheb(Z, up, np.empty(0, dtype=np.int64), np.empty(0), 100)
+    assert code == al._FAST_OK and not warm
+    np.testing.assert_allclose(u, [0.5, -1.5, 1.5], atol=1e-15)
+    assert sorted(zip(bk.tolist(), bs.tolist())) == [(1, -1.0), (2, 1.0)]
+    code, u2, *_, piv2, warm2 = al._cheb(Z, up, bk, bs, 100)      # the optimal basis, reused
+    assert code == al._FAST_OK and warm2 and piv2 == 0
+    np.testing.assert_allclose(u2, u, atol=1e-15)

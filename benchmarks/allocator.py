@@ -69,7 +69,7 @@ def plant2_cases(N, smooth, rng, n=21, m=40):
 
 def bench(Gs, taus, t_min, t_max, n_lp):
     alloc = MinMaxAllocator(t_min, t_max)
-    alloc(Gs[0], taus[0])                               # build the HiGHS object once
+    alloc(Gs[0], taus[0])                               # load the compiled kernels once
     alloc = MinMaxAllocator(t_min, t_max)
     t0 = time.perf_counter()
     out = [alloc(G, t) for G, t in zip(Gs, taus)]
@@ -94,11 +94,13 @@ def main():
             rows.append((plant, "control loop" if smooth else "independent", t_a * 1e6, t_l * 1e6,
                          t_l / t_a, err, n_sat, N, st))
     head = ("| problem | sequence | allocator [us/call] | linprog [us/call] | speed-up | "
-            "max abs S diff | inadmissible cases | paths used (1d / reuse / highs) |")
-    lines = [head, "|" + "---|" * 8]
+            "max abs S diff | inadmissible cases | paths used (1d / reuse / fast / svd / highs) | "
+            "HiGHS fallbacks | pivots/call |")
+    lines = [head, "|" + "---|" * 10]
     for p, seq, ta, tl, ratio, err, ns, n, st in rows:
         lines.append(f"| {p} | {seq} | {ta:.1f} | {tl:.1f} | {ratio:.1f}x | {err:.1e} | {ns}/{n} | "
-                     f"{st['1d']} / {st['reuse']} / {st['highs']} |")
+                     f"{st['1d']} / {st['reuse']} / {st['fast']} / {st['svd']} / {st['highs']} | "
+                     f"{st['fallback']} | {st['pivots'] / n:.1f} |")
     import platform
 
     import highspy  # noqa: F401
@@ -109,8 +111,10 @@ def main():
         f"python benchmarks/allocator.py; {N} calls per row (linprog timed on the first {n_lp}); "
         f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
         f"{platform.machine()}.", "",
-        "control loop: G and tau vary smoothly between calls, the basis-reuse path applies;",
-        "independent: unrelated cases every call, the allocator falls back to warm-started HiGHS.", "",
+        "control loop: G and tau vary smoothly between calls, the previous optimal basis is reused;",
+        "independent: unrelated cases every call, the compiled dual simplex starts from a cold basis.",
+        "paths: reuse = previous basis optimal without pivots, fast = dual simplex with pivots,",
+        "svd = G ill-conditioned (rank by SVD), highs = HiGHS (only as fallback).", "",
         *lines, ""])
     print(text)
     (ROOT / "benchmarks" / "allocator_results.md").write_text(text)

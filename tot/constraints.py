@@ -187,13 +187,19 @@ def accel_bounds(can: Canonical, b: np.ndarray, k: slice | np.ndarray | None = N
     """f(s, b) <= a <= g(s, b) from the rows (eq. after Theorem 1). Rows with A = 0 that are
     violated make the point infeasible (returned as f > g)."""
     A, B, C = (can.A, can.B, can.C) if k is None else (can.A[k], can.B[k], can.C[k])
-    rhs = -(B * b[:, None] + C)  # A a <= rhs
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = rhs / A
-    up = np.where(A > 0, ratio, np.inf).min(axis=1)
-    dn = np.where(A < 0, ratio, -np.inf).max(axis=1)
-    bad = np.any((A == 0) & (rhs < 0), axis=1)
-    return np.where(bad, np.inf, dn), np.where(bad, -np.inf, up)
+    f, g = bounds(A, B, C, b)
+    bad = np.any((A == 0) & (B * b[:, None] + C > 0), axis=1)
+    return np.where(bad, np.inf, f), np.where(bad, -np.inf, g)
+
+
+def check_rest(can: Canonical) -> np.ndarray:
+    """The MVC, after raising InfeasibleError at the first s where even rest (b = 0) is not admissible."""
+    b = mvc(can)
+    if np.any(b < 0):
+        k = int(np.argmax(b < 0))
+        raise InfeasibleError(f"the path cannot even be held at rest at s = {can.s[k]:.6g}: "
+                              "no admissible tensions / limits there", s=float(can.s[k]))
+    return b
 
 
 def mvc(can: Canonical) -> np.ndarray:

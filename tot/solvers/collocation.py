@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints import Canonical, canonical, check_rank, mvc, segment_points
+from ..constraints import canonical, check_rank, check_rest, mvc, segment_points
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -84,7 +84,7 @@ class CollocationSolver(Solver):
         if tendon_vars:
             check_rank(c_fine)
         else:
-            _check_rest(can)
+            check_rest(can)
         ce, ca_e = c_fine.take(idx), can_fine.take(idx)
         ib, iv, ia = 0, K, 2 * K
         it = 2 * K + N
@@ -247,14 +247,6 @@ def _fast_start(problem: Problem, N: int) -> Profile | None:
         return ReachabilitySolver()._solve(problem, N)
     except TotError:  # infeasible or not representable: collocation diagnoses on its own
         return None
-
-
-def _check_rest(can: Canonical) -> None:
-    b = mvc(can)
-    if np.any(b < 0):
-        k = int(np.argmax(b < 0))
-        raise InfeasibleError(f"the path cannot even be held at rest at s = {can.s[k]:.6g}: "
-                              "no admissible tensions / limits there", s=float(can.s[k]))
 
 
 def _locate_infeasible(problem, c, can, tendon_vars) -> float | None:

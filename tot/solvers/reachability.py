@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..constraints import FacetLimitError, canonical, mvc_rows, segment_points
+from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points
 from ..errors import InfeasibleError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -150,11 +150,7 @@ class ReachabilitySolver(Solver):
         s = np.linspace(0.0, 1.0, N + 1)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
-        mvc_b = mvc_rows(An, Bn, Cn, bmax_n)
-        if np.any(mvc_b < 0):
-            k = int(np.argmax(mvc_b < 0))
-            raise InfeasibleError(f"the path cannot even be held at rest at s = {s[k]:.6g}: "
-                                  "no admissible tensions / limits there", s=float(s[k]))
+        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
         lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1)
         if k_fail >= 0:
             raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "

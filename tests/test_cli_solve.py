@@ -46,6 +46,7 @@ def test_default_problem_all_solvers_and_plots(tmp_path):
     assert d["problem"]["name"] == "two_link_pulley"
     assert all(r["status"] == "optimal" for r in d["results"])
     assert (out / "phase_plane.png").stat().st_size > 10_000 and (out / "tensions.png").exists()
+    assert (out / "saturation.png").exists()
     assert (out / "summary.json").exists()
 
 

@@ -66,3 +66,22 @@ def tensions(result: Result, tendon_names, t_bounds, path: Path, title: str = ""
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def saturation(results: list[Result], path: Path, title: str = "", margin: float = 1.0) -> Path:
+    """Percent saturation S(t) = ||D (t - t_d)||_inf (eq. 3) of each solver's tensions; the
+    dashed line is the margin delta of Theorem 1 (S <= delta)."""
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    for r in results:
+        if r.status == Status.OPTIMAL and r.saturation.size:
+            ax.plot(r.time, 100 * r.saturation, _STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
+    ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=f"margin delta = {margin:g}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("saturation S [%]")
+    ax.set_title(title or "percent saturation")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -98,6 +98,8 @@ def run(args) -> int:
             best = ok[0]
             plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), out / "tensions.png",
                               f"{problem.name}: tendon forces ({best.solver}, {best.allocation})")
+            plotting.saturation(ok, out / "saturation.png", f"{problem.name}: percent saturation",
+                                problem.margin)
     if args.json:
         write_json(args.json, payload)
     console.print(f"results in {out}/")

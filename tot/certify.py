@@ -23,10 +23,9 @@ def _inverse_dynamics(problem: Problem, s, a, b):
     sdot = np.sqrt(np.maximum(b, 0.0))
     qdot = qs * sdot[:, None]
     qddot = qs * a[:, None] + qss * b[:, None]
-    N, n, m = len(s), problem.model.n, problem.model.m
-    tau, G = (np.asarray(x) for x in problem.model.inverse_dynamics.map(N)(q.T, qdot.T, qddot.T))
-    G = G.reshape(n, N, m).transpose(1, 0, 2) if m else np.zeros((N, n, 0))
-    return q, qdot, qddot, tau.T, G
+    N = len(s)
+    tau, G = problem.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
+    return q, qdot, qddot, np.asarray(tau).T, problem.model.unstack_G(G, N)
 
 
 def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | None = None):

@@ -63,16 +63,21 @@ def facet_count(m: int, n: int) -> int:
     return 2 * comb(m, n - 1) if n >= 1 else 0
 
 
-def check_rank(c: PathCoeffs, sv=None) -> None:
-    """Raise InfeasibleError at the first s where G(q(s)) drops row rank (sv: singular values)."""
-    if c.G.shape[2] == 0:
+def check_rank(c: PathCoeffs, who: str = "") -> None:
+    """Raise InfeasibleError at the first s where G(q(s)) drops row rank."""
+    check_rank_G(c.G, c.s, who)
+
+
+def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "") -> None:
+    """The same for G (N, n, m) given at the points s (N,)."""
+    if G.shape[2] == 0:
         return
-    sv = np.linalg.svd(c.G, compute_uv=False) if sv is None else sv
+    sv = np.linalg.svd(G, compute_uv=False)
     bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise InfeasibleError(f"G drops rank at s = {c.s[k]:.6g} (rank {int(np.sum(sv[k] > RANK_TOL * sv[k, 0]))} "
-                              f"< n = {c.G.shape[1]}): the tendons cannot produce every torque there", s=float(c.s[k]))
+        raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g} (rank {int(np.sum(sv[k] > RANK_TOL * sv[k, 0]))} "
+                              f"< n = {G.shape[1]}): the tendons cannot produce every torque there", s=float(s[k]))
 
 
 def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):

@@ -14,6 +14,19 @@ from .result import Result, Status  # noqa: E402
 _STYLES = {"integrator": "-", "collocation": "--", "toppra": ":"}
 
 
+def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) -> Path:
+    """Labels, grid, legend, save, close: the common end of every plot here."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def phase_plane(results: list[Result], path: Path, title: str = "") -> Path:
     """Fig. 7b analogue: sdot(s), the MVC and the switch points."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -30,16 +43,8 @@ def phase_plane(results: list[Result], path: Path, title: str = "") -> Path:
         for sp in r.switch_points:
             ax.plot(sp.s, sp.sdot, "o", ms=6, mfc="none", mec="C3")
             ax.annotate(sp.kind, (sp.s, sp.sdot), textcoords="offset points", xytext=(4, 6), fontsize=7)
-    ax.set_xlabel("s")
-    ax.set_ylabel("sdot [1/s]")
-    ax.set_title(title or "phase plane")
     ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, "s", "sdot [1/s]", title or "phase plane")
 
 
 def tensions(result: Result, tendon_names, t_bounds, path: Path, title: str = "") -> Path:
@@ -76,12 +81,4 @@ def saturation(results: list[Result], path: Path, title: str = "", margin: float
         if r.status == Status.OPTIMAL and r.saturation.size:
             ax.plot(r.time, 100 * r.saturation, _STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
     ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=f"margin delta = {margin:g}")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("saturation S [%]")
-    ax.set_title(title or "percent saturation")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, "time [s]", "saturation S [%]", title or "percent saturation")

@@ -6,7 +6,7 @@ inside a worker process of a design sweep.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -62,7 +62,6 @@ class Problem:
     tau_max: np.ndarray | None = None
     sdot_start: float = 0.0
     sdot_end: float = 0.0
-    _map_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def from_spec(cls, spec: Spec, model: Model | None = None) -> "Problem":
@@ -82,7 +81,7 @@ class Problem:
     def replace(self, **changes) -> "Problem":
         if "allocation" in changes and changes["allocation"] not in ALLOCATIONS:
             raise SpecError(f"allocation: {changes['allocation']!r} is not one of {ALLOCATIONS}")
-        return dataclasses.replace(self, **changes, _map_cache={})
+        return dataclasses.replace(self, **changes)
 
     @property
     def name(self) -> str:
@@ -121,14 +120,10 @@ class Problem:
         path = self.require_path()
         s = np.atleast_1d(np.asarray(s, dtype=float))
         q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
-        N, n, m = len(s), self.model.n, self.model.m
+        N, n = len(s), self.model.n
         if not self.needs_dynamics:  # kinematic limits only: tau is never formed
             z = np.zeros((N, n))
             return PathCoeffs(s, q, qs, qss, z, z, z, np.zeros((N, n, 0)))
-        fn = self._map_cache.get(N)
-        if fn is None:
-            fn = self._map_cache[N] = (self.model.path_coeffs.map(N, "thread", 2) if N >= 200
-                                       else self.model.path_coeffs.map(N))
-        m_s, c_s, g_s, G = (np.asarray(x) for x in fn(q.T, qs.T, qss.T))
-        G = G.reshape(n, N, m).transpose(1, 0, 2) if m else np.zeros((N, n, 0))
-        return PathCoeffs(s, q, qs, qss, m_s.T, c_s.T, g_s.T, G)
+        m_s, c_s, g_s, G = self.model.mapped("path_coeffs", N)(q.T, qs.T, qss.T)
+        return PathCoeffs(s, q, qs, qss, np.asarray(m_s).T, np.asarray(c_s).T, np.asarray(g_s).T,
+                          self.model.unstack_G(G, N))

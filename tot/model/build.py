@@ -13,7 +13,7 @@ f = -C^T D t, so that G = -dL/dq for every tendon and t >= 0 means tension.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -51,6 +51,7 @@ class Model:
     U: ca.Function
     path_coeffs: ca.Function
     inverse_dynamics: ca.Function
+    _maps: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def f_y(self) -> np.ndarray:
@@ -59,6 +60,24 @@ class Model:
     def node_positions(self, q) -> dict[str, list[float]]:
         P = np.asarray(self.nodes(q))
         return {name: P[:, k].tolist() for k, name in enumerate(self.node_names)}
+
+    def mapped(self, name: str, N: int) -> ca.Function:
+        """``name`` mapped over N points (columns), cached; two threads for large N."""
+        key = (name, N)
+        if key not in self._maps:
+            fn = getattr(self, name)
+            self._maps[key] = fn.map(N, "thread", 2) if N >= 200 else fn.map(N)
+        return self._maps[key]
+
+    def unstack_G(self, G, N: int) -> np.ndarray:
+        """A mapped call's G output (n, N m) as (N, n, m)."""
+        if self.m == 0:
+            return np.zeros((N, self.n, 0))
+        return np.asarray(G).reshape(self.n, N, self.m).transpose(1, 0, 2)
+
+    def G_batch(self, q: np.ndarray) -> np.ndarray:
+        """G at every row of q (N, n): (N, n, m)."""
+        return self.unstack_G(self.mapped("G", len(q))(q.T), len(q))
 
     VECTORS = ("g", "L", "K", "U")
 

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..constraints import FACET_LIMIT, RANK_TOL, FacetLimitError, facet_count, tension_rows
+from ..constraints import FACET_LIMIT, FacetLimitError, check_rank_G, facet_count, tension_rows
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -102,13 +102,8 @@ class _RowTable:
         F, h = self._rows(q_grid, first=True)
         self._table = {q.tobytes(): (Fk, hk) for q, Fk, hk in zip(q_grid, F, h)}
 
-    def _G(self, q: np.ndarray) -> np.ndarray:
-        N = len(q)
-        G = np.asarray(self.problem.model.G.map(N)(q.T))  # (n, N m)
-        return G.reshape(self.n, N, self.m).transpose(1, 0, 2)
-
     def _rows(self, q: np.ndarray, first: bool = False):
-        G = self._G(q)
+        G = self.problem.model.G_batch(q)
         bad = ~np.all(np.isfinite(G), axis=(1, 2))
         if np.any(bad):
             # toppra probes F(0) for its shape; a configuration off the path may have
@@ -174,18 +169,6 @@ class _InverseDynamics:
         return w
 
 
-def _check_rank(problem: Problem, q_grid: np.ndarray, s: np.ndarray) -> None:
-    """Raise InfeasibleError at the first s where G(q(s)) drops row rank (the facets degenerate)."""
-    n, m, N = problem.model.n, problem.model.m, len(s)
-    G = np.asarray(problem.model.G.map(N)(q_grid.T)).reshape(n, N, m).transpose(1, 0, 2)
-    sv = np.linalg.svd(G, compute_uv=False)
-    bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        raise InfeasibleError(f"toppra: G drops rank at s = {s[k]:.6g}: the tendons cannot produce "
-                              "every torque there", s=float(s[k]))
-
-
 @register
 class ToppraSolver(Solver):
     """TOPP-RA (Pham & Pham 2018) through the toppra library, as an independent cross-check."""
@@ -214,7 +197,7 @@ class ToppraSolver(Solver):
         if problem.has_tendons:
             mode = problem.allocation
             q_grid = path(gridpoints, 0)
-            _check_rank(problem, q_grid, gridpoints)
+            check_rank_G(problem.model.G_batch(q_grid), gridpoints, who="toppra: ")
             if mode in ("free", "minmax"):
                 F = facet_count(m, n)
                 mem = 2 * len(gridpoints) * F * n * 8

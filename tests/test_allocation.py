@@ -7,6 +7,7 @@ import pytest
 from scipy.optimize import linprog
 
 from tot import allocation as al
+from tot.allocation import _simplex
 from tot.model.build import build_model
 from tot.spec import load_spec
 
@@ -414,10 +415,10 @@ def test_cheb_kernel_certificate():
     """_cheb on a hand-made Chebyshev problem: min_x max(|x|, |x - 2|, |x + 1|) = 1.5 at x = 0.5."""
     Z = np.array([[1.0], [1.0], [1.0]])
     up = np.array([0.0, -2.0, 1.0])
-    code, u, bk, bs, piv, warm = al._cheb(Z, up, np.empty(0, dtype=np.int64), np.empty(0), 100)
-    assert code == al._FAST_OK and not warm
+    code, u, bk, bs, piv, warm = _simplex._cheb(Z, up, np.empty(0, dtype=np.int64), np.empty(0), 100)
+    assert code == _simplex._FAST_OK and not warm
     np.testing.assert_allclose(u, [0.5, -1.5, 1.5], atol=1e-15)
     assert sorted(zip(bk.tolist(), bs.tolist())) == [(1, -1.0), (2, 1.0)]
-    code, u2, *_, piv2, warm2 = al._cheb(Z, up, bk, bs, 100)      # the optimal basis, reused
-    assert code == al._FAST_OK and warm2 and piv2 == 0
+    code, u2, *_, piv2, warm2 = _simplex._cheb(Z, up, bk, bs, 100)      # the optimal basis, reused
+    assert code == _simplex._FAST_OK and warm2 and piv2 == 0
     np.testing.assert_allclose(u2, u, atol=1e-15)

@@ -32,14 +32,14 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
     """Tensions (N, m) and saturation S (N,) by the allocation mode: least_squares by
     Corollary 2, free and minmax by eta_inf (the min-max choice among all admissible t)."""
     mode = mode or problem.allocation
-    t_min, t_max = problem.model.t_min, problem.model.t_max
+    box = problem.box
+    t_min, t_max = box.t_min, box.t_max
     if mode == "least_squares":
         t = alloc.least_squares_batch(G, tau, t_min, t_max)
     else:
         allocator = alloc.MinMaxAllocator(t_min, t_max)  # warm-started along the path
         t = np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
-    S = np.max(np.abs(2 * (t - 0.5 * (t_min + t_max)) / (t_max - t_min)), axis=1)
-    return t, S
+    return t, box.saturation(t)
 
 
 SUBSAMPLES = (0.0, 0.5, 1.0)  # positions within each segment that are checked (and enforced)
@@ -60,9 +60,8 @@ def _excess(problem: Problem, ss, aa, bb):
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, ss, aa, bb)
     viol, worst, resid = 0.0, None, float("nan")
     if problem.has_tendons:
-        lo, hi = problem.tension_box()
         t, _ = tensions_for(problem, G, tau)
-        excess = np.nan_to_num(np.maximum(t - hi, lo - t), nan=np.inf)  # NaN: G t = tau unsolvable
+        excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
         k, j = np.unravel_index(np.argmax(excess), excess.shape)
         viol = max(float(excess[k, j]), 0.0)
         worst = (float(ss[k]), problem.model.tendon_names[j]) if viol > 0 else None
@@ -80,7 +79,7 @@ def certify(problem: Problem, s, a_seg, b) -> Certificate:
     there. The quarter points BETWEEN are checked too and reported (``*_between``): what the
     piecewise-constant-acceleration trajectory does between the points a grid method enforces."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
-    scale = float(np.max(problem.model.t_max)) if problem.has_tendons else 1.0
+    scale = problem.box.scale
     ss, aa, bb = _sample(s, a_seg, b, SUBSAMPLES)
     viol, worst, resid, lim, tau_max = _excess(problem, ss, aa, bb)
     cert = Certificate(samples=len(ss), tolerance=TOL_REL, max_violation=viol, max_violation_rel=viol / scale,

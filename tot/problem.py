@@ -11,6 +11,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
+from .allocation.box import TensionBox
 from .errors import TotError
 from .model import Model, build_model
 from .path import Path, make_path
@@ -104,11 +105,15 @@ class Problem:
             return self.path(0.0)[0]
         return np.zeros(self.model.n)
 
+    @property
+    def box(self) -> TensionBox:
+        """The tension box t_min <= t <= f_y of the model with the problem's margin delta (Theorem 1)."""
+        return TensionBox(self.model.t_min, self.model.t_max).shrink(self.margin)
+
     def tension_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """Tension bounds shrunk by the margin delta: t_d -/+ delta (f_y - t_min)/2 (Theorem 1)."""
-        t_d = 0.5 * (self.model.t_min + self.model.t_max)
-        half = 0.5 * self.margin * (self.model.t_max - self.model.t_min)
-        return t_d - half, t_d + half
+        """(lo, hi) of :attr:`box`: t_d -/+ delta (f_y - t_min)/2."""
+        box = self.box
+        return box.lo, box.hi
 
     def require_path(self) -> Path:
         if self.path is None:

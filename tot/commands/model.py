@@ -5,7 +5,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from ..constraints import RANK_TOL
+from ..allocation import rank
 from ..problem import Problem
 from ..result import write_json
 from .common import load, parse_vector, spec_path
@@ -18,13 +18,6 @@ def register(sub) -> None:
     p.add_argument("--qdot", help="velocity, n comma-separated values (default: zero)")
     p.add_argument("--json", help="write M, V, g, G, tendon lengths and nodes at (q, qdot) to FILE")
     p.set_defaults(func=run)
-
-
-def rank(G: np.ndarray) -> int:
-    if G.size == 0:
-        return 0
-    sv = np.linalg.svd(G, compute_uv=False)
-    return int(np.sum(sv > RANK_TOL * max(sv[0], 1e-300)))
 
 
 def run(args) -> int:

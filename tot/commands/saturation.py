@@ -67,9 +67,7 @@ def one_dof_grid(model, tau_max: float, theta_deg: tuple[float, float], n_tau: i
     Gb = np.repeat(Gs, tau.size, axis=0)
     taub = np.tile(tau * f_y, th.size)[:, None]
     t2 = al.least_squares_batch(Gb, taub, model.t_min, model.t_max)
-    d, t_d = 2.0 / (model.t_max - model.t_min), 0.5 * (model.t_min + model.t_max)
-    S_2 = np.max(np.abs(d * (t2 - t_d)), axis=1)
-    S_2 = np.where(np.isnan(S_2), np.inf, S_2).reshape(th.size, tau.size)
+    S_2 = al.TensionBox(model.t_min, model.t_max).saturation(t2).reshape(th.size, tau.size)
     return tau, th, S_inf, S_2
 
 
@@ -139,9 +137,9 @@ def _path_map(model, path, out: Path, name: str, n: int) -> None:
     # load scale: b from 0 to 1.5 x the largest b at which least squares reaches S = 1
     t0 = al.least_squares_batch(Gs, g_s, model.t_min, model.t_max)
     t1 = al.least_squares_batch(Gs, g_s + c_s, model.t_min, model.t_max)
-    d, t_d = 2.0 / (model.t_max - model.t_min), 0.5 * (model.t_min + model.t_max)
-    S0 = np.max(np.abs(d * (t0 - t_d)), axis=1)
-    slope = np.max(np.abs(d * (t1 - t0)), axis=1)
+    box = al.TensionBox(model.t_min, model.t_max)
+    S0 = box.saturation(t0)
+    slope = np.max(np.abs(box.d * (t1 - t0)), axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         b_sat = np.where(slope > 0, (1 - S0) / slope, np.nan)
     b_max = 1.5 * float(np.nanmax(b_sat)) if np.any(np.isfinite(b_sat) & (b_sat > 0)) else 1.0
@@ -154,8 +152,7 @@ def _path_map(model, path, out: Path, name: str, n: int) -> None:
     t2 = al.least_squares_batch(np.repeat(Gs[None], n, axis=0).reshape(n * n, *Gs.shape[1:]),
                                 (b[:, None, None] * c_s[None] + g_s[None]).reshape(n * n, -1),
                                 model.t_min, model.t_max)
-    S_2 = np.max(np.abs(d * (t2 - t_d)), axis=1).reshape(n, n)
-    S_2 = np.where(np.isnan(S_2), np.inf, S_2)
+    S_2 = box.saturation(t2).reshape(n, n)
     out.mkdir(parents=True, exist_ok=True)
     rows = ((float(s[k]), float(b[i]), float(S_inf[i, k]), float(S_2[i, k]))
             for k in range(n) for i in range(n))
@@ -190,9 +187,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int) -> None:
             si = np.array([alloc(G, u * x).S for x in scale])
             t2 = al.least_squares_batch(np.repeat(G[None], n, axis=0), scale[:, None] * u,
                                         model.t_min, model.t_max)
-            d, t_d = 2.0 / (model.t_max - model.t_min), 0.5 * (model.t_min + model.t_max)
-            s2 = np.max(np.abs(d * (t2 - t_d)), axis=1)
-            s2 = np.where(np.isnan(s2), np.inf, s2)
+            s2 = al.TensionBox(model.t_min, model.t_max).saturation(t2)
             curves[label] = (si, s2)
             rows += [(label, float(x), float(a), float(c)) for x, a, c in zip(scale, si, s2)]
             okk = si <= 1 + al.FEAS_TOL

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..allocation import quiet_highs
+from ..allocation.highs import quiet_highs
 from ..constraints import Canonical, canonical, check_rank
 from ..errors import TotError
 from ..problem import PathCoeffs, Problem

@@ -10,7 +10,7 @@ ParametrizeConstAccel), independent of tot's adapter. Tendon problems have no to
 outside tot, so there the reference is tot's adapter (solver "toppra"), whose setup
 (constraint evaluation along the path) and solve (toppra's passes) are timed separately.
 
-Times are medians of repeated runs of the solve only: tot ``Solver._solve`` (everything from
+Times are medians of repeated runs of the solve only: tot ``Solver.profile`` (everything from
 the Problem to the phase-plane profile, without the certificate), toppra
 ``compute_parameterization`` (solve) and ``setup + compute_trajectory`` (end to end). Each
 solution is certified once by tot.certify (tensions, limits, boundary speeds). Nothing about
@@ -178,7 +178,7 @@ def tot_row(problem: Problem, name: str, N: int, runs: int, budget_s: float) -> 
     if more and res.solve_time_s < budget_s:
         for _ in range(more):
             t0 = time.perf_counter()
-            prof = solver._solve(problem, N)
+            prof = solver.profile(problem, N)
             row.times.append(time.perf_counter() - t0)
             if name == "toppra":
                 row.times_e2e.append(row.times[-1])
@@ -370,7 +370,7 @@ class Report:
                     and r.status == "optimal"]
             if ref and cand:
                 best = min(cand, key=lambda r: r.t)
-                # like for like: tot's _solve starts from the Problem, as toppra's end to end does
+                # like for like: tot's profile() starts from the Problem, as toppra's end to end does
                 ok = best.t <= ref.t_e2e
                 out.append((f"{p}: fastest tot solver at N = 1000 <= toppra's time (end to end)",
                             "met" if ok else "missed",
@@ -459,7 +459,7 @@ class Report:
              f"- date: {i['date']}", f"- machine: {i['machine']}", f"- python {i['python']}; {i['versions']}",
              f"- tot commit: {i['commit']}", "- command: `python benchmarks/run.py" + (" --quick`" if self.quick else "`"),
              "", "Times are medians over `runs` repeats, wall clock, in this one process. `time` is the solve only:",
-             "tot `Solver._solve` (Problem to profile, no certificate); toppra `compute_parameterization`",
+             "tot `Solver.profile` (Problem to profile, no certificate); toppra `compute_parameterization`",
              "on a prepared instance. `toppra e2e` is toppra's setup (constraints evaluated along the path,",
              "solver wrapper) plus `compute_trajectory`. Reference (ref): toppra directly through its own",
              "API where the problem has a toppra form (robot6_vel_acc), otherwise tot's toppra adapter.",

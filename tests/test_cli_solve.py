@@ -79,9 +79,9 @@ def test_unsupported_backends_do_not_fail_all(monkeypatch, tmp_path):
     """Free allocation beyond the explicit facet limit: reachability and toppra say they cannot
     pose it (status failed, unsupported), integrator (LP polygons) and collocation solve it, and
     `--solver all` exits 0; asking for an unsupported solver alone exits 1."""
-    import tot.constraints
+    import tot.constraints.rows
 
-    monkeypatch.setattr(tot.constraints, "FACET_LIMIT", 1)
+    monkeypatch.setattr(tot.constraints.rows, "FACET_LIMIT", 1)
     spec = str(ROOT / "problems" / "two_link_pulley.yaml")
     out = tmp_path / "s.json"
     args = ["solve", spec, "--allocation", "free", "--grid", "100", "--no-plots", "--out", str(tmp_path)]

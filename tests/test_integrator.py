@@ -12,7 +12,8 @@ from tot.errors import InfeasibleError
 from tot.problem import Problem
 from tot.solvers.base import get_solver
 from tot.solvers.integrator import IntegratorSolver
-from tot.solvers.phase import PhaseTable, bounds, mvc_rows
+from tot.constraints import bounds, mvc_rows
+from tot.constraints.phase import PhaseTable
 
 
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
@@ -59,7 +60,7 @@ def test_analytic_bang_bang_rotation():
     p = _load("fig2_system1.yaml")
     J, dtheta, r, f_y = 0.25, np.pi / 2, 0.1, 100.0
     T = 2 * np.sqrt(J * dtheta / (r * f_y))
-    prof = IntegratorSolver()._solve(p, 200)
+    prof = IntegratorSolver().profile(p, 200)
     assert abs(prof.extra["duration_exact"] / T - 1) < 1e-6
     [sp] = prof.switch_points
     assert sp.kind == "acc-dec" and abs(sp.s - 0.5) < 1e-6
@@ -67,7 +68,7 @@ def test_analytic_bang_bang_rotation():
     assert res.ok, res.message
     assert abs(res.duration / T - 1) < 1e-6
     # grid-independent: a different output grid gives the same exact duration
-    assert abs(IntegratorSolver()._solve(p, 37).extra["duration_exact"] / T - 1) < 1e-6
+    assert abs(IntegratorSolver().profile(p, 37).extra["duration_exact"] / T - 1) < 1e-6
 
 
 # -- agreement with the grid methods --------------------------------------------------------------
@@ -109,7 +110,7 @@ def test_integrator_is_the_reference_the_grid_methods_approach(runs, name):
 # -- designed switch points -----------------------------------------------------------------------
 def test_singular_switch_point():
     p = _load("singular_switch.yaml")
-    prof = IntegratorSolver()._solve(p, 1000)
+    prof = IntegratorSolver().profile(p, 1000)
     sing = [sp for sp in prof.switch_points if sp.kind == "singular"]
     assert len(sing) == 1
     s_star = sing[0].s
@@ -133,7 +134,7 @@ def test_singular_switch_point():
 
 def test_tangent_switch_points():
     p = _load("tangent_switch.yaml")
-    prof = IntegratorSolver()._solve(p, 1000)
+    prof = IntegratorSolver().profile(p, 1000)
     kinds = [sp.kind for sp in prof.switch_points]
     assert "singular" not in kinds
     tan = [sp.s for sp in prof.switch_points if sp.kind == "tangent"]

@@ -1,4 +1,4 @@
-"""LP polygons for free / minmax allocation (tot.solvers.polygon): the rows agree with the explicit
+"""LP polygons for free / minmax allocation (tot.constraints.polygon): the rows agree with the explicit
 zonotope facets where those can be listed, and the integrator gives the same optimum through
 either; beyond FACET_LIMIT the integrator still returns a certified optimum."""
 from __future__ import annotations
@@ -8,13 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import tot.constraints as constraints
+import tot.constraints.rows as constraints
 from tot.constraints import FacetLimitError, canonical, facet_count
 from tot.problem import Problem
 from tot.result import Status
 from tot.solvers.integrator import IntegratorSolver
-from tot.solvers.phase import PhaseTable, bounds, mvc_rows
-from tot.solvers.polygon import PolygonRows, polygon_rows
+from tot.constraints import bounds, mvc_rows
+from tot.constraints.phase import PhaseTable
+from tot.constraints.polygon import PolygonRows, polygon_rows
 from tot.spec import parse_spec
 
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
@@ -87,13 +88,13 @@ def test_rows_exact_between_table_points(rng):
 
 def test_integrator_same_optimum_through_polygons(monkeypatch):
     p = _small("two_link_pulley.yaml")
-    ref = IntegratorSolver()._solve(p, 100, table=400)
+    ref = IntegratorSolver().profile(p, 100, table=400)
     monkeypatch.setattr(constraints, "FACET_LIMIT", 1)
     with pytest.raises(FacetLimitError):
         canonical(p, p.coeffs(np.array([0.5])))
     tab = PhaseTable(p, size=400)
     assert tab.polygons is not None
-    got = IntegratorSolver()._solve(p, 100, table=400)
+    got = IntegratorSolver().profile(p, 100, table=400)
     assert abs(got.extra["duration_exact"] / ref.extra["duration_exact"] - 1) < 1e-6
     res = IntegratorSolver().solve(p, grid=100, table=400)
     assert res.status == Status.OPTIMAL, res.message

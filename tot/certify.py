@@ -7,17 +7,30 @@ the tension box (shrunk by the margin), the joint limits and the boundary speeds
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from . import allocation as alloc
+from .constraints.discretization import POSITIONS, times
+from .constraints.limits import LIMITS
 from .problem import Problem
-from .result import Certificate, Result, Status
-from .solvers.base import Profile
+from .result import Certificate, Profile, Result, Status
 
 TOL_REL = 1e-6
 
 
-def _inverse_dynamics(problem: Problem, s, a, b):
+class Samples(NamedTuple):
+    """Recomputed trajectory at sample points: q, qdot, qddot, tau (K, n), G (K, n, m)."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    tau: np.ndarray
+    G: np.ndarray
+
+
+def _inverse_dynamics(problem: Problem, s, a, b) -> Samples:
     path = problem.path
     q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
     sdot = np.sqrt(np.maximum(b, 0.0))
@@ -25,7 +38,7 @@ def _inverse_dynamics(problem: Problem, s, a, b):
     qddot = qs * a[:, None] + qss * b[:, None]
     N = len(s)
     tau, G = problem.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
-    return q, qdot, qddot, np.asarray(tau).T, problem.model.unstack_G(G, N)
+    return Samples(q, qdot, qddot, np.asarray(tau).T, problem.model.unstack_G(G, N))
 
 
 def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | None = None):
@@ -42,7 +55,7 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
     return t, box.saturation(t)
 
 
-SUBSAMPLES = (0.0, 0.5, 1.0)  # positions within each segment that are checked (and enforced)
+SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)
 BETWEEN = (0.25, 0.75)  # further positions, reported only: the O(ds^2) interpolation error
 
 
@@ -57,7 +70,8 @@ def _sample(s, a_seg, b, w):
 def _excess(problem: Problem, ss, aa, bb):
     """Worst tension excess beyond the box (N) with (sample, tendon), |G t - tau|, and the worst
     relative excess of the joint limits, at the given points."""
-    q, qdot, qddot, tau, G = _inverse_dynamics(problem, ss, aa, bb)
+    x = _inverse_dynamics(problem, ss, aa, bb)
+    tau, G = x.tau, x.G
     viol, worst, resid = 0.0, None, float("nan")
     if problem.has_tendons:
         t, _ = tensions_for(problem, G, tau)
@@ -66,10 +80,7 @@ def _excess(problem: Problem, ss, aa, bb):
         viol = max(float(excess[k, j]), 0.0)
         worst = (float(ss[k]), problem.model.tendon_names[j]) if viol > 0 else None
         resid = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
-    lim = 0.0
-    for val, cap in ((qdot, problem.qdot_max), (qddot, problem.qddot_max), (tau, problem.tau_max)):
-        if cap is not None:
-            lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
+    lim = max([0.0] + [limit.excess(problem, x) for limit in LIMITS])
     return viol, worst, resid, max(lim, 0.0), float(np.max(np.abs(tau))) if tau.size else 0.0
 
 
@@ -100,8 +111,7 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     """Time samples at the nodes, tensions, saturation, certificate."""
     s, b, a = prof.s, prof.b, prof.a
     v = np.sqrt(b)
-    dt = 2 * np.diff(s) / (v[:-1] + v[1:])
-    time = np.concatenate([[0.0], np.cumsum(dt)])
+    time = times(s, b)
     a_node = np.concatenate([a, a[-1:]])
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, s, a_node, b)
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,

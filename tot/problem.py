@@ -15,9 +15,8 @@ from .allocation.box import TensionBox
 from .errors import TotError
 from .model import Model, build_model
 from .path import Path, make_path
-from .spec import Spec, SpecError, load_spec
+from .spec import ALLOCATIONS, Spec, SpecError, load_spec
 
-ALLOCATIONS = ("free", "minmax", "least_squares")
 
 
 @dataclass(frozen=True)

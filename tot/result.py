@@ -22,6 +22,28 @@ class SwitchPoint:
     kind: str  # "tangent", "discontinuity", "singular", "acc-dec" (where g switches to f)
 
 
+class Profile:
+    """What a back-end returns (``Solver.profile``): grid s (K,), b = sdot^2 (K,), optional a per
+    segment (K-1,) (default: constant a per segment, a = diff(b) / (2 ds)), MVC b values on s,
+    switch points, extra diagnostics (floats go into the JSON summary)."""
+
+    def __init__(self, s, b, a=None, mvc_b=None, switch_points=(), **extra):
+        self.s = np.asarray(s, dtype=float)
+        self.b = np.maximum(np.asarray(b, dtype=float), 0.0)
+        ds = np.diff(self.s)
+        self.a = np.diff(self.b) / (2 * ds) if a is None else np.asarray(a, dtype=float)
+        self.mvc_b = None if mvc_b is None else np.asarray(mvc_b, dtype=float)
+        self.switch_points: list[SwitchPoint] = list(switch_points)
+        self.extra = extra
+
+    @property
+    def duration(self) -> float:
+        """Traversal time of the profile (tot.constraints.discretization.duration)."""
+        from .constraints.discretization import duration
+
+        return duration(self.s, self.b)
+
+
 @dataclass
 class Certificate:
     """Independent check of a returned trajectory: tau recomputed from M, V, g of the model on a

@@ -17,6 +17,10 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_validator
 
 
+# the allocation modes (Sec. 3-4): free tensions, min-max eta_inf, least-squares eta_2; the one list
+ALLOCATIONS = ("free", "minmax", "least_squares")
+
+
 class SpecError(ValueError):
     """A problem specification is malformed; the message is one line naming the key."""
 
@@ -51,6 +55,17 @@ class ChainSpec(_Frozen):
     planar: bool = Field(description="phi_i = 0: one angle theta_i per bar, motion in the x-y plane")
     bars: list[BarSpec] = Field(min_length=1)
 
+    @property
+    def n_coords(self) -> int:
+        return len(self.bars) * (1 if self.planar else 2)
+
+    def node_names(self) -> list[str]:
+        """<chain>.base and <chain>.<bar>.tail / .tip for every bar."""
+        return [f"{self.name}.base"] + [f"{self.name}.{x.name}.{end}" for x in self.bars for end in ("tail", "tip")]
+
+    def part_names(self) -> list[str]:
+        return [x.name for x in self.bars]
+
 
 class FreeBarSpec(_Frozen):
     """An inertially isolated bar (free-link model, Fig. 4a): q = [p_c; theta; phi]."""
@@ -62,8 +77,22 @@ class FreeBarSpec(_Frozen):
     inertia: Num | None = Field(default=None, gt=0)
     planar: bool = Field(description="planar: q = [x_c, y_c, theta] (3 DOF) instead of 5")
 
+    @property
+    def n_coords(self) -> int:
+        return 3 if self.planar else 5
 
-BodySpec = Annotated[Union[ChainSpec, FreeBarSpec], Field(discriminator="type")]
+    def node_names(self) -> list[str]:
+        return [f"{self.name}.tail", f"{self.name}.tip"]
+
+    def part_names(self) -> list[str]:
+        return []
+
+
+# Body types by their `type` tag: the one table that validation (here) and the model builder
+# (tot.model.bodies.BUILDERS, keyed alike) read. A body spec class gives n_coords, node_names()
+# (the node names the builder will create) and part_names() (names that must be unique inside it).
+BODY_TYPES = {"chain": ChainSpec, "free_bar": FreeBarSpec}
+BodySpec = Annotated[Union[tuple(BODY_TYPES.values())], Field(discriminator="type")]
 
 
 class AnchorSpec(_Frozen):
@@ -162,7 +191,7 @@ class Spec(_Frozen):
     tendons: list[TendonSpec] = []
     q0: list[Num] | None = Field(default=None, description="initial configuration; default q(0) of the path")
     path: PathSpec | None = None
-    allocation: Literal["free", "minmax", "least_squares"] = "free"
+    allocation: Literal[ALLOCATIONS] = "free"
     margin: Num = Field(default=1.0, gt=0, le=1, description="delta of Theorem 1: ||D (t - t_d)||_inf <= delta")
     limits: LimitsSpec = LimitsSpec()
     sdot_start: Num = Field(default=0.0, ge=0)
@@ -175,15 +204,11 @@ class Spec(_Frozen):
         if dup:
             raise ValueError(f"duplicate body/anchor name {sorted(dup)[0]!r}")
         for b in self.bodies:
-            if isinstance(b, ChainSpec):
-                bn = [x.name for x in b.bars]
-                dup = {x for x in bn if bn.count(x) > 1}
-                if dup:
-                    raise ValueError(f"chain {b.name!r}: duplicate bar name {sorted(dup)[0]!r}")
-        generated = {f"{b.name}.base" for b in self.bodies if isinstance(b, ChainSpec)}
-        generated |= {f"{b.name}.{x.name}.{end}" for b in self.bodies if isinstance(b, ChainSpec)
-                      for x in b.bars for end in ("tail", "tip")}
-        generated |= {f"{b.name}.{end}" for b in self.bodies if isinstance(b, FreeBarSpec) for end in ("tail", "tip")}
+            bn = b.part_names()
+            dup = {x for x in bn if bn.count(x) > 1}
+            if dup:
+                raise ValueError(f"{b.type} {b.name!r}: duplicate bar name {sorted(dup)[0]!r}")
+        generated = {nm for b in self.bodies for nm in b.node_names()}
         clash = sorted(a.name for a in self.anchors if a.name in generated)
         if clash:
             raise ValueError(f"anchor name {clash[0]!r} is also the name of a body node")

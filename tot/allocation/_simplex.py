@@ -29,6 +29,18 @@ _NO_BASIS = (np.empty(0, dtype=np.int64), np.empty(0))
 
 
 @njit(cache=True)
+def _pivot(A, c) -> int:
+    """Partial pivoting: the row r >= c with the largest |A[r, c]| (the first of equals)."""
+    piv = c
+    best = abs(A[c, c])
+    for r in range(c + 1, A.shape[0]):
+        if abs(A[r, c]) > best:
+            best = abs(A[r, c])
+            piv = r
+    return piv
+
+
+@njit(cache=True)
 def _gj_inverse(M, Minv) -> bool:
     """Minv = M^-1 by Gauss-Jordan with partial pivoting; False if a pivot is tiny."""
     p = M.shape[0]
@@ -42,13 +54,8 @@ def _gj_inverse(M, Minv) -> bool:
     if scale == 0.0:
         return False
     for c in range(p):
-        piv = c
-        best = abs(A[c, c])
-        for r in range(c + 1, p):
-            if abs(A[r, c]) > best:
-                best = abs(A[r, c])
-                piv = r
-        if best <= _PIVOT_RTOL * scale:
+        piv = _pivot(A, c)
+        if abs(A[piv, c]) <= _PIVOT_RTOL * scale:
             return False
         if piv != c:
             for j in range(p):
@@ -80,13 +87,8 @@ def _dual_feasible(M) -> bool:
         for j in range(p):
             scale = max(scale, abs(A[i, j]))
     for c in range(p):
-        piv = c
-        best = abs(A[c, c])
-        for r in range(c + 1, p):
-            if abs(A[r, c]) > best:
-                best = abs(A[r, c])
-                piv = r
-        if best <= _PIVOT_RTOL * scale:
+        piv = _pivot(A, c)
+        if abs(A[piv, c]) <= _PIVOT_RTOL * scale:
             return False
         if piv != c:
             for j in range(c, p):

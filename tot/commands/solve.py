@@ -13,7 +13,18 @@ from ..result import Result, Status, write_json
 from ..solvers.base import get_solver, solver_names
 from .common import load, spec_path
 
-SOLVER_CHOICES = ("collocation", "integrator", "reachability", "toppra", "all")
+
+class SolverChoices:
+    """The registered back-ends plus "all", read from the registry only when argparse asks."""
+
+    def __contains__(self, name) -> bool:
+        return name == "all" or name in solver_names()
+
+    def __iter__(self):
+        return iter([*solver_names(), "all"])
+
+
+SOLVER_CHOICES = SolverChoices()
 
 
 def register(sub) -> None:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 
-from ..spec import ChainSpec, FreeBarSpec
+from ..spec import BODY_TYPES, ChainSpec, FreeBarSpec
 
 
 def beta(theta: ca.SX, phi: ca.SX | float) -> ca.SX:
@@ -41,12 +41,14 @@ class Body:
     bars: list[Bar] = field(default_factory=list)
     # joint name -> (theta, phi) joint angles relative to the previous bar (for pulleys)
     joints: dict[str, tuple[ca.SX, ca.SX]] = field(default_factory=dict)
+    fixed: dict[str, ca.SX] = field(default_factory=dict)  # fixed named points (a chain's base)
 
     def nodes(self) -> dict[str, ca.SX]:
         out: dict[str, ca.SX] = {}
         for b in self.bars:
             out[f"{b.name}.tail"] = b.tail
             out[f"{b.name}.tip"] = b.tip
+        out.update(self.fixed)
         return out
 
 
@@ -57,8 +59,8 @@ def _inertia(spec_inertia: float | None, mass: float, length: float) -> float:
 def chain(spec: ChainSpec, q: ca.SX) -> Body:
     """Serial-link model (Fig. 4b): p_i = p_o + sum_k a_k beta_k, p_ci = p_(i-1) + a_ci beta_i."""
     per = 1 if spec.planar else 2
-    body = Body(spec.name, [])
     p = ca.SX(ca.DM(spec.base))
+    body = Body(spec.name, [], fixed={f"{spec.name}.base": p})
     prev = (ca.SX(0), ca.SX(0))
     for i, bs in enumerate(spec.bars):
         theta = q[per * i]
@@ -93,10 +95,13 @@ def free_bar(spec: FreeBarSpec, q: ca.SX) -> Body:
     return Body(spec.name, [f"{spec.name}.{c}" for c in coords], [bar])
 
 
-def n_coords(spec: ChainSpec | FreeBarSpec) -> int:
-    if isinstance(spec, ChainSpec):
-        return len(spec.bars) * (1 if spec.planar else 2)
-    return 3 if spec.planar else 5
+# body type tag (tot.spec.BODY_TYPES) -> builder(spec, q slice) -> Body
+BUILDERS = {"chain": chain, "free_bar": free_bar}
+assert BUILDERS.keys() == BODY_TYPES.keys(), "every body type of tot.spec needs a builder"
+
+
+def build_body(spec, q: ca.SX) -> Body:
+    return BUILDERS[spec.type](spec, q)
 
 
 def kinetic_energy(body: Body, q: ca.SX, qdot: ca.SX) -> ca.SX:

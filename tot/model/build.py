@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..spec import ChainSpec, Spec, SpecError
-from .bodies import Body, chain, free_bar, kinetic_energy, n_coords, potential_energy
+from ..spec import Spec, SpecError
+from .bodies import Body, build_body, kinetic_energy, potential_energy
 
 
 @dataclass(frozen=True)
@@ -91,9 +91,8 @@ class Model:
 def _bodies(spec: Spec, q: ca.SX) -> list[Body]:
     out, k = [], 0
     for b in spec.bodies:
-        nq = n_coords(b)
-        qi = q[k:k + nq]
-        out.append(chain(b, qi) if isinstance(b, ChainSpec) else free_bar(b, qi))
+        nq = b.n_coords
+        out.append(build_body(b, q[k:k + nq]))
         k += nq
     return out
 
@@ -102,10 +101,8 @@ def _node_table(spec: Spec, bodies: list[Body]) -> dict[str, ca.SX]:
     nodes: dict[str, ca.SX] = {}
     for a in spec.anchors:
         nodes[a.name] = ca.SX(ca.DM(a.position))
-    for b, bs in zip(bodies, spec.bodies):
+    for b in bodies:
         nodes.update(b.nodes())
-        if isinstance(bs, ChainSpec):
-            nodes[f"{bs.name}.base"] = ca.SX(ca.DM(bs.base))
     return nodes
 
 
@@ -153,7 +150,7 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
 
 def build_model(spec: Spec) -> Model:
     """Derive M, V, g, G, L symbolically from the spec and compile them (Sec. 7)."""
-    n = sum(n_coords(b) for b in spec.bodies)
+    n = sum(b.n_coords for b in spec.bodies)
     q = ca.SX.sym("q", n)
     qdot = ca.SX.sym("qdot", n)
     bodies = _bodies(spec, q)

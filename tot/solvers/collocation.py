@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ..constraints import canonical, check_rank, check_rest, mvc, segment_points
+from ..constraints import canonical, check_rank, check_rest, mvc, segment_points, three_point
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -47,11 +47,10 @@ class _Rows:
         return A, np.concatenate([b[1] for b in self.blocks]), np.concatenate([b[2] for b in self.blocks])
 
 
-def _ab_term(rr, a_col, b0_col, b1_col, w0, w1, A, B):
-    """Entries A a + B (w0 b0 + w1 b1) on rows rr (E, R); columns and weights are (E,)."""
+def _ab_term(rr, a_col, b0_col, b1_col, w, A, B):
+    """Entries of A a + B b(w) on rows rr (E, R) in the columns (a_k, b_k, b_k+1) (each (E,))."""
     col = [np.broadcast_to(x[:, None], rr.shape) for x in (a_col, b0_col, b1_col)]
-    return (np.stack([rr, rr, rr], -1), np.stack(col, -1),
-            np.stack([A, B * w0[:, None], B * w1[:, None]], -1))
+    return np.stack([rr, rr, rr], -1), np.stack(col, -1), np.stack(three_point(A, B, w), -1)
 
 
 def _dm(A: sp.csc_matrix) -> ca.DM:
@@ -64,7 +63,7 @@ def _dm(A: sp.csc_matrix) -> ca.DM:
 class CollocationSolver(Solver):
     name = "collocation"
 
-    def _solve(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
+    def profile(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
                tol: float = 1e-9, print_level: int = 0, **_):
         problem.require_path()
         N = int(grid)
@@ -104,7 +103,7 @@ class CollocationSolver(Solver):
         e = np.arange(E)
 
         def ab(rr, A, B):
-            return _ab_term(rr, ia + seg, ib + seg, ib + seg + 1, 1.0 - w1, w1, A, B)
+            return _ab_term(rr, ia + seg, ib + seg, ib + seg + 1, w1, A, B)
 
         # dynamics of b: b_{k+1} - b_k - 2 ds a_k = 0
         r = np.arange(N)
@@ -244,7 +243,7 @@ def _fast_start(problem: Problem, N: int) -> Profile | None:
     from .reachability import ReachabilitySolver
 
     try:
-        return ReachabilitySolver()._solve(problem, N)
+        return ReachabilitySolver().profile(problem, N)
     except TotError:  # infeasible or not representable: collocation diagnoses on its own
         return None
 

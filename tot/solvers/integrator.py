@@ -1,13 +1,13 @@
 """Switching-point integrator: the bang-bang solution of Theorem 2, computed directly.
 
 Phase plane (s, b = sdot^2), db/ds = 2 sddot = 2 a. Admissible a: f(s, b) <= a <= g(s, b)
-(tot.solvers.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
+(tot.constraints.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
 (maximum deceleration) and switches between them at points on the MVC (Bobrow; Slotine & Yang;
 Pham's TOPP for dynamic singularities):
 
     1. MVC on a fine table, located exactly (Newton on the concave h = g - f). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
-       polygons P(s) at the table points (tot.solvers.polygon), exact there.
+       polygons P(s) at the table points (tot.constraints.polygon), exact there.
     2. Switch-point candidates on the MVC:
          tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to -
                         (refined by Brent's method on exactly evaluated rows);
@@ -42,7 +42,8 @@ from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
-from .phase import PhaseTable, bounds, grid_profile, mvc_rows
+from ..constraints import bounds, duration as _duration, mvc_rows
+from ..constraints.phase import PhaseTable, grid_profile
 
 MVC_TOL = 1e-6  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 
@@ -118,9 +119,8 @@ class IntegratorSolver(Solver):
     """Bang-bang phase-plane integration with switch points (Theorem 2)."""
 
     name = "integrator"
-    requires = ("scipy",)
 
-    def _solve(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
+    def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
                **options) -> Profile:
         problem.require_path()
         # the table contains the output nodes and their midpoints (exact rows for grid_profile)
@@ -206,10 +206,8 @@ class IntegratorSolver(Solver):
         interior = tab.mvc[1:-1] <= 0
         if np.any(interior):
             k = int(np.argmax(interior)) + 1
-            err = TotError(f"the MVC reaches zero at s = {tab.s[k]:.6g}: the path cannot be followed "
-                           f"without stopping there")
-            err.s = float(tab.s[k])
-            raise err
+            raise TotError(f"the MVC reaches zero at s = {tab.s[k]:.6g}: the path cannot be followed "
+                           f"without stopping there", s=float(tab.s[k]))
         if b0 > tab.mvc[0] * (1 + 1e-9):
             raise InfeasibleError(f"sdot_start^2 = {b0:g} is above the MVC {tab.mvc[0]:g} at s = 0", s=0.0)
         if b1 > tab.mvc[-1] * (1 + 1e-9):
@@ -229,19 +227,13 @@ class IntegratorSolver(Solver):
             sk = float(S[k])
             sing = [c.s for c in cands if c.kind == "singular" and abs(c.s - sk) < 0.02]
             if sing:
-                err = TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
-                               f"curve leaves the MVC there")
-                err.s = sing[0]
-                raise err
-            err = TotError(f"no switch point found: the profile would have to follow the MVC at "
-                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g})")
-            err.s = sk
-            raise err
+                raise TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
+                               f"curve leaves the MVC there", s=sing[0])
+            raise TotError(f"no switch point found: the profile would have to follow the MVC at "
+                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g})", s=sk)
         if np.any(b[1:-1] <= 0):
             k = int(np.argmax(b[1:-1] <= 0)) + 1
-            err = TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}")
-            err.s = float(S[k])
-            raise err
+            raise TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}", s=float(S[k]))
 
     # -- candidates ---------------------------------------------------------------------------
     def _candidates(self, tab: PhaseTable) -> list[Candidate]:
@@ -456,7 +448,3 @@ class IntegratorSolver(Solver):
         return kept
 
 
-def _duration(s: np.ndarray, b: np.ndarray) -> float:
-    v = np.sqrt(np.maximum(b, 0.0))
-    with np.errstate(divide="ignore"):
-        return float(np.sum(2 * np.diff(s) / (v[:-1] + v[1:])))

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points
+from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
 from ..errors import InfeasibleError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -34,8 +34,9 @@ def stage_rows(problem: Problem, s: np.ndarray):
         raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
                               "free allocation here") from None
     two_w_ds = (2 * w * ds[seg])[:, None]
-    alpha = can.A + two_w_ds * can.B  # A a + B (b + 2 w ds a) + C
-    beta, gamma = can.B, can.C
+    Aa, Bk, Bk1 = three_point(can.A, can.B, w)  # eliminate b_k+1 = b_k + 2 ds a_k
+    alpha = Aa + 2 * ds[seg][:, None] * Bk1
+    beta, gamma = Bk + Bk1, can.C
     # velocity limits b + 2 w ds a <= b_max (inert where unlimited)
     fin = np.isfinite(can.b_max)
     v_alpha = np.where(fin, two_w_ds[:, 0], 0.0)[:, None]
@@ -142,9 +143,8 @@ def _forward(alpha, beta, gamma, ds, lo, hi, b0):
 @register
 class ReachabilitySolver(Solver):
     name = "reachability"
-    requires = ("numba",)
 
-    def _solve(self, problem: Problem, grid: int, **_):
+    def profile(self, problem: Problem, grid: int, **_):
         problem.require_path()
         N = int(grid)
         s = np.linspace(0.0, 1.0, N + 1)

@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from ..constraints import FACET_LIMIT, FacetLimitError, check_rank_G, facet_count, tension_rows
+from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -210,13 +211,11 @@ class ToppraSolver(Solver):
                         "use allocation least_squares (2m rows) or the collocation solver")
             table = _RowTable(problem, mode, q_grid)
             out.append(tc.SecondOrderConstraint(inv_dyn, table.F, table.h, n, discretization_scheme=interp))
-        if problem.qdot_max is not None:
-            out.append(tc.JointVelocityConstraint(problem.qdot_max))
-        if problem.qddot_max is not None:
-            out.append(tc.JointAccelerationConstraint(problem.qddot_max, discretization_scheme=interp))
-        if problem.tau_max is not None:
-            lim = np.stack([-problem.tau_max, problem.tau_max], axis=1)
-            out.append(tc.JointTorqueConstraint(inv_dyn, lim, np.zeros(n), discretization_scheme=interp))
+        for limit in active_limits(problem):
+            con = limit.toppra(problem, tc, inv_dyn, interp)
+            if con is None:
+                raise FacetLimitError(f"toppra: the {limit.name} limit has no toppra form")
+            out.append(con)
         if not out:
             raise TotError(f"{problem.name}: no constraints (no tendons and no limits): the minimum time is zero")
         return out
@@ -230,7 +229,7 @@ class ToppraSolver(Solver):
         return ta.algorithm.TOPPRA(constraints, path, gridpoints=gridpoints,
                                    solver_wrapper=solver_wrapper, parametrizer="ParametrizeConstAccel")
 
-    def _solve(self, problem: Problem, grid: int, solver_wrapper: str = "seidel", **_):
+    def profile(self, problem: Problem, grid: int, solver_wrapper: str = "seidel", **_):
         ta = _toppra()
         codes = ta.algorithm.ParameterizationReturnCode
         t0 = time.perf_counter()

@@ -24,7 +24,7 @@ rows from the path dynamics where accuracy matters (switch-point location).
 
 Free / minmax allocation with more zonotope facets than ``FACET_LIMIT``: the tendon rows are
 the facets that are edges of the admissible polygon P(s) at some table point, found by LP
-(tot.solvers.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
+(tot.constraints.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
 set in closed form at any s.
 """
 from __future__ import annotations
@@ -33,7 +33,9 @@ from bisect import bisect_right
 
 import numpy as np
 
-from ..constraints import Canonical, FacetLimitError, bounds, canonical, mvc_rows  # noqa: F401 (re-exported)
+from .discretization import three_point
+from .mvc import mvc_rows
+from .rows import Canonical, FacetLimitError, canonical
 from ..problem import Problem
 from .polygon import PolygonRows
 
@@ -160,15 +162,19 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
     else:
         An, Bn, Cn, cap_n = tab.A[idx], tab.B[idx], tab.C[idx], tab.b_max[idx]
         Am, Bm, Cm, cap_m = tab.A[im], tab.B[im], tab.C[im], tab.b_max[im]
+    K = len(s) - 1
     k2 = 1.0 / (2 * np.diff(s))[:, None]
     sc = tighten * tab.row_scale
-    # rows per segment: [node k, node k+1, midpoint]
-    alpha = np.hstack([An[:-1] * k2, An[1:] * k2 + Bn[1:], Am * k2 + 0.5 * Bm])
-    beta = np.hstack([-An[:-1] * k2 + Bn[:-1], -An[1:] * k2, -Am * k2 + 0.5 * Bm])
+    # rows per segment at [node k, node k+1, midpoint]; a_k = (x - y) / (2 ds), x = b_k+1, y = b_k
+    alpha, beta = [], []
+    for A, B, w in ((An[:-1], Bn[:-1], 0.0), (An[1:], Bn[1:], 1.0), (Am, Bm, 0.5)):
+        Aa, Bk, Bk1 = three_point(A, B, np.full(K, w))
+        alpha.append(Aa * k2 + Bk1)
+        beta.append(-Aa * k2 + Bk)
+    alpha, beta = np.hstack(alpha), np.hstack(beta)
     gamma = np.hstack([Cn[:-1], Cn[1:], Cm]) + np.hstack([sc, sc, sc])
     u = np.minimum(np.asarray(b_guide, dtype=float), cap_n)
     u[0], u[-1] = b0, b1
-    K = len(s) - 1
     v = u.copy()
     for k in range(K - 1, 0, -1):  # backward: largest y = b_k given x = b_k+1
         x = v[k + 1]

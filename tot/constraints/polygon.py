@@ -47,7 +47,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..allocation.highs import quiet_highs
-from ..constraints import Canonical, canonical, check_rank
+from .facets import facet_normal
+from .rows import Canonical, canonical, check_rank
 from ..errors import TotError
 from ..problem import PathCoeffs, Problem
 
@@ -156,19 +157,6 @@ class _RowBook:
         if key is not None:
             book[key] = len(self.kinds) - 1
         return len(self.kinds) - 1
-
-
-def _facet_nu(G: np.ndarray, S: np.ndarray, sigma: float) -> np.ndarray:
-    """Unit outward normals of facet (S, sigma) for stacked G (K, n, m): sigma times the unit
-    cofactor vector of G_S (the c with c . x = det([x, G_S]), as in canonical)."""
-    S = np.asarray(S, dtype=int)
-    if S.size == 0:  # n = 1: the cofactor of an empty set is 1
-        return np.full((G.shape[0], 1), float(sigma))
-    GS = G[:, :, S]  # (K, n, n-1)
-    Q, _ = np.linalg.qr(GS, mode="complete")
-    u = Q[:, :, -1]
-    d = np.linalg.det(np.concatenate([u[:, :, None], GS], axis=2))
-    return sigma * np.where(d < 0, -1.0, 1.0)[:, None] * u
 
 
 def _rows_from_nu(nu, G, m_s, c_s, g_s, t_c, r):
@@ -464,7 +452,7 @@ class PolygonRows:
                 A[ks, r], B[ks, r], C[ks, r] = kind[2]
                 continue
             G = c.G[ks]
-            nu = _facet_nu(G, np.array(kind[1]), kind[2]) if kind[0] == "facet" else np.tile(kind[1], (len(ks), 1))
+            nu = kind[2] * facet_normal(G, kind[1])[0] if kind[0] == "facet" else np.tile(kind[1], (len(ks), 1))
             A[ks, r], B[ks, r], C[ks, r] = _rows_from_nu(nu, G, c.m_s[ks], c.c_s[ks], c.g_s[ks], self.t_c, self.r)
         return A, B, C
 

@@ -1,0 +1,133 @@
+"""Joint limits as row builders: one object per kind of limit, read by every consumer.
+
+A limit bounds some quantity along the path; each Limit says, for a Problem,
+
+- ``rows(problem, c)``: its second-order rows A a + B b + C <= 0 on the path coefficients c
+  (tot.problem.PathCoeffs), or None;
+- ``b_max(problem, c)``: a cap on b = sdot^2 (velocity-type limits), or None;
+- ``excess(problem, x)``: the certificate's check, the worst relative excess (<= 0 inside) on
+  recomputed samples x (tot.certify.Samples: q, qdot, qddot, tau);
+- ``toppra(problem, tc, inv_dyn, interp)``: the toppra constraint object, or None if toppra has none.
+
+``LIMITS`` is the list that ``canonical`` (the rows), the certificate and the toppra adapter
+iterate. A new limit is one Limit subclass appended with :func:`register_limit` (plus, if users
+set it in YAML, a key in tot.spec.LimitsSpec read by Problem.from_spec); see docs/extending.md.
+The tendon rows (the tension box, by allocation mode) are not a Limit: they live in
+tot.constraints.rows and are certified by the tension check of tot.certify.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class Limit:
+    """Base class: a limit that is absent everywhere (override what applies)."""
+
+    name = "limit"
+
+    def active(self, problem) -> bool:
+        return False
+
+    def rows(self, problem, c):
+        return None
+
+    def b_max(self, problem, c):
+        return None
+
+    def excess(self, problem, x) -> float:
+        return 0.0
+
+    def toppra(self, problem, tc, inv_dyn, interp):
+        return None
+
+
+class SymmetricLimit(Limit):
+    """|x_i| <= cap_i for a quantity x = P a + Q b + R (each (N, n)) with cap = problem.<attr>."""
+
+    attr = ""
+    quantity = ""  # attribute of the certificate samples holding x
+
+    def cap(self, problem):
+        return getattr(problem, self.attr, None)
+
+    def active(self, problem) -> bool:
+        return self.cap(problem) is not None
+
+    def affine(self, c):
+        raise NotImplementedError
+
+    def rows(self, problem, c):
+        cap = self.cap(problem)
+        if cap is None:
+            return None
+        P, Q, R = self.affine(c)
+        N, n = P.shape
+        return (np.hstack([P, -P]), np.hstack([Q, -Q]), np.hstack([R - cap, -R - cap]),
+                tuple(f"{self.name} {i}{sg}" for sg in "+-" for i in range(n)))
+
+    def excess(self, problem, x) -> float:
+        cap = self.cap(problem)
+        if cap is None:
+            return 0.0
+        return float(np.max(np.abs(getattr(x, self.quantity)) / cap - 1.0))
+
+
+class QddotLimit(SymmetricLimit):
+    """|qddot_i| <= qddot_max,i with qddot = q' a + q'' b."""
+
+    name, attr, quantity = "qddot", "qddot_max", "qddot"
+
+    def affine(self, c):
+        return c.qs, c.qss, np.zeros_like(c.qs)
+
+    def toppra(self, problem, tc, inv_dyn, interp):
+        return tc.JointAccelerationConstraint(problem.qddot_max, discretization_scheme=interp)
+
+
+class TauLimit(SymmetricLimit):
+    """|tau_i| <= tau_max,i with tau = m_s a + c_s b + g_s (eq. 4)."""
+
+    name, attr, quantity = "tau", "tau_max", "tau"
+
+    def affine(self, c):
+        return c.m_s, c.c_s, c.g_s
+
+    def toppra(self, problem, tc, inv_dyn, interp):
+        lim = np.stack([-problem.tau_max, problem.tau_max], axis=1)
+        return tc.JointTorqueConstraint(inv_dyn, lim, np.zeros(problem.model.n), discretization_scheme=interp)
+
+
+class QdotLimit(Limit):
+    """|qdot_i| = |q'_i| sdot <= qdot_max,i, i.e. b <= min_i (qdot_max,i / |q'_i|)^2."""
+
+    name = "qdot"
+
+    def active(self, problem) -> bool:
+        return problem.qdot_max is not None
+
+    def b_max(self, problem, c):
+        if problem.qdot_max is None:
+            return None
+        with np.errstate(divide="ignore"):
+            return np.min((problem.qdot_max / np.abs(c.qs)) ** 2, axis=1)
+
+    def excess(self, problem, x) -> float:
+        if problem.qdot_max is None:
+            return 0.0
+        return float(np.max(np.abs(x.qdot) / problem.qdot_max - 1.0))
+
+    def toppra(self, problem, tc, inv_dyn, interp):
+        return tc.JointVelocityConstraint(problem.qdot_max)
+
+
+LIMITS: list[Limit] = [QdotLimit(), QddotLimit(), TauLimit()]
+
+
+def register_limit(limit: Limit) -> Limit:
+    """Add a limit to every consumer (rows, certificate, toppra adapter)."""
+    LIMITS.append(limit)
+    return limit
+
+
+def active_limits(problem) -> list[Limit]:
+    return [lim for lim in LIMITS if lim.active(problem)]

@@ -93,10 +93,11 @@ def decompose(G, tol: float | None = None) -> tuple[np.ndarray, np.ndarray, int]
     return G_pinv, Vt[r:].T.copy(), r
 
 
-def rank(G=None, tol: float | None = None, *, sv=None, shape=None) -> int:
+def rank(G=None, tol: float | None = None, *, sv=None, shape=None, rtol: float | None = None) -> int:
     """Numerical rank of G (n x m), the one rank test of tot: singular values sigma_i > tol count,
-    tol = max(n, m) * eps * sigma_1 unless given (the numpy.linalg.matrix_rank convention).
-    Pass ``sv`` (singular values, descending) and ``shape`` = (n, m) to reuse an SVD."""
+    tol = rtol * sigma_1 with rtol = max(n, m) * eps unless given (the numpy.linalg.matrix_rank
+    convention; an absolute ``tol`` overrides). Pass ``sv`` (singular values, descending) and
+    ``shape`` = (n, m) to reuse an SVD."""
     if sv is None:
         G = np.atleast_2d(np.asarray(G, dtype=float))
         shape = G.shape
@@ -104,7 +105,7 @@ def rank(G=None, tol: float | None = None, *, sv=None, shape=None) -> int:
     if sv.size == 0:
         return 0
     if tol is None:
-        tol = max(shape) * np.finfo(float).eps * sv[0]
+        tol = (max(shape) * np.finfo(float).eps if rtol is None else rtol) * sv[0]
     return int(np.sum(sv > tol))
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..allocation.formulas import rank
 from ..errors import InfeasibleError, TotError
 from ..problem import PathCoeffs, Problem
 from .facets import facet_count, facet_normals, support
@@ -57,10 +58,11 @@ def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "") -> None:
     if G.shape[2] == 0:
         return
     sv = np.linalg.svd(G, compute_uv=False)
-    bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)
+    bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)  # rank(G, rtol=RANK_TOL) < n, vectorized
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g} (rank {int(np.sum(sv[k] > RANK_TOL * sv[k, 0]))} "
+        r = rank(sv=sv[k], shape=G.shape[1:], rtol=RANK_TOL)
+        raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g} (rank {r} "
                               f"< n = {G.shape[1]}): the tendons cannot produce every torque there", s=float(s[k]))
 
 

@@ -50,8 +50,13 @@ def _vec(value, n: int, key: str) -> np.ndarray | None:
     return v.copy()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Problem:
+    """A plant (model), a path q(s), limits and an allocation mode: everything a solver needs.
+
+    Build it with ``Problem.from_file(yaml)`` or ``Problem.from_spec(spec)``; change settings
+    with ``replace(...)`` (validated like a spec)."""
+
     spec: Spec
     model: Model
     path: Path | None
@@ -64,24 +69,60 @@ class Problem:
     sdot_end: float = 0.0
 
     @classmethod
-    def from_spec(cls, spec: Spec, model: Model | None = None) -> "Problem":
+    def from_spec(cls, spec: Spec, model: Model | None = None, _path: Path | None = None) -> "Problem":
+        """Build from a validated Spec (a worker process can rebuild a Problem from its spec);
+        ``model`` reuses an already compiled model of the same plant."""
         model = model or build_model(spec)
         n = model.n
         if spec.q0 is not None and len(spec.q0) != n:
             raise SpecError(f"q0: {len(spec.q0)} values, expected {n}")
-        return cls(spec=spec, model=model, path=make_path(spec, model), allocation=spec.allocation,
+        return cls(spec=spec, model=model, path=_path or make_path(spec, model), allocation=spec.allocation,
                    margin=spec.margin, qdot_max=_vec(spec.limits.qdot, n, "qdot"),
                    qddot_max=_vec(spec.limits.qddot, n, "qddot"), tau_max=_vec(spec.limits.tau, n, "tau"),
                    sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)
 
     @classmethod
     def from_file(cls, path: str | FsPath) -> "Problem":
+        """Load and validate a YAML spec (docs/spec.md) and build its model."""
         return cls.from_spec(load_spec(path))
 
+    # Problem fields that replace() maps onto spec keys; other spec keys are accepted by name
+    _LIMIT_FIELDS = {"qdot_max": "qdot", "qddot_max": "qddot", "tau_max": "tau"}
+    _MODEL_KEYS = ("gravity", "bodies", "anchors", "tendon_defaults", "tendons")
+
     def replace(self, **changes) -> "Problem":
-        if "allocation" in changes and changes["allocation"] not in ALLOCATIONS:
-            raise SpecError(f"allocation: {changes['allocation']!r} is not one of {ALLOCATIONS}")
-        return dataclasses.replace(self, **changes)
+        """A copy with some settings changed, validated exactly like a spec (SpecError naming
+        the key). Keys: any top-level spec key (allocation, margin, sdot_start, sdot_end,
+        limits, q0, path, name, ... ; the plant keys rebuild the model) and the Problem fields
+        qdot_max, qddot_max, tau_max (scalar, list or None)."""
+        from .spec import Spec, parse_spec
+
+        data = self.spec.model_dump(mode="python", exclude_unset=False)
+        valid = sorted(set(Spec.model_fields) | set(self._LIMIT_FIELDS))
+        limits = dict(data.get("limits") or {})
+        for key, value in changes.items():
+            if key in self._LIMIT_FIELDS:
+                if isinstance(value, np.ndarray):
+                    value = value.tolist()
+                limits[self._LIMIT_FIELDS[key]] = value
+            elif key in Spec.model_fields:
+                data[key] = value.model_dump() if hasattr(value, "model_dump") else value
+            else:
+                raise SpecError(f"replace: unknown key {key!r}; valid keys: {', '.join(valid)}")
+        data["limits"] = limits
+        spec = parse_spec(data, f"{self.name} (replace)")
+        same_plant = not any(k in changes for k in self._MODEL_KEYS)
+        same_path = same_plant and "path" not in changes
+        return Problem.from_spec(spec, model=self.model if same_plant else None,
+                                 _path=self.path if same_path else None)
+
+    def __repr__(self) -> str:
+        m = self.model
+        lim = [k for k, v in (("qdot", self.qdot_max), ("qddot", self.qddot_max), ("tau", self.tau_max))
+               if v is not None]
+        path = type(self.spec.path).__name__.replace("Path", "").lower() if self.path is not None else "none"
+        return (f"Problem({self.name!r}: n = {m.n}, m = {m.m} tendons, path {path}, allocation "
+                f"{self.allocation}, margin {self.margin:g}" + (f", limits {'/'.join(lim)}" if lim else "") + ")")
 
     @property
     def name(self) -> str:

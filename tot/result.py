@@ -65,6 +65,14 @@ class Certificate:
     ok: bool = False
     tolerance: float = 1e-6
 
+    def __repr__(self) -> str:
+        if not self.samples:
+            return "Certificate(not checked)"
+        verdict = "ok" if self.ok else "FAILED"
+        where = f" at s = {self.worst_s:.4g} ({self.worst_tendon})" if self.worst_s is not None else ""
+        return (f"Certificate({verdict}: violation {self.max_violation:.2e} N{where}, residual "
+                f"{self.max_residual:.1e}, boundary error {self.boundary_error:.1e}, {self.samples} samples)")
+
 
 @dataclass
 class Result:
@@ -89,10 +97,35 @@ class Result:
     saturation: np.ndarray = field(default_factory=lambda: np.zeros(0))
     certificate: Certificate = field(default_factory=Certificate)
     extra: dict = field(default_factory=dict)
+    # the Problem solved (set by Solver.solve and tot.solve; not saved): for trajectory()
+    problem: object = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
+        """Optimal and certified."""
         return self.status == Status.OPTIMAL and self.certificate.ok
+
+    def __repr__(self) -> str:
+        head = f"Result({self.solver}, {self.allocation}, N = {self.grid}, {self.status.value}"
+        if self.status == Status.OPTIMAL:
+            cert = "certified" if self.certificate.ok else "certificate FAILED"
+            sw = ", ".join(f"{sp.s:.3g}" for sp in self.switch_points)
+            return (f"{head}, T = {self.duration:.6g} s, {cert} (violation "
+                    f"{self.certificate.max_violation:.1e} N), switches at s = [{sw}], "
+                    f"solve {self.solve_time_s:.3f} s)")
+        return f"{head}: {self.message})"
+
+    def trajectory(self, problem=None, tensions: str = "model"):
+        """The solution as a function of time: a :class:`tot.trajectory.Trajectory` that
+        evaluates s, sdot, sddot, q, qdot, qddot, tensions and saturation at any t (vectorized).
+
+        ``problem`` defaults to the one this result was solved for. ``tensions="model"``
+        recomputes tau by inverse dynamics and allocates it (tot.certify.tensions_for);
+        ``"interp"`` interpolates the stored samples linearly in t (no problem needed for them).
+        """
+        from .trajectory import Trajectory
+
+        return Trajectory(self, problem if problem is not None else self.problem, tensions=tensions)
 
     def summary(self) -> dict:
         """The JSON summary (keys are a contract: add freely, never rename or drop)."""

@@ -40,7 +40,11 @@ class Solver(ABC):
         return all(find_spec(m) is not None for m in cls.requires)
 
     def solve(self, problem: Problem, grid: int = 1000, **options) -> Result:
-        """Profile, certify, and never raise for an infeasible or failed problem."""
+        """Profile, certify, and never raise for an infeasible or failed problem (an unknown
+        option is a programming error: TypeError naming the valid ones)."""
+        from ..api import check_options
+
+        check_options(self, options)
         if problem.allocation not in self.allocations:
             return Result(self.name, problem.allocation, grid, Status.FAILED, extra={"unsupported": True},
                           message=f"{self.name} does not support allocation {problem.allocation!r}")
@@ -59,6 +63,7 @@ class Solver(ABC):
         elapsed = time.perf_counter() - t0
         res = finish(problem, self.name, grid, prof, elapsed)
         res.extra["external"] = self.external
+        res.problem = problem  # for result.trajectory()
         return res
 
     @abstractmethod

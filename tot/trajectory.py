@@ -1,0 +1,329 @@
+"""A Result as a function of time: s(t), q(t), qdot(t), qddot(t), tensions(t), S(t).
+
+Every solver returns a profile on an s grid with constant path acceleration a_k on each
+segment [s_k, s_k+1]. Then b = sdot^2 is exactly linear in s on the segment, sdot is linear
+in t and s(t) is quadratic in t:
+
+    s(t) = s_k + v_k tau + a_k tau^2 / 2,   sdot(t) = v_k + a_k tau,   tau = t - t_k,
+
+with v_k = sqrt(b_k), t_k the node times of the result, and a_k = (b_k+1 - b_k) / (2 ds_k),
+the acceleration that joins the nodes exactly. q, qdot and qddot follow from the path:
+q = q(s), qdot = q'(s) sdot, qddot = q'(s) sddot_k + q''(s) sdot^2 with sddot_k the result's own
+acceleration of the segment (as in the samples and the certificate; it equals a_k to rounding,
+~1e-13, for every solver but toppra, whose reported a differs by up to ~1e-6), and the
+tensions from the model: tau = M qddot + V qdot + g by inverse dynamics, allocated by the
+problem's mode (tot.certify.tensions_for) -- the same computation the certificate makes, so
+at the nodes the trajectory reproduces the result's samples. With ``tensions="interp"`` the
+tensions are interpolated linearly in t between the stored samples instead (exact at the
+nodes, no allocation; what ``tot animate`` uses on a saved result).
+
+At a node the path acceleration jumps; ``side="right"`` (default, like the samples) takes the
+segment that starts there, ``side="left"`` the one that ends there. Times outside [0, T] are
+clipped to the ends. ``Trajectory.both_sides(t)`` doubles every node inside the span so a plot
+shows the jump at every switch.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import TotError
+
+UNITS_ANGLE = ("rad", "rad/s", "rad/s^2", "N m")
+UNITS_LENGTH = ("m", "m/s", "m/s^2", "N")
+
+
+def coord_units(name: str) -> tuple[str, str, str, str]:
+    """Units of q, qdot, qddot and tau for a generalized coordinate: angles (``*.theta``,
+    ``*.phi``) in rad, positions in m."""
+    return UNITS_ANGLE if name.rsplit(".", 1)[-1] in ("theta", "phi") else UNITS_LENGTH
+
+
+@dataclass
+class Samples:
+    """A trajectory evaluated at times t: arrays over t (rows)."""
+
+    t: np.ndarray
+    s: np.ndarray
+    sdot: np.ndarray
+    sddot: np.ndarray
+    q: np.ndarray  # (len t, n)
+    qdot: np.ndarray
+    qddot: np.ndarray
+    tau: np.ndarray  # (len t, n), nan without a model
+    tensions: np.ndarray  # (len t, m)
+    saturation: np.ndarray  # (len t,), fraction (1 = slack or yield)
+    coords: tuple[str, ...] = ()
+    tendons: tuple[str, ...] = ()
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __repr__(self) -> str:
+        return (f"Samples({len(self.t)} times in [{self.t[0]:.4g}, {self.t[-1]:.4g}] s, "
+                f"n = {self.q.shape[1]}, m = {self.tensions.shape[1]})") if len(self.t) else "Samples(empty)"
+
+    def columns(self) -> dict[str, tuple[str, np.ndarray]]:
+        """Named columns {name: (unit, values)}: t, s, sdot, sddot, q:<coord>, qdot:<coord>,
+        qddot:<coord>, tau:<coord>, tension:<tendon>, S. The export formats use these names."""
+        cols = {"t": ("s", self.t), "s": ("1", self.s), "sdot": ("1/s", self.sdot), "sddot": ("1/s^2", self.sddot)}
+        for key, arr, k in (("q", self.q, 0), ("qdot", self.qdot, 1), ("qddot", self.qddot, 2), ("tau", self.tau, 3)):
+            for j, c in enumerate(self.coords):
+                cols[f"{key}:{c}"] = (coord_units(c)[k], arr[:, j])
+        for j, name in enumerate(self.tendons):
+            cols[f"tension:{name}"] = ("N", self.tensions[:, j])
+        if self.tendons:
+            cols["S"] = ("1", self.saturation)
+        return cols
+
+    def write_csv(self, path: str | Path) -> Path:
+        """One header row ``name [unit]`` then one row per time, full float precision."""
+        path = Path(path)
+        cols = self.columns()
+        tmp = path.with_name(path.name + ".tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow([f"{name} [{unit}]" for name, (unit, _) in cols.items()])
+            data = np.column_stack([v for _, v in cols.values()])
+            for row in data:
+                w.writerow([repr(float(x)) for x in row])
+        tmp.replace(path)
+        return path
+
+    def write_json(self, path: str | Path) -> Path:
+        """{"meta", "coords", "tendons", "units": {name: unit}, "data": {name: [values]}}."""
+        from .result import write_json
+
+        cols = self.columns()
+        payload = {"meta": self.meta, "coords": list(self.coords), "tendons": list(self.tendons),
+                   "units": {k: u for k, (u, _) in cols.items()},
+                   "data": {k: [None if not math.isfinite(x) else float(x) for x in v] for k, (_, v) in cols.items()}}
+        write_json(path, payload)
+        return Path(path)
+
+
+def read_csv(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Read a trajectory CSV back: ({name: values}, {name: unit})."""
+    with Path(path).open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    names, units = [], {}
+    for cell in rows[0]:
+        name, _, unit = cell.partition(" [")
+        names.append(name)
+        units[name] = unit.rstrip("]")
+    data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float).reshape(-1, len(names))
+    return {n: data[:, k] for k, n in enumerate(names)}, units
+
+
+def read_json(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Read a trajectory JSON back: ({name: values}, {name: unit})."""
+    payload = json.loads(Path(path).read_text())
+    data = {k: np.array([np.nan if x is None else x for x in v], dtype=float) for k, v in payload["data"].items()}
+    return data, payload["units"]
+
+
+class Trajectory:
+    """Evaluate a solved Result at any time (see the module docstring for the construction).
+
+    ``traj(t)`` returns :class:`Samples`; ``traj.q(t)``, ``traj.qdot(t)``, ``traj.tensions(t)``...
+    return single arrays. ``traj.resample(dt)`` evaluates on a uniform time grid."""
+
+    def __init__(self, result, problem=None, tensions: str = "model"):
+        from .result import Status
+
+        if result.status != Status.OPTIMAL or len(result.s) < 2:
+            raise TotError(f"{result.solver}: no trajectory for a {result.status.value} result")
+        if tensions not in ("model", "interp"):
+            raise ValueError(f"tensions: 'model' or 'interp', got {tensions!r}")
+        if problem is None and (tensions == "model" or result.q.size == 0):
+            raise TotError("trajectory: the result carries no problem; pass trajectory(problem)")
+        self.result, self.problem, self.mode = result, problem, tensions
+        self.s_nodes = np.asarray(result.s, dtype=float)
+        self.v = np.asarray(result.sdot, dtype=float)
+        self.t_nodes = np.asarray(result.time, dtype=float)
+        b = self.v ** 2
+        self.a = np.diff(b) / (2 * np.diff(self.s_nodes))  # joins the nodes exactly
+        sdd = np.asarray(result.sddot, dtype=float)
+        self.sddot_seg = sdd if sdd.shape == self.a.shape else self.a  # the samples' a (certified)
+        self.dt = np.diff(self.t_nodes)
+        if problem is not None:
+            self.coords = tuple(problem.model.coords)
+            self.tendons = tuple(problem.model.tendon_names)
+        else:
+            self.coords = tuple(f"q{j}" for j in range(result.q.shape[1]))
+            self.tendons = tuple(f"t{j + 1}" for j in range(result.tensions.shape[1]))
+
+    def __repr__(self) -> str:
+        return (f"Trajectory({self.result.solver}, T = {self.duration:.6g} s, {len(self.t_nodes)} nodes, "
+                f"tensions by {'the model' if self.mode == 'model' else 'interpolation'})")
+
+    @property
+    def duration(self) -> float:
+        """T = t(s = 1) of the grid profile (the integrator's exact duration may differ by O(ds^2))."""
+        return float(self.t_nodes[-1])
+
+    # ------------------------------------------------------------------ evaluation
+
+    def _segment(self, t, side: str):
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.t_nodes[-1])
+        k = np.searchsorted(self.t_nodes, t, side="right" if side == "right" else "left") - 1
+        k = np.clip(k, 0, len(self.dt) - 1)
+        return t, k, t - self.t_nodes[k]
+
+    def path_state(self, t, side: str = "right"):
+        """(t, s, sdot, sddot) at times t (clipped to [0, T])."""
+        t, k, tau = self._segment(t, side)
+        a = self.a[k]
+        s = self.s_nodes[k] + self.v[k] * tau + 0.5 * a * tau ** 2
+        sdot = self.v[k] + a * tau
+        return t, np.clip(s, self.s_nodes[0], self.s_nodes[-1]), np.maximum(sdot, 0.0), self.sddot_seg[k]
+
+    def __call__(self, t, side: str = "right") -> Samples:
+        """Every quantity at times t (scalar or array)."""
+        t, s, sdot, sddot = self.path_state(t, side)
+        p = self.problem
+        if p is not None:
+            path = p.require_path()
+            q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+            qdot = qs * sdot[:, None]
+            qddot = qs * sddot[:, None] + qss * (sdot ** 2)[:, None]
+            tau, ten, sat = self._dynamics(q, qdot, qddot, t)
+        else:
+            r = self.result
+            q, qdot, qddot = (np.column_stack([np.interp(t, r.time, x[:, j]) for j in range(x.shape[1])])
+                              for x in (r.q, r.qdot, r.qddot))
+            tau = np.full_like(q, np.nan)
+            ten, sat = self._interp_tensions(t)
+        meta = {"solver": self.result.solver, "allocation": self.result.allocation, "grid": self.result.grid,
+                "duration": self.duration, "tensions": self.mode}
+        if p is not None:
+            meta["problem"] = p.name
+        return Samples(t, s, sdot, sddot, q, qdot, qddot, tau, ten, sat, self.coords, self.tendons, meta)
+
+    def _dynamics(self, q, qdot, qddot, t):
+        p = self.problem
+        N = len(q)
+        if not p.needs_dynamics:
+            return np.full_like(q, np.nan), np.zeros((N, 0)), np.full(N, np.nan)
+        tau, G = p.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
+        tau = np.asarray(tau).T
+        if not p.has_tendons:
+            return tau, np.zeros((N, 0)), np.full(N, np.nan)
+        if self.mode == "interp":
+            ten, sat = self._interp_tensions(t)
+            return tau, ten, sat
+        from .certify import tensions_for
+
+        ten, sat = tensions_for(p, p.model.unstack_G(G, N), tau)
+        return tau, ten, sat
+
+    def _interp_tensions(self, t):
+        r = self.result
+        m = r.tensions.shape[1] if r.tensions.ndim == 2 else 0
+        if m == 0:
+            return np.zeros((len(t), 0)), np.full(len(t), np.nan)
+        ten = np.column_stack([np.interp(t, r.time, r.tensions[:, j]) for j in range(m)])
+        if self.problem is not None:
+            t_min, t_max = self.problem.model.t_min, self.problem.model.t_max
+            sat = np.max(np.abs(2 * (ten - 0.5 * (t_min + t_max)) / (t_max - t_min)), axis=1)
+        else:
+            sat = np.interp(t, r.time, r.saturation)
+        return ten, sat
+
+    def s(self, t):
+        """Path parameter s(t) (piecewise quadratic)."""
+        return self.path_state(t)[1]
+
+    def sdot(self, t):
+        return self.path_state(t)[2]
+
+    def q(self, t):
+        return self(t).q
+
+    def qdot(self, t):
+        return self(t).qdot
+
+    def qddot(self, t, side: str = "right"):
+        return self(t, side).qddot
+
+    def tensions(self, t, side: str = "right"):
+        return self(t, side).tensions
+
+    def saturation(self, t, side: str = "right"):
+        return self(t, side).saturation
+
+    # ------------------------------------------------------------------ grids
+
+    def resample(self, dt: float | None = None, n: int | None = None) -> Samples:
+        """Samples on the uniform grid t_k = k dt, k = 0 .. ceil(T / dt) (the last time is
+        clipped to T when dt does not divide it). Give dt [s] or n (points, default: as many
+        as the result's nodes)."""
+        T = self.duration
+        if dt is None:
+            n = len(self.t_nodes) if n is None else int(n)
+            if n < 2:
+                raise ValueError(f"n: need at least 2 points, got {n}")
+            t = np.linspace(0.0, T, n)
+        else:
+            if not (dt > 0 and math.isfinite(dt)):
+                raise ValueError(f"dt: need a positive time step, got {dt!r}")
+            k = int(math.ceil(T / dt - 1e-9))
+            t = np.minimum(dt * np.arange(k + 1), T)
+        out = self(t)
+        out.meta["dt"] = float(dt) if dt is not None else float(t[1] - t[0])
+        return out
+
+    def both_sides(self, t=None) -> Samples:
+        """Samples with every node inside (0, T) taken twice, left and right of the jump of
+        the path acceleration (t is the node times when omitted): a plot of the result shows
+        the value on both sides of every switch instead of a one-sample spike."""
+        t = self.t_nodes if t is None else np.sort(np.asarray(t, dtype=float))
+        inner = (t > 0) & (t < self.duration)
+        left, right = self(t[inner], side="left"), self(t, side="right")
+        order = np.argsort(np.concatenate([t[inner], t]), kind="stable")  # left limit first
+        fields = ("t", "s", "sdot", "sddot", "q", "qdot", "qddot", "tau", "tensions", "saturation")
+        merged = (np.concatenate([getattr(left, f), getattr(right, f)])[order] for f in fields)
+        return Samples(*merged, right.coords, right.tendons, right.meta)
+
+
+# ---------------------------------------------------------------------- saved results
+
+def load_result(directory: str | Path, solver: str | None = None):
+    """A Result rebuilt from a ``tot solve`` output directory (summary.json and
+    samples_<solver>.npz), with its problem attached (from spec.yaml in the directory, else the
+    spec path recorded in summary.json). ``solver`` defaults to the first optimal one."""
+    from .problem import Problem
+    from .result import Certificate, Result, Status, SwitchPoint
+
+    d = Path(directory)
+    try:
+        summary = json.loads((d / "summary.json").read_text())
+    except (OSError, ValueError) as err:
+        raise TotError(f"{d}: not a tot solve output directory (summary.json: {err})") from None
+    entries = [r for r in summary["results"] if r["status"] == "optimal" and (solver is None or r["solver"] == solver)]
+    if not entries:
+        raise TotError(f"{d}: no optimal result" + (f" of solver {solver!r}" if solver else ""))
+    e = entries[0]
+    npz = d / f"samples_{e['solver']}.npz"
+    if not npz.exists():
+        raise TotError(f"{npz}: missing")
+    spec_file = d / "spec.yaml"
+    problem = Problem.from_file(spec_file if spec_file.exists() else summary["problem"]["spec"])
+    if e.get("allocation") and e["allocation"] != problem.allocation:
+        problem = problem.replace(allocation=e["allocation"])
+    z = np.load(npz)
+    cert = Certificate(**{k: (float("nan") if v is None and k not in ("worst_s", "worst_tendon") else v)
+                          for k, v in e["certificate"].items() if k in Certificate.__dataclass_fields__})
+    res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL,
+                 duration=e["duration"] if e["duration"] is not None else float("nan"),
+                 solve_time_s=e["solve_time_s"] or float("nan"), message=e.get("message", ""),
+                 switch_points=[SwitchPoint(**sp) for sp in e.get("switch_point_details", [])],
+                 certificate=cert, **{k: z[k] for k in z.files})
+    res.problem = problem
+    return res

@@ -1,84 +1,181 @@
-"""Plots of results (the only matplotlib import of the solver side; Agg backend, files only)."""
+"""Plots of results: the Fig. 7 analogues (phase plane, tendon forces, percent saturation).
+
+Every function draws into ``ax=`` when given (else a new ``matplotlib.figure.Figure``, no
+pyplot, so importing or calling this module never changes the matplotlib backend and nothing
+accumulates in pyplot's figure list), returns the Figure, and saves it when ``path`` is given
+(PNG at 150 dpi, or SVG / PDF by the suffix). In a notebook the returned Figure displays inline.
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .result import Result, Status
 
-from .result import Result, Status  # noqa: E402
-
-_STYLES = {"integrator": "-", "collocation": "--", "toppra": ":"}
-
-
-def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) -> Path:
-    """Labels, grid, legend, save, close: the common end of every plot here."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+DPI = 150
+_STYLES = {"integrator": "-", "reachability": (0, (5, 2)), "collocation": "--", "toppra": ":"}
+_KIND_MARKERS = {"tangent": "o", "discontinuity": "s", "singular": "D", "acc-dec": "^"}
+MVC_CAP = 3.0  # the phase plane shows sdot up to MVC_CAP x the largest sdot of the solutions
 
 
-def phase_plane(results: list[Result], path: Path, title: str = "") -> Path:
-    """Fig. 7b analogue: sdot(s), the MVC and the switch points."""
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    mvc_drawn = False
-    for r in results:
-        if r.status != Status.OPTIMAL:
-            continue
-        if not mvc_drawn and r.mvc.size:
-            ax.plot(r.s, np.minimum(r.mvc, 5 * max(np.max(r.sdot), 1e-9)), color="0.6", lw=2.5,
-                    label="MVC", zorder=1)
-            mvc_drawn = True
-        ax.plot(r.s, r.sdot, _STYLES.get(r.solver, "-"), lw=1.5,
-                label=f"{r.solver} ({r.allocation}): T = {r.duration:.5g} s")
+def new_figure(nrows: int = 1, ncols: int = 1, figsize=(7.5, 4.2), **kw):
+    """A Figure with a grid of axes (constrained layout), created without pyplot."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(nrows, ncols, **kw)
+    return fig, axes
+
+
+def save(fig, path: str | Path | None) -> None:
+    """Save at 150 dpi; the format follows the suffix (png, svg, pdf)."""
+    if path is not None:
+        fig.savefig(path, dpi=DPI)
+
+
+def _legend_outside(ax, **kw) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  fontsize=8, frameon=False, **kw)
+
+
+def _switch_times(result: Result) -> np.ndarray:
+    return np.array([float(np.interp(sp.s, result.s, result.time)) for sp in result.switch_points])
+
+
+def phase_plane(results: list[Result], path: str | Path | None = None, title: str = "", ax=None):
+    """Fig. 7b analogue: sdot(s) of every optimal result, the maximum-velocity curve (MVC) and
+    the switch points (marker by kind). The sdot axis ends at MVC_CAP x the largest sdot of the
+    solutions; where the MVC runs above that it is drawn at the top edge, hatched, and the
+    legend gives its true maximum."""
+    fig, ax = new_figure() if ax is None else (ax.figure, ax)
+    ok = [r for r in results if r.status == Status.OPTIMAL]
+    top = MVC_CAP * max([float(np.max(r.sdot)) for r in ok] + [1e-9])
+    ref = next((r for r in ok if r.mvc.size), None)
+    if ref is not None:
+        mvc = np.where(np.isfinite(ref.mvc), ref.mvc, np.inf)
+        ax.plot(ref.s, np.minimum(mvc, top), color="0.55", lw=2.2, zorder=1,
+                label=r"MVC $\dot s_{\max}(s)$")
+        over = mvc > top
+        if np.any(over):
+            finite = mvc[over & np.isfinite(mvc)]
+            peak = f"{np.max(finite):.3g} 1/s" if finite.size else "unbounded"
+            ax.fill_between(ref.s, top * 0.94, top * 1.02, where=over, facecolor="0.85", edgecolor="0.45",
+                            hatch="///", lw=0.5, zorder=1, label=f"MVC above the axis (max {peak})")
+    seen = set()
+    for r in ok:
+        ax.plot(r.s, r.sdot, ls=_STYLES.get(r.solver, "-"), lw=1.5,
+                label=f"{r.solver} ({r.allocation}): $T$ = {r.duration:.5g} s")
         for sp in r.switch_points:
-            ax.plot(sp.s, sp.sdot, "o", ms=6, mfc="none", mec="C3")
-            ax.annotate(sp.kind, (sp.s, sp.sdot), textcoords="offset points", xytext=(4, 6), fontsize=7)
-    ax.set_ylim(bottom=0)
-    return _finish(fig, ax, path, "s", "sdot [1/s]", title or "phase plane")
+            lab = None if sp.kind in seen else f"switch point: {sp.kind}"
+            seen.add(sp.kind)
+            ax.plot(sp.s, sp.sdot, _KIND_MARKERS.get(sp.kind, "o"), ms=6, mfc="none", mec="C3", label=lab)
+    ax.set_ylim(0, top * 1.02)
+    ax.set_xlim(0, 1)
+    ax.set_xlabel(r"path parameter $s$")
+    ax.set_ylabel(r"path speed $\dot s$ [1/s]")
+    ax.set_title(title or "phase plane", fontsize=10)
+    ax.grid(alpha=0.3)
+    _legend_outside(ax)
+    save(fig, path)
+    return fig
 
 
-def tensions(result: Result, tendon_names, t_bounds, path: Path, title: str = "") -> Path:
-    """Fig. 7a analogue: tendon forces against time, and the percent saturation S(t)."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+def tendon_groups(names) -> dict[str, list[int]]:
+    """Tendons grouped by name without the trailing digit (Plant 2: v1, tt, uu, v2, s0, s1, dB);
+    one group per tendon when there are at most 8."""
+    names = list(names)
+    if len(names) <= 8:
+        return {n: [j] for j, n in enumerate(names)}
+    groups: dict[str, list[int]] = {}
+    for j, n in enumerate(names):
+        key = n[:-1] if len(n) > 1 and n[-1].isdigit() else n
+        groups.setdefault(key, []).append(j)
+    return groups
+
+
+def switch_nodes(result: Result) -> np.ndarray:
+    """Indices of the nodes where the path acceleration switches: nearest nodes to the
+    reported switch points, and nodes where a changes sign or jumps by more than 20 % of max |a|
+    (the grid solvers report no switch points)."""
+    a = np.asarray(result.sddot, dtype=float)
+    idx = {int(np.argmin(np.abs(result.s - sp.s))) for sp in result.switch_points}
+    if a.size > 1:
+        jump = np.abs(np.diff(a)) > 0.2 * max(float(np.max(np.abs(a))), 1e-300)
+        flip = np.sign(a[1:]) * np.sign(a[:-1]) < 0
+        idx |= set((np.flatnonzero(jump | flip) + 1).tolist())
+    return np.array(sorted(i for i in idx if 0 < i < len(result.s) - 1), dtype=int)
+
+
+def _dense(result: Result, problem):
+    """Times, tensions, saturation at the nodes, with the nodes of every switch taken twice
+    when the problem is known: left and right of the jump of the path acceleration (so a
+    switch shows as a jump, not as a one-sample spike)."""
+    if problem is not None and result.s.size >= 2:
+        traj = result.trajectory(problem)
+        sw = switch_nodes(result)
+        right = traj(result.time)
+        left = traj(result.time[sw], side="left")
+        order = np.argsort(np.concatenate([result.time[sw], result.time]), kind="stable")
+        t = np.concatenate([left.t, right.t])[order]
+        return (t, np.concatenate([left.tensions, right.tensions])[order],
+                np.concatenate([left.saturation, right.saturation])[order])
+    return result.time, result.tensions, result.saturation
+
+
+def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = None, title: str = "",
+             ax=None, problem=None):
+    """Fig. 7a analogue: tendon forces against time (top; grouped by tendon family when there
+    are many) and the percent saturation S(t) (bottom). ``ax`` is a pair of axes. With
+    ``problem`` both sides of every switch are drawn (see switch_nodes)."""
+    if ax is None:
+        fig, (ax1, ax2) = new_figure(2, 1, figsize=(7.5, 5.6), sharex=True)
+    else:
+        ax1, ax2 = ax
+        fig = ax1.figure
+    t, ten, sat = _dense(result, problem)
     lo, hi = t_bounds
-    for j, name in enumerate(tendon_names):
-        ax1.plot(result.time, result.tensions[:, j], lw=1.3, label=name)
-    ax1.axhline(float(np.min(lo)), color="k", lw=0.8, ls="--")
+    groups = tendon_groups(tendon_names)
+    for g, (gname, idx) in enumerate(groups.items()):
+        color = f"C{g % 10}"
+        for k, j in enumerate(idx):
+            ax1.plot(t, ten[:, j], lw=1.1, color=color,
+                     label=(gname if len(idx) == 1 else f"{gname}* ({len(idx)} tendons)") if k == 0 else None)
+    ax1.axhline(float(np.min(lo)), color="k", lw=0.8, ls="--", label=r"bounds (margin $\delta$)")
     ax1.axhline(float(np.max(hi)), color="k", lw=0.8, ls="--")
-    for sp in result.switch_points:
-        ts = float(np.interp(sp.s, result.s, result.time))
-        ax1.axvline(ts, color="C3", lw=0.8, ls=":")
-        ax2.axvline(ts, color="C3", lw=0.8, ls=":")
-    ax1.set_ylabel("tension t [N]")
-    ax1.set_title(title or f"tendon forces ({result.solver}, {result.allocation})")
+    for k, ts in enumerate(_switch_times(result)):
+        for a in (ax1, ax2):
+            a.axvline(ts, color="C3", lw=0.8, ls=":", label="switch point" if (k == 0 and a is ax1) else None)
+    ax1.set_ylabel(r"tension $t_j$ [N]")
+    ax1.set_title(title or f"tendon forces ({result.solver}, {result.allocation})", fontsize=10)
     ax1.grid(alpha=0.3)
-    ax1.legend(fontsize=7, ncol=min(len(tendon_names), 6), loc="best")
-    ax2.plot(result.time, 100 * result.saturation, color="C4")
-    ax2.set_ylabel("saturation S [%]")
-    ax2.set_xlabel("time [s]")
+    _legend_outside(ax1, ncol=1 if len(groups) <= 12 else 2)
+    ax2.plot(t, 100 * sat, color="C4", label=r"$S(t) = \|D(t - t_d)\|_\infty$")
+    ax2.set_ylabel(r"saturation $S$ [%]")
+    ax2.set_xlabel(r"time $t$ [s]")
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    _legend_outside(ax2)
+    save(fig, path)
+    return fig
 
 
-def saturation(results: list[Result], path: Path, title: str = "", margin: float = 1.0) -> Path:
+def saturation(results: list[Result], path: str | Path | None = None, title: str = "", margin: float = 1.0,
+               ax=None, problem=None):
     """Percent saturation S(t) = ||D (t - t_d)||_inf (eq. 3) of each solver's tensions; the
-    dashed line is the margin delta of Theorem 1 (S <= delta)."""
-    fig, ax = plt.subplots(figsize=(7, 3.4))
+    dashed line is the margin delta of Theorem 1 (S <= delta). With ``problem`` S is evaluated
+    on both sides of every switch (so the jumps at the switches show as jumps)."""
+    fig, ax = new_figure(figsize=(7.5, 3.4)) if ax is None else (ax.figure, ax)
     for r in results:
         if r.status == Status.OPTIMAL and r.saturation.size:
-            ax.plot(r.time, 100 * r.saturation, _STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
-    ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=f"margin delta = {margin:g}")
-    return _finish(fig, ax, path, "time [s]", "saturation S [%]", title or "percent saturation")
+            t, _, sat = _dense(r, problem)
+            ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
+    ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=rf"margin $\delta$ = {margin:g}")
+    ax.set_xlabel(r"time $t$ [s]")
+    ax.set_ylabel(r"saturation $S$ [%]")
+    ax.set_title(title or "percent saturation", fontsize=10)
+    ax.grid(alpha=0.3)
+    _legend_outside(ax)
+    save(fig, path)
+    return fig

@@ -34,7 +34,13 @@ def register(sub) -> None:
     p.add_argument("--tau-max", type=float, default=0.6, help="one DOF: |tau| / f_y range (default 0.6)")
     p.add_argument("--theta", default="5,175", help="one DOF: theta range in degrees (default 5,175)")
     p.add_argument("--points", type=int, default=101, help="grid points per axis (default 101; theta: 1 deg steps)")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
+                   help="plot file format (default png, 150 dpi)")
     p.set_defaults(func=run)
+
+
+def _ext(args) -> str:
+    return getattr(args, "format", None) or "png"
 
 
 def _theta_range(text: str) -> tuple[float, float]:
@@ -114,15 +120,15 @@ def _one_dof(model, args, out: Path, name: str):
     rows = ((float(tau[j]), float(th[i]), float(S_inf[i, j]), float(S_2[i, j]))
             for i in range(th.size) for j in range(tau.size))
     _write_csv(out / "saturation.csv", ["tau_over_fy", "theta_deg", "S_inf", "S_2"], rows)
-    ps.one_dof(tau, th, S_inf, S_2, out / "saturation.png", name)
+    ps.one_dof(tau, th, S_inf, S_2, out / f"saturation.{_ext(args)}", name)
     _report_one_dof(name, tau, th, S_inf, S_2)
-    print(f"  wrote {out / 'saturation.csv'}, {out / 'saturation.png'}")
+    print(f"  wrote {out / 'saturation.csv'}, {out / f'saturation.{_ext(args)}'}")
     return tau, th, S_inf, S_2
 
 
 # ----------------------------------------------------------------------------- multi DOF
 
-def _path_map(model, path, out: Path, name: str, n: int) -> None:
+def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> None:
     from .. import plotting_saturation as ps
 
     s = np.linspace(0.0, 1.0, n)
@@ -143,7 +149,12 @@ def _path_map(model, path, out: Path, name: str, n: int) -> None:
     with np.errstate(divide="ignore", invalid="ignore"):
         b_sat = np.where(slope > 0, (1 - S0) / slope, np.nan)
     b_max = 1.5 * float(np.nanmax(b_sat)) if np.any(np.isfinite(b_sat) & (b_sat > 0)) else 1.0
-    b = np.linspace(0.0, b_max, n)
+    pos = b_sat[np.isfinite(b_sat) & (b_sat > 0)]
+    if pos.size and b_max > 30 * float(np.median(pos)):
+        # one spike (c_s ~ 0 somewhere) would flatten a linear axis: geometric grid, log axis
+        b = np.geomspace(1e-3 * float(np.min(pos)), b_max, n)
+    else:
+        b = np.linspace(0.0, b_max, n)
     S_inf = np.empty((n, n))
     alloc = al.MinMaxAllocator(model.t_min, model.t_max)
     for k in range(n):
@@ -157,7 +168,7 @@ def _path_map(model, path, out: Path, name: str, n: int) -> None:
     rows = ((float(s[k]), float(b[i]), float(S_inf[i, k]), float(S_2[i, k]))
             for k in range(n) for i in range(n))
     _write_csv(out / "saturation_path.csv", ["s", "b", "S_inf", "S_2"], rows)
-    ps.path_map(s, b, S_inf, S_2, out / "saturation_path.png", name)
+    ps.path_map(s, b, S_inf, S_2, out / f"saturation_path.{ext}", name)
     print(f"{name}: {model.n} DOF, {model.m} tendons; S along the path versus b = sdot^2 (sddot = 0)")
     for label, S in (("eta_inf (min-max)", S_inf), ("eta_2 (least squares)", S_2)):
         ok = S <= 1 + al.FEAS_TOL
@@ -166,10 +177,10 @@ def _path_map(model, path, out: Path, name: str, n: int) -> None:
         k = int(np.argmin(b_ok))
         msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b <= {b_ok[k]:.4g}"
         print(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
-    print(f"  wrote {out / 'saturation_path.csv'}, {out / 'saturation_path.png'}")
+    print(f"  wrote {out / 'saturation_path.csv'}, {out / f'saturation_path.{ext}'}")
 
 
-def _q0_map(model, q0, out: Path, name: str, n: int) -> None:
+def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
     from .. import plotting_saturation as ps
 
     G = model.eval("G", q0)
@@ -195,7 +206,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int) -> None:
                           (float(scale[-1]) if okk.all() else -1.0), label))
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "saturation_q0.csv", ["direction", "tau", "S_inf", "S_2"], rows)
-    ps.directions(scale, curves, out / "saturation_q0.png", name)
+    ps.directions(scale, curves, out / f"saturation_q0.{ext}", name)
     print(f"{name}: {model.n} DOF, {model.m} tendons; the spec has no path: saturation at q0 = "
           f"{list(np.round(q0, 4))} versus load along each coordinate (along-path map needs a path)")
     S_rest = al.allocate(G, np.zeros(model.n), model.t_min, model.t_max).S
@@ -203,7 +214,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int) -> None:
     for lim, label in sorted(worst)[:4]:
         print(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g}" if lim >= 0 else
               f"  worst direction {label:>14s}: inadmissible at zero load")
-    print(f"  wrote {out / 'saturation_q0.csv'}, {out / 'saturation_q0.png'}")
+    print(f"  wrote {out / 'saturation_q0.csv'}, {out / f'saturation_q0.{ext}'}")
 
 
 # ----------------------------------------------------------------------------- run
@@ -230,9 +241,9 @@ def run(args) -> int:
 
             path = make_path(spec, model)
         if path is not None:
-            _path_map(model, path, out, spec.name, args.points)
+            _path_map(model, path, out, spec.name, args.points, _ext(args))
         elif spec.q0 is not None:
-            _q0_map(model, np.asarray(spec.q0, dtype=float), out, spec.name, args.points)
+            _q0_map(model, np.asarray(spec.q0, dtype=float), out, spec.name, args.points, _ext(args))
         else:
             raise SpecError(f"{spec.name}: a multi-DOF spec needs a path or q0 for a saturation map")
     if len(grids) >= 2:
@@ -240,6 +251,6 @@ def run(args) -> int:
 
         (n1, (tau1, th1, Si1, _)), (n2, (tau2, th2, Si2, S22)) = grids[:2]
         ps.fig3([(tau1, th1, Si1, f"{n1}, p = inf"), (tau2, th2, Si2, f"{n2}, p = inf"),
-                 (tau2, th2, S22, f"{n2}, p = 2")], base / "fig3.png")
-        print(f"wrote {base / 'fig3.png'} (Fig. 3: (a) {n1} p = inf, (b) {n2} p = inf, (c) {n2} p = 2)")
+                 (tau2, th2, S22, f"{n2}, p = 2")], base / f"fig3.{_ext(args)}")
+        print(f"wrote {base / f'fig3.{_ext(args)}'} (Fig. 3: (a) {n1} p = inf, (b) {n2} p = inf, (c) {n2} p = 2)")
     return 0

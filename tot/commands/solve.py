@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,13 @@ def register(sub) -> None:
     p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>)")
     p.add_argument("--json", help="write {problem, results} summaries to FILE")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
+                   help="plot file format (default png, 150 dpi)")
+    p.add_argument("--export", choices=("csv", "json"),
+                   help="also write trajectory_<solver>.csv|json: the solution on a uniform time grid "
+                        "(t, s, q, qdot, qddot, tau, tensions, S; names and units in the header)")
+    p.add_argument("--dt", type=float,
+                   help="time step of --export [s] (default: T / N, as many points as grid nodes)")
     p.set_defaults(func=run)
 
 
@@ -68,10 +76,14 @@ def _table(results: list[Result], title: str) -> Table:
 def run(args) -> int:
     path = spec_path(args.spec)
     spec = load(args.spec)
-    if args.grid < 2:
-        from ..spec import SpecError
+    from ..spec import SpecError
 
+    if args.grid < 2:
         raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+    if args.dt is not None and not (args.dt > 0 and math.isfinite(args.dt)):
+        raise SpecError(f"--dt: need a positive time step, got {args.dt}")
+    if args.dt is not None and not args.export:
+        raise SpecError("--dt: only with --export csv|json")
     console = Console()
     if not console.is_terminal:
         console = Console(width=150)
@@ -97,20 +109,28 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
     write_json(out / "summary.json", payload)
+    shutil.copyfile(path, out / "spec.yaml")  # so the directory alone rebuilds the problem (tot animate)
     for r in results:
         if r.status == Status.OPTIMAL:
             r.save_samples(out / f"samples_{r.solver}.npz")
+            if args.export:
+                samples = r.trajectory(problem).resample(dt=args.dt)
+                f = out / f"trajectory_{r.solver}.{args.export}"
+                samples.write_csv(f) if args.export == "csv" else samples.write_json(f)
+                console.print(f"{r.solver}: {len(samples)} samples, dt = {samples.meta['dt']:.4g} s -> {f}")
     if not args.no_plots and any(r.status == Status.OPTIMAL for r in results):
         from .. import plotting
 
         ok = [r for r in results if r.status == Status.OPTIMAL]
-        plotting.phase_plane(ok, out / "phase_plane.png", f"{problem.name}: phase plane")
+        ext = args.format
+        plotting.phase_plane(ok, out / f"phase_plane.{ext}", f"{problem.name}: phase plane")
         if problem.has_tendons:
             best = ok[0]
-            plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), out / "tensions.png",
-                              f"{problem.name}: tendon forces ({best.solver}, {best.allocation})")
-            plotting.saturation(ok, out / "saturation.png", f"{problem.name}: percent saturation",
-                                problem.margin)
+            plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), out / f"tensions.{ext}",
+                              f"{problem.name}: tendon forces ({best.solver}, {best.allocation})",
+                              problem=problem)
+            plotting.saturation(ok, out / f"saturation.{ext}", f"{problem.name}: percent saturation",
+                                problem.margin, problem=problem)
     if args.json:
         write_json(args.json, payload)
     console.print(f"results in {out}/")

@@ -10,7 +10,7 @@ import sys
 
 from .errors import SpecError, TotError
 
-COMMANDS = ("model", "solve", "saturation")
+COMMANDS = ("model", "solve", "saturation", "animate")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,57 @@
+"""``tot animate``: a GIF (and an MP4 where ffmpeg exists) of the plant moving along a solution."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..errors import TotError
+from ..spec import SpecError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("animate", help="GIF (MP4 with ffmpeg) of a solution: bars, nodes, tendons by tension")
+    p.add_argument("source", nargs="?",
+                   help="a 'tot solve' output directory, or a YAML spec to solve first "
+                        "(default: the built-in two-link manipulator)")
+    p.add_argument("--out", help="output directory (default: the result directory, or ./tot_out/<problem>)")
+    p.add_argument("--solver", help="which result of the directory (default: the first optimal one); "
+                                    "with a spec, the solver to use (default collocation)")
+    p.add_argument("--grid", type=int, default=200, help="with a spec: grid segments N (default 200)")
+    p.add_argument("--frames", type=int, default=60, help="frames, uniform in time (default 60)")
+    p.add_argument("--fps", type=int, default=15, help="frames per second (default 15)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..animation import animate
+    from ..trajectory import load_result
+
+    if args.frames < 2:
+        raise SpecError(f"--frames: need at least 2, got {args.frames}")
+    if args.fps < 1:
+        raise SpecError(f"--fps: need at least 1, got {args.fps}")
+    t0 = time.perf_counter()
+    src = Path(args.source) if args.source else None
+    if src is not None and src.is_dir():
+        result = load_result(src, args.solver)
+        out = Path(args.out) if args.out else src
+    else:
+        from ..api import solve
+        from ..problem import Problem
+        from .common import spec_path
+
+        if args.grid < 2:
+            raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+        problem = Problem.from_file(spec_path(args.source))
+        result = solve(problem, solver=args.solver or "collocation", grid=args.grid)
+        if result.status.value != "optimal":
+            raise TotError(f"{problem.name}: {result.solver} {result.status.value}: {result.message}")
+        out = Path(args.out) if args.out else Path("tot_out") / problem.name
+    written = animate(result, out=out, frames=args.frames, fps=args.fps)
+    for fmt, path in written.items():
+        print(f"wrote {path}")
+    if "mp4" not in written:
+        print("(no MP4: ffmpeg is not on PATH)")
+    print(f"animation of {result.solver}, T = {result.trajectory(tensions='interp').duration:.4g} s, "
+          f"{args.frames} frames, {time.perf_counter() - t0:.1f} s")
+    return 0

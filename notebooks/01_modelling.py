@@ -112,5 +112,5 @@ draw(plant2, tensions=t_ls[0], title="Plant 2 at q0 (least-squares prestress)")
 # %%
 res = tot.solve(plant1, solver="reachability", grid=100)
 print(res)
-gif = animate(res, out="_build/01", frames=20, fps=10)["gif"]
+gif = animate(res, out="_build/01", frames=16, fps=8)["gif"]
 display(Image(filename=str(gif)))

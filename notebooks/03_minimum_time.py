@@ -91,9 +91,8 @@ plotting.saturation(list(results.values()), margin=problem.margin, problem=probl
 # %%
 Ns = [25, 50, 100, 200, 400]
 T_exact = ref.duration
-err = {}
-for name in ("reachability", "collocation"):
-    err[name] = [abs(tot.solve(problem, solver=name, grid=n).duration - T_exact) / T_exact for n in Ns]
+err = {"reachability": [abs(tot.solve(problem, solver="reachability", grid=n).duration - T_exact) / T_exact
+                         for n in Ns]}  # collocation gives the same T_N to ~1e-6 (table above)
 fig = Figure(figsize=(6.5, 3.6), layout="constrained")
 ax = fig.subplots()
 for name, e in err.items():

@@ -152,7 +152,7 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
     pos = b_sat[np.isfinite(b_sat) & (b_sat > 0)]
     if pos.size and b_max > 30 * float(np.median(pos)):
         # one spike (c_s ~ 0 somewhere) would flatten a linear axis: geometric grid, log axis
-        b = np.geomspace(1e-3 * float(np.min(pos)), b_max, n)
+        b = np.geomspace(0.05 * float(np.min(pos)), b_max, n)
     else:
         b = np.linspace(0.0, b_max, n)
     S_inf = np.empty((n, n))

@@ -158,6 +158,9 @@ class TaskPath(_Frozen):
     node: str
     r: list[str] = Field(min_length=1, max_length=3, description="expressions in s for x, y (, z)")
     q_seed: list[Num] = Field(description="configuration near r(0), selects the inverse-kinematics branch")
+    posture: list[Num] | None = Field(default=None, description="redundant paths (fewer task coordinates "
+                                      "than joints): preferred configuration q_p; default q_seed")
+    posture_gain: Num = Field(default=1.0, ge=0, description="redundant paths: gain k of the posture term")
 
 
 PathSpec = Annotated[Union[WaypointPath, ExpressionPath, TaskPath], Field(discriminator="type")]

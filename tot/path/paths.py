@@ -212,4 +212,10 @@ def make_path(spec, model) -> Path | None:
         if len(p.q) != model.n:
             raise SpecError(f"path.q: {len(p.q)} expressions, expected {model.n}")
         return ExpressionPath(list(p.q))
+    if len(p.r) < model.n:  # redundant: minimum-norm joint velocity with a posture term
+        from .redundant import RedundantTaskPath
+
+        return RedundantTaskPath(model, p.node, list(p.r), p.q_seed, p.posture, p.posture_gain)
+    if p.posture is not None:
+        raise SpecError("path.posture: only for redundant task paths (fewer task coordinates than joints)")
     return TaskPath(model, p.node, list(p.r), p.q_seed)

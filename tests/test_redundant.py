@@ -1,0 +1,55 @@
+"""Redundant task paths: (x, y) tip path for a three-joint arm, min-norm velocity + posture."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tot
+from tot.errors import SpecError
+from tot.spec import parse_spec
+
+SPEC = Path(__file__).resolve().parent.parent / "problems" / "three_link_redundant.yaml"
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return tot.Problem.from_file(SPEC)
+
+
+def test_path_follows_r_and_rule(problem):
+    path, model = problem.path, problem.model
+    s = np.linspace(0, 1, 41)
+    q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+    k = model.node_names.index("arm.l3.tip")
+    tip = np.array([np.asarray(model.nodes(qq))[:2, k] for qq in q])
+    np.testing.assert_allclose(tip, np.c_[1.2 + 0.8 * s, 1.4 - 0.4 * np.sin(np.pi * s)], atol=1e-9)
+    h = 1e-5
+    fd1 = (path(s[1:-1] + h) - path(s[1:-1] - h)) / (2 * h)
+    fd2 = (path(s[1:-1] + h, 1) - path(s[1:-1] - h, 1)) / (2 * h)
+    np.testing.assert_allclose(fd1, qs[1:-1], atol=1e-7)
+    np.testing.assert_allclose(fd2, qss[1:-1], atol=1e-6)
+    # the rule: the null-space part of q' is k (I - J+ J)(q_p - q), the rest is J+ r_s
+    sv, qv = 0.5, q[20]
+    _, J, Jp, N, _ = (np.asarray(x) for x in path._err(qv, sv))
+    np.testing.assert_allclose(N @ qs[20], path.gain * N @ (path.posture - qv), atol=1e-8)
+    # q(0) is the configuration nearest the posture that reaches r(0): N (q_p - q0) = 0
+    _, _, _, N0, _ = (np.asarray(x) for x in path._err(q[0], 0.0))
+    assert np.max(np.abs(N0 @ (path.posture - q[0]))) < 1e-9
+
+
+def test_solves_certified(problem):
+    res = tot.solve(problem, solver="reachability", grid=60)
+    assert res.ok and 1.0 < res.duration < 1.4
+
+
+def test_spec_keys_validated():
+    import yaml
+
+    data = yaml.safe_load(SPEC.read_text())
+    data["path"]["posture_gain"] = -1
+    with pytest.raises(SpecError, match="posture_gain"):
+        parse_spec(data)
+    data["path"]["posture_gain"] = 1.0
+    data["path"]["posture"] = [0.0, 1.0]
+    with pytest.raises(SpecError, match="path.posture: 2 values, expected 3"):
+        tot.Problem.from_spec(parse_spec(data))

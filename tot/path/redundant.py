@@ -1,0 +1,115 @@
+"""Redundant task paths: a node follows r(s) in d < n task coordinates.
+
+The joint path is not fixed by r(s) alone; tot resolves the redundancy by one documented
+rule, closed-loop minimum-norm joint velocity with a posture term (Liegeois' gradient
+projection):
+
+    q'(s) = J^+ (r_s(s) + lam (r(s) - r(q)))  +  k (I - J^+ J) (q_p - q),      J = dr/dq (d x n)
+
+with J^+ = J^T (J J^T)^-1. The first term is the smallest joint motion that moves the node
+along the path (the lam term removes numerical drift off r(s)); the second pulls the
+configuration toward the posture q_p inside the null space of J, without moving the node.
+q(0) is the configuration nearest to q_p that reaches r(0) (min ||q - q_p|| subject to
+r(q) = r(0), by projected Newton steps from q_seed). q(s) is the solution of this ODE
+(DOP853, rtol 1e-11); q' is the right-hand side at q(s) and q'' = (df/dq) q' + df/ds, both by
+CasADi AD, so q' and q'' are exact for the q(s) that is returned.
+
+Spec keys (``path: {type: task, ...}``): ``posture`` (n values, default q_seed) and
+``posture_gain`` k [1/unit s] (default 1; 0 = pure minimum-norm velocity).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..errors import TotError
+from ..spec import SpecError
+from .paths import Path, parse_expression
+
+CLIK_GAIN = 50.0  # lam: drift correction toward r(s), per unit s
+
+
+class RedundantTaskPath(Path):
+    """q(s) for a task path with fewer task coordinates than joints (module docstring)."""
+
+    COND_MAX = 1e6
+
+    def __init__(self, model, node: str, exprs: list[str], q_seed, posture=None, gain: float = 1.0):
+        if node not in model.node_names:
+            raise SpecError(f"path.node: unknown node {node!r}")
+        n, d = model.n, len(exprs)
+        if d >= n:
+            raise SpecError(f"path.r: {d} task coordinates for {n} joints is not redundant")
+        if len(q_seed) != n:
+            raise SpecError(f"path.q_seed: {len(q_seed)} values, expected {n}")
+        posture = q_seed if posture is None else posture
+        if len(posture) != n:
+            raise SpecError(f"path.posture: {len(posture)} values, expected {n}")
+        if not gain >= 0:
+            raise SpecError(f"path.posture_gain: must be >= 0, got {gain}")
+        self.n, self.d = n, d
+        self.posture = np.asarray(posture, dtype=float)
+        self.gain = float(gain)
+        k = model.node_names.index(node)
+        s = ca.SX.sym("s")
+        q = ca.SX.sym("q", n)
+        rt = ca.vertcat(*[parse_expression(e, s, f"path.r.{i}") for i, e in enumerate(exprs)])
+        rt_s = ca.jacobian(rt, s)
+        r = model.nodes(q)[:d, k]
+        J = ca.jacobian(r, q)
+        JJt = J @ J.T
+        Jp = J.T @ ca.inv(JJt) if d <= 3 else J.T @ ca.solve(JJt, ca.SX.eye(d))
+        N = ca.SX.eye(n) - Jp @ J
+        qp = ca.DM(self.posture)
+        f = Jp @ (rt_s + CLIK_GAIN * (rt - r)) + self.gain * (N @ (qp - q))
+        f_q, f_s = ca.jacobian(f, q), ca.jacobian(f, s)
+        self._f = ca.Function("f", [q, s], [f])
+        self._fdf = ca.Function("fdf", [q, s], [f, f_q @ f + f_s])
+        self._err = ca.Function("err", [q, s], [rt - r, J, Jp, N, ca.sqrt(ca.fabs(ca.det(JJt)))])
+        q0 = self._start(np.asarray(q_seed, dtype=float), qp_np=self.posture)
+        sol = solve_ivp(lambda sv, qv: np.asarray(self._f(qv, sv)).ravel(), (0.0, 1.0), q0,
+                        method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
+        if not sol.success:
+            raise TotError(f"redundant task path: integration failed ({sol.message})")
+        self._sol = sol.sol
+        self._maps: dict = {}
+        # check the result once on a fine grid: on the path, away from singularities
+        grid = np.linspace(0.0, 1.0, 401)
+        qg = self._sol(grid)
+        err_max, cond_max = 0.0, 0.0
+        for sv, qv in zip(grid, qg.T):
+            e, Jv, _, _, _ = (np.asarray(x) for x in self._err(qv, sv))
+            err_max = max(err_max, float(np.max(np.abs(e))))
+            sv_ = np.linalg.svd(Jv, compute_uv=False)
+            cond_max = max(cond_max, float(sv_[0] / max(sv_[-1], 1e-300)))
+        if cond_max > self.COND_MAX:
+            raise TotError(f"redundant task path meets a kinematic singularity (cond(J) = {cond_max:.3g})")
+        if err_max > 1e-6:
+            raise TotError(f"redundant task path: the node leaves r(s) by {err_max:.3g} (workspace boundary?)")
+        self.task_error = err_max
+
+    def _start(self, q, qp_np, iters: int = 200, tol: float = 1e-12) -> np.ndarray:
+        """min ||q - q_p|| s.t. r(q) = r(0): projected Newton (KKT: e = 0, N (q_p - q) = 0)."""
+        for _ in range(iters):
+            e, _, Jp, N, _ = (np.asarray(x) for x in self._err(q, 0.0))
+            step = Jp @ e.ravel() + N @ (qp_np - q)
+            q = q + step
+            if np.max(np.abs(step)) < tol:
+                return q
+        e = np.asarray(self._err(q, 0.0)[0]).ravel()
+        if np.max(np.abs(e)) > 1e-9:
+            raise TotError("redundant task path: no configuration reaches r(0) from q_seed")
+        return q
+
+    def _eval(self, s, order):
+        if order > 2:
+            raise ValueError("order <= 2")
+        q = self._sol(s)  # (n, N)
+        if order == 0:
+            return q.T.copy()
+        key = len(s)
+        if key not in self._maps:
+            self._maps[key] = self._fdf.map(key)
+        f, df = (np.asarray(x) for x in self._maps[key](q, s[None, :]))
+        return (f if order == 1 else df).T.copy()

@@ -56,6 +56,7 @@ class Scene:
         return P.reshape(3, F, -1).transpose(1, 2, 0)
 
     def planar(self, P: np.ndarray) -> bool:
+        """Whether every node stays in one z plane (then the picture is 2D)."""
         return bool(np.ptp(P[..., 2]) < 1e-9)
 
 

@@ -63,6 +63,7 @@ class Samples:
     meta: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
+        """Number of times."""
         return len(self.t)
 
     def __repr__(self) -> str:
@@ -241,21 +242,27 @@ class Trajectory:
         return self.path_state(t)[1]
 
     def sdot(self, t):
+        """Path speed sdot(t) [1/s] (piecewise linear in t)."""
         return self.path_state(t)[2]
 
     def q(self, t):
+        """Configuration q(t), (len t, n)."""
         return self(t).q
 
     def qdot(self, t):
+        """Velocity q'(s) sdot, (len t, n)."""
         return self(t).qdot
 
     def qddot(self, t, side: str = "right"):
+        """Acceleration q' sddot + q'' sdot^2, (len t, n); ``side`` at the nodes (jumps there)."""
         return self(t, side).qddot
 
     def tensions(self, t, side: str = "right"):
+        """Tendon tensions (len t, m) [N], by the model (or interpolated, ``tensions="interp"``)."""
         return self(t, side).tensions
 
     def saturation(self, t, side: str = "right"):
+        """Percent saturation S(t) as a fraction (1 = slack or yield)."""
         return self(t, side).saturation
 
     # ------------------------------------------------------------------ grids

@@ -109,7 +109,8 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
     write_json(out / "summary.json", payload)
-    shutil.copyfile(path, out / "spec.yaml")  # so the directory alone rebuilds the problem (tot animate)
+    if Path(path).resolve() != (out / "spec.yaml").resolve():
+        shutil.copyfile(path, out / "spec.yaml")  # so the directory alone rebuilds the problem (tot animate)
     for r in results:
         if r.status == Status.OPTIMAL:
             r.save_samples(out / f"samples_{r.solver}.npz")

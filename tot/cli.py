@@ -10,7 +10,7 @@ import sys
 
 from .errors import SpecError, TotError
 
-COMMANDS = ("model", "solve", "saturation", "animate")
+COMMANDS = ("model", "solve", "saturation", "animate", "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -54,7 +54,7 @@ def write_outputs(outcome: Outcome, out: str | Path, meta: dict, plots: bool = T
     if key is not None:
         cand = next(c for c in outcome.candidates if c.key == key)
         row = next(r for r in outcome.table.to_pylist() if r["key"] == key)
-        text = yaml.safe_dump(strip_none(cand.spec), sort_keys=False)
+        text = yaml.safe_dump(strip_none(cand.spec), sort_keys=False, default_flow_style=None, width=100)
         header = (f"# best candidate of a tot sweep: key {key}, duration {row['duration']:.9g} s "
                   f"({meta.get('solver')}, N = {meta.get('grid')})\n"
                   + "".join(f"# {p.name} = {v:.9g}\n" for p, v in zip(outcome.params, cand.values)))

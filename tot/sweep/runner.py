@@ -65,7 +65,7 @@ def _client(stack: ExitStack, workers: int, scheduler: str | None):
     if scheduler:
         return stack.enter_context(Client(scheduler, timeout="30s"))
     cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=None))
+                                               dashboard_address=":0"))
     return stack.enter_context(Client(cluster))
 
 

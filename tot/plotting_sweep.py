@@ -74,3 +74,28 @@ def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = "") -> Path:
+    """Two parameters: minimum time as colour at every candidate; x where it is not solved or not
+    certified (the reason is in the table)."""
+    fig, ax = plt.subplots(figsize=(6.4, 5))
+    ok = [r for r in rows if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"])]
+    bad = [r for r in rows if r not in ok]
+    if ok:
+        sc = ax.scatter([r[xcol] for r in ok], [r[ycol] for r in ok], c=[r["duration"] for r in ok],
+                        cmap="viridis_r", s=60, marker="s")
+        fig.colorbar(sc, ax=ax, label="minimum time T [s]")
+        b = min(ok, key=lambda r: r["duration"])
+        ax.plot(b[xcol], b[ycol], "*", ms=14, color="C3", label=f"best: T = {b['duration']:.5g} s")
+    if bad:
+        ax.plot([r[xcol] for r in bad], [r[ycol] for r in bad], "x", color="0.5",
+                label=f"infeasible / not certified ({len(bad)})")
+    ax.set_xlabel(xcol)
+    ax.set_ylabel(ycol)
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,6 +1,7 @@
 """What a finished sweep leaves in OUT/: results.parquet and results.csv (the final table),
 best.yaml (the fastest certified candidate's spec, accepted by ``tot solve`` unchanged),
-sweep.json (the design and the counts) and the Pareto plot (through tot/plotting_sweep.py)."""
+sweep.json (the design and the counts) and the plots (through tot/plotting_sweep.py): pareto.png,
+and curve.png (one parameter) or map.png (two parameters)."""
 from __future__ import annotations
 
 import csv
@@ -76,4 +77,8 @@ def write_outputs(outcome: Outcome, out: str | Path, meta: dict, plots: bool = T
             p = outcome.params[0]
             plotting_sweep.curves([(meta.get("name", ""), outcome.table.to_pylist(), p.name, 1.0)],
                                   out / "curve.png", f"{meta.get('name', '')}: minimum time", p.name)
+        elif len(outcome.params) == 2:
+            x, y = (p.name for p in outcome.params)
+            plotting_sweep.grid_map(outcome.table.to_pylist(), x, y, out / "map.png",
+                                    f"{meta.get('name', '')}: minimum time")
     return summary

@@ -19,6 +19,7 @@ parameter) and OUT/study.md, a table of the sweeps' best candidates and base spe
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Optional
 
@@ -93,7 +94,7 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
             solver, n = sw.solver or study.solver, grid or sw.grid or study.grid
             o = run_sweep(base, params, out / sw.name, solver=solver, grid=n, samples=sw.samples, seed=sw.seed,
                           workers=workers, client=client, progress=progress)
-            meta = {"name": f"{study.name}/{sw.name}", "spec": str(spec_path), "solver": solver, "grid": n,
+            meta = {"name": f"{study.name}/{sw.name}", "spec": os.path.relpath(spec_path), "solver": solver, "grid": n,
                     "samples": sw.samples, "seed": sw.seed}
             summary = write_outputs(o, out / sw.name, meta, plots=plots)
             ref = evaluate(candidate_key(base, solver, n), base, solver, n)  # the spec as shipped

@@ -43,7 +43,6 @@ def _row(key: str, status: str, message: str = "", **values) -> dict:
 
 def evaluate(key: str, spec: dict, solver: str, grid: int) -> dict:
     """Validate, build, solve and certify one candidate; always return one row (see module doc)."""
-    from .. import allocation as alloc
     from ..errors import InfeasibleError, SpecError, TotError
     from ..problem import Problem
     from ..result import Status
@@ -78,7 +77,7 @@ def evaluate(key: str, spec: dict, solver: str, grid: int) -> dict:
     peak, gam = math.nan, math.nan
     if problem.has_tendons and res.tensions.size:
         peak = float(np.max(res.saturation))
-        gam = alloc.gamma(res.tensions, problem.model.t_min, problem.model.t_max)
+        gam = float(np.min(problem.box.gamma(res.tensions)))  # against t_min, f_y: unshrunk
     return _row(key, "optimal", res.message, duration=float(res.duration), peak_saturation=peak,
                 min_gamma=float(gam), max_violation=float(res.certificate.max_violation),
                 certified=bool(res.certificate.ok), **common)

@@ -77,7 +77,7 @@ def main() -> None:
         o = run_sweep(base, params, Path(tmp) / "loop", solver=solver, grid=grid, workers=0)
         n = len(o.candidates)
         per = statistics.fmean(r["build_time_s"] + r["solve_time_s"] for r in o.table.to_pylist())
-        rows.append(("plain loop, 1 process", n, o.wall_s, n / o.wall_s, per, None, None))
+        rows.append(("plain loop, 1 process", n, o.wall_s, n / o.wall_s, per, (o.wall_s - n * per) / n, None, None))
         loop_wall = o.wall_s
         noop = None
         for w in (1, 2):
@@ -91,7 +91,7 @@ def main() -> None:
             o = run_sweep(base, params, Path(tmp) / f"dask{w}", solver=solver, grid=grid, client=client)
             per = statistics.fmean(r["build_time_s"] + r["solve_time_s"] for r in o.table.to_pylist())
             rows.append((f"Dask LocalCluster, {w} worker{'s' if w > 1 else ''}", n, o.wall_s, n / o.wall_s, per,
-                         t_start, t_warm))
+                         (w * o.wall_s - n * per) / n, t_start, t_warm))
             if w == 1:
                 dask1_wall = o.wall_s
                 noop = dask_noop_overhead(client, 200)
@@ -110,11 +110,11 @@ def main() -> None:
         f"**The machine was shared** while this ran: load average {load0[0]:.1f} before, {load1[0]:.1f} after "
         "(on 2 cores); the absolute numbers are therefore pessimistic and noisy, the ratios less so.",
         "",
-        "| executor | candidates | wall [s] | candidates/s | mean build + solve per candidate [s] | cluster start [s] | warm-up [s] |",
-        "|---|---|---|---|---|---|---|",
+        "| executor | candidates | wall [s] | candidates/s | build + solve per candidate [s] | outside evaluate per candidate [ms] | cluster start [s] | warm-up [s] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for name, n_, wall, rate, per_, ts, tw in rows:
-        lines.append(f"| {name} | {n_} | {wall:.2f} | {rate:.2f} | {per_:.3f} | "
+    for name, n_, wall, rate, per_, outside, ts, tw in rows:
+        lines.append(f"| {name} | {n_} | {wall:.2f} | {rate:.2f} | {per_:.3f} | {1e3 * outside:.1f} | "
                      f"{'-' if ts is None else f'{ts:.2f}'} | {'-' if tw is None else f'{tw:.2f}'} |")
     lines += [
         "",
@@ -123,6 +123,10 @@ def main() -> None:
         f"a no-op task through submit + as_completed costs {1e3 * noop:.2f} ms. "
         f"Speed-up of 2 workers over 1: {rows[1][2] / rows[2][2]:.2f}x.",
         "",
+        "'Outside evaluate' is (workers x wall - sum of the in-worker build + solve times) / candidates: "
+        "what the executor, the Parquet store and idle workers cost per candidate. It is less sensitive to "
+        "other load than the difference of wall times, since a worker that gets less CPU also measures "
+        "longer build + solve times. "
         "The wall times include writing the Parquet parts and the final table. Warm-up is the first "
         "candidate in each new worker (importing tot, loading the numba kernels); a cold `tot sweep` "
         "pays cluster start + warm-up once.",

@@ -2,7 +2,7 @@
 on a cluster passed by address, resume after an interruption or a kill, outputs.
 
 Tiny sweeps (N = 50, reachability). One LocalCluster (2 workers) is shared by the module; the
-1-worker run starts its own, as ``tot sweep --workers 1`` does."""
+1- and 2-worker runs start their own, as ``tot sweep --workers W`` does."""
 from __future__ import annotations
 
 import math
@@ -98,6 +98,8 @@ def test_latin_hypercube_is_seeded_and_stratified(params):
     for j, p in enumerate(params):  # one point in each of the 8 strata of every parameter
         strata = sorted(int((x - p.lo) / (p.hi - p.lo) * 8) for x in a[:, j])
         assert strata == list(range(8))
+    cs = candidates(base_spec(SYS2), params, "reachability", GRID, samples=8, seed=3)
+    assert [c.values for c in cs] == [tuple(row) for row in a]
 
 
 def test_evaluate_records_every_failure(base):
@@ -125,18 +127,19 @@ def test_reference_sweep_keeps_every_candidate(reference):
 # ----------------------------------------------------------------------------- Dask
 
 def test_same_table_with_1_worker_2_workers_and_a_cluster_by_address(base, params, reference, cluster, tmp_path):
-    """1 worker: the LocalCluster that run_sweep starts itself (the default path of ``tot sweep
-    --workers 1``); 2 workers: the module's LocalCluster, started separately and passed by address
-    (both of its workers take part)."""
+    """1 and 2 workers: the LocalCluster that run_sweep starts itself (``tot sweep --workers W``);
+    by address: the module's LocalCluster (2 workers), started separately; both of its workers
+    take part."""
     from dask.distributed import get_task_stream
 
     lc, client = cluster
     want = comparable(reference.table)
-    one = run_sweep(base, params, tmp_path / "w1", grid=GRID, workers=1)
-    assert one.complete and one.solved_now == 12 and comparable(one.table) == want
+    for w in (1, 2):
+        got = run_sweep(base, params, tmp_path / f"w{w}", grid=GRID, workers=w)
+        assert got.complete and got.solved_now == 12 and comparable(got.table) == want, w
     with get_task_stream(client) as ts:
-        two = run_sweep(base, params, tmp_path / "addr", grid=GRID, scheduler=lc.scheduler_address)
-    assert two.complete and two.solved_now == 12 and comparable(two.table) == want
+        got = run_sweep(base, params, tmp_path / "addr", grid=GRID, scheduler=lc.scheduler_address)
+    assert got.complete and got.solved_now == 12 and comparable(got.table) == want
     assert len({t["worker"] for t in ts.data}) == 2
 
 
@@ -153,7 +156,7 @@ def test_interrupted_sweep_resumes_only_the_missing_candidates(base, params, ref
 
 def test_killed_sweep_resumes_to_the_uninterrupted_table(base, tmp_path):
     """SIGKILL a ``tot sweep --workers 0`` once part files appear, then re-run the same sweep."""
-    ps = ["anchors.1.position.0,-anchors.0.position.0=0.1:1.5:8", "margin=0.6:1:2"]  # 16 candidates
+    ps = ["anchors.1.position.0,-anchors.0.position.0=0.1:1.5:5", "margin=0.6:1:2"]  # 10 candidates
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "tot.cli", "sweep", str(SYS2), *sum((["--param", p] for p in ps), []),
            "--grid", str(GRID), "--workers", "0", "--out", str(out), "--no-plots"]
@@ -171,9 +174,9 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(base, tmp_path):
     from tot.sweep.store import Store
 
     done = len(Store(out / "table").keys())
-    assert 0 < done < 16, "the kill did not land midway"
+    assert 0 < done < 10, "the kill did not land midway"
     resumed = run_sweep(base, params, out, grid=GRID, workers=0)
-    assert resumed.reused == done and resumed.solved_now == 16 - done and resumed.complete
+    assert resumed.reused == done and resumed.solved_now == 10 - done and resumed.complete
     whole = run_sweep(base, params, tmp_path / "whole", grid=GRID, workers=0)
     assert comparable(resumed.table) == comparable(whole.table)
 

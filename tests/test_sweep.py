@@ -167,7 +167,8 @@ def test_killed_sweep_resumes_to_the_uninterrupted_table(base, tmp_path):
             if proc.poll() is not None:
                 break
             time.sleep(0.02)
-        os.kill(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
     params = [parse_param(p) for p in ps]

@@ -215,6 +215,8 @@ def test_cli_rejects_bad_sweeps(tmp_path, capsys):
     assert main(["sweep", str(SYS2), "--param", "anchors.9.position.0=0:1:2", "--workers", "0",
                  "--out", str(tmp_path)]) == 2
     assert "anchors.9: no such list index" in capsys.readouterr().err
+    assert main(["sweep", str(SYS2), "--param", "margin=0.5:1:2", "--solver", "nope", "--workers", "0",
+                 "--out", str(tmp_path)]) == 2
 
 
 def test_shipped_studies_resolve(tmp_path):

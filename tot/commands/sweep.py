@@ -51,6 +51,10 @@ def run(args) -> int:
         return 0
     if not args.param:
         raise SpecError("--param: give at least one parameter KEY=LO:HI:N")
+    from ..solvers.base import solver_names
+
+    if args.solver not in solver_names():
+        raise SpecError(f"--solver: {args.solver!r} is not one of {', '.join(solver_names())}")
     params = [parse_param(x) for x in args.param]
     path = spec_path(args.spec)
     base = base_spec(path)

@@ -111,7 +111,7 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     """Time samples at the nodes, tensions, saturation, certificate."""
     s, b, a = prof.s, prof.b, prof.a
     v = np.sqrt(b)
-    time = times(s, b)
+    time = prof.time if prof.time is not None else times(s, b)  # a solver's own times (integrator)
     a_node = np.concatenate([a, a[-1:]])
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, s, a_node, b)
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,

@@ -25,15 +25,17 @@ class SwitchPoint:
 class Profile:
     """What a back-end returns (``Solver.profile``): grid s (K,), b = sdot^2 (K,), optional a per
     segment (K-1,) (default: constant a per segment, a = diff(b) / (2 ds)), MVC b values on s,
-    switch points, extra diagnostics (floats go into the JSON summary)."""
+    switch points, optional time at every s (K,) (default: the constant-a segment times), extra
+    diagnostics (floats go into the JSON summary)."""
 
-    def __init__(self, s, b, a=None, mvc_b=None, switch_points=(), **extra):
+    def __init__(self, s, b, a=None, mvc_b=None, switch_points=(), time=None, **extra):
         self.s = np.asarray(s, dtype=float)
         self.b = np.maximum(np.asarray(b, dtype=float), 0.0)
         ds = np.diff(self.s)
         self.a = np.diff(self.b) / (2 * ds) if a is None else np.asarray(a, dtype=float)
         self.mvc_b = None if mvc_b is None else np.asarray(mvc_b, dtype=float)
         self.switch_points: list[SwitchPoint] = list(switch_points)
+        self.time = None if time is None else np.asarray(time, dtype=float)
         self.extra = extra
 
     @property

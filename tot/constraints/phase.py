@@ -30,8 +30,10 @@ set in closed form at any s.
 from __future__ import annotations
 
 from bisect import bisect_right
+from math import acos
 
 import numpy as np
+from numba import njit
 
 from .discretization import three_point
 from .mvc import mvc_rows
@@ -194,3 +196,240 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
         x_up = np.min(r[al > 0]) if np.any(al > 0) else np.inf
         w[k + 1] = max(min(w[k + 1], x_up, 2 * cap_m[k] - y), 0.0)
     return w
+
+
+# -- exact rows: piecewise Chebyshev interpolation with an error estimate and refinement --------
+class RowFit:
+    """The rows A, B, C (each (r,)) and w = 1/sqrt(b_max) (0 where unlimited) as functions of s:
+    piecewise Chebyshev interpolants of degree ``degree`` on panels between the path's knots,
+    each panel bisected until the interpolant matches the exactly evaluated rows at the
+    ``degree`` interleaved check points to ``tol`` (relative to each column's scale), or until
+    it is narrower than ``min_width`` (a kink or jump of a row: its effect is confined there).
+    ``evaluate(s) -> Canonical`` is called on whole batches of points (one mapped CasADi call)."""
+
+    def __init__(self, evaluate, knots=(), degree: int = 16, tol: float = 1e-11, panels: int = 16,
+                 min_width: float = 1e-7, max_rounds: int = 40):
+        self.evaluate, self.d, self.tol = evaluate, degree, tol
+        d = degree
+        self._x = np.cos(np.pi * np.arange(d + 1) / d)[::-1]  # Chebyshev-Lobatto points in [-1, 1]
+        self._xc = np.cos(np.pi * (np.arange(d) + 0.5) / d)[::-1]  # check points between them
+        self._k = np.arange(d + 1, dtype=float)
+        self._Vinv = np.linalg.inv(np.polynomial.chebyshev.chebvander(self._x, d))
+        edges = np.union1d(np.linspace(0.0, 1.0, panels + 1), np.asarray(knots, dtype=float))
+        edges = edges[(edges >= 0) & (edges <= 1)]
+        todo = list(zip(edges[:-1], edges[1:]))
+        done: list[tuple[float, float, np.ndarray]] = []
+        self.evaluations = 0
+        self.scale = None
+        for _ in range(max_rounds):
+            if not todo:
+                break
+            lo = np.array([p[0] for p in todo])
+            hi = np.array([p[1] for p in todo])
+            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            xs = np.concatenate([self._x, self._xc])
+            pts = (mid[:, None] + half[:, None] * xs[None, :]).ravel()
+            vals = self._columns(evaluate(pts)).reshape(len(todo), len(xs), -1)
+            self.evaluations += pts.size
+            if self.scale is None:
+                self._set_scale(vals)
+            coef = np.einsum("ij,pjc->pic", self._Vinv, vals[:, :d + 1])
+            Tc = np.polynomial.chebyshev.chebvander(self._xc, d)  # (d, d+1)
+            err = np.abs(np.einsum("ki,pic->pkc", Tc, coef) - vals[:, d + 1:]) / self.scale
+            bad = err.reshape(len(todo), -1).max(axis=1) > tol
+            nxt = []
+            for k, (a, b) in enumerate(todo):
+                if bad[k] and b - a > 2 * min_width:
+                    m = 0.5 * (a + b)
+                    nxt += [(a, m), (m, b)]
+                else:
+                    done.append((a, b, coef[k]))
+            todo = nxt
+        for a, b in todo:  # out of rounds: keep what there is
+            pts = 0.5 * (a + b) + 0.5 * (b - a) * self._x
+            done.append((a, b, self._Vinv @ self._columns(evaluate(pts))))
+        done.sort(key=lambda p: p[0])
+        self.edges = np.array([p[0] for p in done] + [done[-1][1]])
+        self._el = self.edges.tolist()
+        self.coef = np.stack([p[2] for p in done])  # (P, d+1, cols)
+        self.panels = len(done)
+
+    def _columns(self, can) -> np.ndarray:
+        if not hasattr(self, "r"):
+            self.r = can.A.shape[1]
+            self.labels = can.labels
+        with np.errstate(divide="ignore"):
+            w = np.where(np.isfinite(can.b_max), 1.0 / np.sqrt(np.maximum(can.b_max, 1e-300)), 0.0)
+        return np.hstack([can.A, can.B, can.C, w[:, None]])
+
+    def _set_scale(self, vals: np.ndarray) -> None:
+        r = self.r
+        mx = np.abs(vals).reshape(-1, vals.shape[-1]).max(axis=0)
+        row = np.maximum.reduce([mx[:r], mx[r:2 * r], mx[2 * r:3 * r]])
+        floor = np.concatenate([row, row, row, [0.0]]) * 1e-6
+        self.scale = np.maximum(np.maximum(mx, floor), 1e-300)
+
+    # -- evaluation ---------------------------------------------------------------------------
+    def _panel(self, s: float) -> int:
+        j = bisect_right(self._el, s) - 1
+        return min(max(j, 0), self.panels - 1)
+
+    def at(self, s: float) -> np.ndarray:
+        """All columns at one s (Clenshaw-free: T_k(x) by recurrence, then one dot)."""
+        j = self._panel(s)
+        a, b = self._el[j], self._el[j + 1]
+        x = min(max((2 * s - a - b) / (b - a), -1.0), 1.0)
+        return np.cos(self._k * acos(x)) @ self.coef[j]  # T_k(x) = cos(k arccos x)
+
+    def on(self, s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        j = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, self.panels - 1)
+        out = np.empty((len(s), self.coef.shape[2]))
+        for p in np.unique(j):
+            m = j == p
+            a, b = self.edges[p], self.edges[p + 1]
+            x = np.clip((2 * s[m] - a - b) / (b - a), -1, 1)
+            out[m] = np.polynomial.chebyshev.chebvander(x, self.d) @ self.coef[p]
+        return out
+
+    def split(self, cols: np.ndarray):
+        r = self.r
+        w = cols[..., 3 * r]
+        with np.errstate(divide="ignore"):
+            cap = np.where(w > 1e-150, 1.0 / np.maximum(w, 1e-150) ** 2, np.inf)
+        return cols[..., :r], cols[..., r:2 * r], cols[..., 2 * r:3 * r], cap
+
+
+class ExactTable(PhaseTable):
+    """A PhaseTable whose rows come from a :class:`RowFit` (exact to ``tol``) at every s: the
+    ODE right-hand sides, the MVC (Newton on the fitted rows at s, not interpolated), and the
+    table arrays used to find switch-point candidates."""
+
+    def __init__(self, problem: Problem, size: int = 2000, tol: float = 1e-11):
+        self.problem = problem
+        knots = np.asarray(getattr(problem.require_path(), "knots", []), dtype=float)
+        knots = knots[(knots > 0) & (knots < 1)]
+        self.polygons = None
+
+        def evaluate(s):
+            c = problem.coeffs(s)
+            if self.polygons is None:
+                try:
+                    return canonical(problem, c)
+                except FacetLimitError:  # too many facets to list: the polygon edges by LP instead
+                    self.polygons = PolygonRows(problem, problem.coeffs(np.union1d(np.linspace(0, 1, size + 1), knots)))
+            return self.polygons.canonical(c)
+
+        self.fit = RowFit(evaluate, knots, tol=tol)
+        s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
+        self.n_rows = self.fit.r
+        self.labels = self.fit.labels
+        self._set(s, self.exact(s))
+
+    def exact(self, s) -> Canonical:
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        A, B, C, cap = self.fit.split(self.fit.on(s))
+        return Canonical(s, A, B, C, cap, self.labels)
+
+    def rows(self, s: float):
+        v, r = self.fit.at(s), self.n_rows
+        return v[:r], v[r:2 * r], v[2 * r:3 * r]
+
+    def g(self, s: float, b: float) -> float:
+        v, r = self.fit.at(s), self.n_rows
+        return _fg1(v[:r], v[r:2 * r], v[2 * r:3 * r], b)[1]
+
+    def f(self, s: float, b: float) -> float:
+        v, r = self.fit.at(s), self.n_rows
+        return _fg1(v[:r], v[r:2 * r], v[2 * r:3 * r], b)[0]
+
+    def rows_on(self, s: np.ndarray):
+        A, B, C, _ = self.fit.split(self.fit.on(np.asarray(s, dtype=float)))
+        return A, B, C
+
+    def mvc_at(self, s: float) -> float:
+        v, r = self.fit.at(s), self.n_rows
+        w = v[3 * r]
+        return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], 1.0 / (w * w) if w > 1e-150 else np.inf)
+
+    def mvc_on(self, s: np.ndarray) -> np.ndarray:
+        can = self.exact(s)
+        return mvc_rows(can.A, can.B, can.C, can.b_max)
+
+
+@njit(cache=True)
+def _fg1(A, B, C, b):
+    """(f, g) at one point (tot.constraints.mvc.bounds for one s)."""
+    f, g = -np.inf, np.inf
+    for i in range(A.shape[0]):
+        if A[i] > 0:
+            g = min(g, -(B[i] * b + C[i]) / A[i])
+        elif A[i] < 0:
+            f = max(f, -(B[i] * b + C[i]) / A[i])
+    return f, g
+
+
+@njit(cache=True)
+def _mvc1(A, B, C, cap):
+    """tot.constraints.mvc.mvc_rows for one point: the largest b in [0, cap] with f(b) <= g(b)."""
+    r = A.shape[0]
+    P = np.zeros(r)
+    Q = np.zeros(r)
+    lo, hi = 0.0, cap
+    dead = False
+    nu = 0
+    nd = 0
+    for i in range(r):
+        if A[i] == 0.0:
+            if B[i] > 0:
+                hi = min(hi, -C[i] / B[i])
+            elif B[i] < 0:
+                lo = max(lo, -C[i] / B[i])
+            elif C[i] > 0:
+                dead = True
+        else:
+            P[i], Q[i] = -B[i] / A[i], -C[i] / A[i]
+            if A[i] > 0:
+                nu += 1
+            else:
+                nd += 1
+    b = hi
+    if nu > 0 and nd > 0:
+        if not np.isfinite(b):
+            iu, il = -1, -1
+            for i in range(r):
+                if A[i] > 0 and (iu < 0 or P[i] < P[iu] or (P[i] == P[iu] and Q[i] < Q[iu])):
+                    iu = i
+                if A[i] < 0 and (il < 0 or P[i] > P[il] or (P[i] == P[il] and Q[i] > Q[il])):
+                    il = i
+            slope = P[iu] - P[il]
+            if slope > 0 or (slope == 0 and Q[iu] >= Q[il]):
+                b = np.inf
+            else:
+                b = (Q[il] - Q[iu]) / slope
+        if np.isfinite(b):
+            for _ in range(r + 8):
+                iu, il = -1, -1
+                gv, fv = np.inf, -np.inf
+                for i in range(r):
+                    if A[i] > 0:
+                        x = P[i] * b + Q[i]
+                        if x < gv:
+                            gv, iu = x, i
+                    elif A[i] < 0:
+                        x = P[i] * b + Q[i]
+                        if x > fv:
+                            fv, il = x, i
+                if gv - fv >= -1e-12 * (abs(gv) + abs(fv) + 1e-300):
+                    break
+                slope = P[iu] - P[il]
+                if slope >= 0:
+                    b = -1.0
+                    break
+                root = (Q[il] - Q[iu]) / slope
+                if not root < b:
+                    break
+                b = root
+    if dead or b < lo or b < 0:
+        return -1.0
+    return b

@@ -32,7 +32,7 @@ the envelope is therefore optimal once it is admissible. A spurious candidate is
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -42,10 +42,10 @@ from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
-from ..constraints import bounds, duration as _duration, mvc_rows
-from ..constraints.phase import PhaseTable, grid_profile
+from ..constraints import bounds, mvc_rows
+from ..constraints.phase import ExactTable, PhaseTable, grid_profile
 
-MVC_TOL = 1e-6  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
+MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 
 
 @dataclass
@@ -67,6 +67,7 @@ class Curve:
     origin: str = ""
     stop: str = ""  # why the integration ended
     stop_s: float = float("nan")
+    nodes: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the ODE's steps
 
     def __call__(self, s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
@@ -97,21 +98,21 @@ def _dense(sol, s0: float, b0: float, lead: tuple | None):
 
 
 class _Envelope:
-    """Lower envelope of the curves so far, sampled on a fixed fine grid (for events)."""
+    """Lower envelope of the curves so far, evaluated exactly (every curve's dense output)."""
 
-    def __init__(self, grid: np.ndarray):
-        self.grid = grid
-        self.b = np.full(len(grid), np.inf)
-        self._bl = None
+    def __init__(self):
+        self.curves: list[Curve] = []
 
     def add(self, curve: Curve) -> None:
-        self.b = np.minimum(self.b, curve(self.grid))
-        self._bl = None
+        self.curves.append(curve)
 
     def at(self, s: float) -> float:
-        if self._bl is None:
-            self._bl = np.where(np.isfinite(self.b), self.b, 1e300)
-        return float(np.interp(s, self.grid, self._bl))
+        x = np.array([s])
+        return min((float(cv(x)[0]) for cv in self.curves), default=np.inf)
+
+
+GL_X, GL_W = np.polynomial.legendre.leggauss(16)
+GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
 
 
 @register
@@ -120,23 +121,21 @@ class IntegratorSolver(Solver):
 
     name = "integrator"
 
-    def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
+    def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
+               output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 200_000,
                **options) -> Profile:
         problem.require_path()
-        # the table contains the output nodes and their midpoints (exact rows for grid_profile)
-        tab = PhaseTable(problem, size=2 * grid * max(1, -(-table // (2 * grid))))
+        tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
         self._check_mvc(tab, b0, b1)
-        h_tab = float(np.max(np.diff(tab.s)))
-        self._max_step = 10 * h_tab
+        self._max_step = 1.0 / 64
         self._rtol = rtol
         fin = tab.mvc[np.isfinite(tab.mvc) & (tab.mvc > 0)]
         scale = float(np.median(fin)) if fin.size else 1.0  # robust to near-infinite MVC spikes
-        self._atol = 1e-12 * max(scale, 1e-6, b0, b1)
+        self._atol = 1e-14 * max(scale, 1e-6, b0, b1)
 
         cands = self._candidates(tab)
-        fine = np.union1d(tab.s, np.linspace(0, 1, grid + 1))
-        env = _Envelope(fine)
+        env = _Envelope()
         curves: list[Curve] = []
         used: list[tuple[Candidate, Curve]] = []
 
@@ -179,21 +178,119 @@ class IntegratorSolver(Solver):
         if last.stop == "start" and last(np.array([0.0]))[0] < b0 * (1 - 1e-9):
             raise InfeasibleError("sdot_start is too fast to reach the end state from s = 0", s=0.0)
 
-        # final envelope on the fine grid plus every curve end and intersection
-        pts = [c.lo for c in curves] + [c.hi for c in curves] + [c.s for c in cands]
-        S = np.union1d(fine, np.clip(np.asarray(pts, dtype=float), 0, 1))
-        vals = np.vstack([cv(S) for cv in curves] + [tab.mvc_on(S)])
-        who = np.argmin(vals, axis=0)
-        b = vals[who, np.arange(len(S))]
+        # the envelope exactly: every output point, ODE step, curve end, candidate and crossing
+        pts = [np.linspace(0.0, 1.0, int(grid) + 1), tab.s[::max(1, len(tab.s) // 512)]]
+        pts += [cv.nodes for cv in curves]
+        pts.append(np.array([x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)] + [c.s for c in cands]))
+        S = np.unique(np.clip(np.concatenate(pts), 0.0, 1.0))
+        S = S[np.isfinite(S)]
+        S = S[np.r_[True, np.diff(S) > 1e-12]]  # near-duplicates (a curve end at 1 - 1e-16)
+        S[-1] = 1.0
+        fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
+        S = self._crossings(S, fns)
+        S, b, who = self._sample(S, fns)
         self._check_envelope(tab, S, b, who, len(curves), cands)
-        duration = _duration(S, b)
-
+        if output == "exact":  # bisect until the chords pass the rows (or the sample budget is spent)
+            S, b, who = self._refine(tab, S, b, who, fns, cert_tol, max_samples)
+        time = self._times(S, b, fns, scale)
         switch = self._switch_points(S, b, who, curves, used)
-        s_out = np.linspace(0.0, 1.0, grid + 1)
-        b_out = grid_profile(tab, s_out, np.interp(s_out, S, b), b0, b1)
-        return Profile(s_out, b_out, mvc_b=tab.mvc_on(s_out), switch_points=switch,
-                       duration_exact=duration, curves=len(curves), candidates=len(cands),
-                       table=len(tab.s))
+        info = dict(duration_optimum=float(time[-1]), curves=len(curves), candidates=len(cands),
+                    table=len(tab.s), row_panels=tab.fit.panels, row_evaluations=tab.fit.evaluations)
+        if output == "exact":
+            return Profile(S, b, mvc_b=tab.mvc_on(S), switch_points=switch, time=time, samples=len(S), **info)
+        if output != "certified":
+            raise TotError(f"integrator: output must be 'certified' or 'exact', not {output!r}")
+        # the largest admissible constant-a profile on the output grid under the exact one
+        s_out = np.linspace(0.0, 1.0, int(grid) + 1)
+        b_out = grid_profile(tab, s_out, self._sample(s_out, fns)[1], b0, b1)
+        return Profile(s_out, b_out, mvc_b=tab.mvc_on(s_out), switch_points=switch, **info)
+
+    # -- the envelope -------------------------------------------------------------------------
+    @staticmethod
+    def _sample(S, fns):
+        vals = np.vstack([fn(S) for fn in fns])
+        who = np.argmin(vals, axis=0)
+        return S, vals[who, np.arange(len(S))], who
+
+    @staticmethod
+    def _crossings(S, fns):
+        """Insert every point where the lowest function changes between neighbouring samples
+        (two curves crossing, a curve meeting the MVC), located by Brent's method."""
+        S, b, who = IntegratorSolver._sample(S, fns)
+        new = []
+        for k in np.where(who[:-1] != who[1:])[0]:
+            i, j = who[k], who[k + 1]
+            lo, hi = S[k], S[k + 1]
+            d = lambda x: float(fns[i](np.array([x]))[0] - fns[j](np.array([x]))[0])  # noqa: E731
+            try:
+                da, db = d(lo), d(hi)
+                if np.isfinite(da) and np.isfinite(db) and da * db < 0:
+                    new.append(brentq(d, lo, hi, xtol=1e-15, rtol=1e-15))
+            except ValueError:
+                pass
+        return np.unique(np.concatenate([S, new])) if new else S
+
+    @staticmethod
+    def _owners(S, fns):
+        """The lowest function on each interval (at its midpoint)."""
+        mid = 0.5 * (S[:-1] + S[1:])
+        vals = np.vstack([fn(mid) for fn in fns])
+        return np.argmin(vals, axis=0)
+
+    def _refine(self, tab, S, b, who, fns, tol, max_samples):
+        """Bisect the intervals on which the chord (constant a, the certificate's trajectory)
+        exceeds a row by more than ``tol`` (relative to the row's scale) at an end or midpoint."""
+        for _ in range(40):
+            ds = np.diff(S)
+            a = np.diff(b) / (2 * ds)
+            mid = 0.5 * (S[:-1] + S[1:])
+            bm = 0.5 * (b[:-1] + b[1:])
+            v = np.maximum.reduce([tab.violation(S[:-1], a, b[:-1]), tab.violation(S[1:], a, b[1:]),
+                                   tab.violation(mid, a, bm)])
+            bad = (v > tol) & (ds > 1e-9)
+            if not np.any(bad) or len(S) + int(bad.sum()) > max_samples:
+                break
+            S = np.unique(np.concatenate([S, mid[bad]]))
+            S, b, who = self._sample(S, fns)
+        return S, b, who
+
+    def _times(self, S, b, fns, scale) -> np.ndarray:
+        """Time at every sample: int ds / sqrt(b) over each interval by 16-point Gauss-Legendre
+        on the interval's own function, with s = s_0 + ds u^2 where b vanishes at an end."""
+        own = self._owners(S, fns)
+        x0, x1 = S[:-1], S[1:]
+        L = x1 - x0
+        zero = 1e-13 * scale
+        z0, z1 = b[:-1] <= zero, b[1:] <= zero
+        dt = np.zeros(len(L))
+        for o in np.unique(own):
+            m = np.where(own == o)[0]
+            for kind in (0, 1, 2):
+                if kind == 0:
+                    mk = m[~z0[m] & ~z1[m]]
+                    if not mk.size:
+                        continue
+                    x = x0[mk, None] + L[mk, None] * GL_U[None, :]
+                    jac = L[mk, None] * np.ones_like(GL_U)[None, :]
+                elif kind == 1:  # rest at the start of the interval
+                    mk = m[z0[m]]
+                    if not mk.size:
+                        continue
+                    x = x0[mk, None] + L[mk, None] * GL_U[None, :] ** 2
+                    jac = 2 * L[mk, None] * GL_U[None, :]
+                else:  # rest at its end
+                    mk = m[z1[m] & ~z0[m]]
+                    if not mk.size:
+                        continue
+                    x = x1[mk, None] - L[mk, None] * GL_U[None, :] ** 2
+                    jac = 2 * L[mk, None] * GL_U[None, :]
+                bb = np.asarray(fns[o](x.ravel()), dtype=float).reshape(x.shape)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    dt[mk] = np.sum(GL_WU[None, :] * jac / np.sqrt(np.maximum(bb, 0.0)), axis=1)
+        if not np.all(np.isfinite(dt)):
+            k = int(np.argmax(~np.isfinite(dt)))
+            raise TotError(f"the profile rests inside the path near s = {S[k]:.6g}", s=float(S[k]))
+        return np.concatenate([[0.0], np.cumsum(dt)])
 
     # -- checks -------------------------------------------------------------------------------
     @staticmethod
@@ -367,13 +464,13 @@ class IntegratorSolver(Solver):
             return None
         kind = "dec" if direction < 0 else "acc"
         lead = None
-        s0, b0 = c.s, c.b * (1 - 1e-9)
+        s0, b0 = c.s, c.b * (1 - 1e-12)
         if c.kind == "singular" and c.a is not None:
             d = min(1e-5, 0.5 * (c.s if direction < 0 else 1 - c.s))
             s1 = c.s + direction * d
             b1 = c.b + 2 * c.a * (s1 - c.s)
             lead = (c.s, s1, c.b, c.a)
-            s0, b0 = s1, min(b1, tab.mvc_at(s1) * (1 - 1e-9))
+            s0, b0 = s1, min(b1, tab.mvc_at(s1) * (1 - 1e-12))
         cv = self._integrate(tab, s0, b0, direction, kind, origin=c.kind,
                              env=env if direction < 0 else None, lead=lead)
         if lead is not None:
@@ -407,7 +504,7 @@ class IntegratorSolver(Solver):
 
             meet.terminal, meet.direction = True, 1
             events.append(meet)
-        sol = solve_ivp(rhs, (s0, s_end), [b0], method="RK45", rtol=self._rtol, atol=self._atol,
+        sol = solve_ivp(rhs, (s0, s_end), [b0], method="DOP853", rtol=self._rtol, atol=self._atol,
                         max_step=self._max_step, events=events, dense_output=True)
         s_stop = float(sol.t[-1])
         if sol.status == 1:
@@ -418,7 +515,7 @@ class IntegratorSolver(Solver):
         else:
             stop = "stuck"
         lo, hi = sorted((s0, s_stop))
-        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop)
+        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop, np.asarray(sol.t))
 
     # -- output -------------------------------------------------------------------------------
     @staticmethod

@@ -61,14 +61,14 @@ def test_analytic_bang_bang_rotation():
     J, dtheta, r, f_y = 0.25, np.pi / 2, 0.1, 100.0
     T = 2 * np.sqrt(J * dtheta / (r * f_y))
     prof = IntegratorSolver().profile(p, 200)
-    assert abs(prof.extra["duration_exact"] / T - 1) < 1e-6
+    assert abs(prof.extra["duration_optimum"] / T - 1) < 1e-6
     [sp] = prof.switch_points
     assert sp.kind == "acc-dec" and abs(sp.s - 0.5) < 1e-6
     res = IntegratorSolver().solve(p, grid=200)
     assert res.ok, res.message
     assert abs(res.duration / T - 1) < 1e-6
     # grid-independent: a different output grid gives the same exact duration
-    assert abs(IntegratorSolver().profile(p, 37).extra["duration_exact"] / T - 1) < 1e-6
+    assert abs(IntegratorSolver().profile(p, 37).extra["duration_optimum"] / T - 1) < 1e-6
 
 
 # -- agreement with the grid methods --------------------------------------------------------------

@@ -73,6 +73,19 @@ def _table(results: list[Result], title: str) -> Table:
     return t
 
 
+def add_duration_gaps(results: list[Result]) -> None:
+    """duration_gap (relative) of every other optimal result against the integrator's
+    continuous optimum (its duration_optimum), when the integrator ran and solved."""
+    ref = next((r for r in results if r.solver == "integrator" and r.status == Status.OPTIMAL), None)
+    if ref is None:
+        return
+    T = float(ref.extra.get("duration_optimum", ref.duration))
+    for r in results:
+        if r is not ref and r.status == Status.OPTIMAL and math.isfinite(T) and T > 0:
+            r.extra["duration_gap"] = float(r.duration / T - 1)
+    ref.extra["duration_gap"] = float(ref.duration / T - 1)  # its certified grid profile vs its optimum
+
+
 def run(args) -> int:
     path = spec_path(args.spec)
     spec = load(args.spec)
@@ -103,6 +116,7 @@ def run(args) -> int:
                     if solver.external and r.status == Status.OPTIMAL else "")
             console.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}{note}"
                           + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
+    add_duration_gaps(results)
     console.print(_table(results, f"{problem.name}: minimum time along the path"))
 
     out = Path(args.out) if args.out else Path("tot_out") / problem.name

@@ -205,9 +205,17 @@ class CollocationSolver(Solver):
         bs = xs[ib:ib + K]
         a = xs[ia:ia + N]
         mvc_b = mvc(can) if not tendon_vars else None
-        return Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=iters, ipopt_status=status,
+        prof = Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=iters, ipopt_status=status,
                        ipopt_rounds=rounds, rows_used=int(np.sum(active)), rows_total=int(active.size),
                        warm_started=warm_start is not None)
+        # error estimate from N/2: the same discrete problem, solved fast by reachability where it
+        # can pose it (explicit rows)
+        coarse = _fast_start(problem, N // 2) if N >= 4 else None
+        if coarse is not None:
+            from .reachability import add_error_estimate
+
+            add_error_estimate(prof, coarse.duration, N // 2, N)
+        return prof
 
 
 def _ipopt(A, lbg_lin, ubg_lin, ds, ib, iv, K, nx, x0, lbx, ubx, opts):
@@ -243,7 +251,7 @@ def _fast_start(problem: Problem, N: int) -> Profile | None:
     from .reachability import ReachabilitySolver
 
     try:
-        return ReachabilitySolver().profile(problem, N)
+        return ReachabilitySolver().profile(problem, N, error_estimate=False)
     except TotError:  # infeasible or not representable: collocation diagnoses on its own
         return None
 

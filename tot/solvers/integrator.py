@@ -68,6 +68,22 @@ class Curve:
     stop: str = ""  # why the integration ended
     stop_s: float = float("nan")
     nodes: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the ODE's steps
+    sol: object = None
+    lead: tuple | None = None
+    b0: float = 0.0
+
+    def at(self, x: float) -> float:
+        """b at one s (inf outside the curve): the ODE's own dense output, no array overhead."""
+        if x < self.lo or x > self.hi:
+            return np.inf
+        if self.lead is not None:
+            sa, sb, bs, a = self.lead
+            if min(sa, sb) <= x <= max(sa, sb):
+                return bs + 2 * a * (x - sa)
+        if self.sol is None:
+            return self.b0
+        sol = self.sol
+        return float(sol._call_single(min(max(x, sol.t_min), sol.t_max))[0])
 
     def __call__(self, s: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
@@ -107,8 +123,7 @@ class _Envelope:
         self.curves.append(curve)
 
     def at(self, s: float) -> float:
-        x = np.array([s])
-        return min((float(cv(x)[0]) for cv in self.curves), default=np.inf)
+        return min((cv.at(s) for cv in self.curves), default=np.inf)
 
 
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
@@ -187,7 +202,7 @@ class IntegratorSolver(Solver):
         S = S[np.r_[True, np.diff(S) > 1e-12]]  # near-duplicates (a curve end at 1 - 1e-16)
         S[-1] = 1.0
         fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
-        S = self._crossings(S, fns)
+        S = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, b, who = self._sample(S, fns)
         self._check_envelope(tab, S, b, who, len(curves), cands)
         if output == "exact":  # bisect until the chords pass the rows (or the sample budget is spent)
@@ -213,7 +228,7 @@ class IntegratorSolver(Solver):
         return S, vals[who, np.arange(len(S))], who
 
     @staticmethod
-    def _crossings(S, fns):
+    def _crossings(S, fns, scalar):
         """Insert every point where the lowest function changes between neighbouring samples
         (two curves crossing, a curve meeting the MVC), located by Brent's method."""
         S, b, who = IntegratorSolver._sample(S, fns)
@@ -221,11 +236,12 @@ class IntegratorSolver(Solver):
         for k in np.where(who[:-1] != who[1:])[0]:
             i, j = who[k], who[k + 1]
             lo, hi = S[k], S[k + 1]
-            d = lambda x: float(fns[i](np.array([x]))[0] - fns[j](np.array([x]))[0])  # noqa: E731
+            fi, fj = scalar[i], scalar[j]
+            d = lambda x: fi(x) - fj(x)  # noqa: E731
             try:
                 da, db = d(lo), d(hi)
                 if np.isfinite(da) and np.isfinite(db) and da * db < 0:
-                    new.append(brentq(d, lo, hi, xtol=1e-15, rtol=1e-15))
+                    new.append(brentq(d, lo, hi, xtol=1e-14, rtol=1e-15))
             except ValueError:
                 pass
         return np.unique(np.concatenate([S, new])) if new else S
@@ -481,7 +497,8 @@ class IntegratorSolver(Solver):
                    origin: str = "", env: _Envelope | None = None, lead=None) -> Curve:
         s_end = 1.0 if direction > 0 else 0.0
         if s0 == s_end:
-            return Curve(kind, s0, s0, _dense(None, s0, b0, lead), origin, "end" if direction > 0 else "start", s0)
+            return Curve(kind, s0, s0, _dense(None, s0, b0, lead), origin, "end" if direction > 0 else "start", s0,
+                         lead=lead, b0=b0)
         rhs_ab = tab.g if kind == "acc" else tab.f
 
         def rhs(s, y):
@@ -515,7 +532,8 @@ class IntegratorSolver(Solver):
         else:
             stop = "stuck"
         lo, hi = sorted((s0, s_stop))
-        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop, np.asarray(sol.t))
+        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop, np.asarray(sol.t),
+                     sol.sol, lead, b0)
 
     # -- output -------------------------------------------------------------------------------
     @staticmethod

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
-from ..errors import InfeasibleError
+from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
 
@@ -144,9 +144,20 @@ def _forward(alpha, beta, gamma, ds, lo, hi, b0):
 class ReachabilitySolver(Solver):
     name = "reachability"
 
-    def profile(self, problem: Problem, grid: int, **_):
+    def profile(self, problem: Problem, grid: int, error_estimate: bool = True, **_):
+        """The discrete optimum on N = grid segments; with ``error_estimate`` also on N/2, for
+        duration_error_estimate = T(N/2) - T(N) (the scheme is first order: T(N) - T* ~ c/N)."""
+        prof = self._solve(problem, int(grid))
+        if error_estimate and grid >= 4:
+            try:
+                coarse = self._solve(problem, int(grid) // 2)
+            except TotError:
+                return prof
+            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid))
+        return prof
+
+    def _solve(self, problem: Problem, N: int) -> Profile:
         problem.require_path()
-        N = int(grid)
         s = np.linspace(0.0, 1.0, N + 1)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
@@ -160,3 +171,12 @@ class ReachabilitySolver(Solver):
                                   f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
         b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
         return Profile(s, b, a=a, mvc_b=mvc_b)
+
+
+def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int) -> None:
+    """duration_error_estimate (the fine duration's excess over the continuous optimum, from a
+    first-order fit T(N) = T* + c/N through N_coarse and N_fine) and duration_extrapolated (T*)."""
+    T = prof.duration
+    est = (coarse_duration - T) * n_coarse / (n_fine - n_coarse)
+    prof.extra["duration_error_estimate"] = float(est)
+    prof.extra["duration_extrapolated"] = float(T - est)

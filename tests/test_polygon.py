@@ -95,7 +95,7 @@ def test_integrator_same_optimum_through_polygons(monkeypatch):
     tab = PhaseTable(p, size=400)
     assert tab.polygons is not None
     got = IntegratorSolver().profile(p, 100, table=400)
-    assert abs(got.extra["duration_exact"] / ref.extra["duration_exact"] - 1) < 1e-6
+    assert abs(got.extra["duration_optimum"] / ref.extra["duration_optimum"] - 1) < 1e-6
     res = IntegratorSolver().solve(p, grid=100, table=400)
     assert res.status == Status.OPTIMAL, res.message
 

@@ -146,8 +146,13 @@ class IntegratorSolver(Solver):
         self._max_step = 1.0 / 64
         self._rtol = rtol
         fin = tab.mvc[np.isfinite(tab.mvc) & (tab.mvc > 0)]
-        scale = float(np.median(fin)) if fin.size else 1.0  # robust to near-infinite MVC spikes
-        self._atol = 1e-14 * max(scale, 1e-6, b0, b1)
+        scale = float(np.median(fin)) if fin.size else np.inf  # robust to near-infinite MVC spikes
+        g0 = bounds(tab.A, tab.B, tab.C, np.zeros(len(tab.s)))[1]  # b reached from rest, ignoring b
+        reach = 2 * float(np.sum(np.diff(tab.s) * np.clip(np.where(np.isfinite(g0), g0, 0), 0, None)[:-1]))
+        scale = min(scale, reach) if reach > 0 else scale  # an MVC of rounding noise (B ~ 1e-17) is huge
+        scale = scale if np.isfinite(scale) else 1.0
+        scale = max(scale, 1e-6, b0, b1)
+        self._atol = 1e-14 * scale
 
         cands = self._candidates(tab)
         env = _Envelope()
@@ -276,7 +281,7 @@ class IntegratorSolver(Solver):
         own = self._owners(S, fns)
         x0, x1 = S[:-1], S[1:]
         L = x1 - x0
-        zero = 1e-13 * scale
+        zero = 1e-13 * max(float(np.max(b)), 1e-300)
         z0, z1 = b[:-1] <= zero, b[1:] <= zero
         dt = np.zeros(len(L))
         for o in np.unique(own):

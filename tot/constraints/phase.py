@@ -336,12 +336,14 @@ class ExactTable(PhaseTable):
         return v[:r], v[r:2 * r], v[2 * r:3 * r]
 
     def g(self, s: float, b: float) -> float:
-        v, r = self.fit.at(s), self.n_rows
-        return _fg1(v[:r], v[r:2 * r], v[2 * r:3 * r], b)[1]
+        fit = self.fit
+        j = fit._panel(s)
+        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[1]
 
     def f(self, s: float, b: float) -> float:
-        v, r = self.fit.at(s), self.n_rows
-        return _fg1(v[:r], v[r:2 * r], v[2 * r:3 * r], b)[0]
+        fit = self.fit
+        j = fit._panel(s)
+        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[0]
 
     def rows_on(self, s: np.ndarray):
         A, B, C, _ = self.fit.split(self.fit.on(np.asarray(s, dtype=float)))
@@ -433,3 +435,29 @@ def _mvc1(A, B, C, cap):
     if dead or b < lo or b < 0:
         return -1.0
     return b
+
+
+@njit(cache=True)
+def _fg_cheb(coef, a, b_, s, r, b):
+    """(f, g) at (s, b) from one panel's Chebyshev coefficients (d+1, cols): the rows by the
+    three-term recurrence, then the 1-D LP in a of every row (the ODE right-hand side)."""
+    x = min(max((2 * s - a - b_) / (b_ - a), -1.0), 1.0)
+    d1 = coef.shape[0]
+    f, g = -np.inf, np.inf
+    for i in range(r):
+        vals = np.zeros(3)
+        for c in range(3):
+            col = c * r + i
+            t0, t1 = 1.0, x
+            acc = coef[0, col] + (coef[1, col] * x if d1 > 1 else 0.0)
+            for k in range(2, d1):
+                t2 = 2 * x * t1 - t0
+                acc += coef[k, col] * t2
+                t0, t1 = t1, t2
+            vals[c] = acc
+        A, B, C = vals[0], vals[1], vals[2]
+        if A > 0:
+            g = min(g, -(B * b + C) / A)
+        elif A < 0:
+            f = max(f, -(B * b + C) / A)
+    return f, g

@@ -5,9 +5,12 @@ Phase plane (s, b = sdot^2), db/ds = 2 sddot = 2 a. Admissible a: f(s, b) <= a <
 (maximum deceleration) and switches between them at points on the MVC (Bobrow; Slotine & Yang;
 Pham's TOPP for dynamic singularities):
 
-    1. MVC on a fine table, located exactly (Newton on the concave h = g - f). Free / minmax
+    1. Rows exact at every s: tot.constraints.phase.RowFit, piecewise Chebyshev interpolants of
+       the rows (degree 16) on panels bisected until they match the exactly evaluated rows at
+       interleaved check points to 1e-11 (relative), so the ODE sees the rows themselves, not
+       a piecewise-linear table. The MVC at any s is Newton on those rows (exact). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
-       polygons P(s) at the table points (tot.constraints.polygon), exact there.
+       polygons P(s) at table points (tot.constraints.polygon), exact in closed form elsewhere.
     2. Switch-point candidates on the MVC:
          tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to -
                         (refined by Brent's method on exactly evaluated rows);
@@ -20,10 +23,23 @@ Pham's TOPP for dynamic singularities):
        per candidate (in s order, skipping those already under the envelope) backward with f
        until it rises above the envelope built so far (curves intersect) or meets the MVC, and
        forward with g until it meets the MVC; finally backward from (1, b_1) with f.
-       Adaptive RK45 (scipy.integrate.solve_ivp) in s with terminal events.
-    4. The profile is the lower envelope of all curves and the MVC. It is checked against the
-       rows (a failure names s and the reason: the MVC reaches zero, integration stuck at a
-       singularity, no switch point found).
+       Adaptive DOP853 (scipy.integrate.solve_ivp, rtol 1e-12) in s with terminal events; the
+       envelope the events compare with is the curves' own dense output.
+    4. The profile is the lower envelope of all curves and the MVC, sampled at every output
+       point, ODE step, curve end, candidate and crossing (crossings located by Brent's method).
+       It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
+       integration stuck at a singularity, no switch point found). Its time, int ds / sqrt(b),
+       is 16-point Gauss-Legendre on each interval's own curve (s = s_0 + ds u^2 next to rest):
+       ``duration_optimum``, the continuous optimum, independent of ``grid``.
+    5. Output. ``output="certified"`` (default): the largest constant-a profile on the output grid
+       (N = grid uniform segments) under the exact one that passes the three-point rows
+       (grid_profile), i.e. the certified trajectory the grid solvers also return; its duration
+       is its own end time, above ``duration_optimum`` by O(1/N). ``output="exact"``: the exact
+       profile itself on the non-uniform samples, with the exact times; duration = its end time
+       = duration_optimum. Its constant-a chords exceed the rows at first order in the spacing
+       where a varies (the certificate at 1e-6 f_y needs ~1e5-1e6 samples there), so the
+       samples are bisected where the chords exceed the rows by ``cert_tol`` up to
+       ``max_samples``.
 
 Every curve starts on the MVC or at a boundary point and is integrated with extremal
 accelerations, so by the comparison principle it bounds every admissible profile from above;
@@ -137,7 +153,7 @@ class IntegratorSolver(Solver):
     name = "integrator"
 
     def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-               output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 200_000,
+               output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
                **options) -> Profile:
         problem.require_path()
         tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid

@@ -313,12 +313,17 @@ class ExactTable(PhaseTable):
 
         def evaluate(s):
             c = problem.coeffs(s)
+            can = None
             if self.polygons is None:
                 try:
-                    return canonical(problem, c)
+                    can = canonical(problem, c)
                 except FacetLimitError:  # too many facets to list: the polygon edges by LP instead
                     self.polygons = PolygonRows(problem, problem.coeffs(np.union1d(np.linspace(0, 1, size + 1), knots)))
-            return self.polygons.canonical(c)
+            can = can if can is not None else self.polygons.canonical(c)
+            # rounding noise in B (e.g. c_s = 2e-17 on a 1-DOF link) would make the MVC a finite
+            # 1e17 with spurious switch-point candidates: such B are zero
+            B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
+            return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels)
 
         self.fit = RowFit(evaluate, knots, tol=tol)
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)

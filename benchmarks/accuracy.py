@@ -47,7 +47,9 @@ def main() -> None:
     Ncol = (250, 500, 1000)
     rows, irows = [], []
     cases = [(n, CASES[n].problem(), CASES[n].duration, "quadrature") for n in REF_CASES]
-    cases += [(n, Problem.from_file(ROOT / "problems" / f"{n}.yaml"), None, "") for n in SHIPPED]
+    exact = {"fig2_system1": (CASES["pulley_free"].duration, "closed form"),
+             "fig2_system2": (CASES["fig2_system2"].duration, "quadrature")}
+    cases += [(n, Problem.from_file(ROOT / "problems" / f"{n}.yaml"), *exact.get(n, (None, ""))) for n in SHIPPED]
     if args.only:
         cases = [c for c in cases if c[0] in args.only]
     integ = get_solver("integrator")
@@ -55,17 +57,17 @@ def main() -> None:
         prof, t_int = _timed(lambda: integ.profile(p, 1000))
         T_int = prof.extra["duration_optimum"]
         T37 = integ.profile(p, 37).extra["duration_optimum"]
-        ex = integ.profile(p, 100, output="exact", max_samples=0)
+        ex = integ.solve(p, grid=100, output="exact", max_samples=0)
         res = {}
         for solver, grid in (("reachability", Ns), ("collocation", Ncol)):
             for N in grid:
-                r, el = _timed(lambda: get_solver(solver).solve(p, grid=N))
-                res[solver, N] = (r, el)
-        if ref is None:
-            r1, r2 = res["reachability", Ns[-2]][0].duration, res["reachability", Ns[-1]][0].duration
-            ref, kind = 2 * r2 - r1, "Richardson (reachability)"
+                r = get_solver(solver).solve(p, grid=N)
+                res[solver, N] = (r, r.solve_time_s)
+        if ref is None:  # T(N) = T* + c1 / N + c2 / N^2 through the three largest N (ratio 2)
+            t1, t2, t4 = (res["reachability", N][0].duration for N in Ns[-3:])
+            ref, kind = (8 * t4 - 6 * t2 + t1) / 3, f"Richardson (reachability {Ns[-3]}-{Ns[-1]})"
         irows.append((name, kind, ref, T_int / ref - 1, abs(T37 / T_int - 1), abs(ex.time[-1] - ex.duration)
-                      / ex.duration, len(ex.s), t_int))
+                      / ex.duration, ex.certificate.max_violation_rel, len(ex.s), t_int))
         for (solver, N), (r, el) in res.items():
             err = r.duration / ref - 1
             prev = res.get((solver, N // 2))
@@ -78,13 +80,16 @@ def main() -> None:
              f"Machine: this shared 2-core box (load ~10 during the run); command `python benchmarks/accuracy.py"
              f"{' --quick' if args.quick else ''}`.", "",
              "## Integrator (continuous optimum)", "",
-             "| problem | reference | T_ref [s] | integrator error | grid 37 vs 1000 | exact trajectory: end time - duration (rel.) | samples (exact, grid 100) | time [s] |",
-             "|---|---|---|---|---|---|---|---|"]
-    for n, kind, ref, e, g, d, ns, t in irows:
-        lines.append(f"| {n} | {kind} | {ref:.12g} | {e:+.2e} | {g:.1e} | {d:.1e} | {ns} | {t:.2f} |")
+             "`integrator error`: duration_optimum / T_ref - 1; `grid 37 vs 1000`: |T(37) / T(1000) - 1|; "
+             "`exact output`: output=\"exact\" at grid 100 (no certificate refinement): |end time - duration| / duration, "
+             "the certificate's tension excess / f_y on its constant-a chords, and its sample count; time: Solver.profile at grid 1000.", "",
+             "| problem | reference | T_ref [s] | integrator error | grid 37 vs 1000 | exact output: end time vs duration | exact output: chord excess / f_y | samples | time [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for n, kind, ref, e, g, d, v, ns, t in irows:
+        lines.append(f"| {n} | {kind} | {ref:.12g} | {e:+.2e} | {g:.1e} | {d:.1e} | {v:.1e} | {ns} | {t:.2f} |")
     lines += ["", "## Grid solvers", "",
               "error = T(N) / T_ref - 1 (certified trajectories: never below the optimum); order = log2(e(N/2) / e(N)); "
-              "estimate = duration_error_estimate / T_ref (from N and N/2).", "",
+              "estimate = duration_error_estimate / T_ref (from N and N/2); time: solve_time_s (Solver.profile, includes the N/2 solve).", "",
               "| problem | solver | N | error | order | estimate | certified | time [s] |", "|---|---|---|---|---|---|---|---|"]
     for n, s, N, e, o, est, ok, t in rows:
         lines.append(f"| {n} | {s} | {N} | {e:+.2e} | {o:.2f} | {est:+.2e} | {'yes' if ok else 'NO'} | {t:.2f} |")

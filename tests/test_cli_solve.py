@@ -44,7 +44,10 @@ def test_default_problem_all_solvers_and_plots(tmp_path):
     assert main(["solve", "--grid", "200", "--out", str(out), "--json", str(tmp_path / "s.json")]) == 0
     d = json.loads((tmp_path / "s.json").read_text())
     assert d["problem"]["name"] == "two_link_pulley"
-    assert all(r["status"] == "optimal" for r in d["results"])
+    # toppra may fail the certificate between its gridpoints (status 'failed', not fatal: exit 0)
+    assert all(r["status"] == "optimal" or (r["solver"] == "toppra" and r.get("certificate_failed"))
+               for r in d["results"])
+    assert any(r["solver"] == "integrator" and r["status"] == "optimal" for r in d["results"])
     assert (out / "phase_plane.png").stat().st_size > 10_000 and (out / "tensions.png").exists()
     assert (out / "saturation.png").exists()
     assert (out / "summary.json").exists()

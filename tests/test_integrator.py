@@ -97,7 +97,9 @@ def test_integrator_is_the_reference_the_grid_methods_approach(runs, name):
     assert ref.extra["duration_grid"] >= ref.duration * (1 - 1e-9)  # the admissible grid profile is slower
     for solver in ("collocation", "toppra"):
         coarse, fine = r[solver, 250], r[solver, 1000]
-        assert fine.status.value == "optimal", fine.message
+        # toppra does not enforce its constraints between gridpoints: a certificate failure there
+        # makes it 'failed' (issue 10), its duration is still compared
+        assert fine.status.value == "optimal" or (solver == "toppra" and fine.extra.get("certificate_failed")), fine.message
         err_f = fine.duration / ref.duration - 1
         err_c = coarse.duration / ref.duration - 1
         assert abs(err_f) < 5e-3, (solver, err_f)

@@ -13,7 +13,7 @@ from tot.problem import Problem  # noqa: E402
 from tot.result import Status  # noqa: E402
 from tot.solvers import toppra_adapter  # noqa: E402
 from tot.solvers.base import get_solver  # noqa: E402
-from tot.spec import parse_spec  # noqa: E402
+from tot.spec import SpecError, parse_spec  # noqa: E402
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 N = 1000
@@ -32,6 +32,12 @@ def _edited(name: str, **changes) -> Problem:
             node = node[k]
         node[last] = value
     return Problem.from_spec(parse_spec(data))
+
+
+def _served(res) -> bool:
+    """toppra returned a profile: optimal, or failed only by the certificate between its
+    gridpoints (where it does not enforce the constraints; issue 10: then it is not 'optimal')."""
+    return res.status == Status.OPTIMAL or bool(res.extra.get("certificate_failed"))
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +94,7 @@ def test_agrees_with_collocation(toppra, collocation, name):
     problem = _problem(name)
     ref = collocation.solve(problem, grid=N)
     res = toppra.solve(problem, grid=N)
-    assert ref.status == Status.OPTIMAL and res.status == Status.OPTIMAL, (ref.message, res.message)
+    assert ref.status == Status.OPTIMAL and _served(res), (ref.message, res.message)
     assert res.duration == pytest.approx(ref.duration, rel=5e-3)
     # toppra's Interpolation scheme errs high, never below the true optimum by more than noise
     assert res.duration >= ref.duration * (1 - 1e-4)
@@ -99,7 +105,7 @@ def test_robot6_limits_hold_at_nodes_incl_s1(toppra):
     |qdot| <= 2 at every node."""
     problem = _problem("robot6_vel_acc")
     res = toppra.solve(problem, grid=N)
-    assert res.status == Status.OPTIMAL
+    assert _served(res), res.message
     _, qddot = _node_torques(problem, res)
     assert np.max(np.abs(qddot)) <= 3.0 * (1 + 1e-9)
     assert np.max(np.abs(res.qdot)) <= 2.0 * (1 + 1e-9)
@@ -125,18 +131,26 @@ def test_infeasible_at_start(toppra):
     res = toppra.solve(problem, grid=200)
     assert res.status == Status.INFEASIBLE, res.message
     assert res.fail_s == 0.0
-    assert "controllable" in res.message
+    assert "cannot start from rest at s = 0" in res.message  # the pre-check, before toppra runs
 
 
 def test_infeasible_inside(toppra):
-    """The path stops (q' = 0) at s = 1/2 where theta = 30 deg: no speed helps there, the
-    controllable set is empty inside the region theta < 45 deg, s in (0.296, 0.704)."""
-    problem = _edited("fig2_system1", gravity=[0.0, -9.81, 0.0], **{"tendon_defaults.f_y": 30.0},
-                      **{"path.q": ["pi/6 + (pi/2) * (2*s - 1)^2"]})
+    """Gravity wins mid-path (f_y = 20, rising from hanging to 30 deg above horizontal): the
+    motion stalls near s = 0.49; toppra's backward pass would name where it stopped, the
+    result names the first s (tot's forward sweep)."""
+    problem = _edited("fig2_system1", gravity=[0.0, -9.81, 0.0], **{"tendon_defaults.f_y": 20.0},
+                      **{"path.q": ["-pi/2 + 2*pi/3*s"]})
     res = toppra.solve(problem, grid=200)
     assert res.status == Status.INFEASIBLE, res.message
-    assert 0.29 < res.fail_s < 0.71
+    assert 0.45 < res.fail_s < 0.5
     assert f"s = {res.fail_s:.6g}" in res.message
+
+
+def test_path_that_stops_rejected_before_solving():
+    """A path with q' = 0 at s = 1/2 (it turns back there) is rejected when the problem is
+    built, with the s (issue 10)."""
+    with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0.5 "):
+        _edited("fig2_system1", **{"path.q": ["pi/6 + (pi/2) * (2*s - 1)^2"]})
 
 
 def test_too_many_facets_free_out_of_reach_least_squares_served(toppra, monkeypatch):

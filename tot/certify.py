@@ -32,10 +32,12 @@ class Samples(NamedTuple):
 
 def _inverse_dynamics(problem: Problem, s, a, b) -> Samples:
     path = problem.path
-    q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
-    sdot = np.sqrt(np.maximum(b, 0.0))
-    qdot = qs * sdot[:, None]
-    qddot = qs * a[:, None] + qss * b[:, None]
+    with np.errstate(invalid="ignore"):
+        q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+    sdot = np.where(np.isnan(b), np.nan, np.sqrt(np.maximum(b, 0.0)))
+    with np.errstate(invalid="ignore"):
+        qdot = qs * sdot[:, None]
+        qddot = qs * a[:, None] + qss * b[:, None]
     N = len(s)
     tau, G = problem.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
     return Samples(q, qdot, qddot, np.asarray(tau).T, problem.model.unstack_G(G, N))
@@ -53,6 +55,18 @@ def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | N
         allocator = alloc.MinMaxAllocator(t_min, t_max)  # warm-started along the path
         t = np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
     return t, box.saturation(t)
+
+
+def _tensions_finite(problem: Problem, G: np.ndarray, tau: np.ndarray, good: np.ndarray | None = None):
+    """tensions_for where G and tau are finite (and ``good``); NaN elsewhere."""
+    N, m = len(tau), problem.model.m
+    fin = np.all(np.isfinite(tau), axis=1) & np.all(np.isfinite(G.reshape(N, -1)), axis=1)
+    if good is not None:
+        fin &= good
+    t, S = np.full((N, m), np.nan), np.full(N, np.nan)
+    if np.any(fin):
+        t[fin], S[fin] = tensions_for(problem, G[fin], tau[fin])
+    return t, S
 
 
 SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)
@@ -73,15 +87,24 @@ def _excess(problem: Problem, ss, aa, bb):
     x = _inverse_dynamics(problem, ss, aa, bb)
     tau, G = x.tau, x.G
     viol, worst, resid = 0.0, None, float("nan")
+    # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
+    bad = ~(np.isfinite(aa) & np.isfinite(bb) & (bb >= 0))
+    for arr in x:
+        bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
     if problem.has_tendons:
-        t, _ = tensions_for(problem, G, tau)
+        t, _ = _tensions_finite(problem, G, tau, ~bad)
         excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
+        excess[bad] = np.inf
         k, j = np.unravel_index(np.argmax(excess), excess.shape)
         viol = max(float(excess[k, j]), 0.0)
         worst = (float(ss[k]), problem.model.tendon_names[j]) if viol > 0 else None
         resid = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
-    lim = max([0.0] + [limit.excess(problem, x) for limit in LIMITS])
-    return viol, worst, resid, max(lim, 0.0), float(np.max(np.abs(tau))) if tau.size else 0.0
+    elif np.any(bad):
+        viol, worst = np.inf, (float(ss[int(np.argmax(bad))]), None)
+    exc = [limit.excess(problem, x) for limit in LIMITS]
+    lim = max([0.0] + [np.inf if np.isnan(e) else e for e in exc])  # NaN never reads as no excess
+    tau_max = float(np.max(np.abs(tau))) if tau.size else 0.0
+    return viol, worst, resid, max(lim, 0.0), tau_max if np.isfinite(tau_max) else np.inf
 
 
 def certify(problem: Problem, s, a_seg, b) -> Certificate:
@@ -103,15 +126,26 @@ def certify(problem: Problem, s, a_seg, b) -> Certificate:
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
     cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
-                   and cert.boundary_error <= 1e-6 and res_ok)
+                   and cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
+                   and np.isfinite(_duration(s, b)))
     return cert
+
+
+def _duration(s, b) -> float:
+    """sum 2 ds / (sqrt b_k + sqrt b_k+1): inf where sdot = 0 at both ends of a segment, NaN
+    if anything is NaN."""
+    v = np.sqrt(np.maximum(b, 0.0))
+    v = np.where(np.isnan(b), np.nan, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.sum(2 * np.diff(s) / (v[:-1] + v[1:])))
 
 
 def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: float) -> Result:
     """Time samples at the nodes, tensions, saturation, certificate."""
     s, b, a = prof.s, prof.b, prof.a
     v = np.sqrt(b)
-    time = times(s, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        time = times(s, b)
     a_node = np.concatenate([a, a[-1:]])
     q, qdot, qddot, tau, G = _inverse_dynamics(problem, s, a_node, b)
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
@@ -121,11 +155,22 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     res.extra = {k: val for k, val in prof.extra.items() if k != "duration_exact"}
     res.extra["duration_grid"] = float(time[-1])
     if problem.has_tendons:
-        res.tensions, res.saturation = tensions_for(problem, G, tau)
+        res.tensions, res.saturation = _tensions_finite(problem, G, tau)
     res.certificate = certify(problem, s, a, b)
-    if not res.certificate.ok:
+    # the rule: optimal only with a finite duration and a passing certificate
+    if not np.isfinite(res.duration):
+        res.status = Status.FAILED
+        stop = np.nonzero((b[:-1] <= 0) & (b[1:] <= 0))[0]
+        res.fail_s = float(s[stop[0]]) if stop.size else None
+        res.message = (f"duration is not finite ({res.duration}): "
+                       + (f"sdot = 0 on [{s[stop[0]]:.6g}, {s[stop[0] + 1]:.6g}], the profile never moves on"
+                          if stop.size else "the profile is not a number"))
+    elif not res.certificate.ok:
         c = res.certificate
-        res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}, "
-                       f"tendon {c.worst_tendon}; limit excess {c.limit_violation:.3g}; "
-                       f"boundary error {c.boundary_error:.3g}")
+        res.status = Status.FAILED
+        res.fail_s = c.worst_s
+        res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}"
+                       + (f", tendon {c.worst_tendon}" if c.worst_tendon is not None else "")
+                       + f"; limit excess {c.limit_violation:.3g}; boundary error {c.boundary_error:.3g}")
+        res.extra["certificate_failed"] = True
     return res

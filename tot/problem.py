@@ -15,6 +15,7 @@ from .allocation.box import TensionBox
 from .errors import TotError
 from .model import Model, build_model
 from .path import Path, make_path
+from .path.paths import check_path
 from .spec import ALLOCATIONS, Spec, SpecError, load_spec
 
 
@@ -76,7 +77,10 @@ class Problem:
         n = model.n
         if spec.q0 is not None and len(spec.q0) != n:
             raise SpecError(f"q0: {len(spec.q0)} values, expected {n}")
-        return cls(spec=spec, model=model, path=_path or make_path(spec, model), allocation=spec.allocation,
+        path = _path or make_path(spec, model)
+        if path is not None and _path is None:
+            check_path(path)  # not finite, not continuous or stopping (q' = 0): rejected here, with the s
+        return cls(spec=spec, model=model, path=path, allocation=spec.allocation,
                    margin=spec.margin, qdot_max=_vec(spec.limits.qdot, n, "qdot"),
                    qddot_max=_vec(spec.limits.qddot, n, "qddot"), tau_max=_vec(spec.limits.tau, n, "tau"),
                    sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)

@@ -87,6 +87,7 @@ def run(args) -> int:
     console = Console()
     if not console.is_terminal:
         console = Console(width=150)
+    errors = Console(stderr=True, width=None if console.is_terminal else 150)  # solver messages
     problem = Problem.from_spec(spec)
     problem.require_path()
     if args.allocation:
@@ -100,9 +101,9 @@ def run(args) -> int:
         results.append(r)
         if r.status != Status.OPTIMAL or not r.certificate.ok:
             note = (" (toppra enforces its constraints at the gridpoints only; reported, not fatal)"
-                    if solver.external and r.status == Status.OPTIMAL else "")
-            console.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}{note}"
-                          + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
+                    if solver.external and r.extra.get("certificate_failed") else "")
+            errors.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}{note}"
+                         + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
     console.print(_table(results, f"{problem.name}: minimum time along the path"))
 
     out = Path(args.out) if args.out else Path("tot_out") / problem.name
@@ -139,5 +140,6 @@ def run(args) -> int:
     # but does not fail the run as long as another solver solved it
     considered = [r for r in results if not (len(results) > 1 and r.extra.get("unsupported"))]
     all_ok = bool(considered) and all(
-        r.status == Status.OPTIMAL and (r.certificate.ok or r.extra.get("external")) for r in considered)
+        r.status == Status.OPTIMAL or (r.extra.get("external") and r.extra.get("certificate_failed"))
+        for r in considered)
     return 0 if all_ok else 1

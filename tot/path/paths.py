@@ -197,6 +197,62 @@ class TaskPath(Path):
         return out
 
 
+CHECK_POINTS = 2000  # intervals of the validation grid (nodes and midpoints are evaluated)
+STALL_RTOL = 1e-8  # |q'| below this fraction of its largest value: the path stops there
+
+
+def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
+    """Reject a path that does not exist or stops, naming the s: q, q' or q'' not finite (a
+    pole, a log or sqrt of a negative number), q or q' not the integral of its derivative on
+    some interval (a pole or jump between the samples), or q' = 0 (the whole vector: sdot is
+    undefined there and the phase-plane rows lose their a-coefficient)."""
+    s = np.linspace(0.0, 1.0, 2 * intervals + 1)
+    knots = np.asarray(getattr(path, "knots", []), dtype=float)
+    with np.errstate(all="ignore"):
+        Q = [np.asarray(path(s, k), dtype=float).reshape(len(s), -1) for k in range(3)]
+    names = ("q", "q'", "q''")
+    for name, X in zip(names, Q):
+        bad = ~np.all(np.isfinite(X), axis=1)
+        if np.any(bad):
+            raise SpecError(f"path: {name}(s) is not finite at s = {s[int(np.argmax(bad))]:.6g} "
+                            "(a pole or an expression undefined there)")
+    h = s[2] - s[0]
+    for k in (0, 1):  # q(s1) - q(s0) against Simpson's rule on q' (and q' against q'')
+        X, D = Q[k], Q[k + 1]
+        lhs = X[2::2] - X[:-2:2]
+        rhs = h / 6 * (D[:-2:2] + 4 * D[1::2] + D[2::2])
+        size = np.abs(lhs) + h * (np.abs(D[:-2:2]) + np.abs(D[1::2]) + np.abs(D[2::2]))
+        floor = 1e-9 * (np.max(np.abs(X)) + np.max(np.abs(D)) + 1e-300)
+        bad = np.any(np.abs(lhs - rhs) > 1e-3 * size + floor, axis=1)
+        if np.any(bad):
+            j = int(np.argmax(bad))
+            raise SpecError(f"path: {names[k]}(s) is not continuous near s in [{s[2 * j]:.6g}, "
+                            f"{s[2 * j + 2]:.6g}] (a pole or a jump: {names[k]} does not change as "
+                            f"{names[k + 1]} says)")
+    speed = np.max(np.abs(Q[1]), axis=1)
+    scale = float(np.max(speed))
+    if scale == 0.0:
+        raise SpecError("path: q(s) does not move (q' = 0 for every s)")
+    cand = np.nonzero((speed <= np.r_[np.inf, speed[:-1]]) & (speed <= np.r_[speed[1:], np.inf])
+                      & (speed < 1e-2 * scale))[0]
+    if knots.size:
+        cand = np.union1d(cand, np.searchsorted(s, knots))
+    for i in cand:
+        lo, hi = s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)]
+        x, v = float(s[i]), float(speed[i])
+        if v > STALL_RTOL * scale:
+            from scipy.optimize import minimize_scalar
+
+            r = minimize_scalar(lambda u: float(np.max(np.abs(path(np.array([s[i] + u]), 1)))),
+                                bounds=(lo - s[i], hi - s[i]), method="bounded", options={"xatol": 1e-15})
+            if r.fun < v:
+                x, v = float(s[i] + r.x), float(r.fun)
+        if v <= STALL_RTOL * scale:
+            raise SpecError(f"path: q'(s) = 0 at s = {x:.6g} (|q'| = {v:.3g}, largest {scale:.3g}): the "
+                            "path stops there, so the path speed sdot is undefined; reparametrize it "
+                            "(e.g. bc: natural instead of clamped for a two-point spline)")
+
+
 def make_path(spec, model) -> Path | None:
     """Build the path of a spec (None if the spec has none)."""
     p = spec.path

@@ -19,6 +19,7 @@ from importlib.util import find_spec
 from ..certify import finish
 from ..constraints import FacetLimitError
 from ..errors import InfeasibleError, TotError
+from ..feasibility import precheck
 from ..problem import Problem
 from ..result import Profile, Result, Status
 from ..spec import ALLOCATIONS
@@ -49,10 +50,15 @@ class Solver(ABC):
             return Result(self.name, problem.allocation, grid, Status.FAILED, extra={"unsupported": True},
                           message=f"{self.name} does not support allocation {problem.allocation!r}")
         t0 = time.perf_counter()
+        diag = None
         try:
+            diag = precheck(problem)  # necessary conditions, the same verdict for every solver
             prof = self.profile(problem, grid, **options)
         except InfeasibleError as err:
-            return Result(self.name, problem.allocation, grid, Status.INFEASIBLE, message=str(err),
+            msg = str(err)
+            if diag is not None and diag.static:
+                msg += f"; {diag.static}"
+            return Result(self.name, problem.allocation, grid, Status.INFEASIBLE, message=msg,
                           fail_s=err.s, solve_time_s=time.perf_counter() - t0)
         except FacetLimitError as err:  # this back-end cannot pose the problem; others can
             return Result(self.name, problem.allocation, grid, Status.FAILED, message=str(err),

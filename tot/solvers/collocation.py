@@ -17,6 +17,8 @@ positive b or from a warm start.
 """
 from __future__ import annotations
 
+import time
+
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
@@ -25,6 +27,9 @@ from ..constraints import canonical, check_rank, check_rest, mvc, segment_points
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
+
+MAX_ITER = 1000  # IPOPT iterations over all lazy rounds (the shipped problems need < 100)
+MAX_TIME = 300.0  # s of IPOPT wall time over all rounds
 
 
 class _Rows:
@@ -64,7 +69,8 @@ class CollocationSolver(Solver):
     name = "collocation"
 
     def profile(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
-               tol: float = 1e-9, print_level: int = 0, **_):
+                tol: float = 1e-9, print_level: int = 0, max_iter: int = MAX_ITER,
+                max_time: float = MAX_TIME, **_):
         problem.require_path()
         N = int(grid)
         s = np.linspace(0.0, 1.0, N + 1)
@@ -176,11 +182,14 @@ class CollocationSolver(Solver):
         lazy = lbg_lin < ubg_lin
         active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0) if warm_start is not None else np.ones_like(lazy)
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": tol, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive",
+                "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
         iters, rounds = 0, 0
+        t_start = time.perf_counter()
         while True:
             rounds += 1
+            opts["ipopt.max_iter"] = max(int(max_iter) - iters, 1)  # caps for all rounds together
+            opts["ipopt.max_wall_time"] = max(float(max_time) - (time.perf_counter() - t_start), 1e-3)
             xs, stats = _ipopt(Alin[active], lbg_lin[active], ubg_lin[active], ds, ib, iv, K, nx,
                                x0, lbx, ubx, opts)
             it_k = int(stats.get("iter_count", 0) or 0)
@@ -196,7 +205,17 @@ class CollocationSolver(Solver):
             active |= viol | _near_active(Alin, lbg_lin, ubg_lin, xs)
             x0 = xs
         if not stats.get("success", False):
+            if status in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
+                cap = (f"iteration cap ({int(max_iter)} iterations)" if "Iterations" in status
+                       else f"time cap ({float(max_time):g} s)")
+                raise TotError(f"collocation: IPOPT stopped at its {cap} without converging ({status}, "
+                               f"{iters} iterations, {time.perf_counter() - t_start:.3g} s); raise max_iter / "
+                               "max_time or use the reachability solver")
             if "Infeasible" in status:
+                where = _first_infeasible(problem, N)
+                if where is not None:
+                    raise InfeasibleError(f"collocation: IPOPT reports the problem infeasible ({status}); "
+                                          f"{where[1]}", s=where[0])
                 s_bad = _locate_infeasible(problem, c, can, tendon_vars)
                 raise InfeasibleError(f"collocation: IPOPT reports the problem infeasible ({status})"
                                       + (f"; no admissible tensions at rest at s = {s_bad:.6g}" if s_bad is not None else ""),
@@ -222,6 +241,18 @@ def _ipopt(A, lbg_lin, ubg_lin, ds, ib, iv, K, nx, x0, lbx, ubx, opts):
     solver = ca.nlpsol("collocation", "ipopt", {"x": x, "f": J, "g": g}, opts)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     return np.asarray(sol["x"]).ravel(), solver.stats()
+
+
+def _first_infeasible(problem: Problem, N: int):
+    """The first s where a motion from the start fails on this grid (the reachability sweep of
+    the same discrete problem), or None."""
+    from importlib.util import find_spec
+
+    if find_spec("numba") is None:
+        return None
+    from .reachability import first_infeasible
+
+    return first_infeasible(problem, N)
 
 
 def _near_active(A, lbg, ubg, x, frac: float = 0.05) -> np.ndarray:

@@ -120,8 +120,25 @@ class IntegratorSolver(Solver):
 
     name = "integrator"
 
-    def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
-               **options) -> Profile:
+    def profile(self, problem: Problem, grid: int, **options) -> Profile:
+        try:
+            return self._bang_bang(problem, grid, **options)
+        except InfeasibleError as err:
+            # curves integrated backward fail where their sweep stopped; name the first s where a
+            # motion from the start fails instead (the forward reachable sets on the output grid)
+            from importlib.util import find_spec
+
+            if find_spec("numba") is None:
+                raise
+            from .reachability import first_infeasible
+
+            where = first_infeasible(problem, grid)
+            if where is None or (err.s is not None and abs(where[0] - err.s) <= 1.0 / grid):
+                raise
+            raise InfeasibleError(f"{where[1]} (integrator: {err})", s=where[0]) from None
+
+    def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
+                   **options) -> Profile:
         problem.require_path()
         # the table contains the output nodes and their midpoints (exact rows for grid_profile)
         tab = PhaseTable(problem, size=2 * grid * max(1, -(-table // (2 * grid))))
@@ -185,6 +202,10 @@ class IntegratorSolver(Solver):
         vals = np.vstack([cv(S) for cv in curves] + [tab.mvc_on(S)])
         who = np.argmin(vals, axis=0)
         b = vals[who, np.arange(len(S))]
+        if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
+            raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
+                                  f"from the start reaches at most sdot = {np.sqrt(max(b[-1], 0.0)):.6g} at s = 1",
+                                  s=1.0)
         self._check_envelope(tab, S, b, who, len(curves), cands)
         duration = _duration(S, b)
 

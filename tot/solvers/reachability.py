@@ -140,6 +140,97 @@ def _forward(alpha, beta, gamma, ds, lo, hi, b0):
     return b, a
 
 
+@njit(cache=True)
+def _project(A, B, C):
+    """[x_lo, x_hi] of {x >= 0: exists y with A y + B x + C <= 0} (Fourier-Motzkin over y;
+    empty: x_lo > x_hi)."""
+    R = A.shape[0]
+    P = np.empty(R)
+    Q = np.empty(R)
+    kind = np.zeros(R, dtype=np.int8)
+    x_lo, x_hi = 0.0, np.inf
+    nrow = 0
+    for i in range(R):
+        scale = abs(B[i]) + abs(C[i]) + 1e-300
+        if abs(A[i]) <= 1e-13 * scale:
+            if B[i] > 0:
+                x_hi = min(x_hi, -C[i] / B[i])
+            elif B[i] < 0:
+                x_lo = max(x_lo, -C[i] / B[i])
+            elif C[i] > 1e-12:
+                return 1.0, -1.0
+            continue
+        P[nrow] = -B[i] / A[i]
+        Q[nrow] = -C[i] / A[i]
+        kind[nrow] = 1 if A[i] > 0 else -1
+        nrow += 1
+    for u in range(nrow):
+        if kind[u] != 1:
+            continue
+        for l in range(nrow):
+            if kind[l] != -1:
+                continue
+            d = P[l] - P[u]
+            r = Q[u] - Q[l]
+            if d > 0:
+                x_hi = min(x_hi, r / d)
+            elif d < 0:
+                x_lo = max(x_lo, r / d)
+            elif r < -1e-12 * (abs(Q[u]) + abs(Q[l]) + 1.0):
+                return 1.0, -1.0
+    return x_lo, x_hi
+
+
+@njit(cache=True)
+def _forward_sets(alpha, beta, gamma, ds, b0):
+    """The reachable sets [lo_k, hi_k] of b_k from b_0 (the end ignored), and the first stage k
+    from which no admissible motion reaches s_k+1 (-1 if none)."""
+    N, R = alpha.shape
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[0] = hi[0] = b0
+    A = np.empty(R + 2)
+    B = np.empty(R + 2)
+    C = np.empty(R + 2)
+    for k in range(N):
+        t = 2 * ds[k]
+        for i in range(R):  # b_k+1 = b_k + 2 ds a_k: eliminate b_k, keep x = b_k+1
+            A[i] = beta[k, i] - alpha[k, i] / t
+            B[i] = alpha[k, i] / t
+            C[i] = gamma[k, i]
+        A[R], B[R], C[R] = 1.0, 0.0, -hi[k]
+        A[R + 1], B[R + 1], C[R + 1] = -1.0, 0.0, lo[k]
+        l, h = _project(A, B, C)
+        if l > h * (1 + 1e-12) + 1e-14:
+            return lo, hi, k
+        lo[k + 1], hi[k + 1] = l, max(h, l)
+    return lo, hi, -1
+
+
+def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str] | None:
+    """Where a motion from the start state first fails, on the grid of the discrete problem
+    (the reachable sets swept forward from s = 0): (s, why), or None if the end state is
+    reachable (or the rows cannot be listed)."""
+    s = np.linspace(0.0, 1.0, int(grid) + 1)
+    try:
+        alpha, beta, gamma, ds, _ = rows if rows is not None else stage_rows(problem, s)
+    except FacetLimitError:
+        return None
+    b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+    lo, hi, k = _forward_sets(alpha, beta, gamma, ds, b0)
+    if k >= 0:
+        return float(s[k]), (f"from sdot_start = {problem.sdot_start:g} no admissible motion gets past "
+                             f"s = {s[k]:.6g} (reachable sdot there [{np.sqrt(lo[k]):.6g}, {np.sqrt(hi[k]):.6g}]; "
+                             "the tendons / limits cannot keep the path moving)")
+    if b1 > hi[-1] * (1 + 1e-9) + 1e-14:
+        return 1.0, (f"sdot_end = {problem.sdot_end:g} cannot be reached: from the start the path speed "
+                     f"at s = 1 is at most {np.sqrt(hi[-1]):.6g}")
+    if b1 < lo[-1] * (1 - 1e-9) - 1e-14:
+        return 1.0, (f"sdot_end = {problem.sdot_end:g} cannot be reached: the path cannot slow down to it, "
+                     f"the path speed at s = 1 is at least {np.sqrt(lo[-1]):.6g}")
+    return None
+
+
 @register
 class ReachabilitySolver(Solver):
     name = "reachability"
@@ -152,6 +243,10 @@ class ReachabilitySolver(Solver):
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
         mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
         lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1)
+        if k_fail >= 0 or not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
+            where = first_infeasible(problem, N, (alpha, beta, gamma, ds, None))
+            if where is not None:  # the first s, not the last stage the backward sweep reached
+                raise InfeasibleError(f"reachability: {where[1]}", s=where[0])
         if k_fail >= 0:
             raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
                                   "(controllable set empty)", s=float(s[k_fail]))

@@ -240,11 +240,25 @@ class ToppraSolver(Solver):
         s = inst.gridpoints
         code = inst.problem_data.return_code
         if code == codes.FailUncontrollable:
-            raise _uncontrollable(problem, s, K)
+            err = _uncontrollable(problem, s, K)
+            where = _first_infeasible(problem, len(s) - 1)
+            if where is not None:  # the first s (tot's forward sweep), not where the backward pass stopped
+                raise InfeasibleError(f"toppra: not controllable (FailUncontrollable); {where[1]}", s=where[0])
+            raise err
         if code != codes.Ok or sd is None or np.any(~np.isfinite(sd)):
             raise TotError(f"toppra: parameterization failed ({code.name}: {code.value})")
         return Profile(s, sd**2, a=sdd, toppra_return_code=code.name, toppra_setup_s=t1 - t0,
                        toppra_solve_s=t2 - t1, toppra_solver_wrapper=solver_wrapper)
+
+
+def _first_infeasible(problem: Problem, N: int):
+    from importlib.util import find_spec
+
+    if find_spec("numba") is None:
+        return None
+    from .reachability import first_infeasible
+
+    return first_infeasible(problem, N)
 
 
 def _uncontrollable(problem: Problem, s: np.ndarray, K) -> InfeasibleError:

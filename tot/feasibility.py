@@ -1,0 +1,231 @@
+"""One feasibility pre-check that runs before any solver (``Solver.solve``).
+
+It tests conditions every admissible motion needs, each exactly (no discretization of the
+motion), and names the first s where one fails, the tendon and the number:
+
+    rank      G(q(s)) has full row rank on the whole path: a fine table, local minima of the
+              smallest singular value refined between its points (a link passing through a
+              configuration where G vanishes between two grid points is found);
+    motion    at every table point some b = sdot^2 >= 0 is admissible (the MVC exists);
+    start     (s = 0, sdot_start) is admissible; from rest the largest path acceleration is
+              positive (else the path cannot start: gravity wins, or the tendons only push back);
+    end       (s = 1, sdot_end) is admissible; to come to rest the largest deceleration is
+              negative (pulley tendons wound the same way can accelerate but never decelerate).
+
+The static holding saturation S(s) (the least S of tensions that hold the path at rest,
+against the margin delta) is computed along the path: it is reported with a failing start or
+end, and ``Diagnosis.static`` gives the first s where S > delta, which the solvers add to an
+infeasibility they find later. Holding at rest mid-path is not required (a motion may pass
+such a point with speed), so that alone is not an error.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InfeasibleError
+from .problem import Problem
+
+TABLE = 500  # table intervals (rank minima are refined between the points)
+STATIC_TABLE = 400  # points of the static-holding profile (computed only for a diagnosis)
+RANK_TOL = 1e-9  # smallest singular value against the largest one anywhere on the path
+
+
+class Diagnosis:
+    """What the pre-check knows beyond its verdict; ``static`` (computed on first use, for an
+    infeasibility found later) names the first s where holding at rest needs S > delta."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self._static: str | None = None
+
+    @property
+    def static(self) -> str:
+        if self._static is None:
+            self._static = ""
+            p = self.problem
+            if p.has_tendons:
+                s = np.linspace(0.0, 1.0, STATIC_TABLE + 1)
+                c = p.coeffs(s)
+                S, tendon = static_saturation(p, c.G, c.g_s)
+                over = S > p.margin * (1 + 1e-9) + 1e-12
+                if np.any(over):
+                    k = int(np.argmax(over))
+                    self._static = (f"the tendons cannot hold the path at rest from s = {s[k]:.6g} (static "
+                                    f"saturation S = {S[k]:.4g} > delta = {p.margin:g}, tendon {tendon[k]})")
+        return self._static
+
+
+def precheck(problem: Problem, table: int = TABLE) -> Diagnosis:
+    """Raise InfeasibleError (with ``s``) where a necessary condition fails; else a Diagnosis."""
+    path = problem.require_path()
+    s = np.linspace(0.0, 1.0, table + 1)
+    knots = np.asarray(getattr(path, "knots", []), dtype=float)
+    if knots.size:
+        s = np.union1d(s, knots[(knots > 0) & (knots < 1)])
+    c = problem.coeffs(s)
+    diag = Diagnosis(problem)
+    if problem.has_tendons:
+        check_rank_refined(problem, c.s, c.G)
+
+    def holding(k: int) -> str:
+        if not problem.has_tendons:
+            return ""
+        S, tendon = static_saturation(problem, c.G[[k]], c.g_s[[k]])
+        return (f"; holding it at rest there needs static saturation S = {S[0]:.4g} "
+                f"({'>' if S[0] > problem.margin * (1 + 1e-9) else '<='} delta = {problem.margin:g}, tendon {tendon[0]})")
+
+    _check_motion(problem, c, holding)
+    b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+    for k, sk, b, name in ((0, 0.0, b0, "sdot_start"), (-1, 1.0, b1, "sdot_end")):
+        f, g, t_f, t_g = accel_range(problem, sk, b)
+        speed = problem.sdot_start if k == 0 else problem.sdot_end
+        if f > g:
+            raise InfeasibleError(f"{name} = {speed:g} is not admissible at s = {sk:g}: no tensions / limits "
+                                  f"allow that path speed there" + (holding(k) if b == 0 else ""), s=sk)
+        tol = 1e-9 * max([abs(x) for x in (f, g) if np.isfinite(x)] + [1e-300])
+        if k == 0 and b == 0 and g <= tol:
+            raise InfeasibleError(f"the path cannot start from rest at s = 0: the largest path acceleration "
+                                  f"there is {g:.4g} (<= 0){_at_bounds(problem, t_g)}" + holding(0), s=0.0)
+        if k == -1 and b == 0 and f >= -tol:
+            raise InfeasibleError(f"the path cannot come to rest at s = 1: the tendons cannot decelerate it "
+                                  f"there (largest deceleration {-f:.4g}){_at_bounds(problem, t_f)}" + holding(-1),
+                                  s=1.0)
+    return diag
+
+
+def check_rank_refined(problem: Problem, s: np.ndarray, G: np.ndarray) -> None:
+    """InfeasibleError at the first s where sigma_min(G) <= RANK_TOL * (largest sigma_max on the
+    path), with the local minima of sigma_min between the table points refined."""
+    sv = np.linalg.svd(G, compute_uv=False)
+    scale = float(np.max(sv[:, 0]))
+    if not np.isfinite(scale) or scale <= 0:
+        raise InfeasibleError("G = 0 on the whole path: the tendons produce no generalized force", s=0.0)
+    lo = sv[:, -1]
+    cand = np.nonzero((lo <= np.r_[np.inf, lo[:-1]]) & (lo <= np.r_[lo[1:], np.inf]) & (lo < 0.05 * scale))[0]
+    path, model = problem.path, problem.model
+
+    def smin(x: float) -> float:
+        Gx = model.G_batch(path(np.array([x]), 0))[0]
+        return float(np.linalg.svd(Gx, compute_uv=False)[-1])
+
+    hits = []
+    for i in cand:
+        x, v = float(s[i]), float(lo[i])
+        if v > RANK_TOL * scale:
+            from scipy.optimize import minimize_scalar
+
+            # in u = x - s_i: Brent's relative x tolerance is then ~1e-12 of the table step
+            r = minimize_scalar(lambda u: smin(s[i] + u), bounds=(s[max(i - 1, 0)] - s[i], s[min(i + 1, len(s) - 1)] - s[i]),
+                                method="bounded", options={"xatol": 1e-15})
+            if r.fun < v:
+                x, v = float(s[i] + r.x), float(r.fun)
+        if v <= RANK_TOL * scale:
+            hits.append((x, v))
+    if hits:
+        x, v = min(hits)
+        raise InfeasibleError(f"G drops rank at s = {x:.6g} (smallest singular value {v:.3g}, largest on the "
+                              f"path {scale:.3g}): the tendons cannot produce every generalized force there",
+                              s=x)
+
+
+def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):
+    """S (N,) of the tensions that hold the path at rest (tau = g), by the allocation mode (the
+    least S over all t with G t = g for free / minmax), and the tendon at that S."""
+    from .certify import tensions_for
+
+    t, S = tensions_for(problem, G, g_s)
+    t_min, t_max = problem.model.t_min, problem.model.t_max
+    sat = np.abs(2 * (t - 0.5 * (t_min + t_max)) / (t_max - t_min))
+    names = problem.model.tendon_names
+    return np.where(np.isfinite(S), S, np.inf), [names[j] for j in np.argmax(np.nan_to_num(sat, nan=np.inf), axis=1)]
+
+
+def _check_motion(problem: Problem, c, holding) -> None:
+    """At every table point some b >= 0 must be admissible (explicit rows; skipped where the
+    zonotope has too many facets to list)."""
+    from .constraints import FacetLimitError, canonical, mvc
+
+    try:
+        can = canonical(problem, c)
+    except FacetLimitError:
+        return
+    b = mvc(can)
+    if np.any(b < 0):
+        k = int(np.argmax(b < 0))
+        raise InfeasibleError(f"no admissible motion at s = {c.s[k]:.6g}, at any path speed" + holding(k),
+                              s=float(c.s[k]))
+
+
+def accel_range(problem: Problem, s: float, b: float):
+    """(f, g): the least and largest path acceleration a at (s, b = sdot^2) over all admissible
+    tensions (by LP, HiGHS), with the tensions at each; f > g where (s, b) is not admissible."""
+    from scipy.optimize import linprog
+
+    from .constraints import canonical, least_squares_tau_rows
+
+    c = problem.coeffs(np.array([s]))
+    joint = canonical(problem, c, tendons=False)
+    if np.isfinite(joint.b_max[0]) and b > joint.b_max[0] * (1 + 1e-12):
+        return np.inf, -np.inf, None, None
+    A_ub = [joint.A[0][:, None]]
+    b_ub = [-(joint.B[0] * b + joint.C[0])]
+    m = problem.model.m
+    lo, hi = problem.tension_box()
+    A_eq = b_eq = None
+    if problem.has_tendons and problem.allocation != "least_squares":
+        nv = 1 + m
+        A_ub = [np.hstack([A_ub[0], np.zeros((len(b_ub[0]), m))])]
+        A_eq = np.hstack([-c.m_s[0][:, None], c.G[0]])
+        b_eq = c.c_s[0] * b + c.g_s[0]
+        bounds = [(None, None)] + list(zip(lo, hi))
+    else:
+        nv = 1
+        bounds = [(None, None)]
+        if problem.has_tendons:
+            F, h = least_squares_tau_rows(c.G, lo, hi)
+            A_ub.append((F[0] @ c.m_s[0])[:, None])
+            b_ub.append(h[0] - F[0] @ (c.c_s[0] * b + c.g_s[0]))
+    A_ub, b_ub = np.vstack(A_ub), np.concatenate(b_ub)
+    if not len(b_ub):
+        A_ub = b_ub = None
+    out = []
+    for sense in (1.0, -1.0):
+        cost = np.zeros(nv)
+        cost[0] = sense
+        r = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+        if r.status == 2:
+            return np.inf, -np.inf, None, None
+        if r.status == 3:
+            out.append((-sense * np.inf, None))
+        elif r.status == 0:
+            a = float(r.x[0])
+            if nv > 1:
+                t = r.x[1:]
+            elif problem.has_tendons:
+                F, h = least_squares_tau_rows(c.G, lo, hi)
+                tau = c.m_s[0] * a + c.c_s[0] * b + c.g_s[0]
+                t = np.linalg.pinv(c.G[0]) @ tau + (np.eye(m) - np.linalg.pinv(c.G[0]) @ c.G[0]) @ (0.5 * (lo + hi))
+            else:
+                t = None
+            out.append((a, t))
+        else:
+            out.append((-sense * np.inf, None))
+    (f, t_f), (g, t_g) = out
+    return f, g, t_f, t_g
+
+
+def _at_bounds(problem: Problem, t) -> str:
+    """'; tendons t1, t2 at their bounds' for the tensions of an extreme acceleration."""
+    if t is None or not problem.has_tendons:
+        return ""
+    lo, hi = problem.tension_box()
+    tol = 1e-7 * (hi - lo)
+    names = problem.model.tendon_names
+    at_lo = [names[j] for j in range(len(t)) if t[j] <= lo[j] + tol[j]]
+    at_hi = [names[j] for j in range(len(t)) if t[j] >= hi[j] - tol[j]]
+    parts = []
+    if at_lo:
+        parts.append(f"{', '.join(at_lo[:4])}{' ...' if len(at_lo) > 4 else ''} at the lower bound")
+    if at_hi:
+        parts.append(f"{', '.join(at_hi[:4])}{' ...' if len(at_hi) > 4 else ''} at the upper bound")
+    return f" with {'; '.join(parts)}" if parts else ""

@@ -16,7 +16,6 @@ import yaml
 from tot.certify import certify, finish
 from tot.cli import main
 from tot.errors import SpecError
-from tot.feasibility import precheck
 from tot.path import ExpressionPath
 from tot.problem import Problem
 from tot.result import Status
@@ -176,6 +175,8 @@ def test_gravity_wins_mid_path_same_first_s_for_every_solver():
 
 
 def test_precheck_passes_shipped_problems(problems_dir):
+    from tot.feasibility import precheck
+
     for f in sorted(problems_dir.glob("*.yaml")):
         if f.stem == "plant2":  # the slowest; solved (so pre-checked) in test_plants
             continue

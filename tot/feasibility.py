@@ -56,7 +56,22 @@ class Diagnosis:
 
 
 def precheck(problem: Problem, table: int = TABLE) -> Diagnosis:
-    """Raise InfeasibleError (with ``s``) where a necessary condition fails; else a Diagnosis."""
+    """Raise InfeasibleError (with ``s``) where a necessary condition fails; else a Diagnosis.
+    The verdict is kept on the (frozen) problem: ``tot solve --solver all`` checks once."""
+    key = ("_precheck", table)
+    cached = problem.__dict__.get(key[0])
+    if cached is None or cached[0] != table:
+        try:
+            cached = (table, _precheck(problem, table))
+        except InfeasibleError as err:
+            cached = (table, err)
+        object.__setattr__(problem, key[0], cached)
+    if isinstance(cached[1], InfeasibleError):
+        raise InfeasibleError(str(cached[1]), s=cached[1].s)
+    return cached[1]
+
+
+def _precheck(problem: Problem, table: int) -> Diagnosis:
     path = problem.require_path()
     s = np.linspace(0.0, 1.0, table + 1)
     knots = np.asarray(getattr(path, "knots", []), dtype=float)
@@ -88,7 +103,8 @@ def precheck(problem: Problem, table: int = TABLE) -> Diagnosis:
                                   f"there is {g:.4g} (<= 0){_at_bounds(problem, t_g)}" + holding(0), s=0.0)
         if k == -1 and b == 0 and f >= -tol:
             raise InfeasibleError(f"the path cannot come to rest at s = 1: the tendons cannot decelerate it "
-                                  f"there (largest deceleration {-f:.4g}){_at_bounds(problem, t_f)}" + holding(-1),
+                                  f"there (the least path acceleration is {f:.4g} >= 0){_at_bounds(problem, t_f)}"
+                                  + holding(-1),
                                   s=1.0)
     return diag
 

@@ -7,6 +7,7 @@ feasibility pre-check names the first infeasible s for every solver.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 
 import numpy as np
@@ -113,7 +114,7 @@ def test_path_that_stops_rejected(expr, where):
 
 def test_nan_fails_the_certificate():
     p = problem(spec())
-    bad = p.replace(path=ExpressionPath(["pi/6 + sqrt(s - 0.5)"]))  # NaN for s < 0.5, past the check
+    bad = dataclasses.replace(p, path=ExpressionPath(["pi/6 + sqrt(s - 0.5)"]))  # NaN for s < 0.5, past the check
     s = np.linspace(0, 1, 11)
     b = np.r_[0.0, np.full(9, 1.0), 0.0]
     cert = certify(bad, s, np.diff(b) / (2 * np.diff(s)), b)

@@ -120,9 +120,10 @@ class IntegratorSolver(Solver):
 
     name = "integrator"
 
-    def profile(self, problem: Problem, grid: int, **options) -> Profile:
+    def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-9,
+                **options) -> Profile:
         try:
-            return self._bang_bang(problem, grid, **options)
+            return self._bang_bang(problem, grid, table=table, rtol=rtol, **options)
         except InfeasibleError as err:
             # curves integrated backward fail where their sweep stopped; name the first s where a
             # motion from the start fails instead (the forward reachable sets on the output grid)

@@ -153,8 +153,24 @@ class IntegratorSolver(Solver):
     name = "integrator"
 
     def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-               output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
-               **options) -> Profile:
+                output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
+                **options) -> Profile:
+        try:
+            return self._bang_bang(problem, grid, table=table, rtol=rtol, output=output, cert_tol=cert_tol,
+                                   max_samples=max_samples, **options)
+        except InfeasibleError as err:
+            # curves integrated backward fail where their sweep stopped; name the first s where a
+            # motion from the start fails instead (the forward reachable sets on the output grid)
+            from .reachability import first_infeasible
+
+            where = first_infeasible(problem, grid)
+            if where is None or (err.s is not None and abs(where[0] - err.s) <= 1.0 / grid):
+                raise
+            raise InfeasibleError(f"{where[1]} (integrator: {err})", s=where[0]) from None
+
+    def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
+                   output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
+                   **options) -> Profile:
         problem.require_path()
         tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
@@ -225,6 +241,10 @@ class IntegratorSolver(Solver):
         fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
         S = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, b, who = self._sample(S, fns)
+        if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
+            raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
+                                  f"from the start reaches at most sdot = {np.sqrt(max(b[-1], 0.0)):.6g} at s = 1",
+                                  s=1.0)
         self._check_envelope(tab, S, b, who, len(curves), cands)
         if output == "exact":  # bisect until the chords pass the rows (or the sample budget is spent)
             S, b, who = self._refine(tab, S, b, who, fns, cert_tol, max_samples)

@@ -31,7 +31,9 @@ def test_integrator_exact_on_quadrature_cases(refs, name):
     the continuous optimum to 1e-9."""
     p = CASES[name].problem()
     res = IntegratorSolver().solve(p, grid=50, output="exact", max_samples=0)
-    assert res.status.value == "optimal", res.message
+    # the exact (unrefined) profile's chords may exceed the rows between samples: then it is
+    # reported 'failed' with its certificate (issue 10's rule), but it is still the optimum
+    assert res.status.value == "optimal" or res.extra.get("certificate_failed"), res.message
     assert abs(res.time[-1] - res.duration) <= 1e-12 * res.duration
     assert abs(res.duration / refs[name] - 1) < 1e-9, res.duration / refs[name] - 1
     assert abs(res.extra["duration_optimum"] / refs[name] - 1) < 1e-9

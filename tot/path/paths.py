@@ -1,5 +1,6 @@
 """Paths q(s), s in [0, 1]. A path is a callable taking the derivative order, as in toppra:
 ``path(ss, 0)`` is q(s), ``path(ss, 1)`` is q'(s), ``path(ss, 2)`` is q''(s); each (N, n).
+``path(ss, 3)`` is q'''(s), needed only by the tension-rate constraints (tot.smoothing).
 """
 from __future__ import annotations
 
@@ -75,20 +76,21 @@ class SplinePath(Path):
 
 
 class ExpressionPath(Path):
-    """q(s) given as expressions; q' and q'' by CasADi AD."""
+    """q(s) given as expressions; q', q'' and q''' by CasADi AD."""
 
     def __init__(self, exprs: list[str], where: str = "path.q"):
         s = ca.SX.sym("s")
         q = ca.vertcat(*[parse_expression(e, s, f"{where}.{i}") for i, e in enumerate(exprs)])
         qs = ca.jacobian(q, s)
         qss = ca.jacobian(qs, s)
+        qsss = ca.jacobian(qss, s)
         self.n = q.shape[0]
-        self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss))]
+        self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss, qsss))]
         self._maps: dict = {}
 
     def _eval(self, s, order):
-        if order > 2:
-            raise ValueError("order <= 2")
+        if order > 3:
+            raise ValueError("order <= 3")
         f = self._f[order]
         if len(s) > 1:
             f = self._maps.get((order, len(s))) or self._maps.setdefault((order, len(s)), f.map(len(s)))
@@ -119,10 +121,17 @@ class TaskPath(Path):
         r_tilde = ca.vertcat(*[parse_expression(e, s, f"path.r.{i}") for i, e in enumerate(exprs)])
         r = model.nodes(q)[:d, k]
         r_q = ca.jacobian(r, q)
-        self._rt = ca.Function("rt", [s], [r_tilde, ca.jacobian(r_tilde, s),
-                                           ca.jacobian(ca.jacobian(r_tilde, s), s)])
+        qss = ca.SX.sym("qss", model.n)
+        r_s = ca.jacobian(r_tilde, s)
+        r_ss = ca.jacobian(r_s, s)
+        self._rt = ca.Function("rt", [s], [r_tilde, r_s, r_ss])
+        self._rsss = ca.Function("rsss", [s], [ca.jacobian(r_ss, s)])
         self._r = ca.Function("r", [q], [r, r_q])
-        self._rqdot = ca.Function("rqdot", [q, qs], [ca.jacobian(r_q @ qs, q) @ qs])
+        psi = ca.jacobian(r_q @ qs, q) @ qs  # (d r_q / ds) q' along the path
+        self._rqdot = ca.Function("rqdot", [q, qs], [psi])
+        # d/ds [r_q q'' + psi(q, q')] = r_q q''' + (d r_q / ds) q'' + psi_q q' + psi_qs q''
+        self._rq3 = ca.Function("rq3", [q, qs, qss], [ca.jacobian(r_q @ qss, q) @ qs
+                                                       + ca.jacobian(psi, q) @ qs + ca.jacobian(psi, qs) @ qss])
         self.n = model.n
         self._grid = np.linspace(0, 1, self.GRID)
         self._qgrid = self._continuation(np.asarray(q_seed, dtype=float))
@@ -178,6 +187,8 @@ class TaskPath(Path):
         return q, J, r_s, r_ss
 
     def _eval(self, s, order):
+        if order > 3:
+            raise ValueError("order <= 3")
         key = (order, s.tobytes())
         if key in self._cache:
             return self._cache[key]
@@ -191,6 +202,10 @@ class TaskPath(Path):
             else:  # r_q q'' = r_ss - (d r_q / ds) q'
                 rqdot = np.asarray(self._mapped("rqdot", len(s))(q, q_s.T))
                 out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
+                if order == 3:  # r_q q''' = r_sss - [(d r_q / ds) q'' + d psi / ds]
+                    r_sss = np.asarray(self._mapped("rsss", len(s))(s[None, :]))
+                    e3 = np.asarray(self._mapped("rq3", len(s))(q, q_s.T, out.T))
+                    out = np.linalg.solve(J, (r_sss - e3).T[:, :, None])[:, :, 0]
         if len(self._cache) > 16:
             self._cache.clear()
         self._cache[key] = out

@@ -65,6 +65,8 @@ class Problem:
     qdot_max: np.ndarray | None = None
     qddot_max: np.ndarray | None = None
     tau_max: np.ndarray | None = None
+    tension_rate: np.ndarray | None = None  # (m,) N/s, |tdot_j| <= tension_rate_j (tot.smoothing)
+    tau_rate: np.ndarray | None = None  # (n,) N m/s, |taudot_i| <= tau_rate_i (tot.smoothing)
     sdot_start: float = 0.0
     sdot_end: float = 0.0
 
@@ -79,6 +81,8 @@ class Problem:
         return cls(spec=spec, model=model, path=_path or make_path(spec, model), allocation=spec.allocation,
                    margin=spec.margin, qdot_max=_vec(spec.limits.qdot, n, "qdot"),
                    qddot_max=_vec(spec.limits.qddot, n, "qddot"), tau_max=_vec(spec.limits.tau, n, "tau"),
+                   tension_rate=_vec(spec.limits.tension_rate, model.m, "tension_rate"),
+                   tau_rate=_vec(spec.limits.tau_rate, n, "tau_rate"),
                    sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)
 
     @classmethod

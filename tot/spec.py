@@ -175,11 +175,14 @@ Limit = Annotated[Union[Annotated[Num, Tag("scalar")], Annotated[list[Num], Tag(
 
 
 class LimitsSpec(_Frozen):
-    """Ordinary robot limits, symmetric: |qdot_i| <= qdot_i etc. A scalar applies to every joint."""
+    """Ordinary robot limits, symmetric: |qdot_i| <= qdot_i etc. A scalar applies to every joint
+    (or, for tension_rate, to every tendon). The rate limits are used by ``tot smooth`` only."""
 
     qdot: Limit = None
     qddot: Limit = None
     tau: Limit = None
+    tension_rate: Limit = None  # N/s: |tdot_j| <= R_j (paper Sec. 8, eq. 9)
+    tau_rate: Limit = None  # N m/s (N/s): |taudot_i| <= tau_rate_i
 
 
 class Spec(_Frozen):

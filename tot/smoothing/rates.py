@@ -14,9 +14,9 @@ basis G_perp). With Ta = G_pinv m_s, Tb = G_pinv c_s, Tg = G_pinv g_s (each (m,)
     t      = Ta a + Tb b + Tg + P z
     tdot   = theta(s) j + lambda(s, sdot, a)                             (eq. 9, first line)
              theta = Ta,
-             lambda = sdot (Ta' a + Tb' b + Tg' + P' z + P z') + 2 sdot a Tb
+             lambda = sdot (Ta' a + Tb' b + Tg' + P' z) + P zdot + 2 sdot a Tb
 
-* least_squares (Corollary 2): z = t_d, z' = 0, so P z = G_perp G_perp^T t_d = G_perp eta_2,
+* least_squares (Corollary 2): z = t_d, zdot = 0, so P z = G_perp G_perp^T t_d = G_perp eta_2,
   the paper's eta = (f_y/2) G_perp^T e for t_min = 0; lambda does not depend on j.
 * free / minmax: z(s) is a smooth decision function (only its null-space part matters); the
   tensions are then decision variables whose rates are bounded directly.
@@ -99,16 +99,17 @@ class RateCoeffs:
         """nu(s) = m_s, (N, n): the coefficient of the jerk in taudot."""
         return self.m_s
 
-    def lam(self, sdot, a, z=None, zs=None) -> np.ndarray:
-        """lambda(s, sdot, a) of eq. 9, (N, m); z (N, m) or (m,), z' (N, m) (default t_d, 0)."""
+    def lam(self, sdot, a, z=None, zdot=None) -> np.ndarray:
+        """lambda(s, sdot, a) of eq. 9, (N, m); z (N, m) or (m,) (None: 0), zdot = dz/dt (N, m)."""
         sdot, a = np.asarray(sdot, float)[:, None], np.asarray(a, float)[:, None]
         b = sdot ** 2
         ds = self.dTa * a + self.dTb * b + self.dTg
         if z is not None:
             ds = ds + np.einsum("kij,kj->ki", self.dP, np.broadcast_to(z, self.Tg.shape))
-        if zs is not None:
-            ds = ds + np.einsum("kij,kj->ki", self.P, zs)
-        return sdot * ds + 2 * sdot * a * self.Tb
+        out = sdot * ds + 2 * sdot * a * self.Tb
+        if zdot is not None:
+            out = out + np.einsum("kij,kj->ki", self.P, zdot)
+        return out
 
     def upsilon(self, sdot, a) -> np.ndarray:
         """upsilon(s, sdot, a) of eq. 9, (N, n)."""
@@ -121,9 +122,9 @@ class RateCoeffs:
         a, b = np.asarray(a, float)[:, None], np.asarray(b, float)[:, None]
         return self.Ta * a + self.Tb * b + self.Tg + np.einsum("kij,kj->ki", self.P, np.broadcast_to(z, self.Tg.shape))
 
-    def tension_rates(self, sdot, a, j, z, zs=None) -> np.ndarray:
+    def tension_rates(self, sdot, a, j, z, zdot=None) -> np.ndarray:
         """tdot = theta j + lambda, (N, m)."""
-        return self.theta * np.asarray(j, float)[:, None] + self.lam(sdot, a, z, zs)
+        return self.theta * np.asarray(j, float)[:, None] + self.lam(sdot, a, z, zdot)
 
     def tau(self, a, b) -> np.ndarray:
         a, b = np.asarray(a, float)[:, None], np.asarray(b, float)[:, None]

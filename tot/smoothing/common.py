@@ -1,0 +1,295 @@
+"""What both formulations share: the rate bounds and end conditions of a problem, the
+trajectory samples they return, the certificate and the Result.
+
+A formulation returns a :class:`Trajectory`: samples of s, sdot, a = sddot, j = sdddot and
+the null-space function z (with zdot = dz/dt) on points in increasing time, with the time of
+each. Everything reported (tensions, rates, the certificate) is recomputed from those samples.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .. import allocation as alloc
+from ..errors import InfeasibleError, SpecError, TotError
+from ..problem import Problem
+from ..result import Certificate, Result, Status
+from .rates import rate_coeffs, static_tensions
+
+TOL_REL = 1e-6  # tension box: <= 1e-6 f_y; rates: <= (1 + 1e-6) R
+RESAMPLE = 10  # the certificate resamples 10x denser than the evaluation grid
+
+
+@dataclass
+class Setup:
+    """Rate bounds and end conditions of a smoothing problem.
+
+    rate: (m,) tension-rate bounds R_j [N/s] or None; tau_rate: (n,) [N m/s] or None;
+    lo, hi: the margin-shrunk tension box; fixed_start / fixed_end: the tensions are held at
+    the static allocation t_start / t_end there (rest ends without --free-ends)."""
+
+    problem: Problem
+    rate: np.ndarray | None
+    tau_rate: np.ndarray | None
+    free_ends: bool
+    lo: np.ndarray
+    hi: np.ndarray
+    t_d: np.ndarray
+    fixed_start: bool
+    fixed_end: bool
+    t_start: np.ndarray
+    t_end: np.ndarray
+
+    @property
+    def m(self) -> int:
+        return self.problem.model.m
+
+    @property
+    def free_allocation(self) -> bool:
+        return self.problem.allocation != "least_squares"
+
+
+def _rate_vector(value, size: int, what: str) -> np.ndarray | None:
+    if value is None:
+        return None
+    v = np.asarray(value, dtype=float).ravel()
+    if v.size == 1:
+        v = np.full(size, float(v[0]))
+    if v.size != size:
+        raise SpecError(f"{what}: {v.size} values, expected {size}")
+    if not np.all(np.isfinite(v)) or np.any(v <= 0):
+        raise SpecError(f"{what}: rate bounds must be positive and finite")
+    return v
+
+
+def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
+    """Resolve the bounds (``rate`` overrides ``limits.tension_rate``) and check that the robot
+    can be held still along the whole path inside the box (else no rate bound can be met)."""
+    problem.require_path()
+    m, n = problem.model.m, problem.model.n
+    R = _rate_vector(rate if rate is not None else problem.tension_rate, m, "rate")
+    tau_rate = problem.tau_rate
+    if R is None and tau_rate is None:
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    if R is not None and m == 0:
+        raise SpecError("rate: the problem has no tendons; bound limits.tau_rate instead")
+    lo, hi = problem.tension_box() if m else (np.zeros(0), np.zeros(0))
+    t_d = 0.5 * (problem.model.t_min + problem.model.t_max)
+    fixed_start = not free_ends and problem.sdot_start == 0.0
+    fixed_end = not free_ends and problem.sdot_end == 0.0
+    t_start = t_end = np.zeros(m)
+    if m:
+        s_chk = np.linspace(0.0, 1.0, 201)
+        t_static = static_tensions(problem, s_chk)
+        excess = np.nan_to_num(np.maximum(t_static - hi, lo - t_static), nan=np.inf)
+        k, j = np.unravel_index(np.argmax(excess), excess.shape)
+        if excess[k, j] > TOL_REL * float(np.max(problem.model.t_max)):
+            side = "above" if t_static[k, j] > hi[j] else "below"
+            raise InfeasibleError(
+                f"tendon {problem.model.tendon_names[j]} cannot hold the robot still at s = {s_chk[k]:.4g}: "
+                f"its static tension {t_static[k, j]:.4g} N is {side} the box [{lo[j]:.4g}, {hi[j]:.4g}] N "
+                f"(margin {problem.margin:g}); no rate bound can be met while moving", s=float(s_chk[k]))
+        t_start, t_end = t_static[0], t_static[-1]
+    return Setup(problem, R, tau_rate, free_ends, lo, hi, t_d, fixed_start, fixed_end, t_start, t_end)
+
+
+IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
+                 "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive"}
+
+
+class ConstraintList:
+    """lo <= g(x, p) <= hi rows for ca.nlpsol, collected with their bounds (no parallel lists)."""
+
+    def __init__(self):
+        self._rows: list = []
+
+    def add(self, expr, lo, hi) -> None:
+        k = expr.numel()
+        self._rows.append((ca.vec(expr), np.broadcast_to(np.asarray(lo, float), (k,)),
+                           np.broadcast_to(np.asarray(hi, float), (k,))))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.concatenate([r[1] for r in self._rows]), np.concatenate([r[2] for r in self._rows])
+
+    def solver(self, name: str, x, p, f, options: dict | None = None) -> ca.Function:
+        g = ca.vertcat(*[r[0] for r in self._rows])
+        return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**IPOPT_OPTIONS, **(options or {})})
+
+
+@dataclass
+class Trajectory:
+    """Samples in increasing time: s, sdot, a, j (N,), z, zdot = dz/dt (N, m) (z = t_d, zdot = 0
+    for least squares)."""
+
+    time: np.ndarray
+    s: np.ndarray
+    sdot: np.ndarray
+    a: np.ndarray
+    j: np.ndarray
+    z: np.ndarray
+    zdot: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class SmoothCertificate(Certificate):
+    """The bang-bang certificate's tension and limit checks plus the rate checks: |tdot_j| / R_j
+    and |taudot_i| / tau_rate_i on a resampling 10x denser than the evaluation grid (<= 1 + 1e-6),
+    the same rates by finite differences of t(time) (reported), and continuity of t and tdot."""
+
+    max_rate: float = float("nan")  # worst |tdot| / R (or |taudot| / tau_rate)
+    worst_rate_s: float | None = None
+    worst_rate_tendon: str | None = None
+    rate_fd_error: float = float("nan")  # |analytic - finite-difference rate| / R, worst
+    tension_jump: float = float("nan")  # N, worst jump of t between neighbouring samples beyond the slope
+    rate_jump: float = float("nan")  # worst |tdot_k+1 - tdot_k| / R between neighbouring samples
+    end_tension_error: float = float("nan")  # N, |t - static allocation| at fixed ends
+
+
+def evaluate(setup: Setup, traj: Trajectory):
+    """Tensions, rates (eq. 9), tau and its rate, q, qdot, qddot at the samples."""
+    problem = setup.problem
+    rc = rate_coeffs(problem, traj.s)
+    b = traj.sdot ** 2
+    out = {"rc": rc, "tau": rc.tau(traj.a, b), "tau_rate": rc.tau_rates(traj.sdot, traj.a, traj.j)}
+    if setup.m:
+        out["t"] = rc.tensions(traj.a, b, traj.z)
+        out["t_rate"] = rc.tension_rates(traj.sdot, traj.a, traj.j, traj.z, traj.zdot)
+    out["q"] = rc.q
+    out["qdot"] = rc.qs * traj.sdot[:, None]
+    out["qddot"] = rc.qs * traj.a[:, None] + rc.qss * b[:, None]
+    return out
+
+
+def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
+    """Check a densely resampled trajectory independently of the formulation's NLP: tau by the
+    model's inverse dynamics (not the path coefficients), least-squares tensions by
+    ``allocation.least_squares_batch``, free tensions checked for G t = tau; rates by eq. 9 and
+    by finite differences of t(time)."""
+    problem, model = setup.problem, setup.problem.model
+    ev = evaluate(setup, traj)
+    tau_id, G = model.mapped("inverse_dynamics", len(traj.s))(ev["q"].T, ev["qdot"].T, ev["qddot"].T)
+    tau_id, G = np.asarray(tau_id).T, model.unstack_G(G, len(traj.s))
+    cert = SmoothCertificate(samples=len(traj.s), tolerance=TOL_REL)
+    scale = float(np.max(model.t_max)) if setup.m else 1.0
+    ok = True
+    if setup.m:
+        t = ev["t"]
+        if setup.free_allocation:
+            resid = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau_id)))
+        else:
+            t_ls = alloc.least_squares_batch(G, tau_id, model.t_min, model.t_max)
+            resid = float(np.max(np.abs(t_ls - t)))  # the eq. 9 tensions are the allocation's
+            t = t_ls
+        excess = np.nan_to_num(np.maximum(t - setup.hi, setup.lo - t), nan=np.inf)
+        k, j = np.unravel_index(np.argmax(excess), excess.shape)
+        cert.max_violation = max(float(excess[k, j]), 0.0)
+        cert.max_violation_rel = cert.max_violation / scale
+        if cert.max_violation > 0:
+            cert.worst_s, cert.worst_tendon = float(traj.s[k]), model.tendon_names[j]
+        cert.max_residual = resid
+        ok &= cert.max_violation_rel <= TOL_REL and resid <= 1e-6 * max(1.0, float(np.max(np.abs(tau_id))))
+        # continuity: no jump between neighbours beyond what the rates explain
+        dt = np.diff(traj.time)[:, None]
+        predicted = 0.5 * (ev["t_rate"][1:] + ev["t_rate"][:-1]) * dt
+        cert.tension_jump = float(np.max(np.abs(np.diff(ev["t"], axis=0) - predicted)))
+        if setup.rate is not None:
+            cert.rate_jump = float(np.max(np.abs(np.diff(ev["t_rate"], axis=0)) / setup.rate))
+        ends = []
+        if setup.fixed_start:
+            ends.append(np.max(np.abs(ev["t"][0] - setup.t_start)))
+        if setup.fixed_end:
+            ends.append(np.max(np.abs(ev["t"][-1] - setup.t_end)))
+        cert.end_tension_error = float(max(ends)) if ends else 0.0
+        ok &= cert.end_tension_error <= 1e-6 * scale
+    rel, where = [], []
+    if setup.rate is not None:
+        r = np.abs(ev["t_rate"]) / setup.rate
+        rel.append(r)
+        where += [model.tendon_names[j] for j in range(setup.m)]
+        fd = np.diff(ev["t"], axis=0) / np.diff(traj.time)[:, None]
+        mid = 0.5 * (ev["t_rate"][1:] + ev["t_rate"][:-1])
+        cert.rate_fd_error = float(np.max(np.abs(fd - mid) / setup.rate))
+    if setup.tau_rate is not None:
+        rel.append(np.abs(ev["tau_rate"]) / setup.tau_rate)
+        where += [f"tau[{i}]" for i in range(model.n)]
+    allr = np.hstack(rel)
+    k, j = np.unravel_index(np.argmax(allr), allr.shape)
+    cert.max_rate = float(allr[k, j])
+    cert.worst_rate_s, cert.worst_rate_tendon = float(traj.s[k]), where[j]
+    ok &= cert.max_rate <= 1 + TOL_REL
+    lim = 0.0
+    for val, cap in ((ev["qdot"], problem.qdot_max), (ev["qddot"], problem.qddot_max), (tau_id, problem.tau_max)):
+        if cap is not None:
+            lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
+    cert.limit_violation = max(lim, 0.0)
+    cert.sdot_start, cert.sdot_end = float(traj.sdot[0]), float(traj.sdot[-1])
+    cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end),
+                              abs(traj.s[0]), abs(traj.s[-1] - 1.0))
+    ok &= cert.limit_violation <= TOL_REL and cert.boundary_error <= 1e-6
+    cert.ok = bool(ok)
+    return cert
+
+
+def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: Trajectory,
+                 reference: Result | None, elapsed: float, extra: dict) -> Result:
+    """The Result: samples of ``out`` (the contract's s, sdot, sddot per segment, time, q, qdot,
+    qddot, tensions, saturation; tension rates and jerk in extra) and the certificate of ``dense``."""
+    problem = setup.problem
+    ev = evaluate(setup, out)
+    a_seg = 0.5 * (out.a[1:] + out.a[:-1])
+    res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
+                 duration=float(out.time[-1]), s=out.s, sdot=out.sdot, sddot=a_seg, time=out.time,
+                 q=ev["q"], qdot=ev["qdot"], qddot=ev["qddot"])
+    if reference is not None and reference.mvc.size:
+        res.mvc = np.interp(out.s, reference.s, reference.mvc)
+    if setup.m:
+        res.tensions = ev["t"]
+        d = 2.0 / (problem.model.t_max - problem.model.t_min)
+        res.saturation = np.max(np.abs(d * (ev["t"] - setup.t_d)), axis=1)
+    cert = certify(setup, dense)
+    res.certificate = cert
+    res.extra = {"method": extra.pop("method"), "max_rate": cert.max_rate, "max_violation": cert.max_violation,
+                 "bang_bang_duration": float(reference.duration) if reference is not None else float("nan"),
+                 "tension_rates": ev.get("t_rate", np.zeros((len(out.s), 0))), "tau_rates": ev["tau_rate"],
+                 "jerk": out.j, "sddot_nodes": out.a, "z_nodes": out.z,
+                 "rate_bound": setup.rate.tolist() if setup.rate is not None else None,
+                 "tau_rate_bound": setup.tau_rate.tolist() if setup.tau_rate is not None else None,
+                 "free_ends": setup.free_ends, **extra}
+    if not cert.ok:
+        res.message = (f"certificate failed: tension violation {cert.max_violation:.3g} N at s = {cert.worst_s} "
+                       f"(tendon {cert.worst_tendon}); worst rate {cert.max_rate:.6g} R at s = {cert.worst_rate_s:.4g} "
+                       f"({cert.worst_rate_tendon}); limit excess {cert.limit_violation:.3g}; "
+                       f"boundary error {cert.boundary_error:.3g}; end tensions off by {cert.end_tension_error:.3g} N")
+    return res
+
+
+def failed(problem: Problem, solver: str, grid: int, status: Status, message: str, elapsed: float,
+           s: float | None = None) -> Result:
+    return Result(solver, problem.allocation, grid, status, message=message, fail_s=s, solve_time_s=elapsed)
+
+
+def worst_point(setup: Setup, traj: Trajectory) -> tuple[str, float, str]:
+    """Where a (failed) iterate is furthest outside its bounds: (tendon or tau[i], s, what)."""
+    ev = evaluate(setup, traj)
+    cand = []
+    names = setup.problem.model.tendon_names
+    if setup.m:
+        half = 0.5 * (setup.hi - setup.lo)
+        ex = np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]) / half
+        k, j = np.unravel_index(np.argmax(ex), ex.shape)
+        cand.append((float(ex[k, j]), names[j], float(traj.s[k]), "tension box"))
+    if setup.rate is not None:
+        ex = np.abs(ev["t_rate"]) / setup.rate - 1
+        k, j = np.unravel_index(np.argmax(ex), ex.shape)
+        cand.append((float(ex[k, j]), names[j], float(traj.s[k]), "tension rate"))
+    if setup.tau_rate is not None:
+        ex = np.abs(ev["tau_rate"]) / setup.tau_rate - 1
+        k, j = np.unravel_index(np.argmax(ex), ex.shape)
+        cand.append((float(ex[k, j]), f"tau[{j}]", float(traj.s[k]), "torque rate"))
+    if not cand:
+        raise TotError("nothing to bound")
+    _, name, s, what = max(cand)
+    return name, s, what

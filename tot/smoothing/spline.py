@@ -1,0 +1,394 @@
+"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline in s.
+
+Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta(s) on K uniform
+knots, and for free allocation the coefficients of z(s) (m of them per basis function). The
+phase-plane curve is
+
+    b(s) = w(s) beta(s),    w(s) = s^p0 (1 - s)^p1                                   (*)
+
+with a fixed weight w that carries the behaviour at the ends (see below), so that
+a = b'/2, j = sdot a' = sqrt(b) b''/2 and every tension and rate of eq. 9
+(tot.smoothing.rates) is a smooth function of c. Objective: the traversal time
+
+    duration = int_0^1 ds / sqrt(b) = int_0^1 w^-1/2 beta^-1/2 ds,
+
+by the product midpoint rule on the evaluation grid (the singular factor w^-1/2 integrated
+exactly per cell by Gauss-Legendre after the substitution s = v^p that removes it; beta^-1/2
+at the cell midpoint). Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot
+interval (never only at the knots): tension box (with margin), |tdot_j| <= R_j,
+|taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits. IPOPT through CasADi
+Opti, warm started from the bang-bang (reachability) profile, scaled down until its rates and
+tensions are inside the bounds.
+
+Ends (sdot ~ t^2 at a rest end with tensions held at the static allocation). If the tensions
+start at the static allocation of q(0), a(0) = 0 (t = Ta a + Tb b + Tg + P z with b = 0), and
+with the jerk j0 > 0 that the rate bound allows, s = j0 t^3/6, sdot = j0 t^2/2, so
+b = (j0/2)^(2/3) (6 s)^(4/3) / ... ~ s^(4/3): not a polynomial in s. A spline b with b(0) = 0
+and b'(0) = 0 behaves like s^2 instead, and int ds / sqrt(b) then diverges (the robot never
+leaves s = 0). The weight exponent p0 = 4/3 builds the right behaviour into (*): beta(0) > 0
+is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero.
+With ``free_ends`` (tensions chosen by the optimizer, as in the bang-bang answer) p0 = 1:
+b ~ beta(0) s, a(0) = beta(0)/2 free, j(0) = 0. A moving start (sdot_start > 0) has p0 = 0
+and beta(0) = sdot_start^2. The same holds at s = 1 with p1. The exact end points s = 0, 1
+(where 0 * inf forms appear in eq. 9) are not grid points: the grid points are cell midpoints,
+and the tensions at the ends are exactly the static ones by construction.
+"""
+from __future__ import annotations
+
+import time as _time
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import BSpline
+
+from ..result import Result, Status
+from .common import RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .rates import rate_coeffs
+
+POINTS = 8  # evaluation points per knot interval
+SYM = ca.MX
+DEFAULT_KNOTS = 40
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+# ----------------------------------------------------------------------------- weight and basis
+
+def end_exponents(setup: Setup) -> tuple[float, float]:
+    p = setup.problem
+
+    def one(sdot_end: float, fixed: bool) -> float:
+        if sdot_end > 0:
+            return 0.0
+        return 4.0 / 3.0 if fixed else 1.0
+
+    return one(p.sdot_start, setup.fixed_start), one(p.sdot_end, setup.fixed_end)
+
+
+def weight(s, p0: float, p1: float):
+    """w, w', w'' of w(s) = s^p0 (1 - s)^p1 on 0 < s < 1."""
+    s = np.asarray(s, dtype=float)
+    w = s ** p0 * (1 - s) ** p1
+    u = p0 / s - p1 / (1 - s)
+    return w, w * u, w * (u * u - p0 / s ** 2 - p1 / (1 - s) ** 2)
+
+
+def knot_vector(K: int) -> np.ndarray:
+    inner = np.linspace(0.0, 1.0, K)
+    return np.r_[[0.0] * 3, inner, [1.0] * 3]
+
+
+def basis(K: int, s, nu: int = 0) -> np.ndarray:
+    """Values (nu = 0) or derivatives of the K + 2 clamped cubic B-splines at s: (N, K + 2)."""
+    tk = knot_vector(K)
+    nb = K + 2
+    return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
+
+
+def eval_grid(K: int, points: int = POINTS) -> np.ndarray:
+    """Midpoints of the (K - 1) * points uniform cells: points per knot interval, no end point."""
+    N = (K - 1) * points
+    return (np.arange(N) + 0.5) / N
+
+
+def _gauss_cells(edges: np.ndarray, p0: float, p1: float):
+    """Gauss points (C, 8) and weights (C, 8) per cell for int w^-1/2 f ds, the weight included:
+    substitution s = v^q (left half) or 1 - s = v^q (right half), q = 2 / (2 - p), which makes
+    w^-1/2 ds smooth at the end."""
+    c0, c1 = edges[:-1], edges[1:]
+    left = 0.5 * (c0 + c1) <= 0.5
+    p = np.where(left, p0, p1)
+    qe = np.where(p > 0, 2.0 / (2.0 - p), 1.0)[:, None]
+    d0 = np.where(left, c0, 1 - c1)[:, None]  # distance from the nearer end
+    d1 = np.where(left, c1, 1 - c0)[:, None]
+    v0, v1 = d0 ** (1 / qe), d1 ** (1 / qe)
+    v = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * _GL_X[None, :]
+    d = v ** qe
+    jac = qe * v ** (qe - 1) * 0.5 * (v1 - v0)
+    s = np.where(left[:, None], d, 1 - d)
+    w = weight(s, p0, p1)[0]
+    return s, _GL_W[None, :] * jac / np.sqrt(w)
+
+
+def cell_weights(edges, p0, p1) -> np.ndarray:
+    """int over each cell of w(s)^-1/2 ds."""
+    return _gauss_cells(np.asarray(edges, float), p0, p1)[1].sum(axis=1)
+
+
+class SplineProfile:
+    """b(s) = w(s) beta(s) from coefficients c, evaluated with scipy (independent of the NLP)."""
+
+    def __init__(self, K: int, c: np.ndarray, p0: float, p1: float, zc: np.ndarray | None = None):
+        self.K, self.p0, self.p1 = K, p0, p1
+        tk = knot_vector(K)
+        self.beta = BSpline(tk, np.asarray(c, float), 3)
+        self.z = None if zc is None else BSpline(tk, np.asarray(zc, float), 3)  # zc: (K + 2, m)
+
+    def at(self, s) -> dict:
+        s = np.asarray(s, float)
+        w, w1, w2 = weight(s, self.p0, self.p1)
+        be, be1, be2 = (self.beta(s, k) for k in range(3))
+        b = w * be
+        b1 = w1 * be + w * be1
+        b2 = w2 * be + 2 * w1 * be1 + w * be2
+        sdot = np.sqrt(np.maximum(b, 0.0))
+        return {"b": b, "sdot": sdot, "a": 0.5 * b1, "j": 0.5 * sdot * b2}
+
+    def times(self, s_nodes) -> np.ndarray:
+        """t(s) at increasing s_nodes (from s_nodes[0] = 0), Gauss per cell with the weight."""
+        x, wt = _gauss_cells(np.asarray(s_nodes, float), self.p0, self.p1)
+        dt = np.sum(wt / np.sqrt(np.maximum(self.beta(x), 1e-300)), axis=1)
+        return np.concatenate([[0.0], np.cumsum(dt)])
+
+    def trajectory(self, s, setup: Setup) -> Trajectory:
+        """Samples at s (increasing, may include 0 and 1)."""
+        s = np.asarray(s, float)
+        inner = (s > 0) & (s < 1)
+        v = {k: np.zeros(len(s)) for k in ("sdot", "a", "j")}
+        got = self.at(s[inner])
+        for k in v:
+            v[k][inner] = got[k]
+        for idx, sv, p, beta_end in ((s <= 0, 0.0, self.p0, self.beta(0.0)), (s >= 1, 1.0, self.p1, self.beta(1.0))):
+            if not np.any(idx):
+                continue
+            if p == 0:  # moving end: b = beta there
+                e = self.at(np.array([1e-12 if sv == 0 else 1 - 1e-12]))
+                v["sdot"][idx], v["a"][idx], v["j"][idx] = e["sdot"][0], e["a"][0], e["j"][0]
+            elif p == 1:  # free end: b ~ beta(end) d (d: distance from the end), a = +-beta/2, j = 0
+                v["a"][idx] = 0.5 * beta_end * (1 if sv == 0 else -1)
+            else:  # p = 4/3: b ~ beta(end) d^(4/3), a = 0, j = (2/9) beta^(3/2) at either end
+                v["j"][idx] = (2.0 / 9.0) * beta_end ** 1.5
+        m = setup.m
+        if self.z is None:
+            z = np.broadcast_to(setup.t_d, (len(s), m)).copy()
+            zdot = np.zeros((len(s), m))
+        else:
+            z, zdot = self.z(s), self.z(s, 1) * v["sdot"][:, None]
+        return Trajectory(self.times(s) if s[0] == 0 else np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)
+
+
+# ----------------------------------------------------------------------------- the NLP
+
+class _NLP:
+    """min duration over the spline coefficients, built once in CasADi SX (sparse B-spline
+    basis) with the tightening factors as parameters; bounds scaled to O(1).
+
+    Constraint points: the cell midpoints of the evaluation grid and both end points, whose
+    kinematics come from the end behaviour of (*) (limits, not 0 * inf forms)."""
+
+    def __init__(self, setup: Setup, K: int, points: int):
+        self.setup, self.K = setup, K
+        problem = setup.problem
+        self.p0, self.p1 = end_exponents(setup)
+        s = eval_grid(K, points)
+        self.s = s
+        N = len(s)
+        self.Wq = cell_weights(np.linspace(0.0, 1.0, N + 1), self.p0, self.p1)
+        self.B = [basis(K, s, k) for k in range(3)]
+        self.w = weight(s, self.p0, self.p1)
+        self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
+        self.nb = K + 2
+        self.beta_scale = 1.0
+        self._solver = None
+
+    def _ends(self, beta, s_end: float, p: float):
+        """(b, sdot, a, j) at s = 0 or 1 as SX scalars from beta's coefficients."""
+        sign = 1.0 if s_end == 0.0 else -1.0
+        if p == 0:
+            se = np.array([1e-12 if s_end == 0.0 else 1 - 1e-12])
+            w, w1, w2 = (float(x[0]) for x in weight(se, self.p0, self.p1))
+            Bk = [basis(self.K, se, k)[0] for k in range(3)]
+            be, be1, be2 = (ca.dot(ca.DM(Bk[k]), beta) for k in range(3))
+            b = w * be
+            sdot = ca.sqrt(b)
+            return b, sdot, 0.5 * (w1 * be + w * be1), 0.5 * sdot * (w2 * be + 2 * w1 * be1 + w * be2)
+        be = beta[0] if s_end == 0.0 else beta[-1]
+        zero = 0 * be
+        if p == 1:
+            return zero, zero, 0.5 * sign * be, zero
+        return zero, zero, zero, (2.0 / 9.0) * be ** 1.5
+
+    def build(self, beta_scale: float):
+        import scipy.sparse as sp
+
+        setup, rc, problem = self.setup, self.rc, self.setup.problem
+        m, n, nb = setup.m, problem.model.n, self.nb
+        self.beta_scale = beta_scale
+        c = SYM.sym("c", nb)
+        zc = SYM.sym("zc", nb, m) if (m and setup.free_allocation) else None
+        x = c if zc is None else ca.vertcat(c, ca.vec(zc))
+        rate_factor = SYM.sym("rate_factor")
+        shrink = SYM.sym("shrink", m)
+        B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
+        w, w1, w2 = (ca.DM(X) for X in self.w)
+        coef = beta_scale * c
+        beta, beta1, beta2 = B0 @ coef, B1 @ coef, B2 @ coef
+        b = w * beta
+        b1 = w1 * beta + w * beta1
+        b2 = w2 * beta + 2 * w1 * beta1 + w * beta2
+        sdot = ca.sqrt(b)
+        a, j = 0.5 * b1, 0.5 * sdot * b2
+        e0, e1 = self._ends(coef, 0.0, self.p0), self._ends(coef, 1.0, self.p1)
+        b, sdot, a, j = (ca.vertcat(mid, x0, x1) for mid, x0, x1 in zip((b, sdot, a, j), e0, e1))
+        g = ConstraintList()
+        f = ca.dot(ca.DM(self.Wq), beta ** -0.5)
+        g.add(B0 @ c, 1e-9, np.inf)
+        if problem.sdot_start > 0:
+            g.add(coef[0], problem.sdot_start ** 2, problem.sdot_start ** 2)
+        if problem.sdot_end > 0:
+            g.add(coef[-1], problem.sdot_end ** 2, problem.sdot_end ** 2)
+        if m:
+            if zc is not None:
+                self.z_scale = z_scale = float(np.max(setup.t_d))
+                Bz0 = ca.vertcat(B0, ca.DM(basis(self.K, [0.0])), ca.DM(basis(self.K, [1.0])))
+                Bz1 = ca.vertcat(B1, ca.DM(basis(self.K, [0.0], 1)), ca.DM(basis(self.K, [1.0], 1)))
+                z, zs = z_scale * (Bz0 @ zc), z_scale * (Bz1 @ zc)
+                if setup.fixed_start:
+                    g.add(z_scale * zc[0, :].T, setup.t_start, setup.t_start)
+                if setup.fixed_end:
+                    g.add(z_scale * zc[-1, :].T, setup.t_end, setup.t_end)
+            half = 0.5 * (setup.hi - setup.lo)
+            mid = 0.5 * (setup.hi + setup.lo)
+            for jj in range(m):
+                col = lambda X: ca.DM(X[:, jj])  # noqa: E731
+                if zc is not None:
+                    Pz = sum(ca.DM(rc.P[:, jj, i]) * z[:, i] for i in range(m))
+                    dPz = sum(ca.DM(rc.dP[:, jj, i]) * z[:, i] for i in range(m))
+                    Pzs = sum(ca.DM(rc.P[:, jj, i]) * zs[:, i] for i in range(m))
+                else:
+                    Pz = ca.DM(rc.P[:, jj, :] @ setup.t_d)
+                    dPz = ca.DM(rc.dP[:, jj, :] @ setup.t_d)
+                    Pzs = 0
+                t = col(rc.Ta) * a + col(rc.Tb) * b + col(rc.Tg) + Pz
+                g.add((t - mid[jj]) / (half[jj] - shrink[jj]), -1, 1)
+                if setup.rate is not None:
+                    tdot = (col(rc.Ta) * j + sdot * (col(rc.dTa) * a + col(rc.dTb) * b + col(rc.dTg) + dPz + Pzs)
+                            + 2 * sdot * a * col(rc.Tb))
+                    g.add(tdot / (rate_factor * setup.rate[jj]), -1, 1)
+        for i in range(n):
+            col = lambda X: ca.DM(X[:, i])  # noqa: E731
+            if setup.tau_rate is not None:
+                taudot = col(rc.m_s) * j + sdot * (col(rc.dm_s) * a + col(rc.dc_s) * b + col(rc.dg_s)) \
+                    + 2 * sdot * a * col(rc.c_s)
+                g.add(taudot / (rate_factor * setup.tau_rate[i]), -1, 1)
+            if problem.tau_max is not None:
+                g.add((col(rc.m_s) * a + col(rc.c_s) * b + col(rc.g_s)) / problem.tau_max[i], -1, 1)
+            if problem.qdot_max is not None:
+                g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
+            if problem.qddot_max is not None:
+                g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
+        self._solver = g.solver("smooth_spline", x, ca.vertcat(rate_factor, shrink), f)
+        self._lbg, self._ubg = g.bounds()
+        self._has_z = zc is not None
+
+    def solve(self, c0, zc0, rate_factor: float, shrink):
+        x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
+        out = self._solver(x0=x0, p=np.r_[rate_factor, shrink], lbg=self._lbg, ubg=self._ubg)
+        st = self._solver.stats()
+        xv = np.asarray(out["x"]).ravel()
+        c = xv[:self.nb]
+        zc = None if not self._has_z else xv[self.nb:].reshape(self.nb, self.setup.m, order="F") * self.z_scale
+        return c, zc, st
+
+
+def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
+    """beta from the reference profile (b_ref / w away from the ends, constant near them), then
+    scaled down until the warm start's rates and tensions are inside the bounds."""
+    s = nlp.s
+    w = nlp.w[0]
+    if reference is not None and reference.s.size and reference.status == Status.OPTIMAL:
+        b_ref = np.interp(s, reference.s, reference.sdot ** 2)
+        ss = np.clip(s, 0.1, 0.9)
+        beta_t = np.interp(ss, s, b_ref) / weight(ss, nlp.p0, nlp.p1)[0]
+        beta_t = np.maximum(beta_t, 0.05 * np.median(beta_t) + 1e-12)
+    else:
+        beta_t = np.ones_like(s)
+    if setup.problem.sdot_start > 0:
+        beta_t[s < 0.1] = setup.problem.sdot_start ** 2
+    if setup.problem.sdot_end > 0:
+        beta_t[s > 0.9] = setup.problem.sdot_end ** 2
+    c = np.linalg.lstsq(nlp.B[0], beta_t, rcond=None)[0]
+    c = np.maximum(c, 1e-3 * np.max(c))
+    zc = None
+    if setup.m and setup.free_allocation:
+        zc = np.tile(setup.t_d, (nlp.nb, 1))
+        if setup.fixed_start:
+            zc[0] = setup.t_start
+        if setup.fixed_end:
+            zc[-1] = setup.t_end
+    for _ in range(60):
+        prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
+        tr = prof.trajectory(s, setup)
+        if _inside(setup, tr, 0.98):
+            break
+        c = 0.5 * c
+    return c, zc
+
+
+def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
+    ev = evaluate(setup, tr)
+    ok = True
+    if setup.m:
+        half = 0.5 * (setup.hi - setup.lo)
+        ok &= bool(np.all(np.abs(ev["t"] - 0.5 * (setup.hi + setup.lo)) <= frac * half))
+        if setup.rate is not None:
+            ok &= bool(np.all(np.abs(ev["t_rate"]) <= frac * setup.rate))
+    if setup.tau_rate is not None:
+        ok &= bool(np.all(np.abs(ev["tau_rate"]) <= frac * setup.tau_rate))
+    return ok
+
+
+def solve_spline(setup: Setup, knots: int | None, reference: Result | None, points: int = POINTS) -> Result:
+    K = int(knots or DEFAULT_KNOTS)
+    t0 = _time.perf_counter()
+    problem = setup.problem
+    if K < 4:
+        from ..errors import SpecError
+
+        raise SpecError(f"--knots: need at least 4 knots, got {K}")
+    nlp = _NLP(setup, K, points)
+    c, zc = _warm_start(nlp, setup, reference)
+    beta_scale = float(np.max(np.abs(c))) or 1.0
+    c = c / beta_scale
+    z_scale = float(np.max(setup.t_d)) if setup.m else 1.0
+    rate_factor, shrink = 1.0, np.zeros(setup.m)
+    iters, status_msg = 0, ""
+    dense_s = eval_grid(K, points * RESAMPLE)
+    nlp.build(beta_scale)
+    for attempt in range(4):
+        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
+        iters += int(stats.get("iter_count", 0))
+        if not stats.get("success", False):
+            tr = SplineProfile(K, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
+            name, s_bad, what = worst_point(setup, tr)
+            ret = stats.get("return_status", "failed")
+            return failed(problem, "smooth-spline", K, Status.INFEASIBLE if "nfeasible" in ret else Status.FAILED,
+                          f"smooth-spline: IPOPT {ret}: the {what} of {name} cannot be met near s = {s_bad:.4g}",
+                          _time.perf_counter() - t0, s_bad)
+        c, zc = c_new, z_new
+        prof = SplineProfile(K, c * beta_scale, nlp.p0, nlp.p1, zc)
+        dense = prof.trajectory(dense_s, setup)
+        # tighten where the dense resampling exceeds what the grid enforced, and re-solve
+        ev = evaluate(setup, dense)
+        worst_rate = 0.0
+        if setup.rate is not None:
+            worst_rate = max(worst_rate, float(np.max(np.abs(ev["t_rate"]) / setup.rate)))
+        if setup.tau_rate is not None:
+            worst_rate = max(worst_rate, float(np.max(np.abs(ev["tau_rate"]) / setup.tau_rate)))
+        excess = np.zeros(setup.m)
+        if setup.m:
+            excess = np.maximum(np.max(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), axis=0), 0.0)
+        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
+            break
+        if worst_rate > 1 + 1e-7:
+            rate_factor /= worst_rate * (1 + 1e-7)
+        shrink = shrink + 1.05 * excess
+        status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
+    elapsed = _time.perf_counter() - t0
+    s_out = np.linspace(0.0, 1.0, (K - 1) * points * 2 + 1)
+    out = prof.trajectory(s_out, setup)
+    dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)
+    res = build_result(setup, "smooth-spline", K, out, dense_full, reference, elapsed,
+                       {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
+                        "rate_factor": rate_factor, "note": status_msg})
+    res.duration = float(out.time[-1])
+    return res

@@ -48,6 +48,7 @@ from .rates import rate_coeffs
 POINTS = 8  # evaluation points per knot interval
 SYM = ca.MX
 DEFAULT_KNOTS = 40
+COARSE_KNOTS = 12  # continuation starts here
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -72,9 +73,18 @@ def weight(s, p0: float, p1: float):
     return w, w * u, w * (u * u - p0 / s ** 2 - p1 / (1 - s) ** 2)
 
 
+GRADING = 0.8  # knots s_k = (1 - GRADING) u_k + GRADING h(u_k), u uniform, h the quintic smoothstep
+
+
+def knots(K: int) -> np.ndarray:
+    """K knot positions in [0, 1], graded towards the ends (where s ~ t^3 at rest ends)."""
+    u = np.linspace(0.0, 1.0, K)
+    h = u ** 3 * (10 - 15 * u + 6 * u ** 2)
+    return (1 - GRADING) * u + GRADING * h
+
+
 def knot_vector(K: int) -> np.ndarray:
-    inner = np.linspace(0.0, 1.0, K)
-    return np.r_[[0.0] * 3, inner, [1.0] * 3]
+    return np.r_[[0.0] * 3, knots(K), [1.0] * 3]
 
 
 def basis(K: int, s, nu: int = 0) -> np.ndarray:
@@ -84,10 +94,17 @@ def basis(K: int, s, nu: int = 0) -> np.ndarray:
     return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
 
 
+def cell_edges(K: int, points: int = POINTS) -> np.ndarray:
+    """Every knot interval split into ``points`` equal cells: the (K - 1) points + 1 edges."""
+    kn = knots(K)
+    w = np.arange(points) / points
+    return np.r_[(kn[:-1, None] + w[None, :] * np.diff(kn)[:, None]).ravel(), 1.0]
+
+
 def eval_grid(K: int, points: int = POINTS) -> np.ndarray:
-    """Midpoints of the (K - 1) * points uniform cells: points per knot interval, no end point."""
-    N = (K - 1) * points
-    return (np.arange(N) + 0.5) / N
+    """The cell midpoints: ``points`` per knot interval, never an end point."""
+    e = cell_edges(K, points)
+    return 0.5 * (e[:-1] + e[1:])
 
 
 def _gauss_cells(edges: np.ndarray, p0: float, p1: float):
@@ -182,7 +199,7 @@ class _NLP:
         s = eval_grid(K, points)
         self.s = s
         N = len(s)
-        self.Wq = cell_weights(np.linspace(0.0, 1.0, N + 1), self.p0, self.p1)
+        self.Wq = cell_weights(cell_edges(K, points), self.p0, self.p1)
         self.B = [basis(K, s, k) for k in range(3)]
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
@@ -216,7 +233,11 @@ class _NLP:
         c = SYM.sym("c", nb)
         zc = SYM.sym("zc", nb, m) if (m and setup.free_allocation) else None
         x = c if zc is None else ca.vertcat(c, ca.vec(zc))
-        rate_factor = SYM.sym("rate_factor")
+        Nc = len(self.s) + 2
+        n_rates = (m if setup.rate is not None else 0) + (n if setup.tau_rate is not None else 0)
+        rate_factor = SYM.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
+        self.n_rates = n_rates
+        col_r = iter(range(n_rates))
         shrink = SYM.sym("shrink", m)
         B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
         w, w1, w2 = (ca.DM(X) for X in self.w)
@@ -263,26 +284,27 @@ class _NLP:
                 if setup.rate is not None:
                     tdot = (col(rc.Ta) * j + sdot * (col(rc.dTa) * a + col(rc.dTb) * b + col(rc.dTg) + dPz + Pzs)
                             + 2 * sdot * a * col(rc.Tb))
-                    g.add(tdot / (rate_factor * setup.rate[jj]), -1, 1)
+                    g.add(tdot / (rate_factor[:, next(col_r)] * setup.rate[jj]), -1, 1)
         for i in range(n):
             col = lambda X: ca.DM(X[:, i])  # noqa: E731
             if setup.tau_rate is not None:
                 taudot = col(rc.m_s) * j + sdot * (col(rc.dm_s) * a + col(rc.dc_s) * b + col(rc.dg_s)) \
                     + 2 * sdot * a * col(rc.c_s)
-                g.add(taudot / (rate_factor * setup.tau_rate[i]), -1, 1)
+                g.add(taudot / (rate_factor[:, next(col_r)] * setup.tau_rate[i]), -1, 1)
             if problem.tau_max is not None:
                 g.add((col(rc.m_s) * a + col(rc.c_s) * b + col(rc.g_s)) / problem.tau_max[i], -1, 1)
             if problem.qdot_max is not None:
                 g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        self._solver = g.solver("smooth_spline", x, ca.vertcat(rate_factor, shrink), f)
+        self._solver = g.solver("smooth_spline", x, ca.vertcat(ca.vec(rate_factor), shrink), f)
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
     def solve(self, c0, zc0, rate_factor: float, shrink):
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
-        out = self._solver(x0=x0, p=np.r_[rate_factor, shrink], lbg=self._lbg, ubg=self._ubg)
+        out = self._solver(x0=x0, p=np.r_[np.asarray(rate_factor).ravel(order="F"), shrink],
+                           lbg=self._lbg, ubg=self._ubg)
         st = self._solver.stats()
         xv = np.asarray(out["x"]).ravel()
         c = xv[:self.nb]
@@ -295,7 +317,10 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     scaled down until the warm start's rates and tensions are inside the bounds."""
     s = nlp.s
     w = nlp.w[0]
-    if reference is not None and reference.s.size and reference.status == Status.OPTIMAL:
+    smooth_ref = reference is not None and "jerk" in reference.extra and reference.status == Status.OPTIMAL
+    if smooth_ref:  # a coarser smooth solution with the same end weight: b / w is regular
+        beta_t = np.interp(s, reference.s[1:-1], reference.sdot[1:-1] ** 2 / weight(reference.s[1:-1], nlp.p0, nlp.p1)[0])
+    elif reference is not None and reference.s.size and reference.status == Status.OPTIMAL:
         b_ref = np.interp(s, reference.s, reference.sdot ** 2)
         ss = np.clip(s, 0.1, 0.9)
         beta_t = np.interp(ss, s, b_ref) / weight(ss, nlp.p0, nlp.p1)[0]
@@ -309,7 +334,11 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     c = np.linalg.lstsq(nlp.B[0], beta_t, rcond=None)[0]
     c = np.maximum(c, 1e-3 * np.max(c))
     zc = None
-    if setup.m and setup.free_allocation:
+    if smooth_ref and setup.m and setup.free_allocation:
+        zr = reference.extra["z_nodes"]
+        zc = np.linalg.lstsq(nlp.B[0], np.array([np.interp(s, reference.s, zr[:, i]) for i in range(setup.m)]).T,
+                             rcond=None)[0]
+    elif setup.m and setup.free_allocation:
         zc = np.tile(setup.t_d, (nlp.nb, 1))
         if setup.fixed_start:
             zc[0] = setup.t_start
@@ -345,16 +374,24 @@ def solve_spline(setup: Setup, knots: int | None, reference: Result | None, poin
         from ..errors import SpecError
 
         raise SpecError(f"--knots: need at least 4 knots, got {K}")
+    bang = reference
+    if K > 2 * COARSE_KNOTS and (reference is None or "jerk" not in reference.extra):
+        # continuation: a coarse solution (warm started from the bang-bang profile) warm starts
+        # the fine one; IPOPT otherwise settles in poorer local optima at large K
+        coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points)
+        if coarse.status == Status.OPTIMAL:
+            reference = coarse
     nlp = _NLP(setup, K, points)
     c, zc = _warm_start(nlp, setup, reference)
     beta_scale = float(np.max(np.abs(c))) or 1.0
     c = c / beta_scale
     z_scale = float(np.max(setup.t_d)) if setup.m else 1.0
-    rate_factor, shrink = 1.0, np.zeros(setup.m)
+    shrink = np.zeros(setup.m)
     iters, status_msg = 0, ""
     dense_s = eval_grid(K, points * RESAMPLE)
     nlp.build(beta_scale)
-    for attempt in range(4):
+    rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
+    for attempt in range(6):
         c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
@@ -369,26 +406,35 @@ def solve_spline(setup: Setup, knots: int | None, reference: Result | None, poin
         dense = prof.trajectory(dense_s, setup)
         # tighten where the dense resampling exceeds what the grid enforced, and re-solve
         ev = evaluate(setup, dense)
-        worst_rate = 0.0
+        ratios = []  # (dense points, bounds): |rate| / bound, in the NLP's column order
         if setup.rate is not None:
-            worst_rate = max(worst_rate, float(np.max(np.abs(ev["t_rate"]) / setup.rate)))
+            ratios.append(np.abs(ev["t_rate"]) / setup.rate)
         if setup.tau_rate is not None:
-            worst_rate = max(worst_rate, float(np.max(np.abs(ev["tau_rate"]) / setup.tau_rate)))
+            ratios.append(np.abs(ev["tau_rate"]) / setup.tau_rate)
+        ratio = np.hstack(ratios)
+        worst_rate = float(np.max(ratio))
         excess = np.zeros(setup.m)
         if setup.m:
             excess = np.maximum(np.max(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), axis=0), 0.0)
         if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
             break
-        if worst_rate > 1 + 1e-7:
-            rate_factor /= worst_rate * (1 + 1e-7)
+        # tighten the bound at each evaluation point by the worst ratio in its cell (local)
+        # (and its neighbours), over-correcting by half the excess so that few re-solves suffice
+        per_cell = ratio.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
+        per_cell = np.maximum(per_cell, np.maximum(np.r_[per_cell[1:], per_cell[-1:]], np.r_[per_cell[:1], per_cell[:-1]]))
+        over = per_cell > 1 + 1e-7
+        rate_factor[:-2][over] /= per_cell[over] * (1 + 0.5 * (per_cell[over] - 1)) * (1 + 1e-7)
+        for row, cell in ((-2, per_cell[0]), (-1, per_cell[-1])):  # the end rows s = 0, 1
+            o = cell > 1 + 1e-7
+            rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
         shrink = shrink + 1.05 * excess
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
-    s_out = np.linspace(0.0, 1.0, (K - 1) * points * 2 + 1)
+    s_out = cell_edges(K, 2 * points)
     out = prof.trajectory(s_out, setup)
     dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)
-    res = build_result(setup, "smooth-spline", K, out, dense_full, reference, elapsed,
+    res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
-                        "rate_factor": rate_factor, "note": status_msg})
+                        "rate_factor": float(np.min(rate_factor)), "note": status_msg})
     res.duration = float(out.time[-1])
     return res

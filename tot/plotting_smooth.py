@@ -1,0 +1,68 @@
+"""Plots of smooth (rate-bounded) results: tensions against the bang-bang ones, both curves in
+the phase plane with the MVC, tension rates with their bound, and the trade-off curve."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .plotting import _finish  # noqa: E402
+from .result import Result  # noqa: E402
+
+
+def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: Path, title: str = "") -> Path:
+    """Smooth tensions (solid) against the bang-bang ones (thin dashed) over time."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    lo, hi = t_bounds
+    for j, name in enumerate(tendon_names):
+        ax.plot(smooth.time, smooth.tensions[:, j], lw=1.5, color=f"C{j}", label=f"{name} smooth")
+        if bang is not None and bang.tensions.size:
+            ax.plot(bang.time, bang.tensions[:, j], lw=0.8, ls="--", color=f"C{j}", alpha=0.7)
+    ax.axhline(float(np.min(lo)), color="k", lw=0.8, ls=":")
+    ax.axhline(float(np.max(hi)), color="k", lw=0.8, ls=":")
+    if bang is not None:
+        ax.plot([], [], "k--", lw=0.8, label=f"bang-bang ({bang.solver}), T = {bang.duration:.4g} s")
+    return _finish(fig, ax, path, "time [s]", "tension t [N]",
+                   title or f"tendon forces: smooth T = {smooth.duration:.4g} s")
+
+
+def phase_plane(smooth: Result, bang: Result | None, path: Path, title: str = "") -> Path:
+    """sdot(s) of both trajectories and the MVC."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    top = max(float(np.max(smooth.sdot)), float(np.max(bang.sdot)) if bang is not None else 0.0, 1e-9)
+    mvc_src = bang if (bang is not None and bang.mvc.size) else (smooth if smooth.mvc.size else None)
+    if mvc_src is not None:
+        ax.plot(mvc_src.s, np.minimum(mvc_src.mvc, 1.5 * top), color="0.6", lw=2.5, label="MVC", zorder=1)
+    if bang is not None:
+        ax.plot(bang.s, bang.sdot, "--", lw=1.2, label=f"bang-bang ({bang.solver}): T = {bang.duration:.5g} s")
+    ax.plot(smooth.s, smooth.sdot, "-", lw=1.6, label=f"{smooth.solver}: T = {smooth.duration:.5g} s")
+    ax.set_ylim(0, 1.6 * top)
+    return _finish(fig, ax, path, "s", "sdot [1/s]", title or "phase plane")
+
+
+def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = "") -> Path:
+    """Tension rates tdot_j(t) with the bounds +-R_j."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    tr = smooth.extra.get("tension_rates")
+    for j, name in enumerate(tendon_names):
+        ax.plot(smooth.time, tr[:, j], lw=1.3, color=f"C{j}", label=name)
+    if rate_bound is not None:
+        R = np.broadcast_to(np.asarray(rate_bound, float), (len(tendon_names),))
+        for val in (float(np.max(R)), -float(np.max(R))):
+            ax.axhline(val, color="k", lw=0.9, ls="--")
+        ax.plot([], [], "k--", lw=0.9, label=f"bound R = {float(np.max(R)):.4g} N/s")
+    return _finish(fig, ax, path, "time [s]", "tension rate [N/s]", title or "tension rates")
+
+
+def tradeoff(rates_: np.ndarray, durations: np.ndarray, bang_duration: float, path: Path, title: str = "") -> Path:
+    """Minimum time against the rate bound (log axis), with the bang-bang limit."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    ok = np.isfinite(durations)
+    ax.semilogx(rates_[ok], durations[ok], "o-", lw=1.5, label="smooth minimum time")
+    if np.isfinite(bang_duration):
+        ax.axhline(bang_duration, color="C3", lw=1.0, ls="--", label=f"bang-bang T = {bang_duration:.4g} s")
+    return _finish(fig, ax, path, "tension-rate bound R [N/s]", "duration [s]", title or "trade-off")

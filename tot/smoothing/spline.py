@@ -73,35 +73,49 @@ def weight(s, p0: float, p1: float):
     return w, w * u, w * (u * u - p0 / s ** 2 - p1 / (1 - s) ** 2)
 
 
+KNOT_MIX = 0.3  # time-uniform knots (from the coarse solution) blended with 30 % graded ones
 GRADING = 0.8  # knots s_k = (1 - GRADING) u_k + GRADING h(u_k), u uniform, h the quintic smoothstep
 
 
-def knots(K: int) -> np.ndarray:
-    """K knot positions in [0, 1], graded towards the ends (where s ~ t^3 at rest ends)."""
+def knots(K) -> np.ndarray:
+    """K knot positions in [0, 1], graded towards the ends (where s ~ t^3 at rest ends); an
+    array of positions is returned as it is."""
+    if np.ndim(K) == 1:
+        return np.asarray(K, dtype=float)
     u = np.linspace(0.0, 1.0, K)
     h = u ** 3 * (10 - 15 * u + 6 * u ** 2)
     return (1 - GRADING) * u + GRADING * h
 
 
-def knot_vector(K: int) -> np.ndarray:
+def time_knots(K: int, ref_time: np.ndarray, ref_s: np.ndarray, mix: float = KNOT_MIX) -> np.ndarray:
+    """K knots uniform in the time of a reference trajectory, blended with the graded ones:
+    s_k = (1 - mix) s_ref(k T / (K - 1)) + mix knots(K). Uniform in time puts knots where the
+    trajectory spends its time: densely near rest ends (s ~ t^3) and at slow passages."""
+    tk = np.linspace(0.0, ref_time[-1], K)
+    kn = (1 - mix) * np.interp(tk, ref_time, ref_s) + mix * knots(K)
+    kn[0], kn[-1] = 0.0, 1.0
+    return np.maximum.accumulate(kn)
+
+
+def knot_vector(K) -> np.ndarray:
     return np.r_[[0.0] * 3, knots(K), [1.0] * 3]
 
 
-def basis(K: int, s, nu: int = 0) -> np.ndarray:
+def basis(K, s, nu: int = 0) -> np.ndarray:
     """Values (nu = 0) or derivatives of the K + 2 clamped cubic B-splines at s: (N, K + 2)."""
     tk = knot_vector(K)
-    nb = K + 2
+    nb = len(tk) - 4
     return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
 
 
-def cell_edges(K: int, points: int = POINTS) -> np.ndarray:
+def cell_edges(K, points: int = POINTS) -> np.ndarray:
     """Every knot interval split into ``points`` equal cells: the (K - 1) points + 1 edges."""
     kn = knots(K)
     w = np.arange(points) / points
     return np.r_[(kn[:-1, None] + w[None, :] * np.diff(kn)[:, None]).ravel(), 1.0]
 
 
-def eval_grid(K: int, points: int = POINTS) -> np.ndarray:
+def eval_grid(K, points: int = POINTS) -> np.ndarray:
     """The cell midpoints: ``points`` per knot interval, never an end point."""
     e = cell_edges(K, points)
     return 0.5 * (e[:-1] + e[1:])
@@ -203,7 +217,7 @@ class _NLP:
         self.B = [basis(K, s, k) for k in range(3)]
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
-        self.nb = K + 2
+        self.nb = len(knots(K)) + 2
         self.beta_scale = 1.0
         self._solver = None
 
@@ -366,8 +380,8 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
     return ok
 
 
-def solve_spline(setup: Setup, knots: int | None, reference: Result | None, points: int = POINTS) -> Result:
-    K = int(knots or DEFAULT_KNOTS)
+def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS) -> Result:
+    K = int(n_knots or DEFAULT_KNOTS)
     t0 = _time.perf_counter()
     problem = setup.problem
     if K < 4:
@@ -381,28 +395,32 @@ def solve_spline(setup: Setup, knots: int | None, reference: Result | None, poin
         coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
-    nlp = _NLP(setup, K, points)
+    if reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
+        kn = time_knots(K, reference.time, reference.s)
+    else:
+        kn = knots(K)
+    nlp = _NLP(setup, kn, points)
     c, zc = _warm_start(nlp, setup, reference)
     beta_scale = float(np.max(np.abs(c))) or 1.0
     c = c / beta_scale
     z_scale = float(np.max(setup.t_d)) if setup.m else 1.0
     shrink = np.zeros(setup.m)
     iters, status_msg = 0, ""
-    dense_s = eval_grid(K, points * RESAMPLE)
+    dense_s = eval_grid(kn, points * RESAMPLE)
     nlp.build(beta_scale)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     for attempt in range(6):
         c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
-            tr = SplineProfile(K, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
+            tr = SplineProfile(kn, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
             name, s_bad, what = worst_point(setup, tr)
             ret = stats.get("return_status", "failed")
             return failed(problem, "smooth-spline", K, Status.INFEASIBLE if "nfeasible" in ret else Status.FAILED,
                           f"smooth-spline: IPOPT {ret}: the {what} of {name} cannot be met near s = {s_bad:.4g}",
                           _time.perf_counter() - t0, s_bad)
         c, zc = c_new, z_new
-        prof = SplineProfile(K, c * beta_scale, nlp.p0, nlp.p1, zc)
+        prof = SplineProfile(kn, c * beta_scale, nlp.p0, nlp.p1, zc)
         dense = prof.trajectory(dense_s, setup)
         # tighten where the dense resampling exceeds what the grid enforced, and re-solve
         ev = evaluate(setup, dense)
@@ -430,7 +448,7 @@ def solve_spline(setup: Setup, knots: int | None, reference: Result | None, poin
         shrink = shrink + 1.05 * excess
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
-    s_out = cell_edges(K, 2 * points)
+    s_out = cell_edges(kn, 2 * points)
     out = prof.trajectory(s_out, setup)
     dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)
     res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,

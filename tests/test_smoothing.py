@@ -55,6 +55,11 @@ def problems_dir_module():
 
 
 @pytest.fixture(scope="module")
+def two_link(problems_dir_module):
+    return Problem.from_file(problems_dir_module / "two_link_pulley.yaml")  # task path: built once
+
+
+@pytest.fixture(scope="module")
 def fig2_bang(fig2):
     return get_solver("reachability").solve(fig2, grid=400)
 
@@ -68,10 +73,11 @@ def _quintic(t, T):
 
 
 @pytest.mark.parametrize("name", ["two_link_pulley", "plant1"])
-def test_eq9_rates_match_finite_differences_of_t_of_time(problems_dir_module, name):
+def test_eq9_rates_match_finite_differences_of_t_of_time(problems_dir_module, two_link, name):
     """tdot = theta j + lambda and taudot = nu j + upsilon against central differences of the
     least-squares tensions (allocated from the model's inverse dynamics) along s(t)."""
-    p = Problem.from_file(problems_dir_module / f"{name}.yaml").replace(allocation="least_squares")
+    p = two_link if name == "two_link_pulley" else Problem.from_file(problems_dir_module / f"{name}.yaml")
+    p = p.replace(allocation="least_squares")
     T, h = 2.0, 1e-5
     tt = np.linspace(0.05, 1.95, 60)
 
@@ -91,9 +97,9 @@ def test_eq9_rates_match_finite_differences_of_t_of_time(problems_dir_module, na
     assert np.allclose(rc.tensions(sdd, sd ** 2, t_d), t_and_tau(tt)[0], atol=1e-9)
 
 
-def test_free_allocation_rates_with_a_moving_null_space_part(problems_dir_module):
+def test_free_allocation_rates_with_a_moving_null_space_part(two_link):
     """t = G_pinv tau + P z(t): the eq. 9 rate with P' z sdot + P zdot against differences."""
-    p = Problem.from_file(problems_dir_module / "two_link_pulley.yaml").replace(allocation="free")
+    p = two_link.replace(allocation="free")
     T, h = 2.0, 1e-5
     tt = np.linspace(0.05, 1.95, 40)
     z_of = lambda t: 50 + 20 * np.sin(np.outer(t, [1.0, 2.0, 3.0, 4.0]))  # noqa: E731
@@ -138,12 +144,16 @@ def test_certificate_rates_agree_with_finite_differences(fig2, fig2_bang):
     assert r.extra["max_rate"] == c.max_rate and r.extra["method"] == "spline" and r.extra["knots"] == 12
 
 
-def test_duration_falls_monotonically_to_bang_bang_as_R_grows(fig2, fig2_bang):
-    rates = [100.0, 300.0, 1000.0, 3000.0, 10000.0]
+def test_duration_falls_monotonically_towards_bang_bang_as_R_grows(fig2, fig2_bang):
+    """Coarse K: monotone in R, never below the closed form, within 2 % of it; the closed form
+    itself tends to the bang-bang duration as 1 / R."""
+    rates = [100.0, 300.0, 1000.0, 3000.0]
     T = [smooth(fig2, rate=R, knots=16, reference=fig2_bang).duration for R in rates]
     assert all(a > b for a, b in zip(T, T[1:]))
-    assert T[-1] > fig2_bang.duration * (1 - 2e-3)
-    assert T[-1] / fig2_bang.duration - 1 < 0.02  # 1.3% is the closed form at R = 10^4
+    for R, d in zip(rates, T):
+        exact = closed_form(R)[0]
+        assert exact * (1 - 1e-6) <= d < 1.02 * exact
+    assert closed_form(1e6)[0] / fig2_bang.duration - 1 < 2e-4
 
 
 def test_free_ends_is_faster_and_starts_off_static(fig2, fig2_bang):

@@ -17,8 +17,12 @@ exactly per cell by Gauss-Legendre after the substitution s = v^p that removes i
 at the cell midpoint). Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot
 interval (never only at the knots): tension box (with margin), |tdot_j| <= R_j,
 |taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits. IPOPT through CasADi
-Opti, warm started from the bang-bang (reachability) profile, scaled down until its rates and
-tensions are inside the bounds.
+(nlpsol, MX with a sparse B-spline basis), warm started from the bang-bang (reachability)
+profile, scaled down until its rates and tensions are inside the bounds; for K > 24 continued
+from the solution at K/2. Knots: uniform in the time of the reference (the coarse solution or
+the bang-bang profile) blended with knots graded towards the ends (``time_knots``). Where the
+certificate's 10x resampling exceeds a rate bound between evaluation points, that point's
+bound is tightened and the NLP re-solved.
 
 Ends (sdot ~ t^2 at a rest end with tensions held at the static allocation). If the tensions
 start at the static allocation of q(0), a(0) = 0 (t = Ta a + Tb b + Tg + P z with b = 0), and

@@ -5,7 +5,8 @@
 
 Timed: ``smooth(problem, rate=R)`` end to end (the bang-bang reachability reference at N = 1000
 included, as in ``tot smooth``), after the problem is built (model and path are not timed).
-One run per configuration (the solves take seconds; this machine is shared).
+One run per configuration (the solves take seconds; this machine is shared, so the CPU time of
+this process is reported beside the wall time: under load the wall time is several times larger).
 """
 from __future__ import annotations
 
@@ -22,9 +23,9 @@ ROOT = Path(__file__).resolve().parent.parent
 def _timed(problem, **kw):
     from tot.smoothing import smooth
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = smooth(problem, **kw)
-    return r, time.perf_counter() - t0
+    return r, (time.perf_counter() - t0, time.process_time() - c0)
 
 
 def main() -> None:
@@ -40,13 +41,13 @@ def main() -> None:
               f"commit {commit}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
               f"load average {os.getloadavg()[0]:.1f}", ""]
     R = args.rate
-    rows = ["| problem | method | K | R [N/s] | duration [s] | bang-bang [s] | max rate / R | certified | wall [s] |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| problem | method | K | R [N/s] | duration [s] | bang-bang [s] | max rate / R | certified | wall [s] | CPU [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
 
     def add(name, r, wall):
         rows.append(f"| {name} | {r.extra.get('method')} | {r.grid} | {R:g} | {r.duration:.6f} | "
                     f"{r.extra.get('bang_bang_duration', float('nan')):.6f} | {r.extra.get('max_rate', float('nan')):.7f} | "
-                    f"{'yes' if r.certificate.ok else 'NO'} | {wall:.2f} |")
+                    f"{'yes' if r.certificate.ok else 'NO'} | {wall[0]:.2f} | {wall[1]:.2f} |")
         print(rows[-1], flush=True)
 
     results = {}

@@ -52,7 +52,7 @@ from .rates import rate_coeffs
 POINTS = 8  # evaluation points per knot interval
 SYM = ca.MX
 DEFAULT_KNOTS = 40
-COARSE_KNOTS = 12  # continuation starts here
+COARSE_KNOTS = 40  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -270,7 +270,8 @@ class _NLP:
         b, sdot, a, j = (ca.vertcat(mid, x0, x1) for mid, x0, x1 in zip((b, sdot, a, j), e0, e1))
         g = ConstraintList()
         f = ca.dot(ca.DM(self.Wq), beta ** -0.5)
-        g.add(B0 @ c, 1e-9, np.inf)
+        # beta > 0 by positive B-spline coefficients (convex hull), as bounds on x: IPOPT keeps
+        # them strictly feasible, so sqrt(b) is never evaluated at a negative b
         if problem.sdot_start > 0:
             g.add(coef[0], problem.sdot_start ** 2, problem.sdot_start ** 2)
         if problem.sdot_end > 0:
@@ -321,8 +322,10 @@ class _NLP:
 
     def solve(self, c0, zc0, rate_factor: float, shrink):
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
-        out = self._solver(x0=x0, p=np.r_[np.asarray(rate_factor).ravel(order="F"), shrink],
-                           lbg=self._lbg, ubg=self._ubg)
+        lbx = np.full(len(x0), -np.inf)
+        lbx[:self.nb] = 1e-9
+        out = self._solver(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
+                           p=np.r_[np.asarray(rate_factor).ravel(order="F"), shrink], lbg=self._lbg, ubg=self._ubg)
         st = self._solver.stats()
         xv = np.asarray(out["x"]).ravel()
         c = xv[:self.nb]

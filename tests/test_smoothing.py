@@ -134,6 +134,16 @@ def test_closed_form_third_order_profile(fig2, fig2_bang, R, method, coarse):
     assert (S > 0.99) if reached else (S < 0.9)
 
 
+def test_formulations_agree_on_the_default_problem(two_link):
+    """Spline (K = 40) and time grid (N = 100), each at its default resolution, within 0.5 %."""
+    bang = get_solver("reachability").solve(two_link, grid=1000)
+    sp = smooth(two_link, rate=R_SAT, reference=bang)
+    tm = smooth(two_link, rate=R_SAT, method="time", reference=bang)
+    assert sp.ok and tm.ok, (sp.message, tm.message)
+    assert abs(sp.duration / tm.duration - 1) < 5e-3
+    assert min(sp.duration, tm.duration) > bang.duration
+
+
 def test_certificate_rates_agree_with_finite_differences(fig2, fig2_bang):
     r = smooth(fig2, rate=R_SAT, knots=12, reference=fig2_bang)
     c = r.certificate

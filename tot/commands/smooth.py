@@ -89,6 +89,8 @@ def run(args) -> int:
     problem = Problem.from_spec(load(args.spec))
     problem.require_path()
     rates = _rates(args.rate)
+    if rates is None and problem.tension_rate is None and problem.tau_rate is None:
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
     console = Console()
@@ -103,13 +105,16 @@ def run(args) -> int:
         bang_ref = None
     else:
         bang_ref = bang
-    sweep = rates if rates is not None and len(rates) > 1 else None
+    sweep = sorted(rates) if rates is not None and len(rates) > 1 else None
     bounds = sweep or ([rates[0]] if rates else [None])
     results = []
+    prev = None  # a sweep starts each bound from the previous (smaller) bound's solution
     for R in bounds:
         with console.status(f"[bold]smooth-{args.method}[/bold] on {problem.name}, R = {R if R else 'spec'}"):
             r = smooth(problem, rate=R, knots=args.knots, method=args.method, free_ends=args.free_ends,
-                       reference=bang_ref)
+                       reference=bang_ref, warm_start=prev)
+        if r.status == Status.OPTIMAL and r.certificate.ok:
+            prev = r
         results.append((R, r))
         if r.status != Status.OPTIMAL or not r.certificate.ok:
             console.print(f"[yellow]{_fail_line(r)}[/yellow]")

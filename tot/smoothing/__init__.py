@@ -37,13 +37,15 @@ __all__ = ["smooth", "METHODS"]
 
 
 def smooth(problem: Problem, rate=None, knots: int | None = None, method: str = "spline",
-           free_ends: bool = False, reference: Result | None = None) -> Result:
+           free_ends: bool = False, reference: Result | None = None, warm_start: Result | None = None) -> Result:
     """Smooth minimum-time trajectory along the problem's path.
 
     rate: tension-rate bound R [N/s], one number or one per tendon (default: the spec's
     ``limits.tension_rate``); knots: K spline knots (method "spline") or time intervals
     (method "time"); reference: a bang-bang Result to warm start from and compare with
-    (default: the reachability solver's on 1000 segments).
+    (default: the reachability solver's on 1000 segments); warm_start: optionally a smooth
+    Result of the same problem to start from instead (a sweep passes the solution for the
+    previous, smaller bound: it is feasible for a larger one, so the durations fall monotonically).
 
     Returns a Result with solver "smooth-spline" or "smooth-time" (status optimal / infeasible /
     failed, never raises for an infeasible problem; bad arguments raise SpecError), samples on a
@@ -67,11 +69,11 @@ def smooth(problem: Problem, rate=None, knots: int | None = None, method: str = 
     if method == "spline":
         from .spline import solve_spline
 
-        res = solve_spline(setup, knots, reference)
+        res = solve_spline(setup, knots, reference, warm=warm_start)
     else:
         from .timegrid import solve_time
 
-        res = solve_time(setup, knots, reference)
+        res = solve_time(setup, knots, reference, warm=warm_start)
     res.extra.setdefault("method", method)
     res.extra.setdefault("bang_bang_duration", float(reference.duration) if reference.status == Status.OPTIMAL
                          else float("nan"))

@@ -256,7 +256,7 @@ class _NLP:
         rate_factor = SYM.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
         self.n_rates = n_rates
         col_r = iter(range(n_rates))
-        shrink = SYM.sym("shrink", m)
+        shrink = SYM.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
         B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
         w, w1, w2 = (ca.DM(X) for X in self.w)
         coef = beta_scale * c
@@ -299,7 +299,7 @@ class _NLP:
                     dPz = ca.DM(rc.dP[:, jj, :] @ setup.t_d)
                     Pzs = 0
                 t = col(rc.Ta) * a + col(rc.Tb) * b + col(rc.Tg) + Pz
-                g.add((t - mid[jj]) / (half[jj] - shrink[jj]), -1, 1)
+                g.add((t - mid[jj]) / (half[jj] - shrink[:, jj]), -1, 1)
                 if setup.rate is not None:
                     tdot = (col(rc.Ta) * j + sdot * (col(rc.dTa) * a + col(rc.dTb) * b + col(rc.dTg) + dPz + Pzs)
                             + 2 * sdot * a * col(rc.Tb))
@@ -316,7 +316,7 @@ class _NLP:
                 g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        self._solver = g.solver("smooth_spline", x, ca.vertcat(ca.vec(rate_factor), shrink), f)
+        self._solver = g.solver("smooth_spline", x, ca.vertcat(ca.vec(rate_factor), ca.vec(shrink)), f)
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
@@ -325,7 +325,8 @@ class _NLP:
         lbx = np.full(len(x0), -np.inf)
         lbx[:self.nb] = 1e-9
         out = self._solver(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
-                           p=np.r_[np.asarray(rate_factor).ravel(order="F"), shrink], lbg=self._lbg, ubg=self._ubg)
+                           p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
+                           lbg=self._lbg, ubg=self._ubg)
         st = self._solver.stats()
         xv = np.asarray(out["x"]).ravel()
         c = xv[:self.nb]
@@ -365,12 +366,12 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
             zc[0] = setup.t_start
         if setup.fixed_end:
             zc[-1] = setup.t_end
-    for _ in range(60):
+    for _ in range(80):  # slow down (b -> 0.85 b) until the rates are inside and the box nearly
         prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
         tr = prof.trajectory(s, setup)
         if _inside(setup, tr, 0.98):
             break
-        c = 0.5 * c
+        c = 0.85 * c
     return c, zc
 
 
@@ -379,7 +380,7 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
     ok = True
     if setup.m:
         half = 0.5 * (setup.hi - setup.lo)
-        ok &= bool(np.all(np.abs(ev["t"] - 0.5 * (setup.hi + setup.lo)) <= frac * half))
+        ok &= bool(np.all(np.abs(ev["t"] - 0.5 * (setup.hi + setup.lo)) <= (1 + 1e-3) * half))
         if setup.rate is not None:
             ok &= bool(np.all(np.abs(ev["t_rate"]) <= frac * setup.rate))
     if setup.tau_rate is not None:
@@ -387,7 +388,10 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
     return ok
 
 
-def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS) -> Result:
+def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS,
+                 warm: Result | None = None) -> Result:
+    """``reference``: the bang-bang result (reported, and the warm start unless ``warm``, a
+    smooth result, e.g. the solution for a smaller rate bound in a sweep, is given)."""
     K = int(n_knots or DEFAULT_KNOTS)
     t0 = _time.perf_counter()
     problem = setup.problem
@@ -396,6 +400,8 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
 
         raise SpecError(f"--knots: need at least 4 knots, got {K}")
     bang = reference
+    if warm is not None and warm.status == Status.OPTIMAL and "jerk" in warm.extra:
+        reference = warm
     if K > 2 * COARSE_KNOTS and (reference is None or "jerk" not in reference.extra):
         # continuation: a coarse solution (warm started from the bang-bang profile) warm starts
         # the fine one; IPOPT otherwise settles in poorer local optima at large K
@@ -411,11 +417,12 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     beta_scale = float(np.max(np.abs(c))) or 1.0
     c = c / beta_scale
     z_scale = float(np.max(setup.t_d)) if setup.m else 1.0
-    shrink = np.zeros(setup.m)
+    shrink = None
     iters, status_msg = 0, ""
     dense_s = eval_grid(kn, points * RESAMPLE)
     nlp.build(beta_scale)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
+    shrink = np.zeros((len(nlp.s) + 2, setup.m))
     for attempt in range(6):
         c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
         iters += int(stats.get("iter_count", 0))
@@ -438,9 +445,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             ratios.append(np.abs(ev["tau_rate"]) / setup.tau_rate)
         ratio = np.hstack(ratios)
         worst_rate = float(np.max(ratio))
-        excess = np.zeros(setup.m)
+        excess = np.zeros((len(dense.s), setup.m))
         if setup.m:
-            excess = np.maximum(np.max(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), axis=0), 0.0)
+            excess = np.maximum(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), 0.0)
         if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
             break
         # tighten the bound at each evaluation point by the worst ratio in its cell (local)
@@ -452,7 +459,12 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         for row, cell in ((-2, per_cell[0]), (-1, per_cell[-1])):  # the end rows s = 0, 1
             o = cell > 1 + 1e-7
             rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
-        shrink = shrink + 1.05 * excess
+        if setup.m:  # the box likewise: shrink it at the points whose cell exceeds it
+            ex_cell = excess.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
+            ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
+            shrink[:-2] += 1.5 * ex_cell
+            shrink[-2] += 1.5 * ex_cell[0]
+            shrink[-1] += 1.5 * ex_cell[-1]
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)

@@ -243,7 +243,7 @@ def _warm(setup: Setup, N: int, reference: Result | None):
     return (T, s, v, a, j, z, zd), ref
 
 
-def solve_time(setup: Setup, intervals: int | None, reference: Result | None) -> Result:
+def solve_time(setup: Setup, intervals: int | None, reference: Result | None, warm: Result | None = None) -> Result:
     N = int(intervals or DEFAULT_INTERVALS)
     t0 = _time.perf_counter()
     problem = setup.problem
@@ -252,7 +252,7 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None) ->
 
         raise SpecError(f"--knots: the time grid needs at least 4 intervals, got {N}")
     bang = reference if (reference is not None and "jerk" not in reference.extra) else None
-    warm, wref = _warm(setup, N, reference)
+    warm, wref = _warm(setup, N, warm if (warm is not None and warm.status == Status.OPTIMAL) else reference)
     if warm is None:
         return failed(problem, "smooth-time", N, wref.status, f"smooth-time: warm start failed: {wref.message}",
                       _time.perf_counter() - t0, wref.fail_s)

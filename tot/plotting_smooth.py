@@ -1,22 +1,29 @@
-"""Plots of smooth (rate-bounded) results: tensions against the bang-bang ones, both curves in
+"""Plots of smooth (rate-bounded) results (matplotlib Figures without pyplot, as tot.plotting): tensions against the bang-bang ones, both curves in
 the phase plane with the MVC, tension rates with their bound, and the trade-off curve."""
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .plotting import _finish  # noqa: E402
-from .result import Result  # noqa: E402
+from .plotting import new_figure, save
+from .result import Result
 
 
-def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: Path, title: str = "") -> Path:
+def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
+    """Labels, grid, legend, save (when path is given); returns the Figure (no pyplot)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    save(fig, path)
+    return fig
+
+
+def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: Path, title: str = ""):
     """Smooth tensions (solid) against the bang-bang ones (thin dashed) over time."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    fig, ax = new_figure(figsize=(7.5, 4.4))
     lo, hi = t_bounds
     for j, name in enumerate(tendon_names):
         ax.plot(smooth.time, smooth.tensions[:, j], lw=1.5, color=f"C{j}", label=f"{name} smooth")
@@ -30,9 +37,9 @@ def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: 
                    title or f"tendon forces: smooth T = {smooth.duration:.4g} s")
 
 
-def phase_plane(smooth: Result, bang: Result | None, path: Path, title: str = "") -> Path:
+def phase_plane(smooth: Result, bang: Result | None, path: Path, title: str = ""):
     """sdot(s) of both trajectories and the MVC."""
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = new_figure(figsize=(7, 4.2))
     top = max(float(np.max(smooth.sdot)), float(np.max(bang.sdot)) if bang is not None else 0.0, 1e-9)
     mvc_src = bang if (bang is not None and bang.mvc.size) else (smooth if smooth.mvc.size else None)
     if mvc_src is not None:
@@ -44,9 +51,9 @@ def phase_plane(smooth: Result, bang: Result | None, path: Path, title: str = ""
     return _finish(fig, ax, path, "s", "sdot [1/s]", title or "phase plane")
 
 
-def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = "") -> Path:
+def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = ""):
     """Tension rates tdot_j(t) with the bounds +-R_j."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    fig, ax = new_figure(figsize=(7.5, 4.2))
     tr = smooth.extra.get("tension_rates")
     for j, name in enumerate(tendon_names):
         ax.plot(smooth.time, tr[:, j], lw=1.3, color=f"C{j}", label=name)
@@ -58,9 +65,9 @@ def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = "")
     return _finish(fig, ax, path, "time [s]", "tension rate [N/s]", title or "tension rates")
 
 
-def tradeoff(rates_: np.ndarray, durations: np.ndarray, bang_duration: float, path: Path, title: str = "") -> Path:
+def tradeoff(rates_: np.ndarray, durations: np.ndarray, bang_duration: float, path: Path, title: str = ""):
     """Minimum time against the rate bound (log axis), with the bang-bang limit."""
-    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    fig, ax = new_figure(figsize=(6.5, 4.0))
     ok = np.isfinite(durations)
     ax.semilogx(rates_[ok], durations[ok], "o-", lw=1.5, label="smooth minimum time")
     if np.isfinite(bang_duration):

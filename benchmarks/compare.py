@@ -7,7 +7,8 @@ For every shipped problem with a path and each grid solver (reachability, integr
 collocation) at a small and a medium grid: the duration, every certificate field, and the
 node samples (q, qdot, qddot, tensions, saturation); also ``certify`` of one fixed profile.
 ``--compare`` prints the largest relative difference per problem and fails (exit 1) above
-the tolerance (1e-12, relative to max(1, |value|)).
+the tolerance (1e-12, relative to max(1, |value|)). Where the worst tension excess itself is
+roundoff (at most 1e-12 of max f_y), its place (worst_s, worst_tendon) is not compared.
 """
 from __future__ import annotations
 
@@ -38,13 +39,15 @@ def _arr(x):
     return [None if not math.isfinite(v) else v for v in x.ravel().tolist()]
 
 
-def collect() -> dict:
+def collect(problems=None, solvers=SOLVERS) -> dict:
     out = {}
     for path in sorted((ROOT / "problems").glob("*.yaml")):
+        if problems and path.stem not in problems:
+            continue
         problem = Problem.from_file(path)
         if problem.path is None:
             continue
-        for solver in SOLVERS:
+        for solver in solvers:
             for N in GRIDS:
                 if solver == "collocation" and N > 200 and problem.model.n > 10:
                     continue
@@ -88,13 +91,17 @@ def main(argv=None) -> int:
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--save", type=Path)
     g.add_argument("--compare", type=Path)
+    ap.add_argument("--problems", nargs="*", help="only these problems (compare: only these keys)")
+    ap.add_argument("--solvers", nargs="*", default=list(SOLVERS))
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
-    now = collect()
+    now = collect(args.problems, args.solvers)
     if args.save:
         args.save.write_text(json.dumps(now))
         return 0
     before = json.loads(args.compare.read_text())
+    if args.problems or args.solvers != list(SOLVERS):
+        before = {k: v for k, v in before.items() if k in now}
     now = json.loads(json.dumps(now))  # same float round trip as the saved file
     worst = 0.0
     for key in sorted(set(before) | set(now)):
@@ -102,6 +109,11 @@ def main(argv=None) -> int:
             print(f"{key}: only in {'before' if key in before else 'after'}")
             worst = math.inf
             continue
+        for rec in (before[key], now[key]):  # where the worst "violation" is roundoff (<= 1e-12
+            for f in ("certificate", "certify"):  # of max f_y), its place is arbitrary: not compared
+                c = rec.get(f)
+                if c and c["max_violation_rel"] is not None and c["max_violation_rel"] <= TOL:
+                    c["worst_s"] = c["worst_tendon"] = "roundoff"
         d = {f: _diff(before[key][f], now[key].get(f)) for f in before[key]}
         w = max(d.values())
         worst = max(worst, w)

@@ -30,29 +30,70 @@ class Samples(NamedTuple):
     G: np.ndarray
 
 
+CHUNK = 2048  # segments (3 or 2 samples each) evaluated and checked at a time: bounded memory
+
+
+def _dynamics(problem: Problem, q, qdot, qddot):
+    """tau (K, n), G (K, n, m) by the model's inverse dynamics, in mapped calls of at most
+    3 CHUNK points; zeros (no CasADi call) when no constraint involves tau."""
+    K, n = q.shape
+    if not problem.needs_dynamics:  # kinematic limits only: tau and G never enter a check
+        return np.zeros((K, n)), np.zeros((K, n, 0))
+    model = problem.model
+    step = 3 * CHUNK
+    if K <= step:
+        tau, G = model.mapped("inverse_dynamics", K)(q.T, qdot.T, qddot.T)
+        return np.asarray(tau).T, model.unstack_G(G, K)
+    tau = np.empty((K, n))
+    G = np.empty((K, n, model.m))
+    for i in range(0, K, step):
+        j = min(i + step, K)
+        tau[i:j], G[i:j] = _dynamics(problem, q[i:j], qdot[i:j], qddot[i:j])
+    return tau, G
+
+
+def _kinematics(qs, qss, a, b):
+    sdot = np.sqrt(np.maximum(b, 0.0))
+    return qs * sdot[:, None], qs * a[:, None] + qss * b[:, None]
+
+
 def _inverse_dynamics(problem: Problem, s, a, b) -> Samples:
     path = problem.path
     q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
-    sdot = np.sqrt(np.maximum(b, 0.0))
-    qdot = qs * sdot[:, None]
-    qddot = qs * a[:, None] + qss * b[:, None]
-    N = len(s)
-    tau, G = problem.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
-    return Samples(q, qdot, qddot, np.asarray(tau).T, problem.model.unstack_G(G, N))
+    qdot, qddot = _kinematics(qs, qss, a, b)
+    return Samples(q, qdot, qddot, *_dynamics(problem, q, qdot, qddot))
+
+
+class _Tensions:
+    """Allocation of one stream of samples, called chunk by chunk in order: least squares by
+    Corollary 2 (batched), free and minmax by eta_inf with one allocator warm-started along the
+    whole stream (as one call of :func:`tensions_for` over all of it)."""
+
+    def __init__(self, problem: Problem, mode: str | None = None):
+        self.mode = mode or problem.allocation
+        self.box = problem.box
+        self.allocator = None
+
+    def __call__(self, G, tau) -> np.ndarray:
+        box = self.box
+        if self.mode == "least_squares":
+            return alloc.least_squares_batch(G, tau, box.t_min, box.t_max)
+        if self.allocator is None:
+            self.allocator = alloc.MinMaxAllocator(box.t_min, box.t_max)  # warm-started along the path
+        return _minmax_stream(self.allocator, G, tau)
+
+
+def _minmax_stream(allocator, G, tau) -> np.ndarray:
+    if len(G) == 0:
+        return np.zeros((0, G.shape[2]))
+    return np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
 
 
 def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | None = None):
     """Tensions (N, m) and saturation S (N,) by the allocation mode: least_squares by
     Corollary 2, free and minmax by eta_inf (the min-max choice among all admissible t)."""
-    mode = mode or problem.allocation
-    box = problem.box
-    t_min, t_max = box.t_min, box.t_max
-    if mode == "least_squares":
-        t = alloc.least_squares_batch(G, tau, t_min, t_max)
-    else:
-        allocator = alloc.MinMaxAllocator(t_min, t_max)  # warm-started along the path
-        t = np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
-    return t, box.saturation(t)
+    t = _Tensions(problem, mode)(G, tau)
+    return t, problem.box.saturation(t)
 
 
 SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)
@@ -67,37 +108,151 @@ def _sample(s, a_seg, b, w):
     return ss, np.repeat(a_seg, len(w)), bb
 
 
+def _nanmax(x: float, y: float) -> float:
+    """max that propagates NaN (as np.max over the union of two sets of samples)."""
+    return x if np.isnan(x) else (y if np.isnan(y) else max(x, y))
+
+
+class _Excess:
+    """The certificate's reductions over a stream of sample chunks, in sample order: worst
+    tension excess beyond the box with its (sample, tendon), max |G t - tau|, every limit's
+    worst relative excess, max |tau|. Equal to the reductions over all samples at once."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self.tensions = _Tensions(problem) if problem.has_tendons else None
+        self.best, self.worst = -np.inf, None
+        self.resid = float("nan") if not problem.has_tendons else -np.inf
+        self.limits = [-np.inf] * len(LIMITS)
+        self.tau_max = 0.0
+        self.any = False
+
+    def add(self, ss, x: Samples) -> None:
+        problem, tau, G = self.problem, x.tau, x.G
+        if self.tensions is not None:
+            t = self.tensions(G, tau)
+            excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
+            k, j = np.unravel_index(np.argmax(excess), excess.shape)
+            if excess[k, j] > self.best:  # the first of equal maxima, as one argmax over all
+                self.best = float(excess[k, j])
+                self.worst = (float(ss[k]), problem.model.tendon_names[j])
+            self.resid = _nanmax(self.resid, float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau))))
+        self.limits = [_nanmax(v, limit.excess(problem, x)) for v, limit in zip(self.limits, LIMITS)]
+        if tau.size:
+            self.tau_max = _nanmax(self.tau_max, float(np.max(np.abs(tau))))
+        self.any = True
+
+    def result(self):
+        """(viol, worst, resid, lim, tau_max) as the one-shot evaluation over all samples."""
+        viol, worst = 0.0, None
+        if self.tensions is not None and self.any:
+            viol = max(self.best, 0.0)
+            worst = self.worst if viol > 0 else None
+        lim = max([0.0] + (self.limits if self.any else []))
+        return viol, worst, self.resid, max(lim, 0.0), self.tau_max
+
+
 def _excess(problem: Problem, ss, aa, bb):
     """Worst tension excess beyond the box (N) with (sample, tendon), |G t - tau|, and the worst
     relative excess of the joint limits, at the given points."""
-    x = _inverse_dynamics(problem, ss, aa, bb)
-    tau, G = x.tau, x.G
-    viol, worst, resid = 0.0, None, float("nan")
-    if problem.has_tendons:
-        t, _ = tensions_for(problem, G, tau)
-        excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
-        k, j = np.unravel_index(np.argmax(excess), excess.shape)
-        viol = max(float(excess[k, j]), 0.0)
-        worst = (float(ss[k]), problem.model.tendon_names[j]) if viol > 0 else None
-        resid = float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau)))
-    lim = max([0.0] + [limit.excess(problem, x) for limit in LIMITS])
-    return viol, worst, resid, max(lim, 0.0), float(np.max(np.abs(tau))) if tau.size else 0.0
+    ex = _Excess(problem)
+    step = 3 * CHUNK
+    for i in range(0, len(ss), step):
+        sl = slice(i, i + step)
+        ex.add(ss[sl], _inverse_dynamics(problem, ss[sl], aa[sl], bb[sl]))
+    return ex.result()
 
 
-def certify(problem: Problem, s, a_seg, b) -> Certificate:
+class _Nodes(NamedTuple):
+    """What finish() evaluated at the nodes s_k with a_k (a_N-1 at s_N): path q, q', q'' and
+    the samples there."""
+
+    qs: np.ndarray
+    qss: np.ndarray
+    x: Samples
+
+
+def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None):
+    """The checked samples (SUBSAMPLES = start, midpoint, end of every segment, in that order)
+    chunk by chunk: (s, Samples). The segment starts and the last end are the nodes that
+    finish() evaluated (same point, same a); the other ends share q, q', q'' with the nodes."""
+    path = problem.path
+    N = len(s) - 1
+    if nodes is None:
+        q_n, qs_n, qss_n = path(s, 0), path(s, 1), path(s, 2)
+        qdot_n, qddot_n = _kinematics(qs_n, qss_n, np.concatenate([a_seg, a_seg[-1:]]), b)
+        nodes = _Nodes(qs_n, qss_n, Samples(q_n, qdot_n, qddot_n, *_dynamics(problem, q_n, qdot_n, qddot_n)))
+    xn = nodes.x
+    ds, db = np.diff(s), np.diff(b)
+    for k0 in range(0, N, CHUNK):
+        k1 = min(k0 + CHUNK, N)
+        seg = np.arange(k0, k1)
+        # midpoints (w = 1/2) and the segment ends other than s_N (w = 1, a of the segment)
+        sm = s[k0:k1] + 0.5 * ds[k0:k1]
+        bm = b[k0:k1] + 0.5 * db[k0:k1]
+        e = seg[seg < N - 1]  # segments whose end is evaluated anew (node e + 1 with a_e)
+        qs_e, qss_e = nodes.qs[e + 1], nodes.qss[e + 1]
+        qdot_e, qddot_e = _kinematics(qs_e, qss_e, a_seg[e], b[e + 1])
+        q_m, qs_m, qss_m = path(sm, 0), path(sm, 1), path(sm, 2)
+        qdot_m, qddot_m = _kinematics(qs_m, qss_m, a_seg[k0:k1], bm)
+        q_new = np.concatenate([q_m, xn.q[e + 1]])
+        qdot_new = np.concatenate([qdot_m, qdot_e])
+        qddot_new = np.concatenate([qddot_m, qddot_e])
+        tau_new, G_new = _dynamics(problem, q_new, qdot_new, qddot_new)
+        nk, ne = k1 - k0, len(e)
+        # interleave: sample 3k node k (finish's), 3k+1 midpoint k, 3k+2 node k+1 with a_k
+        K = 3 * nk
+        start, mid, end = np.arange(0, K, 3), np.arange(1, K, 3), np.arange(2, K, 3)
+        ss = np.empty(K)
+        ss[start], ss[mid], ss[end] = s[k0:k1], sm, s[k0:k1] + ds[k0:k1]
+
+        def weave(node_vals, mid_vals, end_vals, last):
+            out = np.empty((K,) + node_vals.shape[1:])
+            out[start] = node_vals[k0:k1]
+            out[mid] = mid_vals
+            out[end[:ne]] = end_vals
+            if ne < nk:  # the last segment's end is s_N, evaluated by finish with a_N-1
+                out[end[-1]] = last
+            return out
+
+        x = Samples(*(weave(getattr(xn, f), new[:nk], new[nk:], getattr(xn, f)[N])
+                      for f, new in (("q", q_new), ("qdot", qdot_new), ("qddot", qddot_new),
+                                     ("tau", tau_new), ("G", G_new))))
+        yield ss, x
+
+
+def _between(problem: Problem, s, a_seg, b):
+    """The quarter points (BETWEEN) of every segment, chunk by chunk: (s, Samples)."""
+    N = len(s) - 1
+    for k0 in range(0, N, CHUNK):
+        k1 = min(k0 + CHUNK, N)
+        ss, aa, bb = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], BETWEEN)
+        yield ss, _inverse_dynamics(problem, ss, aa, bb)
+
+
+def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None) -> Certificate:
     """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
     is checked with the accelerations of both adjacent segments); the verdict ``ok`` is taken
     there. The quarter points BETWEEN are checked too and reported (``*_between``): what the
-    piecewise-constant-acceleration trajectory does between the points a grid method enforces."""
+    piecewise-constant-acceleration trajectory does between the points a grid method enforces.
+
+    Evaluation: in chunks of CHUNK segments (bounded memory), one mapped inverse-dynamics call
+    per chunk and only where a check needs tau (tendons or torque limits); the node samples that
+    finish() already evaluated are reused (``_nodes``)."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
     scale = problem.box.scale
-    ss, aa, bb = _sample(s, a_seg, b, SUBSAMPLES)
-    viol, worst, resid, lim, tau_max = _excess(problem, ss, aa, bb)
-    cert = Certificate(samples=len(ss), tolerance=TOL_REL, max_violation=viol, max_violation_rel=viol / scale,
-                       max_residual=resid, limit_violation=lim)
+    ex = _Excess(problem)
+    for ss, x in _checked(problem, s, a_seg, b, _nodes):
+        ex.add(ss, x)
+    viol, worst, resid, lim, tau_max = ex.result()
+    cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
+                       max_violation_rel=viol / scale, max_residual=resid, limit_violation=lim)
     if worst is not None:
         cert.worst_s, cert.worst_tendon = worst
-    viol_b, _, _, lim_b, _ = _excess(problem, *_sample(s, a_seg, b, BETWEEN))
+    ex_b = _Excess(problem)
+    for ss, x in _between(problem, s, a_seg, b):
+        ex_b.add(ss, x)
+    viol_b, _, _, lim_b, _ = ex_b.result()
     cert.max_violation_between, cert.limit_violation_between = viol_b, lim_b
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
@@ -113,7 +268,10 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     v = np.sqrt(b)
     time = times(s, b)
     a_node = np.concatenate([a, a[-1:]])
-    q, qdot, qddot, tau, G = _inverse_dynamics(problem, s, a_node, b)
+    path = problem.path
+    q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+    qdot, qddot = _kinematics(qs, qss, a_node, b)
+    tau, G = _dynamics(problem, q, qdot, qddot)
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
                  duration=float(prof.extra.get("duration_exact", time[-1])), s=s, sdot=v, sddot=a,
                  mvc=np.sqrt(np.maximum(prof.mvc_b, 0.0)) if prof.mvc_b is not None else np.zeros(0),
@@ -122,7 +280,7 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     res.extra["duration_grid"] = float(time[-1])
     if problem.has_tendons:
         res.tensions, res.saturation = tensions_for(problem, G, tau)
-    res.certificate = certify(problem, s, a, b)
+    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)))
     if not res.certificate.ok:
         c = res.certificate
         res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}, "

@@ -181,7 +181,12 @@ class TaskPath(Path):
         key = (order, s.tobytes())
         if key in self._cache:
             return self._cache[key]
-        q, J, r_s, r_ss = self._solve_batch(s)
+        bkey = ("batch", key[1])  # q, q', q'' of one s array share one Newton solve
+        if bkey not in self._cache:
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[bkey] = self._solve_batch(s)
+        q, J, r_s, r_ss = self._cache[bkey]
         if order == 0:
             out = q.T
         else:

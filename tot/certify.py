@@ -34,21 +34,14 @@ CHUNK = 2048  # segments (3 or 2 samples each) evaluated and checked at a time: 
 
 
 def _dynamics(problem: Problem, q, qdot, qddot):
-    """tau (K, n), G (K, n, m) by the model's inverse dynamics, in mapped calls of at most
-    3 CHUNK points; zeros (no CasADi call) when no constraint involves tau."""
+    """tau (K, n), G (K, n, m) by the model's inverse dynamics in one batch call (compiled:
+    tot.model.compiled); zeros (no evaluation) when no constraint involves tau."""
     K, n = q.shape
     if not problem.needs_dynamics:  # kinematic limits only: tau and G never enter a check
         return np.zeros((K, n)), np.zeros((K, n, 0))
-    model = problem.model
-    step = 3 * CHUNK
-    if K <= step:
-        tau, G = model.mapped("inverse_dynamics", K)(q.T, qdot.T, qddot.T)
-        return np.asarray(tau).T, model.unstack_G(G, K)
-    tau = np.empty((K, n))
-    G = np.empty((K, n, model.m))
-    for i in range(0, K, step):
-        j = min(i + step, K)
-        tau[i:j], G[i:j] = _dynamics(problem, q[i:j], qdot[i:j], qddot[i:j])
+    tau, G = problem.model.batch("inverse_dynamics")(q, qdot, qddot)  # compiled, one C loop
+    if problem.model.m == 0:
+        G = np.zeros((K, n, 0))
     return tau, G
 
 

@@ -161,7 +161,7 @@ class Problem:
         return self.path
 
     def coeffs(self, s) -> PathCoeffs:
-        """Evaluate the path dynamics at every s in one mapped CasADi call."""
+        """Evaluate the path dynamics at every s in one batch call (compiled: tot.model.compiled)."""
         path = self.require_path()
         s = np.atleast_1d(np.asarray(s, dtype=float))
         q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
@@ -169,6 +169,7 @@ class Problem:
         if not self.needs_dynamics:  # kinematic limits only: tau is never formed
             z = np.zeros((N, n))
             return PathCoeffs(s, q, qs, qss, z, z, z, np.zeros((N, n, 0)))
-        m_s, c_s, g_s, G = self.model.mapped("path_coeffs", N)(q.T, qs.T, qss.T)
-        return PathCoeffs(s, q, qs, qss, np.asarray(m_s).T, np.asarray(c_s).T, np.asarray(g_s).T,
-                          self.model.unstack_G(G, N))
+        m_s, c_s, g_s, G = self.model.batch("path_coeffs")(q, qs, qss)  # compiled, one C loop
+        if self.model.m == 0:
+            G = np.zeros((N, n, 0))
+        return PathCoeffs(s, q, qs, qss, m_s, c_s, g_s, G)

@@ -467,3 +467,90 @@ def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     if code == _FAST_OK and not (res <= 1e-9 * max(1.0, taumax, gmax * tmax)):
         code = _FAST_FAIL
     return code, t, S, bk, bs, pivots, warm
+
+
+@njit(cache=True)
+def _least_squares_batch(G, tau, t_d, cond_max):
+    """Least-squares allocation t = t_d + G_pinv (tau - G t_d) at every point of G (K, n, m),
+    tau (K, n) by a Householder QR of G^T (:func:`_null_qr` with D = I): (t (K, m), ok (K,)).
+    ok is False where cond_1(R) > cond_max (rank n not certain): there the caller decides rank
+    and existence by the SVD."""
+    K, n, m = G.shape
+    t = np.empty((K, m))
+    ok = np.zeros(K, dtype=np.bool_)
+    ones = np.ones(m)
+    for k in range(K):
+        good, Z, up = _null_qr(G[k], tau[k], ones, t_d, cond_max)
+        if good:
+            ok[k] = True
+            for j in range(m):
+                t[k, j] = t_d[j] + up[j]
+        else:
+            for j in range(m):
+                t[k, j] = np.nan
+    return t, ok
+
+
+@njit(cache=True)
+def _cond1_R(G):
+    """cond_1(R) of the Householder QR G^T = Q R at every point of G (K, n, m), m >= n (inf
+    where a column vanishes): n cond_1(R) bounds cond_2(G) from above."""
+    K, n, m = G.shape
+    out = np.empty(K)
+    for k in range(K):
+        A = np.empty((m, n))
+        for i in range(m):
+            for j in range(n):
+                A[i, j] = G[k, j, i]
+        dead = False
+        for j in range(n):
+            nrm = 0.0
+            for i in range(j, m):
+                nrm += A[i, j] * A[i, j]
+            nrm = np.sqrt(nrm)
+            if nrm == 0.0:
+                dead = True
+                break
+            a0 = A[j, j]
+            alpha = -nrm if a0 >= 0.0 else nrm
+            v = np.empty(m - j)
+            for i in range(j, m):
+                v[i - j] = A[i, j]
+            v[0] = a0 - alpha
+            vv = 0.0
+            for i in range(m - j):
+                vv += v[i] * v[i]
+            beta = 2.0 / vv
+            A[j, j] = alpha
+            for i in range(j + 1, m):
+                A[i, j] = 0.0
+            for c in range(j + 1, n):
+                dot = 0.0
+                for i in range(j, m):
+                    dot += v[i - j] * A[i, c]
+                f = beta * dot
+                for i in range(j, m):
+                    A[i, c] -= f * v[i - j]
+        if dead:
+            out[k] = np.inf
+            continue
+        Rinv = np.zeros((n, n))
+        for c in range(n):
+            Rinv[c, c] = 1.0 / A[c, c]
+            for i in range(c - 1, -1, -1):
+                acc = 0.0
+                for l in range(i + 1, c + 1):
+                    acc += A[i, l] * Rinv[l, c]
+                Rinv[i, c] = -acc / A[i, i]
+        n1 = 0.0
+        n1i = 0.0
+        for c in range(n):
+            sa = 0.0
+            si = 0.0
+            for i in range(c + 1):
+                sa += abs(A[i, c])
+                si += abs(Rinv[i, c])
+            n1 = max(n1, sa)
+            n1i = max(n1i, si)
+        out[k] = n1 * n1i
+    return out

@@ -238,7 +238,8 @@ def allocate(G, tau, t_min, t_max, mode: str = "minmax", delta: float = 1.0,
 def least_squares_batch(G, tau, t_min, t_max, tol: float | None = None) -> np.ndarray:
     """Vectorised least-squares allocation over a grid: G (N, n, m), tau (N, n) -> t (N, m).
 
-    t = G_pinv tau + G_perp G_perp^T t_d = t_d + G_pinv (tau - G t_d), one batched SVD.
+    t = G_pinv tau + G_perp G_perp^T t_d = t_d + G_pinv (tau - G t_d): a compiled Householder QR
+    of G^T per point where rank(G) = n is certain, a batched SVD elsewhere (the same rank rule).
     Rows where G t = tau has no solution (same test as :func:`exists`) are NaN.
     """
     G = np.asarray(G, dtype=float)
@@ -247,6 +248,21 @@ def least_squares_batch(G, tau, t_min, t_max, tol: float | None = None) -> np.nd
         raise ValueError(f"least_squares_batch: need G (N, n, m) and tau (N, n), got {G.shape}, {tau.shape}")
     N, n, m = G.shape
     t_d = TensionBox(t_min, t_max).t_d
+    if tol is None and 0 < n <= m and N:
+        # compiled QR of G^T where rank n is certain (cond_2(G) <= n cond_1(R) far below the SVD
+        # threshold 1 / (max(n, m) eps)); the SVD below only for the other points
+        from ._simplex import _least_squares_batch
+
+        cond_max = 1.0 / (100.0 * max(n, m) * np.finfo(float).eps * n)
+        t, ok = _least_squares_batch(np.ascontiguousarray(G), np.ascontiguousarray(tau), t_d, cond_max)
+        if not np.all(ok):
+            t[~ok] = _least_squares_svd(G[~ok], tau[~ok], t_d, tol)
+        return t
+    return _least_squares_svd(G, tau, t_d, tol)
+
+
+def _least_squares_svd(G, tau, t_d, tol):
+    N, n, m = G.shape
     U, sv, Vt = np.linalg.svd(G)                        # (N,n,n), (N,k), (N,m,m)
     k = sv.shape[1]
     thr = (max(n, m) * np.finfo(float).eps * sv[:, :1]) if tol is None else np.full((N, 1), tol)

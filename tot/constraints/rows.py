@@ -57,6 +57,14 @@ def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "") -> None:
     """The same for G (N, n, m) given at the points s (N,)."""
     if G.shape[2] == 0:
         return
+    N, n, m = G.shape
+    if 0 < n <= m and N:  # compiled QR: rank n is certain where n cond_1(R) < 1 / RANK_TOL
+        from ..allocation._simplex import _cond1_R
+
+        unsure = ~(n * _cond1_R(np.ascontiguousarray(G)) < 0.01 / RANK_TOL)
+        if not np.any(unsure):
+            return
+        G, s = G[unsure], np.asarray(s)[unsure]
     sv = np.linalg.svd(G, compute_uv=False)
     bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)  # rank(G, rtol=RANK_TOL) < n, vectorized
     if np.any(bad):

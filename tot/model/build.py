@@ -69,6 +69,17 @@ class Model:
             self._maps[key] = fn.map(N, "thread", 2) if N >= 200 else fn.map(N)
         return self._maps[key]
 
+    def batch(self, name: str, compiled: bool | None = None):
+        """``name`` as a batch evaluator (tot.model.compiled): ``f(*inputs)`` with inputs (K, n_i)
+        (one row per point) returns the outputs as (K, rows) vectors / (K, rows, cols) matrices,
+        compiled C code where a compiler is available (cached per model), else CasADi's VM."""
+        key = ("batch", name, compiled)
+        if key not in self._maps:
+            from .compiled import batch_function
+
+            self._maps[key] = batch_function(getattr(self, name), compiled)
+        return self._maps[key]
+
     def unstack_G(self, G, N: int) -> np.ndarray:
         """A mapped call's G output (n, N m) as (N, n, m)."""
         if self.m == 0:
@@ -77,7 +88,9 @@ class Model:
 
     def G_batch(self, q: np.ndarray) -> np.ndarray:
         """G at every row of q (N, n): (N, n, m)."""
-        return self.unstack_G(self.mapped("G", len(q))(q.T), len(q))
+        if self.m == 0:
+            return np.zeros((len(q), self.n, 0))
+        return self.batch("G")(q)[0]
 
     VECTORS = ("g", "L", "K", "U")
 

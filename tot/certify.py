@@ -77,9 +77,7 @@ class _Tensions:
 
 
 def _minmax_stream(allocator, G, tau) -> np.ndarray:
-    if len(G) == 0:
-        return np.zeros((0, G.shape[2]))
-    return np.array([allocator(Gk, tk).t for Gk, tk in zip(G, tau)])
+    return allocator.batch(G, tau)  # in order, warm-started: as one call per point
 
 
 def tensions_for(problem: Problem, G: np.ndarray, tau: np.ndarray, mode: str | None = None):

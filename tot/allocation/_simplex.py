@@ -554,3 +554,36 @@ def _cond1_R(G):
             n1i = max(n1i, si)
         out[k] = n1 * n1i
     return out
+
+
+@njit(cache=True)
+def _minmax_1d_batch(A, B):
+    """argmin_x max_k |A_k x + B_k| over the k with A_k != 0, at every row of A, B (K, m): the
+    crossing x = -(c_i + c_j) / (p_i + p_j) of an increasing line p_i x + c_i and a decreasing
+    line -p_j x - c_j (p = |A|, c = sign(A) B) with the least maximum (the formula of
+    :func:`tot.allocation.minmax.minmax_1d` at its crossing). x = 0 where every A_k = 0."""
+    K, m = A.shape
+    out = np.zeros(K)
+    for k in range(K):
+        best = np.inf
+        xb = 0.0
+        for i in range(m):
+            if A[k, i] == 0.0:
+                continue
+            pi = abs(A[k, i])
+            ci = B[k, i] if A[k, i] > 0 else -B[k, i]
+            for j in range(m):
+                if A[k, j] == 0.0:
+                    continue
+                pj = abs(A[k, j])
+                cj = B[k, j] if A[k, j] > 0 else -B[k, j]
+                x = (-cj - ci) / (pi + pj)
+                f = 0.0
+                for l in range(m):
+                    if A[k, l] != 0.0:
+                        f = max(f, abs(A[k, l] * x + B[k, l]))
+                if f < best:
+                    best = f
+                    xb = x
+        out[k] = xb
+    return out

@@ -167,6 +167,33 @@ class MinMaxAllocator:
             return self._solve_svd(G, tau, *np.linalg.svd(G))
         return self._fallback(G, tau, piv)
 
+    def batch(self, G, tau) -> np.ndarray:
+        """Tensions (K, m) for every row of G (K, n, m), tau (K, n), in order, as K calls would
+        give them. rho = 1: one batched SVD and the compiled 1-D minimum over all points (the
+        points where G drops rank go through the call); otherwise one call per point."""
+        G = np.asarray(G, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        K, n, m = G.shape
+        if K == 0:
+            return np.zeros((0, m))
+        if m - n != 1 or m != self.m:
+            return np.array([self(Gk, tk).t for Gk, tk in zip(G, tau)])
+        from ._simplex import _minmax_1d_batch
+
+        U, sv, Vt = np.linalg.svd(G)
+        full = sv[:, -1] > max(n, m) * _EPS * sv[:, 0]  # rank n: the rule of _rank
+        t = np.empty((K, m))
+        if np.any(full):
+            Uf, svf, Vf, tf = U[full], sv[full], Vt[full], tau[full]
+            t_p = np.einsum("kji,kj->ki", Vf[:, :n, :], np.einsum("kij,ki->kj", Uf, tf) / svf)
+            g_perp = Vf[:, n, :]
+            x = _minmax_1d_batch(np.ascontiguousarray(self.d * g_perp), np.ascontiguousarray(self.d * (t_p - self.t_d)))
+            t[full] = t_p + g_perp * x[:, None]
+            self.stats["1d"] += int(np.sum(full))
+        for k in np.flatnonzero(~full):
+            t[k] = self(G[k], tau[k]).t
+        return t
+
     # -- the dual simplex gave up: HiGHS
     def _fallback(self, G, tau, piv) -> Allocation:
         self.stats["pivots"] += piv

@@ -1,6 +1,7 @@
-"""tot against toppra, in one process: wall time, durations, limits, growth in N, model build.
+"""tot against toppra, in one process: wall time, durations, limits, growth in N, model build,
+whole-process CLI time, peak memory.
 
-    python benchmarks/run.py            N = 100, 1000, 5000 (+ 10000 for the fast solvers)
+    python benchmarks/run.py            N = 100, 1000, 5000 (+ 10000, 20000 for the fast solvers)
     python benchmarks/run.py --quick    N = 100, 1000 (+ 5000 for the fast solvers), fewer runs
 
 Every tot solver (tot.solvers.base.solver_names()) solves each problem of PROBLEMS; on
@@ -10,11 +11,13 @@ ParametrizeConstAccel), independent of tot's adapter. Tendon problems have no to
 outside tot, so there the reference is tot's adapter (solver "toppra"), whose setup
 (constraint evaluation along the path) and solve (toppra's passes) are timed separately.
 
-Times are medians of repeated runs of the solve only: tot ``Solver.profile`` (everything from
-the Problem to the phase-plane profile, without the certificate), toppra
-``compute_parameterization`` (solve) and ``setup + compute_trajectory`` (end to end). Each
-solution is certified once by tot.certify (tensions, limits, boundary speeds). Nothing about
-speed is asserted: the targets are reported as met / missed. Writes benchmarks/results.md.
+Times are medians of repeated runs. tot: ``Solver.solve`` as a user calls it (profile plus
+certificate: the certified answer), split into the profile (``Result.solve_time_s``) and the
+certificate (the rest). toppra: ``compute_parameterization`` (solve) and ``setup +
+compute_trajectory`` (end to end). The CLI row times a whole ``tot solve`` process (warm: its
+second run). The memory row runs plant2 at N = 10000 in a fresh process and reads its peak
+resident set size (``resource.getrusage``). Nothing about speed is asserted: the targets are
+reported as met / missed. Writes benchmarks/results.md.
 """
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ import math
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 import warnings
@@ -51,10 +55,15 @@ GRID_SOLVERS = ("reachability", "collocation")  # solve the same grid problem as
 SLOW_LIMIT_S = 60.0  # stop growing N for a solver once one run takes this long
 TOPPRA = "toppra-direct"
 
-# targets of the benchmark issue (reported, not asserted)
+# targets (reported, not asserted)
 DURATION_TOL = 1e-3
 COLLOCATION_RATIO = 10.0
-SLOPE_MAX = 1.1
+SLOPE_MAX = {"reachability": 1.05, "integrator": 1.1, "collocation": 1.15}
+REACH_VS_TOPPRA = 0.2  # robot6 N = 1000: certified reachability solve() / toppra end to end
+CERT_VS_SOLVE = 1.0  # certificate time / the profile's own time, every problem, N = 1000
+MEMORY_MB = 600.0  # plant2 N = 10000 peak resident memory
+CLI_MAX_S = 1.5
+CLI = ["problems/robot6_vel_acc.yaml", "--solver", "reachability", "--grid", "1000", "--no-plots"]
 BUILD_MAX_S = 5.0
 
 
@@ -63,8 +72,9 @@ class Row:
     problem: str
     solver: str
     N: int
-    times: list[float] = field(default_factory=list)  # solve only
+    times: list[float] = field(default_factory=list)  # tot: solve() (certified); toppra: solve only
     times_e2e: list[float] = field(default_factory=list)  # toppra: setup + compute_trajectory
+    times_profile: list[float] = field(default_factory=list)  # tot: the profile (no certificate)
     status: str = ""
     duration: float = float("nan")
     cert_ok: bool | None = None
@@ -79,6 +89,17 @@ class Row:
     @property
     def t_e2e(self) -> float:
         return statistics.median(self.times_e2e) if self.times_e2e else float("nan")
+
+    @property
+    def t_profile(self) -> float:
+        return statistics.median(self.times_profile) if self.times_profile else float("nan")
+
+    @property
+    def t_cert(self) -> float:
+        """Certificate (and result assembly): solve() minus its profile, median over runs."""
+        if not self.times_profile or len(self.times_profile) != len(self.times):
+            return float("nan")
+        return statistics.median([a - b for a, b in zip(self.times, self.times_profile)])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -161,33 +182,76 @@ def toppra_direct_robot6(problem: Problem, N: int, runs: int, budget_s: float) -
 
 
 def tot_row(problem: Problem, name: str, N: int, runs: int, budget_s: float) -> Row:
+    """tot as a user calls it: ``solve()`` (profile + certificate), repeated; the profile's own
+    time from ``Result.solve_time_s``."""
     solver = get_solver(name)
     row = Row(problem.name, name, N)
-    res = solver.solve(problem, grid=N)  # certified once
+    t0 = time.perf_counter()
+    res = solver.solve(problem, grid=N)
+    wall = time.perf_counter() - t0
     row.status, row.message = res.status.value, res.message
     if res.status.value != "optimal":
         return row
     row.duration = res.duration
     c = res.certificate
     row.cert_ok, row.limit_excess, row.tension_excess = c.ok, c.limit_violation, c.max_violation_rel
-    row.times = [res.solve_time_s]
-    if name == "toppra":  # the adapter's own split: setup (constraints along the path) + solve
-        row.times_e2e = [res.solve_time_s]
-        splits = [res.extra.get("toppra_solve_s", float("nan"))]
+    row.times, row.times_profile = [wall], [res.solve_time_s]
+    splits = [res.extra.get("toppra_solve_s", float("nan"))]
     more = max(runs - 1, 0)
-    if more and res.solve_time_s < budget_s:
+    if more and wall < budget_s:
         for _ in range(more):
             t0 = time.perf_counter()
-            prof = solver.profile(problem, N)
+            r = solver.solve(problem, grid=N)
             row.times.append(time.perf_counter() - t0)
-            if name == "toppra":
-                row.times_e2e.append(row.times[-1])
-                splits.append(prof.extra["toppra_solve_s"])
+            row.times_profile.append(r.solve_time_s)
+            splits.append(r.extra.get("toppra_solve_s", float("nan")))
             if sum(row.times) > budget_s:
                 break
-    if name == "toppra":
+    if name == "toppra":  # the adapter's own split: setup (constraints along the path) + solve
+        row.times_e2e = row.times_profile
         row.times = splits  # solve only (toppra's passes); times_e2e: the whole adapter
     return row
+
+
+def cli_time(runs: int = 3) -> tuple[float, str]:
+    """Whole-process wall time of ``tot solve`` (CLI), warm: the median of the runs after a first."""
+    exe = Path(sys.executable).with_name("tot")
+    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "tot.cli"]) + CLI
+    ts = []
+    for i in range(runs + 1):
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd + ["--out", "/tmp/tot_bench_cli"], cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            return float("nan"), f"exit {proc.returncode}: {proc.stderr.strip()[-200:]}"
+        if i:
+            ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), "tot " + " ".join(CLI)
+
+
+_MEMORY_CHILD = """
+import json, resource, sys, time
+sys.path.insert(0, {root!r})
+from tot.problem import Problem
+from tot.solvers.base import get_solver
+p = Problem.from_file({path!r})
+t0 = time.perf_counter()
+r = get_solver("reachability").solve(p, grid={N})
+print(json.dumps({{"wall": time.perf_counter() - t0, "profile": r.solve_time_s, "ok": r.certificate.ok,
+                  "status": r.status.value, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+"""
+
+
+def memory_row(name: str = "plant2", N: int = 10000) -> dict:
+    """Certified reachability solve() of ``name`` at N in a fresh process: peak RSS, times."""
+    import json
+
+    code = _MEMORY_CHILD.format(root=str(ROOT), path=str(ROOT / "problems" / f"{name}.yaml"), N=N)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if proc.returncode != 0:
+        return {"problem": name, "N": N, "error": proc.stderr.strip()[-300:]}
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out.update(problem=name, N=N)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -244,7 +308,10 @@ def build_times(runs: int) -> list[tuple[str, str, float, str]]:
     return out
 
 
-def run(quick: bool, out_path: Path, console) -> None:
+SCALING = {"robot6_vel_acc": ((TOPPRA, "reachability", "collocation"), [2000, 10000, 20000])}  # slopes to N = 20000
+
+
+def run(quick: bool, out_path: Path, console, problems=PROBLEMS, solvers_only=None, extras=True) -> None:
     grids = [100, 1000] + ([] if quick else [5000])
     big = [5000] if quick else [10000]
     runs, budget = (3, 3.0) if quick else (7, 8.0)
@@ -252,7 +319,7 @@ def run(quick: bool, out_path: Path, console) -> None:
     names = solver_names()
     notes: list[str] = []
     rows: list[Row] = []
-    for pname in PROBLEMS:
+    for pname in problems:
         path = ROOT / "problems" / f"{pname}.yaml"
         if not path.exists():
             notes.append(f"{pname}: skipped, problems/{pname}.yaml does not exist yet")
@@ -264,6 +331,8 @@ def run(quick: bool, out_path: Path, console) -> None:
             notes.append(f"{pname}: skipped, {err}")
             continue
         solvers = names + ([TOPPRA] if pname == "robot6_vel_acc" else [])
+        if solvers_only:
+            solvers = [s for s in solvers if s in solvers_only]
         for sname in solvers:
             # warm-up (imports, CasADi map caches) outside the timings
             try:
@@ -272,7 +341,11 @@ def run(quick: bool, out_path: Path, console) -> None:
             except Exception as err:  # noqa: BLE001 - a broken solver must not stop the benchmark
                 notes.append(f"{pname} / {sname}: warm-up raised {type(err).__name__}: {err}")
             last = 0.0
-            for N in grids + (big if sname in FAST else []):
+            more = big if sname in FAST else []
+            scal_solvers, scal_grids = SCALING.get(pname, ((), []))
+            if not quick and sname in scal_solvers:
+                more = sorted(set(more + scal_grids + [5000]))
+            for N in sorted(set(grids + more)):
                 if last > SLOW_LIMIT_S:
                     notes.append(f"{pname} / {sname}: N = {N} skipped (N = previous took {last:.0f} s)")
                     continue
@@ -285,7 +358,9 @@ def run(quick: bool, out_path: Path, console) -> None:
                 rows.append(row)
                 last = max(row.times_e2e + row.times) if row.times else 0.0
     builds = build_times(1 if quick else 3)
-    report = Report(rows, builds, notes, info, quick)
+    cli = cli_time(2 if quick else 3) if extras else (float("nan"), "not run")
+    mem = memory_row() if extras and not quick else {}
+    report = Report(rows, builds, notes, info, quick, cli, mem)
     report.print(console)
     out_path.write_text(report.markdown())
     console.print(f"wrote {out_path.relative_to(ROOT) if out_path.is_relative_to(ROOT) else out_path}")
@@ -304,8 +379,9 @@ def _g(x: float, fmt: str = ".3g") -> str:
 
 
 class Report:
-    def __init__(self, rows, builds, notes, info, quick):
+    def __init__(self, rows, builds, notes, info, quick, cli=(float("nan"), ""), mem=None):
         self.rows, self.builds, self.notes, self.info, self.quick = rows, builds, notes, info, quick
+        self.cli, self.mem = cli, mem or {}
         self.ref: dict[tuple[str, int], Row] = {}
         for r in rows:  # reference: toppra direct where it exists, else tot's toppra adapter
             if r.status != "optimal":
@@ -327,7 +403,8 @@ class Report:
         return self.ref.get((r.problem, r.N))
 
     def main_table(self) -> tuple[list[str], list[list[str]]]:
-        head = ["problem", "solver", "N", "time [ms]", "toppra e2e [ms]", "runs", "duration [s]",
+        head = ["problem", "solver", "N", "time [ms]", "profile [ms]", "certificate [ms]", "cert / profile",
+                "toppra e2e [ms]", "runs", "duration [s]",
                 "rel. diff vs toppra", "vs toppra N->inf", "time / toppra solve", "time / toppra e2e", "certified",
                 "limit excess", "tension excess", "note"]
         body = []
@@ -338,9 +415,12 @@ class Report:
             # a tot solver's time is everything from the Problem: compare with toppra's solve
             # (compute_parameterization) and with toppra end to end (setup + compute_trajectory)
             own = r.t_e2e if r.solver in ("toppra", TOPPRA) else r.t
+            tot_solver = r.solver not in ("toppra", TOPPRA)
             body.append([
                 r.problem, r.solver + (" (ref)" if is_ref else ""), str(r.N),
-                _ms(r.t), _ms(r.t_e2e), str(len(r.times)),
+                _ms(r.t), _ms(r.t_profile) if tot_solver else "-", _ms(r.t_cert) if tot_solver else "-",
+                _g(r.t_cert / r.t_profile, ".2f") if tot_solver and r.times_profile else "-",
+                _ms(r.t_e2e), str(len(r.times)),
                 _g(r.duration, ".7f"), "0 (ref)" if is_ref else _g(rel, "+.2e"),
                 _g(r.duration / self.extrap[r.problem] - 1, "+.2e") if r.problem in self.extrap else "-",
                 _g(own / ref.t, ".3g") if ref else "-", _g(own / ref.t_e2e, ".3g") if ref else "-",
@@ -363,6 +443,36 @@ class Report:
 
     def targets(self) -> list[tuple[str, str, str]]:
         out = []
+        ref = self.ref.get(("robot6_vel_acc", 1000))
+        reach = [r for r in self.rows if r.problem == "robot6_vel_acc" and r.solver == "reachability"
+                 and r.N == 1000 and r.times]
+        if ref and reach and ref.solver == TOPPRA:
+            x = reach[0].t / ref.t_e2e
+            out.append((f"robot6_vel_acc N = 1000: certified reachability solve() <= {REACH_VS_TOPPRA:g}x toppra end to end",
+                        "met" if x <= REACH_VS_TOPPRA else "missed",
+                        f"{_ms(reach[0].t)} ms vs toppra e2e {_ms(ref.t_e2e)} ms (solve {_ms(ref.t)} ms): "
+                        f"x{x:.3g} e2e, x{reach[0].t / ref.t:.3g} solve"))
+        cert = [r for r in self.rows if r.N == 1000 and r.times_profile and r.solver not in ("toppra", TOPPRA)
+                and r.status == "optimal"]
+        if cert:
+            bad = [r for r in cert if not r.t_cert <= CERT_VS_SOLVE * r.t_profile]
+            out.append((f"certificate <= {CERT_VS_SOLVE:g}x the profile's own time (every problem and solver, N = 1000)",
+                        "met" if not bad else "missed",
+                        "; ".join(f"{r.problem}/{r.solver}: x{r.t_cert / r.t_profile:.2f}" for r in
+                                  sorted(cert, key=lambda r: -r.t_cert / r.t_profile)[:8])))
+        if self.mem:
+            m = self.mem
+            if "error" in m:
+                out.append(("plant2 N = 10000: peak RSS < 600 MB and certified", "missed", m["error"][:200]))
+            else:
+                ok = m["rss_mb"] < MEMORY_MB and m["ok"]
+                out.append((f"{m['problem']} N = {m['N']}: peak RSS < {MEMORY_MB:g} MB and certified",
+                            "met" if ok else "missed",
+                            f"{m['rss_mb']:.0f} MB, certified {m['ok']}, solve() {m['wall']:.1f} s "
+                            f"(profile {m['profile']:.1f} s)"))
+        if math.isfinite(self.cli[0]):
+            out.append((f"whole process `{self.cli[1]}` < {CLI_MAX_S:g} s (warm)",
+                        "met" if self.cli[0] < CLI_MAX_S else "missed", f"{self.cli[0]:.2f} s"))
         tot_names = [n for n in solver_names() if n != "toppra"]
         for p in dict.fromkeys(r.problem for r in self.rows):
             ref = self.ref.get((p, 1000))
@@ -412,10 +522,12 @@ class Report:
                 out.append((f"{p}: collocation within {COLLOCATION_RATIO:g}x toppra (e2e)", "met" if not bad else "missed",
                             ", ".join(f"N={n}: x{x:.3g}" for n, x in ratios)))
         for p, s, sl_all, sl_hi, Ns in self.slopes():
-            if s in ("integrator", "reachability"):
-                ok = math.isfinite(sl_hi) and sl_hi <= SLOPE_MAX
-                out.append((f"{p}: {s} time linear in N (slope <= {SLOPE_MAX})", "met" if ok else "missed",
-                            f"slope {_g(sl_all, '.2f')} (all N), {_g(sl_hi, '.2f')} (N >= 1000)"))
+            if s in SLOPE_MAX:
+                ok = math.isfinite(sl_hi) and sl_hi <= SLOPE_MAX[s]
+                out.append((f"{p}: {s} solve() time against N, log-log slope <= {SLOPE_MAX[s]} (N >= 1000)",
+                            "met" if ok else "missed",
+                            f"slope {_g(sl_all, '.2f')} (all N), {_g(sl_hi, '.2f')} (N >= 1000: "
+                            f"{', '.join(str(n) for n in Ns if n >= 1000)})"))
         for name, nm, t, note in self.builds:
             if name == "plant2":
                 out.append((f"Plant 2 model build < {BUILD_MAX_S:g} s", "not measured" if not math.isfinite(t) else
@@ -458,12 +570,16 @@ class Report:
         L = [f"# Benchmark results ({'--quick' if self.quick else 'full run'})", "",
              f"- date: {i['date']}", f"- machine: {i['machine']}", f"- python {i['python']}; {i['versions']}",
              f"- tot commit: {i['commit']}", "- command: `python benchmarks/run.py" + (" --quick`" if self.quick else "`"),
-             "", "Times are medians over `runs` repeats, wall clock, in this one process. `time` is the solve only:",
-             "tot `Solver.profile` (Problem to profile, no certificate); toppra `compute_parameterization`",
-             "on a prepared instance. `toppra e2e` is toppra's setup (constraints evaluated along the path,",
-             "solver wrapper) plus `compute_trajectory`. Reference (ref): toppra directly through its own",
-             "API where the problem has a toppra form (robot6_vel_acc), otherwise tot's toppra adapter.",
-             "Ratios compare each tot solver's time with toppra's solve and with toppra end to end.",
+             "- the machine is shared (2 cores, several developers' jobs at once): absolute times vary by",
+             "  2-5x between runs; ratios measured in the same run are what to read.",
+             "", "Times are medians over `runs` repeats, wall clock, in this one process. `time` for tot is",
+             "`Solver.solve()` as a user calls it: the certified answer (profile + certificate), split",
+             "into `profile` (`Result.solve_time_s`: Problem to profile) and `certificate` (the rest:",
+             "samples, tensions, checks). toppra: `time` is `compute_parameterization` on a prepared",
+             "instance; `toppra e2e` is its setup (constraints evaluated along the path, solver wrapper)",
+             "plus `compute_trajectory`. Reference (ref): toppra directly through its own API where the",
+             "problem has a toppra form (robot6_vel_acc), otherwise tot's toppra adapter. Ratios compare",
+             "each tot solver's certified `time` with toppra's solve and with toppra end to end.",
              "`limit excess`: worst relative excess of |qdot|, |qddot|, |tau| limits over nodes (both",
              "adjacent accelerations) and segment midpoints (tot.certify); `tension excess`: worst tension",
              "outside the box / max f_y.", ""]
@@ -474,6 +590,14 @@ class Report:
               "| problem | solver | slope, all N | slope, N >= 1000 | N |", "|---|---|---|---|---|"]
         L += [f"| {p} | {s} | {_g(a, '.2f')} | {_g(b, '.2f')} | {', '.join(map(str, Ns))} |"
               for p, s, a, b, Ns in self.slopes()]
+        L += ["", "## Whole process and peak memory", "",
+              f"- CLI, warm (median of the runs after a first): `{self.cli[1]}`: "
+              + (f"{self.cli[0]:.2f} s" if math.isfinite(self.cli[0]) else "not measured")]
+        if self.mem:
+            m = self.mem
+            L += [f"- {m['problem']} N = {m['N']}, certified reachability `solve()` in a fresh process: "
+                  + (f"peak RSS {m['rss_mb']:.0f} MB, solve() {m['wall']:.1f} s (profile {m['profile']:.1f} s), "
+                     f"status {m['status']}, certified {m['ok']}" if "error" not in m else f"failed: {m['error'][:200]}")]
         L += ["", "## Model build (`build_model(load_spec(path))`)", "", "| spec | n / m | time [s] | note |",
               "|---|---|---|---|"]
         L += [f"| {n} | {nm} | {_g(t, '.3f')} | {note} |" for n, nm, t, note in self.builds]
@@ -488,6 +612,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="N = 100, 1000 (+5000 for the fast solvers), fewer runs")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results.md")
+    ap.add_argument("--problems", nargs="*", default=list(PROBLEMS), help="only these problems")
+    ap.add_argument("--solvers", nargs="*", help="only these solvers (toppra-direct: toppra's own API)")
+    ap.add_argument("--no-extras", action="store_true", help="skip the CLI-process and peak-memory runs")
     args = ap.parse_args(argv)
     from rich.console import Console
 
@@ -495,7 +622,7 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     console = Console(width=220)
     t0 = time.perf_counter()
-    run(args.quick, args.out.resolve(), console)
+    run(args.quick, args.out.resolve(), console, tuple(args.problems), args.solvers, not args.no_extras)
     console.print(f"total {time.perf_counter() - t0:.0f} s")
     return 0
 

@@ -587,3 +587,28 @@ def _minmax_1d_batch(A, B):
                     xb = x
         out[k] = xb
     return out
+
+
+@njit(cache=True)
+def _minmax_rho1_batch(G, tau, d, t_d, cond_max):
+    """Min-max tensions for a null space of dimension 1 at every point of G (K, n, m = n + 1),
+    tau (K, n): the QR null space of :func:`_null_qr` (u = u_p + z x in scaled deviations) and
+    the exact 1-D minimum of :func:`_minmax_1d_batch`. (t (K, m), ok (K,)); ok is False where
+    rank n is not certain (cond_1(R) > cond_max): the caller allocates those points itself."""
+    K, n, m = G.shape
+    t = np.empty((K, m))
+    ok = np.zeros(K, dtype=np.bool_)
+    A = np.empty((1, m))
+    B = np.empty((1, m))
+    for k in range(K):
+        good, Z, up = _null_qr(G[k], tau[k], d, t_d, cond_max)
+        if not good:
+            continue
+        for j in range(m):
+            A[0, j] = Z[j, 0]
+            B[0, j] = up[j]
+        x = _minmax_1d_batch(A, B)[0]
+        for j in range(m):
+            t[k, j] = t_d[j] + (up[j] + Z[j, 0] * x) / d[j]
+        ok[k] = True
+    return t, ok

@@ -169,8 +169,8 @@ class MinMaxAllocator:
 
     def batch(self, G, tau) -> np.ndarray:
         """Tensions (K, m) for every row of G (K, n, m), tau (K, n), in order, as K calls would
-        give them. rho = 1: one batched SVD and the compiled 1-D minimum over all points (the
-        points where G drops rank go through the call); otherwise one call per point."""
+        give them. rho = 1: one compiled loop (QR null space, exact 1-D minimum) over all points
+        where rank n is certain (the others go through the call); otherwise one call per point."""
         G = np.asarray(G, dtype=float)
         tau = np.asarray(tau, dtype=float)
         K, n, m = G.shape
@@ -178,19 +178,14 @@ class MinMaxAllocator:
             return np.zeros((0, m))
         if m - n != 1 or m != self.m:
             return np.array([self(Gk, tk).t for Gk, tk in zip(G, tau)])
-        from ._simplex import _minmax_1d_batch
+        from ._simplex import _minmax_rho1_batch
 
-        U, sv, Vt = np.linalg.svd(G)
-        full = sv[:, -1] > max(n, m) * _EPS * sv[:, 0]  # rank n: the rule of _rank
-        t = np.empty((K, m))
-        if np.any(full):
-            Uf, svf, Vf, tf = U[full], sv[full], Vt[full], tau[full]
-            t_p = np.einsum("kji,kj->ki", Vf[:, :n, :], np.einsum("kij,ki->kj", Uf, tf) / svf)
-            g_perp = Vf[:, n, :]
-            x = _minmax_1d_batch(np.ascontiguousarray(self.d * g_perp), np.ascontiguousarray(self.d * (t_p - self.t_d)))
-            t[full] = t_p + g_perp * x[:, None]
-            self.stats["1d"] += int(np.sum(full))
-        for k in np.flatnonzero(~full):
+        # rank n is certain if cond_2(G) <= n cond_1(R) d_max/d_min stays 100x below the SVD
+        # rank threshold (as in __call__); the other points go through the call
+        cond_max = 1.0 / (100.0 * m * _EPS * n * self._d_ratio)
+        t, ok = _minmax_rho1_batch(np.ascontiguousarray(G), np.ascontiguousarray(tau), self.d, self.t_d, cond_max)
+        self.stats["1d"] += int(np.sum(ok))
+        for k in np.flatnonzero(~ok):
             t[k] = self(G[k], tau[k]).t
         return t
 

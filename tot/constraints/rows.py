@@ -112,11 +112,21 @@ def _ab_rows(c: PathCoeffs, F: np.ndarray, h: np.ndarray):
     return X[:, :, 0], X[:, :, 1], X[:, :, 2] - h
 
 
+CHUNK = 4096  # points per block of tendon rows (bounded memory: F is (points, 2m, n))
+
+
 def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
     """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon."""
     m = len(lo)
     labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
-    return (*_ab_rows(c, *least_squares_tau_rows(c.G, lo, hi)), labels)
+    N = len(c.s)
+    if N <= CHUNK:
+        return (*_ab_rows(c, *least_squares_tau_rows(c.G, lo, hi)), labels)
+    A, B, C = (np.empty((N, 2 * m)) for _ in range(3))
+    for i in range(0, N, CHUNK):
+        part = c.take(slice(i, i + CHUNK))
+        A[i:i + CHUNK], B[i:i + CHUNK], C[i:i + CHUNK] = _ab_rows(part, *least_squares_tau_rows(part.G, lo, hi))
+    return A, B, C, labels
 
 
 def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):

@@ -472,22 +472,92 @@ def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
 @njit(cache=True)
 def _least_squares_batch(G, tau, t_d, cond_max):
     """Least-squares allocation t = t_d + G_pinv (tau - G t_d) at every point of G (K, n, m),
-    tau (K, n) by a Householder QR of G^T (:func:`_null_qr` with D = I): (t (K, m), ok (K,)).
-    ok is False where cond_1(R) > cond_max (rank n not certain): there the caller decides rank
-    and existence by the SVD."""
+    tau (K, n), m >= n: Householder QR G^T = Q R, t = t_d + Q R^-T r with r = tau - G t_d.
+    (t (K, m), ok (K,)); ok is False (t NaN) where cond_1(R) > cond_max or R is singular (rank n
+    not certain): there the caller decides rank and existence by the SVD."""
     K, n, m = G.shape
-    t = np.empty((K, m))
+    t = np.full((K, m), np.nan)
     ok = np.zeros(K, dtype=np.bool_)
-    ones = np.ones(m)
+    A = np.empty((m, n))
+    beta = np.empty(n)
+    r = np.empty(n)
+    w = np.empty(n)
+    y = np.empty(m)
+    Rinv = np.empty((n, n))
     for k in range(K):
-        good, Z, up = _null_qr(G[k], tau[k], ones, t_d, cond_max)
-        if good:
-            ok[k] = True
+        for i in range(m):
+            for j in range(n):
+                A[i, j] = G[k, j, i]
+        for i in range(n):
+            acc = tau[k, i]
             for j in range(m):
-                t[k, j] = t_d[j] + up[j]
-        else:
-            for j in range(m):
-                t[k, j] = np.nan
+                acc -= G[k, i, j] * t_d[j]
+            r[i] = acc
+        dead = False
+        for j in range(n):  # Householder vector v_j in A[j:, j] (v_j[0] stored apart in beta's pass)
+            nrm = 0.0
+            for i in range(j, m):
+                nrm += A[i, j] * A[i, j]
+            nrm = np.sqrt(nrm)
+            if nrm == 0.0:
+                dead = True
+                break
+            a0 = A[j, j]
+            alpha = -nrm if a0 >= 0.0 else nrm
+            A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
+            vv = 0.0
+            for i in range(j, m):
+                vv += A[i, j] * A[i, j]
+            beta[j] = 2.0 / vv
+            for c in range(j + 1, n):
+                dot = 0.0
+                for i in range(j, m):
+                    dot += A[i, j] * A[i, c]
+                f = beta[j] * dot
+                for i in range(j, m):
+                    A[i, c] -= f * A[i, j]
+            w[j] = alpha  # R[j, j]
+        if dead:
+            continue
+        # R: diagonal in w, strictly upper part in A; cond_1(R) by R^-1
+        for c in range(n):
+            Rinv[c, c] = 1.0 / w[c]
+            for i in range(c - 1, -1, -1):
+                acc = 0.0
+                for l in range(i + 1, c + 1):
+                    acc += A[i, l] * Rinv[l, c]
+                Rinv[i, c] = -acc / w[i]
+        n1 = 0.0
+        n1i = 0.0
+        for c in range(n):
+            sa = abs(w[c])
+            si = 0.0
+            for i in range(c):
+                sa += abs(A[i, c])
+            for i in range(c + 1):
+                si += abs(Rinv[i, c])
+            n1 = max(n1, sa)
+            n1i = max(n1i, si)
+        if not (n1 * n1i <= cond_max):
+            continue
+        # z = R^-T r (forward substitution), y = Q [z; 0] (reflectors in reverse)
+        for i in range(n):
+            acc = r[i]
+            for l in range(i):
+                acc -= A[l, i] * y[l]
+            y[i] = acc / w[i]
+        for i in range(n, m):
+            y[i] = 0.0
+        for j in range(n - 1, -1, -1):
+            dot = 0.0
+            for i in range(j, m):
+                dot += A[i, j] * y[i]
+            f = beta[j] * dot
+            for i in range(j, m):
+                y[i] -= f * A[i, j]
+        for j in range(m):
+            t[k, j] = t_d[j] + y[j]
+        ok[k] = True
     return t, ok
 
 

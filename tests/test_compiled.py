@@ -1,0 +1,126 @@
+"""The speed work changes no computed number: compiled model code against CasADi's VM, the
+chunked certificate against one chunk, the compiled allocations against their references."""
+from __future__ import annotations
+
+import warnings
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+
+from tot import allocation as alloc
+from tot import certify as C
+from tot.allocation import formulas
+from tot.model.compiled import batch_function
+from tot.problem import Problem
+from tot.solvers.base import get_solver
+
+TOL = 1e-12
+
+
+def _close(a, b, tol=TOL):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert a.shape == b.shape
+    both_nan = np.isnan(a) & np.isnan(b)
+    assert np.all(np.abs(np.where(both_nan, 0.0, a - b)) <= tol * np.maximum(1.0, np.abs(np.where(both_nan, 0.0, a))))
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    import os
+
+    old = os.environ.get("TOT_CACHE_DIR")
+    os.environ["TOT_CACHE_DIR"] = str(tmp_path_factory.mktemp("tot_cache"))
+    yield
+    if old is None:
+        os.environ.pop("TOT_CACHE_DIR")
+    else:
+        os.environ["TOT_CACHE_DIR"] = old
+
+
+@pytest.mark.parametrize("name", ["plant1", "two_link_pulley"])
+def test_compiled_path_coefficients_equal_the_vm(cache, problems_dir, name):
+    p = Problem.from_file(problems_dir / f"{name}.yaml")
+    s = np.linspace(0.0, 1.0, 301)
+    q, qs, qss = p.path(s, 0), p.path(s, 1), p.path(s, 2)
+    for fn in ("path_coeffs", "inverse_dynamics"):
+        compiled = p.model.batch(fn, compiled=True)
+        assert compiled.compiled
+        a = compiled(q, qs, qss)
+        b = p.model.batch(fn, compiled=False)(q, qs, qss)
+        old = p.model.mapped(fn, len(s))(q.T, qs.T, qss.T)  # the pre-batch mapped call
+        for x, y, z in zip(a, b, old):
+            _close(x, y)
+            z = np.asarray(z)
+            _close(x, z.T if x.ndim == 2 else p.model.unstack_G(z, len(s)))
+
+
+def test_no_compiler_falls_back_once(cache, problems_dir, monkeypatch, tmp_path):
+    monkeypatch.setenv("TOT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "false")  # a "compiler" that always fails
+    monkeypatch.setattr("tot.model.compiled._WARNED", False)
+    monkeypatch.setattr("tot.model.compiled.COMPILE_WORK", 0.0)  # compile even a tiny batch
+    monkeypatch.setattr("tot.model.compiled._LIBS", {})  # nothing loaded in this process yet
+    p = Problem.from_file(problems_dir / "plant1.yaml")
+    f = batch_function(p.model.path_coeffs)
+    s = np.linspace(0.0, 1.0, 11)
+    args = p.path(s, 0), p.path(s, 1), p.path(s, 2)
+    with pytest.warns(RuntimeWarning, match="compiled model evaluation unavailable"):
+        a = f(*args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = batch_function(p.model.path_coeffs)(*args)  # said once
+    assert not f.compiled
+    for x, y in zip(a, b):
+        _close(x, y)
+
+
+@pytest.mark.parametrize("name", ["plant1", "fig2_system1", "robot6_vel_acc"])
+def test_certificate_in_chunks_equals_one_chunk(problems_dir, monkeypatch, name):
+    p = Problem.from_file(problems_dir / f"{name}.yaml")
+    prof = get_solver("reachability").profile(p, 60)
+    whole = asdict(C.certify(p, prof.s, prof.a, prof.b))
+    monkeypatch.setattr(C, "CHUNK", 7)
+    parts = asdict(C.certify(p, prof.s, prof.a, prof.b))
+    res = C.finish(p, "reachability", 60, prof, 0.0)  # reuses its node evaluations
+    for k, v in whole.items():
+        if isinstance(v, float):
+            _close(parts[k], v)
+            _close(asdict(res.certificate)[k], v)
+        else:
+            assert parts[k] == v, k
+
+
+def test_kinematic_problem_never_evaluates_dynamics(problems_dir):
+    p = Problem.from_file(problems_dir / "robot6_vel_acc.yaml")
+    res = get_solver("reachability").solve(p, grid=50)
+    assert res.certificate.ok
+    assert not any(isinstance(k, tuple) and "inverse_dynamics" in k for k in p.model._maps)
+
+
+def test_least_squares_batch_equals_the_svd(rng):
+    G = rng.standard_normal((40, 4, 7))
+    G[3, 2] = G[3, 1]  # rank deficient: decided by the SVD, still solvable or NaN
+    G[5] = 0.0
+    tau = rng.standard_normal((40, 4))
+    tau[5] = 0.0
+    tau[3] = G[3] @ rng.standard_normal(7)
+    lo, hi = np.zeros(7), np.full(7, 10.0)
+    t = alloc.least_squares_batch(G, tau, lo, hi)
+    ref = formulas._least_squares_svd(G, tau, 0.5 * (lo + hi), None)
+    _close(t, ref, 1e-11)
+    assert np.isfinite(t[3]).all() and np.isfinite(t[5]).all()  # tau = 0 at G = 0: t = t_d
+    tau2 = tau.copy()
+    tau2[3, 2] += 1.0  # rows 1 and 2 of G are equal, of tau not: outside range(G)
+    assert np.isnan(alloc.least_squares_batch(G, tau2, lo, hi)[3]).all()
+
+
+def test_minmax_batch_equals_one_call_per_point(rng):
+    G = rng.standard_normal((60, 2, 3))
+    G[7, 1] = 0.5 * G[7, 0]  # rank deficient: through the call
+    tau = 3.0 * rng.standard_normal((60, 2))
+    lo, hi = np.zeros(3), np.full(3, 10.0)
+    ref_alloc = alloc.MinMaxAllocator(lo, hi)
+    ref = np.array([ref_alloc(Gk, tk).t for Gk, tk in zip(G, tau)])
+    t = alloc.MinMaxAllocator(lo, hi).batch(G, tau)
+    _close(t, ref, 1e-11)

@@ -4,6 +4,11 @@ The certificate does not trust the solver's path dynamics: it samples q(s), qdot
 qddot = q' a + q'' b from the returned profile, recomputes tau = M qddot + V qdot + g with
 the model (inverse dynamics), allocates tensions by the problem's mode and checks them against
 the tension box (shrunk by the margin), the joint limits and the boundary speeds.
+
+Evaluation (the checks themselves do not depend on it): chunks of CHUNK segments at a time
+(bounded memory), the model's inverse dynamics as one compiled batch call per chunk
+(tot.model.compiled) and only if some check needs tau (tendons or torque limits), the node
+samples that finish() evaluated reused, tensions allocated per chunk in one call.
 """
 from __future__ import annotations
 

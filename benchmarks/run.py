@@ -63,7 +63,7 @@ REACH_VS_TOPPRA = 0.2  # robot6 N = 1000: certified reachability solve() / toppr
 CERT_VS_SOLVE = 1.0  # certificate time / the profile's own time, every problem, N = 1000
 MEMORY_MB = 600.0  # plant2 N = 10000 peak resident memory
 CLI_MAX_S = 1.5
-CLI = ["problems/robot6_vel_acc.yaml", "--solver", "reachability", "--grid", "1000", "--no-plots"]
+CLI = ["solve", "problems/robot6_vel_acc.yaml", "--solver", "reachability", "--grid", "1000", "--no-plots"]
 BUILD_MAX_S = 5.0
 
 
@@ -217,15 +217,20 @@ def cli_time(runs: int = 3) -> tuple[float, str]:
     """Whole-process wall time of ``tot solve`` (CLI), warm: the median of the runs after a first."""
     exe = Path(sys.executable).with_name("tot")
     cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "tot.cli"]) + CLI
-    ts = []
+    import resource
+
+    ts, cpu = [], []
     for i in range(runs + 1):
         t0 = time.perf_counter()
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         proc = subprocess.run(cmd + ["--out", "/tmp/tot_bench_cli"], cwd=ROOT, capture_output=True, text=True)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if proc.returncode != 0:
             return float("nan"), f"exit {proc.returncode}: {proc.stderr.strip()[-200:]}"
         if i:
             ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), "tot " + " ".join(CLI)
+            cpu.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
+    return statistics.median(ts), f"tot {' '.join(CLI)}` (CPU time {statistics.median(cpu):.2f} s)`"
 
 
 _MEMORY_CHILD = """

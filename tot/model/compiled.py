@@ -151,19 +151,27 @@ def _shape(o: np.ndarray, r: int, c: int) -> np.ndarray:
 
 
 class _Mapped:
-    """The same interface on CasADi's virtual machine (fn.map), for when nothing compiles."""
+    """The same interface on CasADi's virtual machine (fn.map), for when nothing compiles:
+    numpy buffers passed to the map directly (Function.buffer), no DM conversion."""
 
     CHUNK = 4096
 
     def __init__(self, fn: ca.Function):
         self.fn = fn
         self.shapes_out = [fn.size_out(i) for i in range(fn.n_out())]
-        self._maps: dict[int, ca.Function] = {}
+        self._maps: dict[int, tuple] = {}
+        self._lock = threading.Lock()
         self.compiled = False
 
-    def _map(self, K: int) -> ca.Function:
+    def _map(self, K: int):
         if K not in self._maps:
-            self._maps[K] = self.fn.map(K, "thread", 2) if K >= 200 else self.fn.map(K)
+            big = K * (self.fn.n_instructions() if self.fn.is_a("SXFunction") else 10**4) >= 10**6
+            F = self.fn.map(K, "thread", 2) if big else self.fn.map(K)  # threads only where they pay
+            try:
+                buf, trigger = F.buffer()
+            except Exception:  # noqa: BLE001 - older CasADi: DM in, DM out
+                buf = trigger = None
+            self._maps[K] = (F, buf, trigger)
         return self._maps[K]
 
     def __call__(self, *args):
@@ -171,11 +179,22 @@ class _Mapped:
         if K > self.CHUNK:  # bounded map sizes (each size is one map) and memory
             parts = [self(*(a[i:i + self.CHUNK] for a in args)) for i in range(0, K, self.CHUNK)]
             return tuple(np.concatenate(p) for p in zip(*parts))
-        res = self._map(K)(*[np.asarray(a, dtype=float).reshape(K, -1).T for a in args])
+        ins = [np.ascontiguousarray(a, dtype=float).reshape(K, -1) for a in args]
+        with self._lock:
+            F, buf, trigger = self._map(K)
+            if buf is not None:  # (K, n) C order is the map's (n, K) column-major input
+                outs = [np.empty((K, c, r)) for r, c in self.shapes_out]
+                for i, a in enumerate(ins):
+                    buf.set_arg(i, memoryview(a))
+                for j, o in enumerate(outs):
+                    buf.set_res(j, memoryview(o))
+                trigger()
+                return tuple(_shape(o, r, c) for o, (r, c) in zip(outs, self.shapes_out))
+            res = F(*[a.T for a in ins])
         res = res if isinstance(res, (tuple, list)) else (res,)
         out = []
         for v, (r, c) in zip(res, self.shapes_out):
-            a = v.full() if hasattr(v, "full") else np.asarray(v)  # (r, K c)
+            a = np.asarray(v.full() if hasattr(v, "full") else v)  # (r, K c)
             out.append(a.T if c == 1 else a.reshape(r, K, c).transpose(1, 0, 2))
         return tuple(out)
 
@@ -198,6 +217,7 @@ class _Auto:
         self._vm: _Mapped | None = None
         self._c: _Compiled | None = None
         self._failed = not compile_enabled()
+        self._looked = False
 
     @property
     def compiled(self) -> bool:
@@ -209,8 +229,12 @@ class _Auto:
             if force:
                 raise RuntimeError("no C compiler")
             return
-        if not force and not _library(self.dense, cc).exists():
-            return
+        if not force:
+            if self._looked:  # the cache was looked at once: compile only for a big batch now
+                return
+            self._looked = True
+            if not _library(self.dense, cc).exists():
+                return
         self._c = _load(self.dense)
 
     def __call__(self, *args):

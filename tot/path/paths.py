@@ -84,15 +84,16 @@ class ExpressionPath(Path):
         qss = ca.jacobian(qs, s)
         self.n = q.shape[0]
         self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss))]
-        self._maps: dict = {}
+        self._b: dict = {}
 
     def _eval(self, s, order):
         if order > 2:
             raise ValueError("order <= 2")
-        f = self._f[order]
-        if len(s) > 1:
-            f = self._maps.get((order, len(s))) or self._maps.setdefault((order, len(s)), f.map(len(s)))
-        return np.asarray(f(s[None, :])).reshape(self.n, -1).T
+        if order not in self._b:  # batch evaluators (tot.model.compiled): numpy in, numpy out
+            from ..model.compiled import batch_function
+
+            self._b[order] = batch_function(self._f[order])
+        return self._b[order](s[:, None])[0].reshape(len(s), self.n)
 
 
 class TaskPath(Path):

@@ -105,8 +105,11 @@ def main(argv=None) -> int:
     now = json.loads(json.dumps(now))  # same float round trip as the saved file
     worst = 0.0
     for key in sorted(set(before) | set(now)):
-        if key not in before or key not in now:
-            print(f"{key}: only in {'before' if key in before else 'after'}")
+        if key not in before:  # a problem added since: nothing to compare with
+            print(f"{key}: new (not in the saved file)")
+            continue
+        if key not in now:
+            print(f"{key}: only in the saved file")
             worst = math.inf
             continue
         for rec in (before[key], now[key]):  # where the worst "violation" is roundoff (<= 1e-12

@@ -467,3 +467,218 @@ def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     if code == _FAST_OK and not (res <= 1e-9 * max(1.0, taumax, gmax * tmax)):
         code = _FAST_FAIL
     return code, t, S, bk, bs, pivots, warm
+
+
+@njit(cache=True)
+def _least_squares_batch(G, tau, t_d, cond_max):
+    """Least-squares allocation t = t_d + G_pinv (tau - G t_d) at every point of G (K, n, m),
+    tau (K, n), m >= n: Householder QR G^T = Q R, t = t_d + Q R^-T r with r = tau - G t_d.
+    (t (K, m), ok (K,)); ok is False (t NaN) where cond_1(R) > cond_max or R is singular (rank n
+    not certain): there the caller decides rank and existence by the SVD."""
+    K, n, m = G.shape
+    t = np.full((K, m), np.nan)
+    ok = np.zeros(K, dtype=np.bool_)
+    A = np.empty((m, n))
+    beta = np.empty(n)
+    r = np.empty(n)
+    w = np.empty(n)
+    y = np.empty(m)
+    Rinv = np.empty((n, n))
+    for k in range(K):
+        for i in range(m):
+            for j in range(n):
+                A[i, j] = G[k, j, i]
+        for i in range(n):
+            acc = tau[k, i]
+            for j in range(m):
+                acc -= G[k, i, j] * t_d[j]
+            r[i] = acc
+        dead = False
+        for j in range(n):  # Householder vector v_j in A[j:, j] (v_j[0] stored apart in beta's pass)
+            nrm = 0.0
+            for i in range(j, m):
+                nrm += A[i, j] * A[i, j]
+            nrm = np.sqrt(nrm)
+            if nrm == 0.0:
+                dead = True
+                break
+            a0 = A[j, j]
+            alpha = -nrm if a0 >= 0.0 else nrm
+            A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
+            vv = 0.0
+            for i in range(j, m):
+                vv += A[i, j] * A[i, j]
+            beta[j] = 2.0 / vv
+            for c in range(j + 1, n):
+                dot = 0.0
+                for i in range(j, m):
+                    dot += A[i, j] * A[i, c]
+                f = beta[j] * dot
+                for i in range(j, m):
+                    A[i, c] -= f * A[i, j]
+            w[j] = alpha  # R[j, j]
+        if dead:
+            continue
+        # R: diagonal in w, strictly upper part in A; cond_1(R) by R^-1
+        for c in range(n):
+            Rinv[c, c] = 1.0 / w[c]
+            for i in range(c - 1, -1, -1):
+                acc = 0.0
+                for l in range(i + 1, c + 1):
+                    acc += A[i, l] * Rinv[l, c]
+                Rinv[i, c] = -acc / w[i]
+        n1 = 0.0
+        n1i = 0.0
+        for c in range(n):
+            sa = abs(w[c])
+            si = 0.0
+            for i in range(c):
+                sa += abs(A[i, c])
+            for i in range(c + 1):
+                si += abs(Rinv[i, c])
+            n1 = max(n1, sa)
+            n1i = max(n1i, si)
+        if not (n1 * n1i <= cond_max):
+            continue
+        # z = R^-T r (forward substitution), y = Q [z; 0] (reflectors in reverse)
+        for i in range(n):
+            acc = r[i]
+            for l in range(i):
+                acc -= A[l, i] * y[l]
+            y[i] = acc / w[i]
+        for i in range(n, m):
+            y[i] = 0.0
+        for j in range(n - 1, -1, -1):
+            dot = 0.0
+            for i in range(j, m):
+                dot += A[i, j] * y[i]
+            f = beta[j] * dot
+            for i in range(j, m):
+                y[i] -= f * A[i, j]
+        for j in range(m):
+            t[k, j] = t_d[j] + y[j]
+        ok[k] = True
+    return t, ok
+
+
+@njit(cache=True)
+def _cond1_R(G):
+    """cond_1(R) of the Householder QR G^T = Q R at every point of G (K, n, m), m >= n (inf
+    where a column vanishes): n cond_1(R) bounds cond_2(G) from above."""
+    K, n, m = G.shape
+    out = np.empty(K)
+    for k in range(K):
+        A = np.empty((m, n))
+        for i in range(m):
+            for j in range(n):
+                A[i, j] = G[k, j, i]
+        dead = False
+        for j in range(n):
+            nrm = 0.0
+            for i in range(j, m):
+                nrm += A[i, j] * A[i, j]
+            nrm = np.sqrt(nrm)
+            if nrm == 0.0:
+                dead = True
+                break
+            a0 = A[j, j]
+            alpha = -nrm if a0 >= 0.0 else nrm
+            v = np.empty(m - j)
+            for i in range(j, m):
+                v[i - j] = A[i, j]
+            v[0] = a0 - alpha
+            vv = 0.0
+            for i in range(m - j):
+                vv += v[i] * v[i]
+            beta = 2.0 / vv
+            A[j, j] = alpha
+            for i in range(j + 1, m):
+                A[i, j] = 0.0
+            for c in range(j + 1, n):
+                dot = 0.0
+                for i in range(j, m):
+                    dot += v[i - j] * A[i, c]
+                f = beta * dot
+                for i in range(j, m):
+                    A[i, c] -= f * v[i - j]
+        if dead:
+            out[k] = np.inf
+            continue
+        Rinv = np.zeros((n, n))
+        for c in range(n):
+            Rinv[c, c] = 1.0 / A[c, c]
+            for i in range(c - 1, -1, -1):
+                acc = 0.0
+                for l in range(i + 1, c + 1):
+                    acc += A[i, l] * Rinv[l, c]
+                Rinv[i, c] = -acc / A[i, i]
+        n1 = 0.0
+        n1i = 0.0
+        for c in range(n):
+            sa = 0.0
+            si = 0.0
+            for i in range(c + 1):
+                sa += abs(A[i, c])
+                si += abs(Rinv[i, c])
+            n1 = max(n1, sa)
+            n1i = max(n1i, si)
+        out[k] = n1 * n1i
+    return out
+
+
+@njit(cache=True)
+def _minmax_1d_batch(A, B):
+    """argmin_x max_k |A_k x + B_k| over the k with A_k != 0, at every row of A, B (K, m): the
+    crossing x = -(c_i + c_j) / (p_i + p_j) of an increasing line p_i x + c_i and a decreasing
+    line -p_j x - c_j (p = |A|, c = sign(A) B) with the least maximum (the formula of
+    :func:`tot.allocation.minmax.minmax_1d` at its crossing). x = 0 where every A_k = 0."""
+    K, m = A.shape
+    out = np.zeros(K)
+    for k in range(K):
+        best = np.inf
+        xb = 0.0
+        for i in range(m):
+            if A[k, i] == 0.0:
+                continue
+            pi = abs(A[k, i])
+            ci = B[k, i] if A[k, i] > 0 else -B[k, i]
+            for j in range(m):
+                if A[k, j] == 0.0:
+                    continue
+                pj = abs(A[k, j])
+                cj = B[k, j] if A[k, j] > 0 else -B[k, j]
+                x = (-cj - ci) / (pi + pj)
+                f = 0.0
+                for l in range(m):
+                    if A[k, l] != 0.0:
+                        f = max(f, abs(A[k, l] * x + B[k, l]))
+                if f < best:
+                    best = f
+                    xb = x
+        out[k] = xb
+    return out
+
+
+@njit(cache=True)
+def _minmax_rho1_batch(G, tau, d, t_d, cond_max):
+    """Min-max tensions for a null space of dimension 1 at every point of G (K, n, m = n + 1),
+    tau (K, n): the QR null space of :func:`_null_qr` (u = u_p + z x in scaled deviations) and
+    the exact 1-D minimum of :func:`_minmax_1d_batch`. (t (K, m), ok (K,)); ok is False where
+    rank n is not certain (cond_1(R) > cond_max): the caller allocates those points itself."""
+    K, n, m = G.shape
+    t = np.empty((K, m))
+    ok = np.zeros(K, dtype=np.bool_)
+    A = np.empty((1, m))
+    B = np.empty((1, m))
+    for k in range(K):
+        good, Z, up = _null_qr(G[k], tau[k], d, t_d, cond_max)
+        if not good:
+            continue
+        for j in range(m):
+            A[0, j] = Z[j, 0]
+            B[0, j] = up[j]
+        x = _minmax_1d_batch(A, B)[0]
+        for j in range(m):
+            t[k, j] = t_d[j] + (up[j] + Z[j, 0] * x) / d[j]
+        ok[k] = True
+    return t, ok

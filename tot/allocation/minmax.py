@@ -167,6 +167,28 @@ class MinMaxAllocator:
             return self._solve_svd(G, tau, *np.linalg.svd(G))
         return self._fallback(G, tau, piv)
 
+    def batch(self, G, tau) -> np.ndarray:
+        """Tensions (K, m) for every row of G (K, n, m), tau (K, n), in order, as K calls would
+        give them. rho = 1: one compiled loop (QR null space, exact 1-D minimum) over all points
+        where rank n is certain (the others go through the call); otherwise one call per point."""
+        G = np.asarray(G, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        K, n, m = G.shape
+        if K == 0:
+            return np.zeros((0, m))
+        if m - n != 1 or m != self.m:
+            return np.array([self(Gk, tk).t for Gk, tk in zip(G, tau)])
+        from ._simplex import _minmax_rho1_batch
+
+        # rank n is certain if cond_2(G) <= n cond_1(R) d_max/d_min stays 100x below the SVD
+        # rank threshold (as in __call__); the other points go through the call
+        cond_max = 1.0 / (100.0 * m * _EPS * n * self._d_ratio)
+        t, ok = _minmax_rho1_batch(np.ascontiguousarray(G), np.ascontiguousarray(tau), self.d, self.t_d, cond_max)
+        self.stats["1d"] += int(np.sum(ok))
+        for k in np.flatnonzero(~ok):
+            t[k] = self(G[k], tau[k]).t
+        return t
+
     # -- the dual simplex gave up: HiGHS
     def _fallback(self, G, tau, piv) -> Allocation:
         self.stats["pivots"] += piv

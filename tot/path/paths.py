@@ -86,15 +86,16 @@ class ExpressionPath(Path):
         qsss = ca.jacobian(qss, s)
         self.n = q.shape[0]
         self._f = [ca.Function(f"q{k}", [s], [e]) for k, e in enumerate((q, qs, qss, qsss))]
-        self._maps: dict = {}
+        self._b: dict = {}
 
     def _eval(self, s, order):
         if order > 3:
             raise ValueError("order <= 3")
-        f = self._f[order]
-        if len(s) > 1:
-            f = self._maps.get((order, len(s))) or self._maps.setdefault((order, len(s)), f.map(len(s)))
-        return np.asarray(f(s[None, :])).reshape(self.n, -1).T
+        if order not in self._b:  # batch evaluators (tot.model.compiled): numpy in, numpy out
+            from ..model.compiled import batch_function
+
+            self._b[order] = batch_function(self._f[order])
+        return self._b[order](s[:, None])[0].reshape(len(s), self.n)
 
 
 class TaskPath(Path):
@@ -192,7 +193,12 @@ class TaskPath(Path):
         key = (order, s.tobytes())
         if key in self._cache:
             return self._cache[key]
-        q, J, r_s, r_ss = self._solve_batch(s)
+        bkey = ("batch", key[1])  # q, q', q'' of one s array share one Newton solve
+        if bkey not in self._cache:
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[bkey] = self._solve_batch(s)
+        q, J, r_s, r_ss = self._cache[bkey]
         if order == 0:
             out = q.T
         else:

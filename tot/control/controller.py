@@ -1,0 +1,150 @@
+"""The robust Lyapunov tracking law of Sec. 6 on the nominal model (hats: nominal).
+
+    z = q - q_d,  r = Lambda z + zdot                          filtered tracking error
+    Y phi_hat = M_hat(q) (Lambda zdot - qddot_d) + V_hat(q, qdot) (Lambda z - qdot_d) - g_hat(q)
+    tau_hat   = -Y phi_hat - K_r r                              nominal input
+    t_hat     = G_perp_hat eta + G_pinv_hat tau_hat + u_r,     u_r = k_d G_pinv_hat sat(r / eps)
+
+k_d <= 0 as in (5) (k_d = -|k_d|); ``kd`` below is |k_d|. sat is the componentwise saturation
+min(1, max(-1, .)), the finite-bandwidth form of sgn. Since G_pinv_hat is linear,
+G_pinv_hat tau_hat + u_r = G_pinv_hat (tau_hat + k_d sat(r/eps)); eta is chosen for that total
+generalized force: least squares eta_2 = G_perp_hat^T t_d (then t_hat = t_d + G_pinv_hat (tau_c - G_hat t_d)),
+or min-max eta_inf by the real-time ``tot.allocation.MinMaxAllocator`` (Theorem 2: the largest
+saturation margin).
+
+Controllers: 'open-loop' (the plan: tau_hat from the reference state, no feedback), 'nominal'
+(K_r, Lambda, k_d = 0), 'robust' (with u_r).
+
+Defaults (stated): Lambda = 10 I [1/s]; K_r = 10 [1/s] * diag(M_hat(q_d(0))); eps = 0.05
+[rad/s, or m/s for translational coordinates]; |k_d| from (5) with a safety factor 1.5
+(``tot.control.simulate.gain_from_condition``) or by hand.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .. import allocation as alloc
+from ..errors import TotError
+from ..model import Model
+
+CONTROLLERS = ("open-loop", "nominal", "robust")
+ALLOCATORS = ("least_squares", "minmax")
+
+DEFAULT_LAMBDA = 10.0
+DEFAULT_KR = 10.0
+DEFAULT_EPS = 0.05
+
+
+@dataclass
+class Gains:
+    """Lambda (n,) diagonal, K_r (n, n) positive definite, eps > 0, kd = |k_d| >= 0."""
+
+    Lambda: np.ndarray
+    K_r: np.ndarray
+    eps: float
+    kd: float
+
+    def boundary_layer(self) -> float:
+        """rho = sqrt(n eps |k_d| / (4 lambda_min(K_r))): outside ||r||_2 > rho, V1dot <= 0 when (5) holds.
+
+        From V1dot <= -r^T K_r r + sum_i (|r_i| c - |k_d| r_i sat(r_i/eps)) with c <= |k_d| by (5):
+        components with |r_i| >= eps add nothing, the others at most eps |k_d| / 4 each."""
+        n = self.Lambda.size
+        return float(np.sqrt(n * self.eps * self.kd / (4.0 * np.linalg.eigvalsh(self.K_r).min())))
+
+
+def default_gains(model: Model, q0, lam: float | None = None, k_r: float | None = None,
+                  eps: float | None = None, kd: float = 0.0) -> Gains:
+    lam = DEFAULT_LAMBDA if lam is None else lam
+    k_r = DEFAULT_KR if k_r is None else k_r
+    eps = DEFAULT_EPS if eps is None else eps
+    if lam <= 0 or k_r <= 0 or eps <= 0 or kd < 0:
+        raise TotError(f"gains: need Lambda > 0, K_r > 0, eps > 0, k_d >= 0 (got {lam}, {k_r}, {eps}, {kd})")
+    Mh = model.eval("M", q0)
+    return Gains(np.full(model.n, float(lam)), k_r * np.diag(np.diag(Mh)), float(eps), float(kd))
+
+
+def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
+    """One call per control step: in = [q, qdot, s, c (6 n)] with the reference piece
+    q_d = sum_j c_j s^j; out = [t_ls (m), tau_c (n), tau_hat (n), r (n), u_r (m), G_hat (n m, column-major),
+    G_pinv_hat (m n, column-major)]; t_ls is the least-squares allocation of tau_c = tau_hat + k_d sat(r/eps)."""
+    n, m = model.n, model.m
+    v = ca.SX.sym("in", 2 * n + 1 + 6 * n)
+    q, qd, s = v[:n], v[n:2 * n], v[2 * n]
+    C = [v[2 * n + 1 + j * n:2 * n + 1 + (j + 1) * n] for j in range(6)]
+    q_d = sum((C[j] * s**j for j in range(6)), ca.SX.zeros(n))
+    qd_d = sum((j * C[j] * s**(j - 1) for j in range(1, 6)), ca.SX.zeros(n))
+    qdd_d = sum((j * (j - 1) * C[j] * s**(j - 2) for j in range(2, 6)), ca.SX.zeros(n))
+    lam, K = ca.DM(gains.Lambda), ca.DM(gains.K_r)
+    r = lam * (q - q_d) + (qd - qd_d)
+    if kind == "open-loop":  # the plan: computed torque on the reference state, no feedback
+        qc, qdc, lamc, Kc = q_d, qd_d, ca.DM.zeros(n), ca.DM.zeros(n, n)
+    else:
+        qc, qdc, lamc, Kc = q, qd, lam, K
+    z, zd = qc - q_d, qdc - qd_d
+    Y_phi = model.M(qc) @ (lamc * zd - qdd_d) + model.V(qc, qdc) @ (lamc * z - qd_d) - model.g(qc)
+    tau = -Y_phi - Kc @ (lamc * z + zd)
+    G = model.G(qc)
+    pinv = G.T @ ca.solve(G @ G.T, ca.SX.eye(n))  # G^+ for full row rank (checked; SVD otherwise)
+    w = -gains.kd * ca.fmin(1, ca.fmax(-1, r / gains.eps)) if kind == "robust" and gains.kd > 0 else ca.SX.zeros(n)
+    tau_c = tau + w
+    t_d = ca.DM(0.5 * (model.t_min + model.t_max))
+    t_ls = t_d + pinv @ (tau_c - G @ t_d)
+    out = ca.vertcat(t_ls, tau_c, tau, r, pinv @ w, ca.vec(G), ca.vec(pinv))
+    return ca.Function("law", [v], [out])
+
+
+class Controller:
+    """``controller(q, qd, q_d, qd_d, qdd_d) -> (t_hat (m,), info)`` on the nominal model;
+    ``controller.step(q, qd, s, c)`` the same for a reference piece (simulator's fast path).
+
+    info: tau_hat (n,), r (n,), u_r (m,) the robust part of t_hat, G_hat (n, m), pinv (m, n)."""
+
+    def __init__(self, model: Model, kind: str, gains: Gains, allocator: str = "least_squares"):
+        if kind not in CONTROLLERS:
+            raise TotError(f"controller {kind!r} is not one of {CONTROLLERS}")
+        if allocator not in ALLOCATORS:
+            raise TotError(f"allocator {allocator!r} is not one of {ALLOCATORS}")
+        if model.m == 0:
+            raise TotError(f"{model.spec.name}: no tendons to control")
+        self.model, self.kind, self.gains, self.allocator = model, kind, gains, allocator
+        self.n, self.m = model.n, model.m
+        self._fn = _law(model, kind, gains)
+        self._t_d = 0.5 * (model.t_min + model.t_max)
+        self._minmax = alloc.MinMaxAllocator(model.t_min, model.t_max) if allocator == "minmax" else None
+        n, m = self.n, self.m
+        self._cuts = np.cumsum([m, n, n, n, m, n * m])
+        self.fallbacks = 0  # min-max steps that fell back to least squares (no admissible solution)
+
+    def reset(self) -> None:
+        if self._minmax is not None:
+            self._minmax = alloc.MinMaxAllocator(self.model.t_min, self.model.t_max)
+        self.fallbacks = 0
+
+    def __call__(self, q, qd, q_d, qd_d, qdd_d):
+        c = np.zeros((6, self.n))
+        c[0], c[1], c[2] = q_d, qd_d, 0.5 * np.asarray(qdd_d)
+        return self.step(q, qd, 0.0, c)
+
+    def step(self, q, qd, s: float, c):
+        n, m = self.n, self.m
+        out = np.asarray(self._fn(np.concatenate([q, qd, [s], np.ravel(c)]))).ravel()
+        t_ls, tau_c, tau, r, u_r, G, pinv = np.split(out, self._cuts)
+        G = G.reshape(m, n).T
+        pinv = pinv.reshape(n, m).T
+        if not np.all(np.isfinite(pinv)) or np.abs(G @ pinv - np.eye(n)).max() > 1e-8:
+            U, sv, Vt = np.linalg.svd(G, full_matrices=False)
+            k = int(np.sum(sv > max(G.shape) * np.finfo(float).eps * sv[0]))
+            pinv = (Vt[:k].T / sv[:k]) @ U[:, :k].T
+            t_ls = self._t_d + pinv @ (tau_c - G @ self._t_d)
+            u_r = pinv @ (tau_c - tau)
+        t = t_ls
+        if self._minmax is not None:
+            t = self._minmax(G, tau_c).t
+            if not np.all(np.isfinite(t)):
+                self.fallbacks += 1
+                t = t_ls
+        return t, {"tau_hat": tau, "r": r, "u_r": u_r, "G_hat": G, "pinv": pinv}

@@ -1,0 +1,126 @@
+"""A reference trajectory q_d(t) from any Result's samples (time, q, qdot, qddot, tensions).
+
+Between two samples q_d is the quintic Hermite polynomial through q, qdot and qddot at both
+ends, so q_d, qdot_d = dq_d/dt and qddot_d = d^2 q_d/dt^2 are exactly consistent (the closed
+loop can reproduce the reference) and equal the samples at the sample times.
+
+qddot may jump at a sample (bang-bang: the path acceleration a = sddot is constant per
+segment and switches at the nodes). A Result's qddot at node k belongs to the segment that
+starts there (a_k); when the Result also carries s, sdot and sddot (one per segment), the
+left limit at node k+1 is recovered from the samples as
+    qddot(t_k+1^-) = qddot_k+1 + q'(s_k+1) (a_k - a_k+1),   q'(s_k+1) = qdot_k+1 / sdot_k+1,
+so every piece is the segment's own motion to O(h^6) and the tensions planned at the nodes are
+reproduced exactly. Before t = 0 and after the last sample the reference rests: q_d = q_end,
+qdot_d = 0 (the reference ends at rest; if not, it coasts with the last qdot), qddot_d = 0.
+The planned tensions are interpolated linearly (for plots).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import TotError
+
+# quintic Hermite basis in powers of u = (t - t_k)/h: rows p0, v0 h, a0 h^2, p1, v1 h, a1 h^2
+_H = np.array([
+    [1, 0, 0, -10, 15, -6],
+    [0, 1, 0, -6, 8, -3],
+    [0, 0, 0.5, -1.5, 1.5, -0.5],
+    [0, 0, 0, 10, -15, 6],
+    [0, 0, 0, -4, 7, -3],
+    [0, 0, 0, 0.5, -1, 0.5],
+], dtype=float)
+
+
+def _left_limits(result, qd, qdd, keep) -> np.ndarray:
+    """qddot at every node from the segment that ends there (see module doc); qdd if unknown."""
+    s = np.asarray(getattr(result, "s", np.zeros(0)), dtype=float)
+    sdot = np.asarray(getattr(result, "sdot", np.zeros(0)), dtype=float)
+    a = np.asarray(getattr(result, "sddot", np.zeros(0)), dtype=float)
+    N = len(keep)
+    if s.size != N or sdot.size != N or a.size != N - 1 or not np.all(keep):
+        return qdd.copy()
+    left = qdd.copy()
+    inner = np.arange(1, N - 1)
+    ok = sdot[inner] > 1e-9 * max(float(np.max(sdot)), 1e-300)
+    k = inner[ok]
+    left[k] = qdd[k] + (qd[k] / sdot[k, None]) * (a[k - 1] - a[k])[:, None]
+    return left
+
+
+class Reference:
+    """Callable ``ref(t) -> (q_d, qdot_d, qddot_d)`` for a scalar t (arrays (n,))."""
+
+    def __init__(self, result):
+        for key in ("time", "q", "qdot", "qddot"):
+            if np.size(getattr(result, key, np.zeros(0))) == 0:
+                status = getattr(getattr(result, "status", None), "value", "?")
+                raise TotError(f"reference ({getattr(result, 'solver', '?')}, status {status}): no {key} samples")
+        self.solver = getattr(result, "solver", "reference")
+        t = np.asarray(result.time, dtype=float)
+        q, qd, qdd = (np.asarray(getattr(result, k), dtype=float) for k in ("q", "qdot", "qddot"))
+        if q.ndim != 2 or not (len(t) == len(q) == len(qd) == len(qdd)):
+            raise TotError("reference: time, q, qdot, qddot samples have different lengths")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))
+                and np.all(np.isfinite(t))):
+            raise TotError("reference: samples are not finite")
+        keep = np.r_[True, np.diff(t) > 1e-12]  # drop repeated times (keep the first sample)
+        left = _left_limits(result, qd, qdd, keep)
+        t, q, qd, qdd, left = t[keep], q[keep], qd[keep], qdd[keep], left[keep]
+        if t.size < 2:
+            raise TotError("reference: need at least two samples at distinct times")
+        self.time = t - t[0]
+        self.t_end = float(self.time[-1])
+        self.n = q.shape[1]
+        self.q_samples, self.qdot_samples, self.qddot_samples = q, qd, qdd
+        h = np.diff(self.time)[:, None]
+        B = np.stack([q[:-1], qd[:-1] * h, qdd[:-1] * h**2, q[1:], qd[1:] * h, left[1:] * h**2], axis=1)
+        c = np.einsum("ij,kin->kjn", _H, B)  # coefficients of (t - t_k)^j per interval: (K, 6, n)
+        self._c = c / (h[:, None, :] ** np.arange(6)[None, :, None])
+        self.tensions = np.asarray(getattr(result, "tensions", np.zeros((0, 0))), dtype=float)
+        if self.tensions.size:
+            self.tensions = self.tensions[keep]
+        v_end = qd[-1] if np.max(np.abs(qd[-1])) > 1e-9 else np.zeros(self.n)
+        self._rest = np.zeros((6, self.n))
+        self._rest[0], self._rest[1] = q[-1], v_end
+        self._start = np.zeros((6, self.n))
+        self._start[0] = q[0]
+
+    def piece(self, t: float, start: bool = False) -> tuple[float, np.ndarray]:
+        """(t_k, c) with q_d(t') = sum_j c_j (t' - t_k)^j on the piece containing t (the piece
+        starting at t if ``start``: at t = t_end that is the rest)."""
+        if t < 0.0:
+            return 0.0, self._start
+        if t > self.t_end or (start and t >= self.t_end):
+            return self.t_end, self._rest
+        k = min(int(np.searchsorted(self.time, t, side="right")) - 1, len(self.time) - 2)
+        return float(self.time[k]), self._c[k]
+
+    def __call__(self, t: float):
+        t_k, c = self.piece(t)
+        x = t - t_k
+        q = ((((c[5] * x + c[4]) * x + c[3]) * x + c[2]) * x + c[1]) * x + c[0]
+        qd = (((5 * c[5] * x + 4 * c[4]) * x + 3 * c[3]) * x + 2 * c[2]) * x + c[1]
+        qdd = ((20 * c[5] * x + 12 * c[4]) * x + 6 * c[3]) * x + 2 * c[2]
+        return q, qd, qdd
+
+    def planned_tensions(self, t: float) -> np.ndarray | None:
+        """The reference's tension samples, linear in t (held at the ends)."""
+        if not self.tensions.size:
+            return None
+        return np.array([np.interp(t, self.time, col) for col in self.tensions.T])
+
+    def sample(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, qdot_d, qddot_d at many times, each (N, n) (vectorized ``__call__``)."""
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        k = np.clip(np.searchsorted(self.time, t, side="right") - 1, 0, len(self.time) - 2)
+        c = self._c[k].copy()                                  # (N, 6, n)
+        x = t - self.time[k]
+        after, before = t > self.t_end, t < 0.0
+        c[after], x[after] = self._rest, t[after] - self.t_end
+        c[before], x[before] = self._start, 0.0
+        P = x[:, None] ** np.arange(6)[None, :]                # (N, 6)
+        j = np.arange(6)
+        q = np.einsum("kj,kjn->kn", P, c)
+        qd = np.einsum("kj,kjn->kn", P[:, :5] * j[1:], c[:, 1:])
+        qdd = np.einsum("kj,kjn->kn", P[:, :4] * (j[2:] * j[1:5]), c[:, 2:])
+        return q, qd, qdd

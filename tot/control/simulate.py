@@ -1,0 +1,308 @@
+"""Closed-loop simulation: true plant, tendon actuators, controller at a control rate.
+
+Integration: CasADi CVODES (reltol 1e-9, abstol 1e-11 by default, see ``integrate``) on every
+control interval. At rate R (default 1000 Hz) the controller runs at t_k = k / R on the measured state and
+its tension command is held (zero-order hold) until t_k+1; rate = 0 (``None``) runs it continuously,
+inside the right-hand side (least-squares allocation only), and records at 1 kHz and at every
+reference sample time. The state is
+(q, qdot) plus the tendon forces f when T_a > 0. The plant starts on the reference,
+q(0) = q_d(0), qdot(0) = qdot_d(0), with the actuators at their first (clipped) command.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import allocation as alloc
+from ..errors import TotError
+from ..problem import Problem
+from .controller import DEFAULT_KR, Controller, Gains, default_gains
+from .integrate import ABSTOL, RELTOL, closed_integrator, closed_params, zoh_integrator
+from .plant import Plant, make_plant
+from .reference import Reference
+
+RTOL, ATOL = RELTOL, ABSTOL
+
+
+@dataclass
+class SimResult:
+    """Samples at the control instants (or record times when continuous) and the summary numbers."""
+
+    problem: str
+    controller: str
+    allocator: str
+    reference: str
+    config: dict
+    time: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    q_d: np.ndarray
+    z: np.ndarray
+    r: np.ndarray
+    V1: np.ndarray
+    t_cmd: np.ndarray        # commanded tensions t_hat (before clipping)
+    t_applied: np.ndarray    # the tendon forces f acting on the plant
+    t_plan: np.ndarray       # the plan at the same times (``planned_tensions``)
+    clipped: np.ndarray      # per sample: some command was clipped
+    gamma: np.ndarray        # saturation margin of t_hat (Corollary 1), N
+    S: np.ndarray            # saturation S(t_hat)
+    d_t: np.ndarray          # ||d_t||_inf, the total disturbance of Sec. 6 along the run
+    g_bar: np.ndarray        # ||G G_hat^+ - I||_inf along the run
+    t_min: np.ndarray
+    t_max: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The JSON summary (keys are a contract: add freely, never rename or drop)."""
+        return {"problem": self.problem, "controller": self.controller, "allocator": self.allocator,
+                "reference": self.reference, **{k: _num(v) for k, v in self.stats.items()},
+                "config": {k: _num(v) for k, v in self.config.items()}}
+
+    @property
+    def max_tracking_error(self) -> float:
+        return self.stats["max_tracking_error"]
+
+
+def _num(x):
+    if isinstance(x, (bool, str, type(None))):
+        return x
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    return x if np.isfinite(x) else None
+
+
+def planned_tau(problem: Problem, ref: Reference) -> np.ndarray:
+    """Planned generalized forces at the reference samples (nominal inverse dynamics), (N, n)."""
+    N = len(ref.time)
+    tau, _ = problem.model.mapped("inverse_dynamics", N)(ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
+    return np.asarray(tau).T
+
+
+def planned_tensions(problem: Problem, ref: Reference, times, allocator: str) -> np.ndarray:
+    """The plan at any times: the nominal inverse dynamics of the reference allocated like the
+    controller does (least squares or min-max); equals the Result's tensions at its samples."""
+    nom = problem.model
+    q, qd, qdd = ref.sample(times)
+    N = len(q)
+    tau, G = nom.mapped("inverse_dynamics", N)(q.T, qd.T, qdd.T)
+    tau, G = np.asarray(tau).T, nom.unstack_G(G, N)
+    if allocator == "minmax":
+        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
+        return np.array([a(Gk, tk).t for Gk, tk in zip(G, tau)])
+    return alloc.least_squares_batch(G, tau, nom.t_min, nom.t_max)
+
+
+def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocator: str = "least_squares",
+                        d_bound: float = 0.0) -> tuple[float, float, float]:
+    """The gain condition (5) evaluated along the reference (z = 0):
+
+        |k_d| >= ||d_t||_inf / (1 - g_bar),  d_t = d_w + tau_tilde + (G_hat - G) t_hat,
+        g_bar = max ||G G_hat^+ - I||_inf
+
+    with ||d_w|| <= d_bound, tau_tilde = tau - tau_hat the standard error of the computed torque
+    (true minus nominal), t_hat the nominal allocation. Uses the true plant (a simulation knows
+    it): returns (required |k_d|, max ||d_t - d_w||_inf, g_bar); inf if g_bar >= 1."""
+    nom, tru = problem.model, plant.model
+    N = len(ref.time)
+    args = (ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
+    tau_h, G_h = nom.mapped("inverse_dynamics", N)(*args)
+    tau_t, G_t = tru.mapped("inverse_dynamics", N)(*args)
+    tau_h, tau_t = np.asarray(tau_h).T, np.asarray(tau_t).T
+    G_h, G_t = nom.unstack_G(G_h, N), tru.unstack_G(G_t, N)
+    if allocator == "minmax":
+        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
+        t = np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
+    else:
+        t = alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+    d = tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t)
+    d_max = float(np.max(np.abs(d)))
+    I = np.eye(nom.n)
+    g_bar = max(float(np.max(np.sum(np.abs(Gt @ np.linalg.pinv(Gh) - I), axis=1))) for Gt, Gh in zip(G_t, G_h))
+    need = (d_max + d_bound) / (1.0 - g_bar) if g_bar < 1 else float("inf")
+    return need, d_max, g_bar
+
+
+def simulate(problem: Problem, reference, *, controller: str = "robust", allocator: str | None = None,
+             uncertainty: float = 0.0, disturbance: float = 0.0, disturbance_kind: str = "sine",
+             disturbance_freq: float = 2.0, T_a: float = 0.0, seed: int = 0, rate: float | None = 1000.0,
+             t_end: float | None = None, lam: float | None = None, k_r: float | None = None,
+             eps: float | None = None, kd: float | str = "auto", kd_factor: float = 1.5,
+             plant: Plant | None = None, integrator: str = "rk4", rtol: float = RTOL,
+             atol: float = ATOL) -> SimResult:
+    """Track ``reference`` (any Result with time, q, qdot, qddot, tensions samples) on a true plant.
+
+    uncertainty P: relative parameter error of the plant (seeded by ``seed``); disturbance D:
+    amplitude of d_w as a fraction of the peak planned |tau_i| per coordinate (kind 'constant',
+    'sine' at ``disturbance_freq`` Hz, 'noise' band-limited to ``disturbance_freq`` Hz);
+    T_a: tendon time constant (s). controller: 'open-loop', 'nominal', 'robust'; allocator:
+    'least_squares' (eta_2) or 'minmax' (eta_inf); default from the problem's allocation mode.
+    kd: |k_d| (N or N m), or 'auto': kd_factor times the bound of condition (5) along the
+    reference (``gain_from_condition``). rate: control rate in Hz (zero-order hold), 0 or None:
+    continuous (CVODES, least squares). integrator: 'rk4' (default) or 'cvodes' for the
+    zero-order-hold steps. t_end: default 1.25 times the reference duration.
+    """
+    t0_wall = _time.perf_counter()
+    if not problem.has_tendons:
+        raise TotError(f"{problem.name}: no tendons, nothing to simulate")
+    ref = reference if isinstance(reference, Reference) else Reference(reference)
+    if ref.n != problem.model.n:
+        raise TotError(f"reference has {ref.n} coordinates, the problem {problem.model.n}")
+    allocator = allocator or ("least_squares" if problem.allocation == "least_squares" else "minmax")
+    t_end = 1.25 * ref.t_end if t_end is None else float(t_end)
+    if t_end <= 0:
+        raise TotError(f"t_end = {t_end}: must be positive")
+    nom = problem.model
+    n, m = nom.n, nom.m
+    peak = np.max(np.abs(planned_tau(problem, ref)), axis=0)
+    if plant is None:
+        plant = make_plant(nom, uncertainty, seed, disturbance_kind, disturbance * peak, disturbance_freq,
+                           t_end + 0.1, T_a)
+    need, d_model, g_bar_ref = gain_from_condition(problem, plant, ref, allocator, plant.disturbance.bound)
+    if kd == "auto":
+        kd_val = kd_factor * need if controller == "robust" else 0.0
+        if not np.isfinite(kd_val):
+            raise TotError(f"gain condition (5) cannot hold: g_bar = {g_bar_ref:.3g} >= 1 along the reference")
+    else:
+        kd_val = float(kd) if controller == "robust" else 0.0
+    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val)
+    ctrl = Controller(nom, controller, gains, allocator)
+    rho = gains.boundary_layer()
+    T_a = plant.tendons.T_a
+    lag = T_a > 0
+    dist, tend = plant.disturbance, plant.tendons
+    continuous = not rate
+    if continuous:
+        times = np.union1d(np.arange(0.0, t_end, 1e-3), ref.time[ref.time < t_end])
+        times = np.append(times, t_end) if times[-1] < t_end - 1e-12 else times
+    else:
+        K = int(round(t_end * rate))
+        times = np.arange(K + 1) / float(rate)
+
+    q0, qd0, _ = ref(0.0)
+    cmd0, _ = ctrl(q0, qd0, *ref(0.0))
+    f0, _ = tend.clip(cmd0)
+    ctrl.reset()
+    x = np.concatenate([q0, qd0, f0]) if lag else np.concatenate([q0, qd0])
+    if continuous:
+        if allocator != "least_squares":
+            raise TotError("continuous control runs least-squares allocation only; give a control rate "
+                           "for the min-max allocator")
+        F = closed_integrator(plant, nom, controller, rtol, atol)
+    else:
+        sub = max(4, int(np.ceil(20.0 / (rate * T_a)))) if lag else 4
+        F = zoh_integrator(plant, rtol, atol, integrator, sub)
+
+    N = len(times)
+    X = np.zeros((N, x.size))
+    cmds, forces = np.zeros((N, m)), np.zeros((N, m))
+    taus, urs, dws = np.zeros((N, n)), np.zeros((N, m)), np.zeros((N, n))
+    Ghs = np.zeros((N, n, m))
+    pinvs = np.zeros((N, m, n))
+    clipped_flags = np.zeros(N, dtype=bool)
+    lamv, Kr = gains.Lambda, gains.K_r
+    t_ctrl = 0.0
+    d_now = dist(0.0)
+    for k, tk in enumerate(times):
+        q, qd = x[:n], x[n:2 * n]
+        c0 = _time.perf_counter()
+        t_piece, cc = ref.piece(tk)
+        cmd, info = ctrl.step(q, qd, tk - t_piece, cc)
+        u, clipped = tend.clip(cmd)
+        t_ctrl += _time.perf_counter() - c0
+        X[k], cmds[k], clipped_flags[k], dws[k] = x, cmd, clipped, d_now
+        forces[k] = x[2 * n:] if lag else u
+        taus[k], urs[k], Ghs[k], pinvs[k] = info["tau_hat"], info["u_r"], info["G_hat"], info["pinv"]
+        if k == N - 1:
+            break
+        t1 = times[k + 1]
+        d_next = dist(t1)
+        if continuous:
+            t_piece, cc = ref.piece(tk, start=True)
+            p = closed_params(tk, t1 - tk, t_piece, cc, lamv, Kr, gains.kd, gains.eps, d_now, d_next)
+        else:
+            p = np.concatenate([[tk, t1 - tk], u, d_now, d_next])
+        try:
+            x = np.asarray(F(x, p)).ravel()
+        except RuntimeError as err:
+            raise TotError(f"integration failed at t = {tk:.6g}: {str(err).splitlines()[-1]}") from None
+        d_now = d_next
+        if not np.all(np.isfinite(x)):
+            raise TotError(f"simulation diverged at t = {tk:.6g}")
+    wall = _time.perf_counter() - t0_wall
+
+    # diagnostics, vectorized over the samples
+    Q, QD = X[:, :n], X[:, n:2 * n]
+    Qd, QDd, QDDd = ref.sample(times)
+    z, zd = Q - Qd, QD - QDd
+    r = lamv * z + zd
+    M, Vm, g, G = plant.terms_batch(Q, QD)
+    V1 = 0.5 * np.einsum("ki,kij,kj->k", r, M, r)
+    I_n = np.eye(n)
+    gb = np.max(np.sum(np.abs(G @ pinvs - I_n), axis=2), axis=1)
+    if controller != "open-loop":
+        tau_need = (np.einsum("kij,kj->ki", M, QDDd - lamv * zd) + np.einsum("kij,kj->ki", Vm, QDd - lamv * z) + g)
+        t_a = cmds - urs
+        d_t = (dws + tau_need - (taus + r @ Kr.T) + np.einsum("kij,kj->ki", Ghs - G, t_a)
+               + np.einsum("kij,kj->ki", G, cmds - forces))
+        dt_norm = np.max(np.abs(d_t), axis=1)
+    else:
+        dt_norm = np.full(N, np.nan)
+    gam = np.min(np.minimum(cmds - tend.t_min, tend.f_y - cmds), axis=1)
+    S = np.max(np.abs(2 * (cmds - 0.5 * (tend.t_min + tend.f_y)) / (tend.f_y - tend.t_min)), axis=1)
+    clip_count = int(np.sum(np.clip(cmds, tend.t_min, tend.f_y) != cmds))
+    plan = planned_tensions(problem, ref, times, allocator)
+    during = times <= ref.t_end + 1e-12
+    rn = np.linalg.norm(r, axis=1)
+    outside = rn > rho
+    both = outside[:-1] & outside[1:]
+    dV = np.diff(V1)
+    lyap = float(np.max(dV[both])) if np.any(both) else 0.0
+    eig = np.linalg.eigvalsh(M)
+    kappa = float(eig[:, -1].max() / eig[:, 0].min())
+    r_bar = rho * np.sqrt(kappa)
+    dts = np.diff(times)
+    kd_gain = gains.kd
+    closed = kd_gain > 0 and controller != "open-loop"
+    stats = {
+        "max_tracking_error": float(np.max(np.abs(z))),
+        "final_tracking_error": float(np.max(np.abs(z[-1]))),
+        "rms_tracking_error": float(np.sqrt(np.mean(z**2))),
+        "clipped_steps": int(np.sum(clipped_flags)),
+        "clipped_tendon_steps": clip_count,
+        "steps": int(N),
+        "min_margin": float(np.min(gam)),
+        "max_saturation": float(np.max(S)),
+        "lyapunov_increase": lyap,
+        "lyapunov_increase_rel": lyap / max(float(np.max(V1)), 1e-300),
+        "max_V1": float(np.max(V1)),
+        "max_tension_rate": float(np.max(np.abs(np.diff(cmds, axis=0)) / dts[:, None])),
+        "max_force_rate": float(np.max(np.abs(np.diff(forces, axis=0)) / dts[:, None])),
+        "max_plan_deviation_rel": float(np.max(np.abs(cmds - plan)[during]) / np.max(tend.f_y)),
+        "max_r": float(np.max(rn)),
+        "kd": kd_gain,
+        "kd_required": need,
+        "model_error_bound": d_model,
+        "disturbance_bound": dist.bound,
+        "g_bar": g_bar_ref,
+        "gain_condition": float(np.max(dt_norm / (1.0 - gb))) / kd_gain if closed else float("nan"),
+        "boundary_layer": rho,
+        "error_bound": r_bar / float(np.min(lamv)) if closed else float("nan"),
+        "wall_time_s": wall,
+        "control_time_per_step_ms": 1e3 * t_ctrl / N,
+        "time_per_step_ms": 1e3 * wall / N,
+        "minmax_fallbacks": ctrl.fallbacks,
+    }
+    config = {"uncertainty": uncertainty, "disturbance": disturbance, "disturbance_kind": dist.kind,
+              "disturbance_freq": disturbance_freq, "T_a": T_a, "seed": seed, "rate": rate or 0.0,
+              "t_end": t_end, "Lambda": float(lamv[0]), "K_r_scale": DEFAULT_KR if k_r is None else k_r,
+              "eps": gains.eps, "kd_factor": kd_factor, "integrator": "cvodes" if continuous else integrator,
+              "rtol": rtol, "atol": atol}
+    return SimResult(problem.name, controller, allocator, getattr(reference, "solver", "reference"), config,
+                     times, Q, QD, Qd, z, r, V1, cmds, forces, plan, clipped_flags, gam, S, dt_norm, gb,
+                     tend.t_min, tend.f_y, stats)

@@ -15,8 +15,12 @@ saturation margin).
 Controllers: 'open-loop' (the plan: tau_hat from the reference state, no feedback), 'nominal'
 (K_r, Lambda, k_d = 0), 'robust' (with u_r).
 
-Defaults (stated): Lambda = 10 I [1/s]; K_r = 10 [1/s] * diag(M_hat(q_d(0))); eps = 0.05
-[rad/s, or m/s for translational coordinates]; |k_d| from (5) with a safety factor 1.5
+Defaults (stated): Lambda = lambda I and K_r = k_r diag(M_hat(q_d(0))) with
+lambda = k_r = max(10, 5 / T) [1/s], T the reference duration (10 1/s for the two-link arm,
+44 1/s for Plant 1's 0.11 s move); eps = max(0.05, |k_d| / (5 k_r m_min)) [rad/s, or m/s for
+translational coordinates], m_min the smallest eigenvalue of M_hat(q_d(0)), so that the linear
+gain inside the boundary layer, |k_d| / eps, is at most 5 K_r (a zero-order hold at 1 kHz stays
+far from chattering); |k_d| from (5) with a safety factor 1.5
 (``tot.control.simulate.gain_from_condition``) or by hand.
 """
 from __future__ import annotations
@@ -33,9 +37,10 @@ from ..model import Model
 CONTROLLERS = ("open-loop", "nominal", "robust")
 ALLOCATORS = ("least_squares", "minmax")
 
-DEFAULT_LAMBDA = 10.0
+DEFAULT_LAMBDA = 10.0  # lower limit, 1/s (the default is max(10, 5 / T))
 DEFAULT_KR = 10.0
-DEFAULT_EPS = 0.05
+DEFAULT_EPS = 0.05     # lower limit (the default is max(0.05, |k_d| / (5 k_r m_min)))
+BL_GAIN = 5.0
 
 
 @dataclass
@@ -57,13 +62,16 @@ class Gains:
 
 
 def default_gains(model: Model, q0, lam: float | None = None, k_r: float | None = None,
-                  eps: float | None = None, kd: float = 0.0) -> Gains:
-    lam = DEFAULT_LAMBDA if lam is None else lam
-    k_r = DEFAULT_KR if k_r is None else k_r
-    eps = DEFAULT_EPS if eps is None else eps
+                  eps: float | None = None, kd: float = 0.0, duration: float | None = None) -> Gains:
+    """The stated defaults (module doc) for whatever is None; ``duration`` the reference's T."""
+    base = max(DEFAULT_LAMBDA, 5.0 / duration) if duration else DEFAULT_LAMBDA
+    lam = base if lam is None else lam
+    k_r = base if k_r is None else k_r
+    Mh = model.eval("M", q0)
+    if eps is None:
+        eps = max(DEFAULT_EPS, kd / (BL_GAIN * k_r * float(np.linalg.eigvalsh(Mh)[0])))
     if lam <= 0 or k_r <= 0 or eps <= 0 or kd < 0:
         raise TotError(f"gains: need Lambda > 0, K_r > 0, eps > 0, k_d >= 0 (got {lam}, {k_r}, {eps}, {kd})")
-    Mh = model.eval("M", q0)
     return Gains(np.full(model.n, float(lam)), k_r * np.diag(np.diag(Mh)), float(eps), float(kd))
 
 

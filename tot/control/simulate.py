@@ -18,7 +18,7 @@ import numpy as np
 from .. import allocation as alloc
 from ..errors import TotError
 from ..problem import Problem
-from .controller import DEFAULT_KR, Controller, Gains, default_gains
+from .controller import Controller, Gains, default_gains
 from .integrate import ABSTOL, RELTOL, closed_integrator, closed_params, zoh_integrator
 from .plant import Plant, make_plant
 from .reference import Reference
@@ -145,7 +145,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     kd: |k_d| (N or N m), or 'auto': kd_factor times the bound of condition (5) along the
     reference (``gain_from_condition``). rate: control rate in Hz (zero-order hold), 0 or None:
     continuous (CVODES, least squares). integrator: 'rk4' (default) or 'cvodes' for the
-    zero-order-hold steps. t_end: default 1.25 times the reference duration.
+    zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
     """
     t0_wall = _time.perf_counter()
     if not problem.has_tendons:
@@ -154,7 +154,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     if ref.n != problem.model.n:
         raise TotError(f"reference has {ref.n} coordinates, the problem {problem.model.n}")
     allocator = allocator or ("least_squares" if problem.allocation == "least_squares" else "minmax")
-    t_end = 1.25 * ref.t_end if t_end is None else float(t_end)
+    t_end = ref.t_end + max(0.25, 0.25 * ref.t_end) if t_end is None else float(t_end)
     if t_end <= 0:
         raise TotError(f"t_end = {t_end}: must be positive")
     nom = problem.model
@@ -170,7 +170,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
             raise TotError(f"gain condition (5) cannot hold: g_bar = {g_bar_ref:.3g} >= 1 along the reference")
     else:
         kd_val = float(kd) if controller == "robust" else 0.0
-    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val)
+    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end)
     ctrl = Controller(nom, controller, gains, allocator)
     rho = gains.boundary_layer()
     T_a = plant.tendons.T_a
@@ -300,7 +300,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     }
     config = {"uncertainty": uncertainty, "disturbance": disturbance, "disturbance_kind": dist.kind,
               "disturbance_freq": disturbance_freq, "T_a": T_a, "seed": seed, "rate": rate or 0.0,
-              "t_end": t_end, "Lambda": float(lamv[0]), "K_r_scale": DEFAULT_KR if k_r is None else k_r,
+              "t_end": t_end, "Lambda": float(lamv[0]), "K_r_scale": float(gains.K_r[0, 0] / nom.eval("M", ref(0.0)[0])[0, 0]),
               "eps": gains.eps, "kd_factor": kd_factor, "integrator": "cvodes" if continuous else integrator,
               "rtol": rtol, "atol": atol}
     return SimResult(problem.name, controller, allocator, getattr(reference, "solver", "reference"), config,

@@ -10,7 +10,7 @@ import sys
 
 from .errors import SpecError, TotError
 
-COMMANDS = ("model", "solve", "saturation", "animate", "sweep")
+COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "simulate")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -51,16 +51,22 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _smoothing():
+    try:
+        from ..smoothing import smooth  # lazy: tot.smoothing comes with issue 11 (branch smooth)
+    except ImportError as err:
+        if err.name not in ("tot.smoothing", "tot"):
+            raise
+        raise TotError("--reference smooth needs tot.smoothing (issue 11), which this installation "
+                       "does not have; use --reference bang-bang") from None
+    return smooth
+
+
 def reference_for(problem: Problem, kind: str, solver: str = "reachability", grid: int = 1000,
                   tension_rate: float | None = None):
     """The bang-bang (minimum-time) or smooth reference Result; TotError if it cannot be had."""
     if kind == "smooth":
-        try:
-            from ..smoothing import smooth  # lazy: tot.smoothing comes with issue 11 (branch smooth)
-        except ImportError:
-            raise TotError("--reference smooth needs tot.smoothing (issue 11), which this installation "
-                           "does not have; use --reference bang-bang") from None
-        ref = smooth(problem, rate=tension_rate)
+        ref = _smoothing()(problem, rate=tension_rate)
     else:
         from ..solvers.base import get_solver
 
@@ -123,6 +129,8 @@ def run(args) -> int:
 
     _check(args)
     kd = _kd(args.kd)
+    if args.reference == "smooth":
+        _smoothing()
     problem = Problem.from_spec(load(args.spec))
     problem.require_path()
     if args.margin is not None:

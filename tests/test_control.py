@@ -118,22 +118,28 @@ def test_rk4_step_agrees_with_cvodes(two_link):
 
 def test_robust_gain_condition_bounds_the_error(two_link):
     """10 % parameter error, 5 % sinusoidal disturbance, k_d = 1.5 x the bound (5): (5) holds along
-    the run, V1 never increases outside the boundary layer, |z| stays below the boundary-layer
-    bound; with k_d at a tenth of the bound the error is several times larger."""
-    p = two_link.replace(margin=0.5)
-    r = _ref(p)
+    the run, V1 never increases outside the boundary layer (started outside it, z(0) = 0.03 rad),
+    |z| stays below the boundary-layer bound; with k_d at a tenth of the bound, or k_d = 0, the
+    error is several times larger."""
     kw = dict(uncertainty=0.1, disturbance=0.05, seed=1, t_end=0.8)
-    rob = simulate(p, r, controller="robust", **kw)
+    p = two_link.replace(margin=0.3)
+    rob = simulate(p, _ref(p), controller="robust", q0_offset=0.03, **kw)
     st = rob.stats
-    assert st["clipped_steps"] == 0
     assert st["gain_condition"] <= 1.0
+    assert st["steps_outside_boundary_layer"] > 10
     assert st["lyapunov_increase"] <= 1e-9 * st["max_V1"]
     assert st["max_tracking_error"] <= st["error_bound"]
+    assert st["final_tracking_error"] <= st["ultimate_error_bound"]
+    p = two_link.replace(margin=0.5)
+    r = _ref(p)
+    rob = simulate(p, r, controller="robust", **kw)
+    assert rob.stats["gain_condition"] <= 1.0 and rob.stats["clipped_steps"] == 0
+    assert rob.stats["max_tracking_error"] <= rob.stats["error_bound"]
     weak = simulate(p, r, controller="robust", kd_factor=0.1, **kw)
     assert weak.stats["gain_condition"] > 1.0
-    assert weak.stats["max_tracking_error"] > 3 * st["max_tracking_error"]
+    assert weak.stats["max_tracking_error"] > 3 * rob.stats["max_tracking_error"]
     nominal = simulate(p, r, controller="nominal", **kw)
-    assert nominal.stats["max_tracking_error"] > 3 * st["max_tracking_error"]
+    assert nominal.stats["max_tracking_error"] > 3 * rob.stats["max_tracking_error"]
 
 
 def test_minmax_allocation_keeps_a_larger_margin_on_plant1(plant1):

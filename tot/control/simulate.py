@@ -28,7 +28,17 @@ RTOL, ATOL = RELTOL, ABSTOL
 
 @dataclass
 class SimResult:
-    """Samples at the control instants (or record times when continuous) and the summary numbers."""
+    """Samples at the control instants (or record times when continuous) and the summary numbers.
+
+    ``stats`` (the JSON summary): max_tracking_error / final_tracking_error (max_i abs(z_i), over the
+    run / at the end; rad, or m for free-bar coordinates), clipped_steps (samples with a clipped
+    tendon command), min_margin (smallest gamma of the commanded tensions, N; negative: beyond a
+    bound), lyapunov_increase (largest V1(k+1) - V1(k) over consecutive samples both outside the
+    boundary layer norm(r)_2 > rho, J; negative: V1 fell at every such step; 0 if r never left it),
+    lyapunov_increase_inside (the same inside the layer), max_tension_rate (of the commands, N/s),
+    gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run: <= 1 means (5) held),
+    error_bound / ultimate_error_bound (boundary-layer predictions for max abs(z) and for abs(z)
+    after the transient), kd, kd_required, g_bar, timing."""
 
     problem: str
     controller: str
@@ -133,7 +143,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
              disturbance_freq: float = 2.0, T_a: float = 0.0, seed: int = 0, rate: float | None = 1000.0,
              t_end: float | None = None, lam: float | None = None, k_r: float | None = None,
              eps: float | None = None, kd: float | str = "auto", kd_factor: float = 1.5,
-             plant: Plant | None = None, integrator: str = "rk4", rtol: float = RTOL,
+             plant: Plant | None = None, q0_offset=None, integrator: str = "rk4", rtol: float = RTOL,
              atol: float = ATOL) -> SimResult:
     """Track ``reference`` (any Result with time, q, qdot, qddot, tensions samples) on a true plant.
 
@@ -144,7 +154,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     'least_squares' (eta_2) or 'minmax' (eta_inf); default from the problem's allocation mode.
     kd: |k_d| (N or N m), or 'auto': kd_factor times the bound of condition (5) along the
     reference (``gain_from_condition``). rate: control rate in Hz (zero-order hold), 0 or None:
-    continuous (CVODES, least squares). integrator: 'rk4' (default) or 'cvodes' for the
+    continuous (CVODES, least squares). q0_offset: initial error z(0) (default 0: start on the
+    reference). integrator: 'rk4' (default) or 'cvodes' for the
     zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
     """
     t0_wall = _time.perf_counter()
@@ -185,6 +196,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         times = np.arange(K + 1) / float(rate)
 
     q0, qd0, _ = ref(0.0)
+    if q0_offset is not None:
+        q0 = q0 + np.broadcast_to(np.asarray(q0_offset, dtype=float), (n,))
     cmd0, _ = ctrl(q0, qd0, *ref(0.0))
     f0, _ = tend.clip(cmd0)
     ctrl.reset()
@@ -262,10 +275,14 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     outside = rn > rho
     both = outside[:-1] & outside[1:]
     dV = np.diff(V1)
-    lyap = float(np.max(dV[both])) if np.any(both) else 0.0
+    lyap = float(np.max(dV[both])) if np.any(both) else 0.0  # negative: V1 fell at every such step
+    inside = ~outside[:-1] & ~outside[1:]
+    lyap_in = float(np.max(dV[inside])) if np.any(inside) else 0.0
     eig = np.linalg.eigvalsh(M)
-    kappa = float(eig[:, -1].max() / eig[:, 0].min())
-    r_bar = rho * np.sqrt(kappa)
+    m_lo, m_hi = float(eig[:, 0].min()), float(eig[:, -1].max())
+    # V1(t) <= max(V1(0), m_hi rho^2 / 2) while (5) holds, so |r| <= r_sup; zdot = -Lambda z + r
+    r_sup = np.sqrt(max(2.0 * V1[0], m_hi * rho**2) / m_lo)
+    z_bound = float(np.max(np.abs(z[0]))) + r_sup / float(np.min(lamv))
     dts = np.diff(times)
     kd_gain = gains.kd
     closed = kd_gain > 0 and controller != "open-loop"
@@ -280,6 +297,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "max_saturation": float(np.max(S)),
         "lyapunov_increase": lyap,
         "lyapunov_increase_rel": lyap / max(float(np.max(V1)), 1e-300),
+        "lyapunov_increase_inside": lyap_in,
         "max_V1": float(np.max(V1)),
         "max_tension_rate": float(np.max(np.abs(np.diff(cmds, axis=0)) / dts[:, None])),
         "max_force_rate": float(np.max(np.abs(np.diff(forces, axis=0)) / dts[:, None])),
@@ -292,7 +310,9 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "g_bar": g_bar_ref,
         "gain_condition": float(np.max(dt_norm / (1.0 - gb))) / kd_gain if closed else float("nan"),
         "boundary_layer": rho,
-        "error_bound": r_bar / float(np.min(lamv)) if closed else float("nan"),
+        "error_bound": z_bound if closed else float("nan"),
+        "ultimate_error_bound": rho * np.sqrt(m_hi / m_lo) / float(np.min(lamv)) if closed else float("nan"),
+        "steps_outside_boundary_layer": int(np.sum(outside)),
         "wall_time_s": wall,
         "control_time_per_step_ms": 1e3 * t_ctrl / N,
         "time_per_step_ms": 1e3 * wall / N,

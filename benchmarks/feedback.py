@@ -92,30 +92,39 @@ def main() -> None:
     print(text)
 
 
+RATE = 500.0  # N/s, the smooth reference's tension-rate bound (5 f_y per second)
+
+
 def bandwidth(seed: int) -> list[str]:
-    lines = ["## Finite tendon bandwidth (T_a = 20 ms): bang-bang against smooth reference", ""]
+    lines = ["## Finite tendon bandwidth (T_a = 20 ms): bang-bang against smooth reference", "",
+             f"Smooth reference: tot.smoothing.smooth(problem, rate={RATE:g} N/s) (spline method). Rows 'ideal plant': "
+             "no parameter error or disturbance, only the tendon lag; 'P = 10 %': also the parameter error and "
+             "disturbance of the tables above (robust k_d from (5) as above).", ""]
     try:
         from tot.smoothing import smooth
     except ImportError:
         return lines + ["Not measured: tot.smoothing (issue 11, branch smooth) is not in this tree.", ""]
     from tot import plotting_control as pc
 
-    lines += header("problem, reference, controller")
+    lines += header("problem, reference, plant, controller")
     for fname in ("two_link_pulley", "plant1"):
         p = Problem.from_file(ROOT / "problems" / f"{fname}.yaml")
         bang = get_solver("reachability").solve(p, grid=1000)
-        sm = smooth(p, reference=bang)
-        if not sm.ok and sm.status.value != "optimal":
+        sm = smooth(p, rate=RATE, reference=bang)
+        if sm.status.value != "optimal":
             lines.append(f"| {fname}: smooth reference {sm.status.value}: {sm.message} |")
             continue
         sims = []
-        for label, ref in (("bang-bang", bang), (f"smooth ({sm.solver})", sm)):
-            for ctl in ("open-loop", "robust"):
-                s = simulate(p, ref, controller=ctl, T_a=0.02, seed=seed)
-                sims.append(s)
-                lines.append(row(f"{fname}, {label} (T = {ref.duration:.4g} s), {ctl}", s))
+        for label, ref in (("bang-bang", bang), ("smooth", sm)):
+            for plant, kw in (("ideal plant", {}), ("P = 10 %", dict(uncertainty=0.1, disturbance=0.05))):
+                for ctl in ("open-loop", "robust"):
+                    s = simulate(p, ref, controller=ctl, T_a=0.02, seed=seed, **kw)
+                    if plant != "ideal plant" and ctl == "robust":
+                        sims.append(s)
+                    lines.append(row(f"{fname}, {label} (T = {ref.duration:.4g} s), {plant}, {ctl}", s))
         pc.comparison(sims, ROOT / "benchmarks" / f"feedback_bandwidth_{fname}.png",
-                      f"{fname}: T_a = 20 ms, bang-bang vs smooth")
+                      f"{fname}: T_a = 20 ms, P = 10 %, robust: bang-bang vs smooth")
+        lines += ["", f"![bandwidth](feedback_bandwidth_{fname}.png)", ""]
     return lines + [""]
 
 

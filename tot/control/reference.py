@@ -10,7 +10,8 @@ starts there (a_k); when the Result also carries s, sdot and sddot (one per segm
 left limit at node k+1 is recovered from the samples as
     qddot(t_k+1^-) = qddot_k+1 + q'(s_k+1) (a_k - a_k+1),   q'(s_k+1) = qdot_k+1 / sdot_k+1,
 so every piece is the segment's own motion to O(h^6) and the tensions planned at the nodes are
-reproduced exactly. Before t = 0 and after the last sample the reference rests: q_d = q_end,
+reproduced exactly. This is done only when the samples are of that kind (b = sdot^2 linear in s
+per segment with slope 2 a, as the grid solvers return); otherwise qddot is taken as continuous. Before t = 0 and after the last sample the reference rests: q_d = q_end,
 qdot_d = 0 (the reference ends at rest; if not, it coasts with the last qdot), qddot_d = 0.
 The planned tensions are interpolated linearly (for plots).
 """
@@ -38,6 +39,13 @@ def _left_limits(result, qd, qdd, keep) -> np.ndarray:
     a = np.asarray(getattr(result, "sddot", np.zeros(0)), dtype=float)
     N = len(keep)
     if s.size != N or sdot.size != N or a.size != N - 1 or not np.all(keep):
+        return qdd.copy()
+    # only for piecewise-constant path acceleration (the grid solvers): b = sdot^2 linear per segment
+    # with slope 2 a. Other Results (e.g. smooth ones, sddot sampled from a spline) have a
+    # continuous qddot: their samples are used as they are.
+    b = sdot**2
+    slope = np.diff(b) / (2.0 * np.diff(s))
+    if np.max(np.abs(slope - a)) > 1e-6 * max(1.0, float(np.max(np.abs(a)))):
         return qdd.copy()
     left = qdd.copy()
     inner = np.arange(1, N - 1)

@@ -13,7 +13,9 @@ from .plotting import _finish  # noqa: E402
 
 
 def _label(sim) -> str:
-    return f"{sim.controller} ({sim.allocator}, {sim.reference})"
+    kd = f", |k_d| = {sim.stats['kd']:.3g}" if sim.controller == "robust" else ""
+    lag = f", T_a = {sim.config['T_a'] * 1e3:.3g} ms" if sim.config.get("T_a") else ""
+    return f"{sim.controller}{kd} ({sim.allocator}, {sim.reference}{lag})"
 
 
 def tracking_error(sim, coords, path: Path, title: str = "") -> Path:

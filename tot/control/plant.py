@@ -132,7 +132,7 @@ class Disturbance:
         if self.kind == "sine":
             return self.amplitude * np.sin(2 * np.pi * self.freq * t + self._phase)
         k = min(max(int(t * 20.0 * self.freq), 0), len(self._tt) - 2)
-        w = (t - self._tt[k]) * 20.0 * self.freq
+        w = min(max((t - self._tt[k]) * 20.0 * self.freq, 0.0), 1.0)
         return (1 - w) * self._dd[k] + w * self._dd[k + 1]
 
 

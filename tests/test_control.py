@@ -180,3 +180,18 @@ def test_cli_smooth_reference_missing_is_a_clear_error(capsys):
         assert "tot.smoothing" in capsys.readouterr().err
     else:
         pytest.skip("tot.smoothing is installed")
+
+
+def test_smooth_reference_tracks_better_under_finite_bandwidth(two_link):
+    """T_a = 20 ms: the rate-bounded reference (tot.smoothing) is tracked with a smaller error and
+    fewer clipped steps than the bang-bang one."""
+    smoothing = pytest.importorskip("tot.smoothing")
+    bang = _ref(two_link, grid=200)
+    sm = smoothing.smooth(two_link, rate=500.0, knots=20, reference=bang)
+    assert sm.status.value == "optimal"
+    kw = dict(controller="robust", T_a=0.02, seed=0)
+    a = simulate(two_link, bang, **kw).stats
+    b = simulate(two_link, sm, **kw).stats
+    assert b["max_tracking_error"] < a["max_tracking_error"]
+    assert b["clipped_steps"] < a["clipped_steps"]
+    assert b["max_tension_rate"] < a["max_tension_rate"]

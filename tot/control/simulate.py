@@ -153,7 +153,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     T_a: tendon time constant (s). controller: 'open-loop', 'nominal', 'robust'; allocator:
     'least_squares' (eta_2) or 'minmax' (eta_inf); default from the problem's allocation mode.
     kd: |k_d| (N or N m), or 'auto': kd_factor times the bound of condition (5) along the
-    reference (``gain_from_condition``). rate: control rate in Hz (zero-order hold), 0 or None:
+    reference (``gain_from_condition``; if g_bar >= 1, where (5) cannot hold, kd_factor times
+    the bound on ||d_t||_inf). rate: control rate in Hz (zero-order hold), 0 or None:
     continuous (CVODES, least squares). q0_offset: initial error z(0) (default 0: start on the
     reference). integrator: 'rk4' (default) or 'cvodes' for the
     zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
@@ -176,9 +177,10 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
                            t_end + 0.1, T_a)
     need, d_model, g_bar_ref = gain_from_condition(problem, plant, ref, allocator, plant.disturbance.bound)
     if kd == "auto":
-        kd_val = kd_factor * need if controller == "robust" else 0.0
-        if not np.isfinite(kd_val):
-            raise TotError(f"gain condition (5) cannot hold: g_bar = {g_bar_ref:.3g} >= 1 along the reference")
+        # (5) cannot hold when g_bar >= 1 (the G error alone can undo u_r): then k_d covers
+        # ||d_t|| as if g_bar were 0, and the summary says kd_required = inf
+        bound = need if np.isfinite(need) else d_model + plant.disturbance.bound
+        kd_val = kd_factor * bound if controller == "robust" else 0.0
     else:
         kd_val = float(kd) if controller == "robust" else 0.0
     gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end)

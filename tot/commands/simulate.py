@@ -66,7 +66,13 @@ def reference_for(problem: Problem, kind: str, solver: str = "reachability", gri
                   tension_rate: float | None = None):
     """The bang-bang (minimum-time) or smooth reference Result; TotError if it cannot be had."""
     if kind == "smooth":
-        ref = _smoothing()(problem, rate=tension_rate)
+        try:
+            ref = _smoothing()(problem, rate=tension_rate)
+        except SpecError as err:
+            if tension_rate is None and "rate" in str(err):
+                raise SpecError("--reference smooth: no tension-rate bound; give --tension-rate R [N/s] "
+                                "or limits.tension_rate in the spec") from None
+            raise
     else:
         from ..solvers.base import get_solver
 

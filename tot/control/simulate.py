@@ -1,12 +1,12 @@
 """Closed-loop simulation: true plant, tendon actuators, controller at a control rate.
 
-Integration: CasADi CVODES (reltol 1e-9, abstol 1e-11 by default, see ``integrate``) on every
-control interval. At rate R (default 1000 Hz) the controller runs at t_k = k / R on the measured state and
-its tension command is held (zero-order hold) until t_k+1; rate = 0 (``None``) runs it continuously,
-inside the right-hand side (least-squares allocation only), and records at 1 kHz and at every
-reference sample time. The state is
-(q, qdot) plus the tendon forces f when T_a > 0. The plant starts on the reference,
-q(0) = q_d(0), qdot(0) = qdot_d(0), with the actuators at their first (clipped) command.
+At rate R (default 1000 Hz) the controller runs at t_k = k / R on the measured state and its
+tension command is held (zero-order hold) until t_k+1; the plant is stepped by fixed-step RK4
+(4 substeps, at most T_a / 20; ``integrator="cvodes"`` for CVODES at reltol 1e-9, abstol 1e-11),
+see ``integrate``. rate = 0 (``None``) runs the controller continuously inside the right-hand
+side (least-squares allocation, CVODES) and records at 1 kHz and at every reference sample time.
+The state is (q, qdot) plus the tendon forces f when T_a > 0. The plant starts on the reference,
+q(0) = q_d(0) (+ ``q0_offset``), qdot(0) = qdot_d(0), the actuators at their first (clipped) command.
 """
 from __future__ import annotations
 
@@ -169,6 +169,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     t_end = ref.t_end + max(0.25, 0.25 * ref.t_end) if t_end is None else float(t_end)
     if t_end <= 0:
         raise TotError(f"t_end = {t_end}: must be positive")
+    if rate is not None and not rate >= 0:
+        raise TotError(f"control rate {rate}: must be >= 0 Hz (0: continuous)")
     nom = problem.model
     n, m = nom.n, nom.m
     peak = np.max(np.abs(planned_tau(problem, ref)), axis=0)

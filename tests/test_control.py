@@ -195,3 +195,15 @@ def test_smooth_reference_tracks_better_under_finite_bandwidth(two_link):
     assert b["max_tracking_error"] < a["max_tracking_error"]
     assert b["clipped_steps"] < a["clipped_steps"]
     assert b["max_tension_rate"] < a["max_tension_rate"]
+
+
+def test_plots_leave_the_backend_alone(two_link, tmp_path):
+    from matplotlib.figure import Figure
+
+    from tot import plotting_control as pc
+
+    r = _ref(two_link, grid=50)
+    sim = simulate(two_link, r, controller="nominal", uncertainty=0.05, t_end=0.1)
+    paths = pc.all_plots(sim, two_link.model, tmp_path, prefix="x_")
+    assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
+    assert isinstance(pc.comparison([sim, sim], tmp_path / "c.svg"), Figure)

@@ -1,7 +1,7 @@
 """The comparisons of issue 12 (paper Sec. 6), measured: writes benchmarks/feedback_results.md and
 benchmarks/feedback_*.png.
 
-    python benchmarks/feedback.py [--seed S]
+    python benchmarks/feedback.py [--seed S] [--bandwidth-only]
 
 1. Open loop, nominal feedback, robust feedback (k_d = 1.5 x the bound of (5)) and robust with
    k_d at a tenth of the bound, on the two-link manipulator and Plant 1: 10 % parameter error,
@@ -49,7 +49,17 @@ def header(first):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--bandwidth-only", action="store_true",
+                    help="re-measure only part 3 and replace its section of feedback_results.md")
     args = ap.parse_args()
+    if args.bandwidth_only:
+        path = ROOT / "benchmarks" / "feedback_results.md"
+        old = path.read_text()
+        head = old[:old.index("## Finite tendon bandwidth")] if "## Finite tendon bandwidth" in old else old
+        text = head + "\n".join(bandwidth(args.seed)) + "\n"
+        path.write_text(text)
+        print(text)
+        return
     from tot import plotting_control as pc
 
     out = ROOT / "benchmarks"

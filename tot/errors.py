@@ -1,5 +1,14 @@
-"""Errors that the CLI turns into one-line messages (no traceback)."""
-from .spec import SpecError
+"""Errors that the CLI turns into one-line messages (no traceback).
+
+This module imports nothing heavy: ``tot --help`` and every spec error are reported without
+loading numpy, CasADi or pydantic.
+"""
+
+
+class SpecError(ValueError):
+    """A problem specification (or a command-line argument) is malformed: exit code 2.
+
+    The message names the key; several independent errors are given one per line."""
 
 
 class TotError(RuntimeError):

@@ -13,24 +13,48 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+from .errors import SpecError
+
 import yaml
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_validator
 
 
 # the allocation modes (Sec. 3-4): free tensions, min-max eta_inf, least-squares eta_2; the one list
 ALLOCATIONS = ("free", "minmax", "least_squares")
 
 
-class SpecError(ValueError):
-    """A problem specification is malformed; the message is one line naming the key."""
-
-
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-# numbers must be numbers: YAML booleans and quoted strings are rejected, ints accepted
-Num = Annotated[Union[StrictInt, StrictFloat], Field(allow_inf_nan=False)]
+# Limits on what a spec may contain (docs/spec.md, "Limits"): every malformed or hostile input
+# ends in a SpecError within seconds, never a traceback, a hang or a huge message.
+MAX_FILE_BYTES = 8 * 1024 * 1024  # spec file size
+MAX_DEPTH = 32  # nesting of YAML collections (a spec needs about 6)
+MAX_VALUES = 1_000_000  # scalars and collections after expanding YAML aliases
+MAX_ABS = 1e6  # magnitude of every number in a spec (SI units), expression constants included
+MAX_EXPR = 2000  # characters of one path expression
+MAX_ERRORS = 20  # spec errors listed (one per line)
+MAX_ITEM = 60  # characters of an offending input value quoted in a message
+
+
+def _in_range(x):
+    if abs(x) > MAX_ABS:
+        raise ValueError(f"magnitude above {MAX_ABS:g} (the numeric range of a spec)")
+    return x
+
+
+# numbers must be numbers: YAML booleans and quoted strings are rejected, ints accepted; finite
+# and within +-MAX_ABS (a 400-digit integer or 1e308 is an error, not an overflow later)
+def _int_in_range(x):
+    if isinstance(x, int) and not isinstance(x, bool) and abs(x) > MAX_ABS:  # before any float()
+        raise ValueError(f"magnitude above {MAX_ABS:g} (the numeric range of a spec)")
+    return x
+
+
+Num = Annotated[Union[StrictInt, StrictFloat], Field(allow_inf_nan=False), AfterValidator(_in_range),
+                BeforeValidator(_int_in_range)]
+Expr = Annotated[str, Field(max_length=MAX_EXPR)]
 
 
 Vec3 = tuple[Num, Num, Num]
@@ -148,7 +172,7 @@ class ExpressionPath(_Frozen):
     """Joint-space path given as expressions in s (numpy/casadi syntax: sin, cos, exp, sqrt, pi, **)."""
 
     type: Literal["expression"]
-    q: list[str] = Field(min_length=1)
+    q: list[Expr] = Field(min_length=1)
 
 
 class TaskPath(_Frozen):
@@ -156,7 +180,7 @@ class TaskPath(_Frozen):
 
     type: Literal["task"]
     node: str
-    r: list[str] = Field(min_length=1, max_length=3, description="expressions in s for x, y (, z)")
+    r: list[Expr] = Field(min_length=1, max_length=3, description="expressions in s for x, y (, z)")
     q_seed: list[Num] = Field(description="configuration near r(0), selects the inverse-kinematics branch")
     posture: list[Num] | None = Field(default=None, description="redundant paths (fewer task coordinates "
                                       "than joints): preferred configuration q_p; default q_seed")
@@ -205,81 +229,264 @@ class Spec(_Frozen):
 
     @model_validator(mode="after")
     def _names(self) -> "Spec":
-        names = [b.name for b in self.bodies] + [a.name for a in self.anchors]
-        dup = {x for x in names if names.count(x) > 1}
-        if dup:
-            raise ValueError(f"duplicate body/anchor name {sorted(dup)[0]!r}")
-        for b in self.bodies:
-            bn = b.part_names()
-            dup = {x for x in bn if bn.count(x) > 1}
-            if dup:
-                raise ValueError(f"{b.type} {b.name!r}: duplicate bar name {sorted(dup)[0]!r}")
+        # each message starts with the key it is about (parse_spec prints it as is)
+        named = [(f"bodies.{i}.name", b.name) for i, b in enumerate(self.bodies)]
+        named += [(f"anchors.{i}.name", a.name) for i, a in enumerate(self.anchors)]
+        key = _first_duplicate(named)
+        if key:
+            raise ValueError(f"{key[0]}: duplicate body/anchor name {_short(key[1])}")
+        for i, b in enumerate(self.bodies):
+            parts = b.part_names()
+            where = [f"bodies.{i}.bars.{k}.name" if hasattr(b, "bars") else f"bodies.{i}" for k in range(len(parts))]
+            key = _first_duplicate(list(zip(where, parts)))
+            if key:
+                raise ValueError(f"{key[0]}: {b.type} {_short(b.name)}: duplicate bar name {_short(key[1])}")
         generated = {nm for b in self.bodies for nm in b.node_names()}
-        clash = sorted(a.name for a in self.anchors if a.name in generated)
-        if clash:
-            raise ValueError(f"anchor name {clash[0]!r} is also the name of a body node")
-        tn = [t.name for t in self.tendons]
-        dup = {x for x in tn if tn.count(x) > 1}
-        if dup:
-            raise ValueError(f"duplicate tendon name {sorted(dup)[0]!r}")
-        for t in self.tendons:
-            if t.f_y is None and self.tendon_defaults.f_y is None:
-                raise ValueError(f"tendon {t.name!r} has no f_y and tendon_defaults gives none")
+        for i, a in enumerate(self.anchors):
+            if a.name in generated:
+                raise ValueError(f"anchors.{i}.name: anchor name {_short(a.name)} is also the name of a body node")
+        key = _first_duplicate([(f"tendons.{i}.name", x.name) for i, x in enumerate(self.tendons)])
+        if key:
+            raise ValueError(f"{key[0]}: duplicate tendon name {_short(key[1])}")
+        for i, x in enumerate(self.tendons):
+            if x.f_y is None and self.tendon_defaults.f_y is None:
+                raise ValueError(f"tendons.{i}.f_y: tendon {_short(x.name)} has no f_y and tendon_defaults gives none")
         return self
+
+
+def _first_duplicate(pairs):
+    """The (key, name) of the first name that occurred before, or None."""
+    seen = set()
+    for key, name in pairs:
+        if name in seen:
+            return key, name
+        seen.add(name)
+    return None
+
+
+def _short(x) -> str:
+    """repr of an input value, cut to MAX_ITEM characters (messages never echo big inputs)."""
+    r = repr(x) if not isinstance(x, (dict, list, tuple, set)) else f"a {type(x).__name__}"
+    return r if len(r) <= MAX_ITEM else r[:MAX_ITEM] + "..."
 
 
 _TAGS = {"chain", "free_bar", "waypoints", "expression", "task", "float", "int", "list[float]",
          "scalar", "list", "union[int,float]", "function-after[_one_kind(), TendonSpec]"}
 
 
-def _format_error(err: ValidationError, source: str) -> str:
-    e = err.errors()[0]
+def _format_one(e: dict) -> tuple[str, str]:
+    """(key, message) of one pydantic error; pydantic's union tags are dropped from the key."""
     # drop pydantic's union tags such as 'chain' in bodies.0.chain.bars or 'int' in mass.int
     loc = ".".join(str(x) for x in e["loc"] if not str(x).startswith("function-") and str(x) not in _TAGS)
-    msg = e["msg"]
-    if e["type"] == "extra_forbidden":
+    msg = str(e.get("msg", "invalid value")).splitlines()[0] if e.get("msg") else "invalid value"
+    typ = e.get("type", "")
+    if typ == "extra_forbidden":
         msg = "unknown key"
-    elif e["type"] == "missing":
+    elif typ == "missing":
         parent, last = e["loc"][:-1], e["loc"][-1]
         msg = "required key missing"
         if isinstance(last, int):  # a tuple too short: say how many values are expected
             loc = ".".join(str(x) for x in parent if str(x) not in _TAGS)
             msg = f"expected {last + 1} values"
-    elif e["type"] in ("int_type", "float_type", "finite_number"):
+    elif typ in ("int_type", "float_type", "finite_number"):
         x = e.get("input")
         if isinstance(x, float) and not math.isfinite(x):
             msg = "Input should be a finite number"
+        elif x is None:
+            msg = "Input should be a number, got null (an empty value)"
         else:
-            msg = f"Input should be a number, got {type(x).__name__} {x!r}"
-    where = f"{source}: " if source else ""
-    return f"{where}{loc or '<top>'}: {msg}"
+            msg = f"Input should be a number, got {type(x).__name__} {_short(x)}"
+    elif typ == "string_type":
+        x = e.get("input")
+        msg = ("Input should be a string, got null (an empty value)" if x is None
+               else f"Input should be a string, got {type(x).__name__} {_short(x)}")
+    elif typ == "value_error":
+        msg = msg.removeprefix("Value error, ")
+        if not loc and ": " in msg:  # a model validator's message starts with its key
+            loc, msg = msg.split(": ", 1)
+    elif typ in ("union_tag_invalid", "union_tag_not_found"):
+        ctx = e.get("ctx") or {}
+        disc = str(ctx.get("discriminator", "type")).strip("'")
+        loc = f"{loc}.{disc}" if loc else disc
+        expected = ctx.get("expected_tags", "")
+        tag = e.get("input", {}).get(disc) if isinstance(e.get("input"), dict) else None
+        got = "" if typ == "union_tag_not_found" else (
+            ", got null" if tag is None else f", got {_short(tag)}")
+        msg = ("required key missing" if typ == "union_tag_not_found"
+               else f"should be one of {expected}{got}")
+    elif typ == "literal_error":
+        msg = msg.replace("Input should be", "should be")
+    if len(msg) > 4 * MAX_ITEM:
+        msg = msg[:4 * MAX_ITEM] + "..."
+    return loc or "<top>", msg
+
+
+def _format_error(err: ValidationError, source: str) -> str:
+    """Every distinct error, one line each (``source: key: message``), at most MAX_ERRORS."""
+    lines, keys = [], set()
+    errors = err.errors(include_url=False, include_input=True)
+    for e in errors:
+        loc, msg = _format_one(e)
+        # a number that is neither int nor float gives one error per union member: keep one per key
+        if loc in keys:
+            continue
+        keys.add(loc)
+        lines.append(f"{source}: {loc}: {msg}" if source else f"{loc}: {msg}")
+    if len(lines) > MAX_ERRORS:
+        rest = len(lines) - MAX_ERRORS
+        lines = lines[:MAX_ERRORS] + [f"{source + ': ' if source else ''}... and {rest} more errors"]
+    return "\n".join(lines)
 
 
 def parse_spec(data: Any, source: str = "") -> Spec:
-    """Validate a mapping (parsed YAML) into a :class:`Spec`; raise SpecError on any problem."""
+    """Validate a mapping (parsed YAML) into a :class:`Spec`; raise SpecError on any problem.
+
+    Several errors are listed one per line (each naming its key); the input is checked against
+    the limits MAX_DEPTH and MAX_VALUES first, so that hostile data cannot make validation slow."""
+    where = f"{source}: " if source else ""
     if not isinstance(data, dict):
-        raise SpecError(f"{source}: the spec must be a YAML mapping, got {type(data).__name__}")
+        raise SpecError(f"{where}the spec must be a YAML mapping, got {_yaml_type(data)}")
+    _check_size(data, where)
     try:
         spec = Spec.model_validate(data)
     except ValidationError as err:
         raise SpecError(_format_error(err, source)) from None
+    except RecursionError:
+        raise SpecError(f"{where}the spec is nested too deeply") from None
     return spec
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and validate a YAML spec file."""
-    path = Path(path)
+def _yaml_type(x) -> str:
+    return {type(None): "nothing (an empty document)", list: "a list", str: "a string",
+            int: "a number", float: "a number", bool: "a boolean"}.get(type(x), type(x).__name__)
+
+
+def _check_size(data: Any, where: str) -> None:
+    """Nesting at most MAX_DEPTH, at most MAX_VALUES values counting every alias expansion, no
+    cycles (``&a [*a]``). Shared objects (YAML aliases) are measured once, so a billion-laughs
+    document costs microseconds here, not its expanded size."""
+    size: dict[int, int] = {}
+    height: dict[int, int] = {}
+    stack = [(data, False)]
+    active: set[int] = set()
+    while stack:
+        x, done = stack.pop()
+        k = id(x)
+        children = [y for y in (x.values() if isinstance(x, dict) else x) if isinstance(y, (dict, list, tuple))]
+        if done:
+            active.discard(k)
+            size[k] = 1 + len(x) + sum(size[id(y)] - 1 for y in children)
+            height[k] = 1 + max((height[id(y)] for y in children), default=0)
+            if height[k] > MAX_DEPTH:
+                raise SpecError(f"{where}the spec is nested deeper than {MAX_DEPTH} levels")
+            if size[k] > MAX_VALUES:
+                raise SpecError(f"{where}the spec has more than {MAX_VALUES:,} values "
+                                "(counting every expansion of a YAML alias)")
+            continue
+        if k in size:
+            continue
+        if k in active:
+            raise SpecError(f"{where}the spec refers to itself (a recursive YAML alias)")
+        active.add(k)
+        stack.append((x, True))
+        stack.extend((y, False) for y in children if id(y) not in size)
+
+
+# ----------------------------------------------------------------------------- YAML
+
+_Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: 30x faster on big specs
+
+
+class _SpecLoader(_Base):
+    """Safe YAML for specs: plain data only (null, bool, int, float, str, lists, mappings).
+
+    Duplicate keys are errors (YAML says keys are unique; PyYAML lets the last win), and so are
+    ``!!set``, ``!!binary``, ``!!omap``, ``!!pairs`` and any other tag. Dates are kept as text."""
+
+
+def _mark(node) -> str:
+    m = getattr(node, "start_mark", None)
+    return f"line {m.line + 1}" if m is not None else "somewhere"
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen = set()
+    for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        if isinstance(key_node, yaml.ScalarNode):
+            k = (key_node.tag, key_node.value)
+            if k in seen:
+                raise SpecError(f"{_mark(key_node)}: duplicate key {_short(key_node.value)}")
+            seen.add(k)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+def _construct_int(loader, node):
+    digits = sum(c.isdigit() for c in node.value)
+    if digits > 30:
+        raise SpecError(f"{_mark(node)}: integer with {digits} digits is out of range "
+                        f"(numbers in a spec are at most {MAX_ABS:g} in magnitude)")
+    return yaml.SafeLoader.construct_yaml_int(loader, node)
+
+
+def _reject(loader, node):
+    tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+    raise SpecError(f"{_mark(node)}: YAML tag {_short(tag)} is not allowed in a spec "
+                    "(plain numbers, strings, lists and mappings only)")
+
+
+_SpecLoader.yaml_constructors = dict(_SpecLoader.yaml_constructors)
+_SpecLoader.construct_mapping = _construct_mapping
+_SpecLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+_SpecLoader.add_constructor("tag:yaml.org,2002:timestamp", lambda loader, node: str(node.value))
+for _tag in ("binary", "omap", "pairs", "set"):
+    _SpecLoader.add_constructor(f"tag:yaml.org,2002:{_tag}", _reject)
+_SpecLoader.add_constructor(None, _reject)
+
+
+def load_text(text: str, source: str = ""):
+    """Parse spec text into plain data with the spec YAML rules; SpecError on anything else."""
+    where = f"{source}: " if source else ""
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise SpecError(f"{path}: cannot read ({err.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
+        # libyaml limits nesting (1000 levels) and PyYAML's constructor does not recurse;
+        # MAX_DEPTH and MAX_VALUES are checked on the data by parse_spec
+        return yaml.load(text, Loader=_SpecLoader)  # noqa: S506 (a safe loader)
+    except SpecError as err:
+        msg = str(err)
+        raise SpecError(msg if msg.startswith(where) else f"{where}{msg}") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
-        raise SpecError(f"{path}: malformed YAML{where}") from None
-    return parse_spec(data, str(path))
+        at = f" at line {mark.line + 1}" if mark else ""
+        problem = getattr(err, "problem", None)
+        why = f": {_short(problem)[1:-1]}" if isinstance(problem, str) else ""
+        raise SpecError(f"{where}malformed YAML{at}{why}") from None
+    except (ValueError, RecursionError, MemoryError, OverflowError) as err:
+        raise SpecError(f"{where}unreadable YAML ({type(err).__name__})") from None
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and validate a YAML spec file (UTF-8, at most MAX_FILE_BYTES)."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if path.is_dir():
+            raise SpecError(f"{path}: is a directory, not a spec file")
+        if size > MAX_FILE_BYTES:
+            raise SpecError(f"{path}: {size / 2**20:.1f} MB, larger than the {MAX_FILE_BYTES // 2**20} MB "
+                            "limit for a spec")
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as err:
+        raise SpecError(f"{path}: cannot read ({err.strerror or type(err).__name__})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SpecError(f"{path}: larger than the {MAX_FILE_BYTES // 2**20} MB limit for a spec")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = raw[:err.start].count(b"\n") + 1
+        raise SpecError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at line {line})") from None
+    return parse_spec(load_text(text, str(path)), str(path))
 
 
 def default_spec_path() -> Path:

@@ -1,13 +1,8 @@
 """``tot model``: build a plant's model and report n, m, rank(G), null-space dimension."""
 from __future__ import annotations
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
-from ..allocation import rank
-from ..problem import Problem
-from ..result import write_json
+from ..output import JsonTarget
+from . import ui
 from .common import load, parse_vector, spec_path
 
 
@@ -16,13 +11,24 @@ def register(sub) -> None:
     p.add_argument("spec", nargs="?", help="YAML problem spec (default: built-in two-link manipulator)")
     p.add_argument("--q", help="configuration, n comma-separated values (default: the spec's q0)")
     p.add_argument("--qdot", help="velocity, n comma-separated values (default: zero)")
-    p.add_argument("--json", help="write M, V, g, G, tendon lengths and nodes at (q, qdot) to FILE")
+    p.add_argument("--json", help="write M, V, g, G, tendon lengths and nodes at (q, qdot) to FILE "
+                   "('-': to stdout)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    js = JsonTarget(args.json)
+    if js.stdout:
+        ui.configure(data_on_stdout=True)
     spec = load(args.spec)
-    problem = Problem.from_spec(spec)
+    with ui.status(f"building the model of {spec.name}"):
+        import numpy as np
+        from rich.table import Table
+
+        from ..allocation import rank
+        from ..problem import Problem
+
+        problem = Problem.from_spec(spec)
     model = problem.model
     n, m = model.n, model.m
     q = parse_vector(args.q, n, "--q")
@@ -46,7 +52,7 @@ def run(args) -> int:
         table.add_row("worst rank G along path", f"{min(ranks)} (smallest sigma_min/sigma_max "
                       f"{sv[k, -1] / sv[k, 0]:.3g} at s = {ss[k]:.3f})")
         table.add_row("null-space dimension along path", str(m - min(ranks)))
-    Console().print(table)
+    ui.console().print(table)
 
     if args.json:
         M = model.eval("M", q)
@@ -57,6 +63,7 @@ def run(args) -> int:
             "nodes": model.node_positions(q),
             "coords": list(model.coords), "tendons": list(model.tendon_names), "rank_G": r0,
         }
-        write_json(args.json, payload)
-        print(f"wrote {args.json}")
+        js.write(payload)
+        if not js.stdout:
+            ui.say(f"wrote {args.json}")
     return 0

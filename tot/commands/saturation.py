@@ -19,12 +19,12 @@ import csv
 import math
 from pathlib import Path
 
-import numpy as np
+from ..errors import SpecError, TotError
+from ..output import OutputDir, safe_name
+from . import ui
 
-from .. import allocation as al
-from ..errors import TotError
-from ..model.build import build_model
-from ..spec import SpecError, load_spec
+MAX_POINTS = 1001  # grid points per axis
+THETA_SPAN = 720.0  # degrees: the largest --theta range (1 degree steps: at most 721 rows)
 
 
 def register(sub) -> None:
@@ -47,9 +47,11 @@ def _theta_range(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in text.split(","))
     except ValueError:
-        raise SpecError(f"--theta: expected 'min,max' in degrees, got {text!r}") from None
+        raise SpecError(f"--theta: expected 'min,max' in degrees, got {text[:40]!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise SpecError(f"--theta: need finite min < max, got {text!r}")
+        raise SpecError(f"--theta: need finite min < max, got {text[:40]!r}")
+    if hi - lo > THETA_SPAN or max(abs(lo), abs(hi)) > 10 * THETA_SPAN:
+        raise SpecError(f"--theta: the range may span at most {THETA_SPAN:g} degrees, got {text[:40]!r}")
     return lo, hi
 
 
@@ -57,10 +59,14 @@ def _theta_range(text: str) -> tuple[float, float]:
 
 def one_dof_grid(model, tau_max: float, theta_deg: tuple[float, float], n_tau: int, n_theta: int | None = None):
     """S_inf, S_2 of shape (n_theta, n_tau) over tau/f_y in [-tau_max, tau_max] and theta [deg]."""
+    import numpy as np
+
+    from .. import allocation as al
+
     f_y = float(np.max(model.t_max))
     tau = np.linspace(-tau_max, tau_max, n_tau)
     if n_theta is None:
-        n_theta = int(round(theta_deg[1] - theta_deg[0])) + 1
+        n_theta = max(int(round(theta_deg[1] - theta_deg[0])) + 1, 2)
     th = np.linspace(theta_deg[0], theta_deg[1], n_theta)
     alloc = al.MinMaxAllocator(model.t_min, model.t_max)
     S_inf = np.empty((th.size, tau.size))
@@ -87,6 +93,10 @@ def _write_csv(path: Path, header, rows) -> None:
 
 def _sustainable(tau, S):
     """Largest |tau| on the grid with every |tau'| <= |tau| admissible, per theta row."""
+    import numpy as np
+
+    from .. import allocation as al
+
     out = []
     for row in S:
         ok = np.abs(tau)[row <= 1 + al.FEAS_TOL]
@@ -97,22 +107,30 @@ def _sustainable(tau, S):
 
 
 def _report_one_dof(name, tau, th, S_inf, S_2) -> None:
-    print(f"{name}: one DOF, {th.size} x {tau.size} grid, theta {th[0]:g}..{th[-1]:g} deg, "
+    import numpy as np
+
+    from .. import allocation as al
+
+    ui.say(f"{name}: one DOF, {th.size} x {tau.size} grid, theta {th[0]:g}..{th[-1]:g} deg, "
           f"tau/f_y {tau[0]:g}..{tau[-1]:g}")
     for label, S in (("eta_inf (min-max)", S_inf), ("eta_2 (least squares)", S_2)):
         sus = _sustainable(tau, S)
         k = int(np.argmin(sus))
         i, j = np.unravel_index(np.argmax(np.where(np.isfinite(S), S, -1)), S.shape)
         frac = float(np.mean(~(S <= 1 + al.FEAS_TOL)))
-        print(f"  {label:22s} worst theta {th[k]:7.2f} deg sustains |tau|/f_y <= {sus[k]:.4f}; "
+        ui.say(f"  {label:22s} worst theta {th[k]:7.2f} deg sustains |tau|/f_y <= {sus[k]:.4f}; "
               f"best {sus.max():.4f}; max S {S[i, j]:.3f} at (tau/f_y {tau[j]:+.3f}, theta {th[i]:.1f}); "
               f"{100 * frac:.1f}% of grid saturated")
     n_inf = int(np.sum(~np.isfinite(S_inf)))
     if n_inf:
-        print(f"  {n_inf} grid points have no solution of G t = tau (rank drop), S = inf")
+        ui.say(f"  {n_inf} grid points have no solution of G t = tau (rank drop), S = inf")
 
 
 def _one_dof(model, args, out: Path, name: str):
+    import numpy as np
+
+    from .. import allocation as al
+
     from .. import plotting_saturation as ps
 
     tau, th, S_inf, S_2 = one_dof_grid(model, args.tau_max, _theta_range(args.theta), args.points)
@@ -122,13 +140,16 @@ def _one_dof(model, args, out: Path, name: str):
     _write_csv(out / "saturation.csv", ["tau_over_fy", "theta_deg", "S_inf", "S_2"], rows)
     ps.one_dof(tau, th, S_inf, S_2, out / f"saturation.{_ext(args)}", name)
     _report_one_dof(name, tau, th, S_inf, S_2)
-    print(f"  wrote {out / 'saturation.csv'}, {out / f'saturation.{_ext(args)}'}")
     return tau, th, S_inf, S_2
 
 
 # ----------------------------------------------------------------------------- multi DOF
 
 def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> None:
+    import numpy as np
+
+    from .. import allocation as al
+
     from .. import plotting_saturation as ps
 
     s = np.linspace(0.0, 1.0, n)
@@ -169,18 +190,21 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
             for k in range(n) for i in range(n))
     _write_csv(out / "saturation_path.csv", ["s", "b", "S_inf", "S_2"], rows)
     ps.path_map(s, b, S_inf, S_2, out / f"saturation_path.{ext}", name)
-    print(f"{name}: {model.n} DOF, {model.m} tendons; S along the path versus b = sdot^2 (sddot = 0)")
+    ui.say(f"{name}: {model.n} DOF, {model.m} tendons; S along the path versus b = sdot^2 (sddot = 0)")
     for label, S in (("eta_inf (min-max)", S_inf), ("eta_2 (least squares)", S_2)):
         ok = S <= 1 + al.FEAS_TOL
         b_ok = np.array([b[:np.argmin(col) if not col.all() else n][-1] if col[0] else -1.0
                          for col in ok.T])
         k = int(np.argmin(b_ok))
         msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b <= {b_ok[k]:.4g}"
-        print(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
-    print(f"  wrote {out / 'saturation_path.csv'}, {out / f'saturation_path.{ext}'}")
+        ui.say(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
 
 
 def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
+    import numpy as np
+
+    from .. import allocation as al
+
     from .. import plotting_saturation as ps
 
     G = model.eval("G", q0)
@@ -207,50 +231,66 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "saturation_q0.csv", ["direction", "tau", "S_inf", "S_2"], rows)
     ps.directions(scale, curves, out / f"saturation_q0.{ext}", name)
-    print(f"{name}: {model.n} DOF, {model.m} tendons; the spec has no path: saturation at q0 = "
+    ui.say(f"{name}: {model.n} DOF, {model.m} tendons; the spec has no path: saturation at q0 = "
           f"{list(np.round(q0, 4))} versus load along each coordinate (along-path map needs a path)")
     S_rest = al.allocate(G, np.zeros(model.n), model.t_min, model.t_max).S
-    print(f"  at tau = 0: S(eta_inf) = {S_rest:.4f}")
+    ui.say(f"  at tau = 0: S(eta_inf) = {S_rest:.4f}")
     for lim, label in sorted(worst)[:4]:
-        print(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g}" if lim >= 0 else
+        ui.say(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g}" if lim >= 0 else
               f"  worst direction {label:>14s}: inadmissible at zero load")
-    print(f"  wrote {out / 'saturation_q0.csv'}, {out / f'saturation_q0.{ext}'}")
 
 
 # ----------------------------------------------------------------------------- run
 
 def run(args) -> int:
-    if args.points < 3:
-        raise SpecError(f"--points: need at least 3, got {args.points}")
+    import numpy as np
+
+    from ..spec import load_spec
+
+    if not 3 <= args.points <= MAX_POINTS:
+        raise SpecError(f"--points: need 3 to {MAX_POINTS}, got {args.points}")
     if not (args.tau_max > 0 and math.isfinite(args.tau_max)):
         raise SpecError(f"--tau-max: need a positive number, got {args.tau_max}")
-    specs = [load_spec(p) for p in args.spec]
-    base = Path(args.out) if args.out else Path("tot_out") / (specs[0].name if len(specs) == 1 else "saturation")
+    _theta_range(args.theta)  # checked before any work
+    with ui.status("reading the specs"):
+        specs = [load_spec(p) for p in args.spec]
+    default = Path("tot_out") / (safe_name(specs[0].name) if len(specs) == 1 else "saturation")
+    target = OutputDir(args.out, default=default)
+    subdirs = [safe_name(s.name) for s in specs]
+    if len(specs) > 1 and len(set(subdirs)) < len(subdirs):
+        subdirs = [f"{k}_{n}" for k, n in enumerate(subdirs)]
     grids = []
-    for spec in specs:
-        model = build_model(spec)
-        if model.m == 0:
-            raise TotError(f"{spec.name}: the spec has no tendons; nothing to allocate")
-        out = base if len(specs) == 1 else base / spec.name
-        if model.n == 1:
-            grids.append((spec.name, _one_dof(model, args, out, spec.name)))
-            continue
-        path = None
-        if spec.path is not None:
-            from ..path.paths import make_path
+    with target.staging() as base:
+        for spec, sub in zip(specs, subdirs):
+            with ui.status(f"building the model of {spec.name}"):
+                from ..model.build import build_model
 
-            path = make_path(spec, model)
-        if path is not None:
-            _path_map(model, path, out, spec.name, args.points, _ext(args))
-        elif spec.q0 is not None:
-            _q0_map(model, np.asarray(spec.q0, dtype=float), out, spec.name, args.points, _ext(args))
-        else:
-            raise SpecError(f"{spec.name}: a multi-DOF spec needs a path or q0 for a saturation map")
-    if len(grids) >= 2:
-        from .. import plotting_saturation as ps
+                model = build_model(spec)
+            if model.m == 0:
+                raise TotError(f"{spec.name}: the spec has no tendons; nothing to allocate")
+            out = base if len(specs) == 1 else base / sub
+            with ui.status(f"saturation map of {spec.name}"):
+                if model.n == 1:
+                    grids.append((spec.name, _one_dof(model, args, out, spec.name)))
+                    continue
+                path = None
+                if spec.path is not None:
+                    from ..path.paths import make_path
 
-        (n1, (tau1, th1, Si1, _)), (n2, (tau2, th2, Si2, S22)) = grids[:2]
-        ps.fig3([(tau1, th1, Si1, f"{n1}, p = inf"), (tau2, th2, Si2, f"{n2}, p = inf"),
-                 (tau2, th2, S22, f"{n2}, p = 2")], base / f"fig3.{_ext(args)}")
-        print(f"wrote {base / f'fig3.{_ext(args)}'} (Fig. 3: (a) {n1} p = inf, (b) {n2} p = inf, (c) {n2} p = 2)")
+                    path = make_path(spec, model)
+                if path is not None:
+                    _path_map(model, path, out, spec.name, args.points, _ext(args))
+                elif spec.q0 is not None:
+                    _q0_map(model, np.asarray(spec.q0, dtype=float), out, spec.name, args.points, _ext(args))
+                else:
+                    raise SpecError(f"{spec.name}: a multi-DOF spec needs a path or q0 for a saturation map")
+        if len(grids) >= 2:
+            from .. import plotting_saturation as ps
+
+            (n1, (tau1, th1, Si1, _)), (n2, (tau2, th2, Si2, S22)) = grids[:2]
+            ps.fig3([(tau1, th1, Si1, f"{n1}, p = inf"), (tau2, th2, Si2, f"{n2}, p = inf"),
+                     (tau2, th2, S22, f"{n2}, p = 2")], base / f"fig3.{_ext(args)}")
+            ui.say(f"fig3.{_ext(args)}: Fig. 3: (a) {n1} p = inf, (b) {n2} p = inf, (c) {n2} p = 2")
+        files = sorted(str(f.relative_to(base)) for f in base.rglob("*") if f.is_file())
+    ui.say(f"wrote {', '.join(files)} in {target.path}/")
     return 0

@@ -2,40 +2,45 @@
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
 
-import numpy as np
-from rich.console import Console
-from rich.table import Table
-
-from ..problem import ALLOCATIONS, Problem
-from ..result import Result, Status, write_json
-from ..solvers.base import get_solver, solver_names
+from ..errors import SpecError
+from ..output import JsonTarget, OutputDir, safe_name
+from . import ui
 from .common import load, spec_path
 
 
+
 class SolverChoices:
-    """The registered back-ends plus "all", read from the registry only when argparse asks."""
+    """The registered back-ends plus "all", read from the registry only when argparse asks
+    (checking a --solver value or printing ``tot solve --help``), never at start-up."""
 
     def __contains__(self, name) -> bool:
+        from ..solvers.base import solver_names
+
         return name == "all" or name in solver_names()
 
     def __iter__(self):
+        from ..solvers.base import solver_names
+
         return iter([*solver_names(), "all"])
 
 
 SOLVER_CHOICES = SolverChoices()
+ALLOCATION_CHOICES = ("free", "minmax", "least_squares")  # = tot.spec.ALLOCATIONS (tested; spec.py is heavy)
+MAX_GRID = 200_000
 
 
 def register(sub) -> None:
     p = sub.add_parser("solve", help="time-optimal tensions along the spec's path")
     p.add_argument("spec", nargs="?", help="YAML problem spec (default: built-in two-link manipulator, Sec. 8)")
-    p.add_argument("--solver", choices=SOLVER_CHOICES, default="all")
-    p.add_argument("--allocation", choices=ALLOCATIONS, help="override the spec's allocation mode")
+    p.add_argument("--solver", choices=SOLVER_CHOICES, default="all", metavar="SOLVER",
+                   help="a back-end (%(choices)s; default all)")
+    p.add_argument("--allocation", choices=ALLOCATION_CHOICES, help="override the spec's allocation mode")
     p.add_argument("--grid", type=int, default=1000, help="number of grid segments N (default 1000)")
-    p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>)")
-    p.add_argument("--json", help="write {problem, results} summaries to FILE")
+    p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>); "
+                   "replaced as a whole by each run")
+    p.add_argument("--json", help="write {problem, results} summaries to FILE ('-': to stdout)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
                    help="plot file format (default png, 150 dpi)")
@@ -47,17 +52,23 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _problem_info(problem: Problem, path: Path) -> dict:
+def _problem_info(problem, path: Path) -> dict:
+    import numpy as np
+
     lo, hi = problem.tension_box() if problem.has_tendons else (np.zeros(0), np.zeros(0))
     return {"name": problem.name, "spec": str(path), "n": problem.model.n, "m": problem.model.m,
             "allocation": problem.allocation, "margin": problem.margin,
             "tension_bounds": [lo.tolist(), hi.tolist()], "tendons": list(problem.model.tendon_names)}
 
 
-def _table(results: list[Result], title: str) -> Table:
+def _table(results, title: str):
+    from rich.table import Table
+
+    from ..result import Status
+
     ref = next((r for r in results if r.status == Status.OPTIMAL), None)
     t = Table(title=title)
-    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve [s]",
+    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve time [s]",
                 "violation [N]", "certified", "switch points"):
         t.add_column(col, justify="right" if col not in ("solver", "status", "allocation") else "left")
     for r in results:
@@ -76,6 +87,8 @@ def _table(results: list[Result], title: str) -> Table:
 def add_duration_gaps(results: list[Result]) -> None:
     """duration_gap (relative) of every other optimal result against the integrator's
     continuous optimum (its duration_optimum), when the integrator ran and solved."""
+    from ..result import Status
+
     ref = next((r for r in results if r.solver == "integrator" and r.status == Status.OPTIMAL), None)
     if ref is None:
         return
@@ -87,69 +100,76 @@ def add_duration_gaps(results: list[Result]) -> None:
 
 
 def run(args) -> int:
-    path = spec_path(args.spec)
-    spec = load(args.spec)
-    from ..spec import SpecError
-
-    if args.grid < 2:
-        raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+    if not 2 <= args.grid <= MAX_GRID:
+        raise SpecError(f"--grid: need 2 to {MAX_GRID} segments, got {args.grid}")
     if args.dt is not None and not (args.dt > 0 and math.isfinite(args.dt)):
         raise SpecError(f"--dt: need a positive time step, got {args.dt}")
     if args.dt is not None and not args.export:
         raise SpecError("--dt: only with --export csv|json")
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=150)
-    errors = Console(stderr=True, width=None if console.is_terminal else 150)  # solver messages
-    problem = Problem.from_spec(spec)
-    problem.require_path()
-    if args.allocation:
-        problem = problem.replace(allocation=args.allocation)
-    names = solver_names() if args.solver == "all" else [args.solver]
+    js = JsonTarget(args.json)  # output locations are checked before anything is solved
+    if js.stdout:
+        ui.configure(data_on_stdout=True)
+    path = spec_path(args.spec)
+    spec = load(args.spec)
+    out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name))
+    with ui.status(f"building the model of {spec.name}"):
+        from ..problem import Problem
+        from ..result import Result, Status
+        from ..solvers.base import get_solver, solver_names
+
+        problem = Problem.from_spec(spec)
+        problem.require_path()
+        if args.allocation:
+            problem = problem.replace(allocation=args.allocation)
+        names = solver_names() if args.solver == "all" else [args.solver]
+        solvers = [get_solver(name) for name in names]
+    ui.numba_notice()
+    console = ui.console()
     results: list[Result] = []
-    for name in names:
-        solver = get_solver(name)
-        with console.status(f"[bold]{name}[/bold] on {problem.name} (N = {args.grid}, {problem.allocation})"):
+    for solver in solvers:
+        name = solver.name
+        with ui.status(f"{name} on {problem.name} (N = {args.grid}, {problem.allocation})"):
             r = solver.solve(problem, grid=args.grid)
         results.append(r)
         if r.status != Status.OPTIMAL or not r.certificate.ok:
             note = (" (toppra enforces its constraints at the gridpoints only; reported, not fatal)"
                     if solver.external and r.extra.get("certificate_failed") else "")
-            errors.print(f"[yellow]{name}: {r.status.value}[/yellow]: {r.message}{note}"
-                         + (f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""))
+            where = f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""
+            ui.warn(f"{name}: {r.status.value}: {r.message}{note}{where}")
     add_duration_gaps(results)
     console.print(_table(results, f"{problem.name}: minimum time along the path"))
 
-    out = Path(args.out) if args.out else Path("tot_out") / problem.name
-    out.mkdir(parents=True, exist_ok=True)
     payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
-    write_json(out / "summary.json", payload)
-    if Path(path).resolve() != (out / "spec.yaml").resolve():
-        shutil.copyfile(path, out / "spec.yaml")  # so the directory alone rebuilds the problem (tot animate)
-    for r in results:
-        if r.status == Status.OPTIMAL:
-            r.save_samples(out / f"samples_{r.solver}.npz")
+    ok = [r for r in results if r.status == Status.OPTIMAL]
+    with ui.status("writing results"), out.staging() as d:
+        from ..result import write_json
+
+        write_json(d / "summary.json", payload)
+        import shutil
+
+        shutil.copyfile(path, d / "spec.yaml")  # so the directory alone rebuilds the problem (tot animate)
+        for r in ok:
+            r.save_samples(d / f"samples_{r.solver}.npz")
             if args.export:
                 samples = r.trajectory(problem).resample(dt=args.dt)
-                f = out / f"trajectory_{r.solver}.{args.export}"
+                f = d / f"trajectory_{r.solver}.{args.export}"
                 samples.write_csv(f) if args.export == "csv" else samples.write_json(f)
-                console.print(f"{r.solver}: {len(samples)} samples, dt = {samples.meta['dt']:.4g} s -> {f}")
-    if not args.no_plots and any(r.status == Status.OPTIMAL for r in results):
-        from .. import plotting
+                ui.say(f"{r.solver}: {len(samples)} samples, dt = {samples.meta['dt']:.4g} s -> "
+                       f"{out.path / f.name}")
+        if not args.no_plots and ok:
+            from .. import plotting
 
-        ok = [r for r in results if r.status == Status.OPTIMAL]
-        ext = args.format
-        plotting.phase_plane(ok, out / f"phase_plane.{ext}", f"{problem.name}: phase plane")
-        if problem.has_tendons:
-            best = ok[0]
-            plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), out / f"tensions.{ext}",
-                              f"{problem.name}: tendon forces ({best.solver}, {best.allocation})",
-                              problem=problem)
-            plotting.saturation(ok, out / f"saturation.{ext}", f"{problem.name}: percent saturation",
-                                problem.margin, problem=problem)
-    if args.json:
-        write_json(args.json, payload)
-    console.print(f"results in {out}/")
+            ext = args.format
+            plotting.phase_plane(ok, d / f"phase_plane.{ext}", f"{problem.name}: phase plane")
+            if problem.has_tendons:
+                best = ok[0]
+                plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), d / f"tensions.{ext}",
+                                  f"{problem.name}: tendon forces ({best.solver}, {best.allocation})",
+                                  problem=problem)
+                plotting.saturation(ok, d / f"saturation.{ext}", f"{problem.name}: percent saturation",
+                                    problem.margin, problem=problem)
+    js.write(payload)
+    ui.say(f"results in {out.path}/")
     # with --solver all, a back-end that cannot pose this problem (too many facets) is reported
     # but does not fail the run as long as another solver solved it
     considered = [r for r in results if not (len(results) > 1 and r.extra.get("unsupported"))]

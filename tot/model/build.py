@@ -136,6 +136,9 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
                     raise SpecError(f"tendons.{t.name}.nodes: unknown node {nm!r}")
             if a == b:
                 raise SpecError(f"tendons.{t.name}.nodes: both ends are {a!r}")
+            if a not in moving and b not in moving:  # G_j = 0 always; coinciding: L_j = 0, d_j = 0/0
+                raise SpecError(f"tendons.{t.name}.nodes: both ends {a!r} and {b!r} are fixed points "
+                                "(anchors or chain bases); such a tendon cannot act")
             l = nodes[b] - nodes[a]  # l_j = C_o p_o + C p (row j of C: -1 at a, +1 at b)
             Lj = ca.sqrt(ca.dot(l, l))
             d = l / Lj

@@ -17,27 +17,68 @@ _ALLOWED = {"sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "sinh", "cosh", "
             "arcsin", "asin", "arccos", "acos", "pi", "s", "fabs", "abs"}
 
 
+_OPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
+_NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Call, ast.Name, ast.Constant, ast.Load) + _OPS
+MAX_NODES = 2000  # syntax-tree nodes of one expression (its text is at most spec.MAX_EXPR characters)
+
+
 def parse_expression(text: str, s: ca.SX, where: str) -> ca.SX:
-    """Parse an expression in s (``^`` or ``**`` for powers) into CasADi SX; names are whitelisted."""
+    """Parse an expression in s (``^`` or ``**`` for powers) into CasADi SX.
+
+    Only arithmetic (+ - * / **, unary -), numbers, ``s``, ``pi`` and the whitelisted functions
+    are allowed; every number is made a float within the spec's numeric range before anything
+    is evaluated, so ``9**9**9`` overflows at once instead of computing a huge integer and
+    ``[0]*10**8`` is a syntax error, not a 800 MB list."""
+    from ..spec import MAX_ABS, MAX_EXPR
+
+    def short(x: str) -> str:
+        r = repr(x)
+        return r if len(r) <= 60 else r[:60] + "..."
+
+    if not isinstance(text, str) or len(text) > MAX_EXPR:
+        raise SpecError(f"{where}: an expression is a string of at most {MAX_EXPR} characters")
     src = text.replace("^", "**")
     try:
-        tree = ast.parse(src, mode="eval")
-    except SyntaxError:
-        raise SpecError(f"{where}: cannot parse expression {text!r}") from None
+        tree = ast.parse(src.strip(), mode="eval")
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        raise SpecError(f"{where}: cannot parse expression {short(text)}") from None
+    count = 0
     for node in ast.walk(tree):
+        count += 1
+        if count > MAX_NODES:
+            raise SpecError(f"{where}: expression too long (more than {MAX_NODES} terms)")
+        if not isinstance(node, _NODES):
+            raise SpecError(f"{where}: unsupported syntax {type(node).__name__} in {short(text)} "
+                            "(arithmetic, numbers, s, pi and the listed functions only)")
         if isinstance(node, ast.Name) and node.id not in _ALLOWED:
-            raise SpecError(f"{where}: unknown name {node.id!r} in {text!r}")
-        if isinstance(node, (ast.Attribute, ast.Subscript, ast.Lambda, ast.Call)) and not (
-                isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
-            raise SpecError(f"{where}: unsupported syntax in {text!r}")
+            raise SpecError(f"{where}: unknown name {short(node.id)} in {short(text)}")
+        if isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name) or node.func.id in ("s", "pi"):
+                raise SpecError(f"{where}: unsupported syntax in {short(text)}")
+            if len(node.args) != 1 or node.keywords:
+                raise SpecError(f"{where}: {node.func.id}() takes exactly one argument in {short(text)}")
+        if isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise SpecError(f"{where}: only numbers may appear as constants in {short(text)}")
+            if isinstance(v, int) and v.bit_length() > 64 or abs(v) > MAX_ABS or v != v:
+                raise SpecError(f"{where}: constant out of range (at most {MAX_ABS:g} in magnitude) "
+                                f"in {short(text)}")
+            node.value = float(v)
     ns = {"s": s, "pi": np.pi, "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "exp": ca.exp,
           "log": ca.log, "sqrt": ca.sqrt, "tanh": ca.tanh, "sinh": ca.sinh, "cosh": ca.cosh,
           "arctan": ca.atan, "atan": ca.atan, "arcsin": ca.asin, "asin": ca.asin,
           "arccos": ca.acos, "acos": ca.acos, "fabs": ca.fabs, "abs": ca.fabs}
     try:
-        return ca.SX(eval(compile(tree, where, "eval"), {"__builtins__": {}}, ns))  # noqa: S307
+        value = eval(compile(tree, where, "eval"), {"__builtins__": {}}, ns)  # noqa: S307
+        if isinstance(value, float) and not np.isfinite(value):
+            raise OverflowError("not finite")
+        return ca.SX(value)
     except Exception as err:  # the whitelist leaves only arithmetic; report anything else plainly
-        raise SpecError(f"{where}: cannot evaluate {text!r} ({err})") from None
+        reason = {OverflowError: "a number overflows", ZeroDivisionError: "division by zero",
+                  RecursionError: "nested too deeply", MemoryError: "too large"}.get(type(err))
+        reason = reason or (str(err).strip().splitlines() or [type(err).__name__])[0][:80]
+        raise SpecError(f"{where}: cannot evaluate {short(text)} ({reason})") from None
 
 
 class Path:

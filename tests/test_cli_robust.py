@@ -119,8 +119,8 @@ def test_spec_name_cannot_escape(tmp_path, monkeypatch):
 def test_saturation_theta(tmp_path, theta, rc, capsys):
     t0 = time.perf_counter()
     assert main(["saturation", str(SYS2), "-q", "--theta", theta, "--points", "5", "--out", str(tmp_path / "o")]) == rc
-    assert time.perf_counter() - t0 < 30
     if rc == 2:
+        assert time.perf_counter() - t0 < 5  # checked before any work (was a MemoryError after 45 s)
         assert capsys.readouterr().err.startswith("tot: error: --theta")
 
 

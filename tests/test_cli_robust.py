@@ -185,3 +185,43 @@ def test_read_only_install_runs(tmp_path):
             "print(os.environ['NUMBA_CACHE_DIR'])")
     res = _py(code, env=env, cwd=tmp_path)
     assert res.returncode == 0 and "tot-numba-" in res.stdout, res.stderr
+
+
+def test_table_units_and_markup_in_names(tmp_path, capsys):
+    """Column units survive rich (it took "[s]" for a style tag); a spec name that looks like
+    rich markup is printed as text, not parsed (a "[/x]" raised MarkupError)."""
+    d = yaml.safe_load(SYS2.read_text())
+    d["name"] = "[/x] [bold]odd"
+    f = tmp_path / "odd.yaml"
+    f.write_text(yaml.safe_dump(d))
+    assert main(["solve", str(f), "--solver", "integrator", "--grid", "40", "--no-plots",
+                 "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "duration [s]" in out and "solve [s]" in out and "violation [N]" in out and "[/x] [bold]odd" in out
+
+
+def test_cli_choices_match_the_library():
+    from tot.commands.solve import ALLOCATION_CHOICES, SOLVER_CHOICES
+    from tot.solvers.base import solver_names
+    from tot.spec import ALLOCATIONS
+
+    assert ALLOCATION_CHOICES == ALLOCATIONS
+    assert list(SOLVER_CHOICES) == [*solver_names(), "all"]
+
+
+def test_numba_first_compile_is_announced(monkeypatch, capsys):
+    import types
+
+    from tot.commands import ui
+
+    class FakeKernel:  # what numba's cached dispatcher looks like before its first compile
+        signatures = ()
+        _cache = types.SimpleNamespace(_cache_file=types.SimpleNamespace(_index_path="/nonexistent/k.nbi"))
+
+    mod = types.ModuleType("tot._fake_kernels")
+    mod.kernel = FakeKernel()
+    monkeypatch.setitem(sys.modules, "tot._fake_kernels", mod)
+    monkeypatch.setitem(sys.modules, "numba", sys.modules.get("numba") or types.ModuleType("numba"))
+    ui.configure(quiet=False)
+    ui.numba_notice()
+    assert "compiling tot's numba kernels" in capsys.readouterr().err

@@ -119,3 +119,19 @@ def test_json_target_checked(tmp_path):
     with pytest.raises(SpecError, match="does not exist"):
         JsonTarget(str(tmp_path / "missing" / "s.json"))
     assert JsonTarget("-").stdout and not JsonTarget(None)
+
+
+def test_staging_left_by_a_killed_run_is_removed(tmp_path):
+    import subprocess
+    import sys
+
+    target = tmp_path / "o"
+    code = ("import os; from tot.output import OutputDir\n"
+            f"with OutputDir({str(target)!r}).staging() as d:\n"
+            "    (d / 'summary.json').write_text('half')\n"
+            "    os._exit(9)  # like kill -9: no cleanup\n")
+    subprocess.run([sys.executable, "-c", code], timeout=60)
+    assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # litter from the killed run
+    assert not target.exists()
+    _run(OutputDir(target), {"summary.json": "whole"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]

@@ -136,7 +136,8 @@ class OutputDir:
     def staging(self):
         """Yield a fresh temporary directory beside the target; commit it on normal exit."""
         where = self.path if self.merge else self.path.parent
-        tmp = Path(tempfile.mkdtemp(prefix=f".tot-{self.path.name[:40]}.", suffix=".tmp", dir=where))
+        _remove_orphans(where)
+        tmp = Path(tempfile.mkdtemp(prefix=f".tot-{_tag(self.path.name)}.p{os.getpid()}.", suffix=".tmp", dir=where))
         try:
             os.chmod(tmp, umask_mode(0o777))
             yield tmp
@@ -191,7 +192,7 @@ class OutputDir:
                     continue  # someone else committed meanwhile: swap with theirs
             if _exchange(tmp, target):  # atomic: target now holds ours, tmp the old files
                 return
-            old = target.parent / f".tot-{target.name[:40]}.{os.getpid()}.{time.monotonic_ns()}.old"
+            old = target.parent / f".tot-{_tag(target.name)}.p{os.getpid()}.{time.monotonic_ns()}.old"
             try:
                 os.rename(target, old)
             except FileNotFoundError:
@@ -204,6 +205,30 @@ class OutputDir:
             finally:
                 shutil.rmtree(old, ignore_errors=True)
         raise OSError(f"could not move the results into {target}")
+
+
+def _tag(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_-]", "_", name[:40])
+
+
+def _remove_orphans(where: Path) -> None:
+    """Delete staging directories left by killed runs (``.tot-<name>.<pid>.<random>.tmp`` whose
+    process is gone), so a kill -9 leaves no litter beyond the next run."""
+    with contextlib.suppress(OSError):
+        for e in os.scandir(where):
+            parts = e.name.split(".")  # '', 'tot-<tag>', 'p<pid>', <random>, 'tmp' | 'old'
+            if not (len(parts) == 5 and parts[1].startswith("tot-") and parts[4] in ("tmp", "old")
+                    and re.fullmatch(r"p\d+", parts[2]) and e.is_dir(follow_symlinks=False)):
+                continue
+            pid = int(parts[2][1:])
+            if pid == os.getpid():
+                continue
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                shutil.rmtree(e.path, ignore_errors=True)
+            except OSError:
+                pass
 
 
 def _exchange(a: Path, b: Path) -> bool:

@@ -24,6 +24,7 @@ def run(args) -> int:
     with ui.status(f"building the model of {spec.name}"):
         import numpy as np
         from rich.table import Table
+        from rich.text import Text
 
         from ..allocation import rank
         from ..problem import Problem
@@ -38,7 +39,7 @@ def run(args) -> int:
     G = model.eval("G", q) if m else np.zeros((n, 0))
     r0 = rank(G)
 
-    table = Table(title=f"{spec.name}  ({spec_path(args.spec)})", show_header=False)
+    table = Table(title=Text(f"{spec.name}  ({spec_path(args.spec)})"), show_header=False)
     table.add_row("generalized coordinates n", str(n))
     table.add_row("tendons m", str(m))
     table.add_row("rank G at q", str(r0))

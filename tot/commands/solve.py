@@ -63,14 +63,16 @@ def _problem_info(problem, path: Path) -> dict:
 
 def _table(results, title: str):
     from rich.table import Table
+    from rich.text import Text
 
     from ..result import Status
 
     ref = next((r for r in results if r.status == Status.OPTIMAL), None)
-    t = Table(title=title)
-    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve time [s]",
+    t = Table(title=Text(title))
+    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve [s]",
                 "violation [N]", "certified", "switch points"):
-        t.add_column(col, justify="right" if col not in ("solver", "status", "allocation") else "left")
+        # Text, not markup: rich would take "[s]" for a style tag and print "duration", "solve"
+        t.add_column(Text(col), justify="right" if col not in ("solver", "status", "allocation") else "left")
     for r in results:
         rel = (r.duration - ref.duration) / ref.duration if ref is not None and r.status == Status.OPTIMAL else math.nan
         c = r.certificate

@@ -5,7 +5,7 @@
 - ``say(msg)``: a line of normal output on the same stream as ``console()``.
 - ``note(msg)``: progress and remarks on stderr; hidden with ``-q``.
 - ``warn(msg)``: solver messages and warnings on stderr (shown even with ``-q``).
-- ``status(text)``: a rich spinner on stderr for anything that may take over a second (only
+- ``status(text)``: (plain text) a rich spinner on stderr for anything that may take over a second (only
   on a terminal, never with ``-q``); with ``-v`` the elapsed time is printed afterwards.
 - ``numba_notice()``: one note when tot's numba kernels are not compiled yet (first run).
 """
@@ -76,7 +76,9 @@ def status(text: str):
     t0 = time.perf_counter()
     c = err_console()
     if c.is_terminal and not _state["quiet"]:
-        with c.status(text):
+        from rich.markup import escape
+
+        with c.status(escape(text)):  # plain text: a spec name like "[/x]" is not markup
             yield
     else:
         yield

@@ -136,6 +136,7 @@ def test_mutations_reach_every_stage():
     """The mutations exercise validation and model building, not only one of them."""
     if not SEEN:
         pytest.skip("run together with test_mutated_specs")
+    print(f"\nmutated specs by outcome: {SEEN}")
     assert SEEN.get("spec error", 0) > 20 and SEEN.get("problem", 0) + SEEN.get("problem error", 0) > 10, SEEN
 
 

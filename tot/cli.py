@@ -29,12 +29,14 @@ def _add_verbosity(p: argparse.ArgumentParser, default) -> None:
                    help="more detail (-v: timings and notes; -vv: tracebacks of internal errors)")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The full parser, or with ``only`` just that subcommand's (so ``tot model`` never imports
+    another command's module)."""
     parser = argparse.ArgumentParser(prog="tot", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"tot {__version__}")
     _add_verbosity(parser, None)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         try:
             mod = importlib.import_module(f"tot.commands.{name}")
         except ModuleNotFoundError as err:
@@ -65,8 +67,10 @@ def _run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    first = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser(first if first in COMMANDS else None)
+    args = parser.parse_args(words)
     args.quiet = bool(getattr(args, "quiet", None))
     args.verbose = int(getattr(args, "verbose", None) or 0)
     from .commands import ui

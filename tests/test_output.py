@@ -101,6 +101,7 @@ def test_read_only_out(tmp_path, monkeypatch):
 def test_shared_directory_is_updated_not_swapped(tmp_path):
     (tmp_path / "spec.yaml").write_text("mine")
     _run(OutputDir(tmp_path), {"summary.json": "1", "samples_a.npz": "a", "spec.yaml": "copy"})
+    _run(OutputDir(tmp_path), {"summary.json": "2", "spec.yaml": "copy"})
     _run(OutputDir(tmp_path), {"summary.json": "2"})
     assert (tmp_path / "spec.yaml").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == [MARKER, "spec.yaml", "summary.json"]

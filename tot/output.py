@@ -142,16 +142,15 @@ class OutputDir:
             os.chmod(tmp, umask_mode(0o777))
             yield tmp
             files = sorted(x.name for x in tmp.iterdir())
-            marker = json.dumps({"pid": os.getpid(), "time": time.time(), "argv": sys.argv[1:], "files": files})
             if self.merge:
-                self._merge(tmp, files, marker)
+                self._merge(tmp, files)
             else:
-                (tmp / MARKER).write_text(marker)
+                (tmp / MARKER).write_text(_marker(files))
                 self._commit(tmp)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
 
-    def _merge(self, tmp: Path, files: list[str], marker: str) -> None:
+    def _merge(self, tmp: Path, files: list[str]) -> None:
         """A directory shared with other files: move ours in one by one, then drop the files the
         previous run listed in its marker that this run did not write, then write the marker."""
         target = self.path
@@ -159,6 +158,7 @@ class OutputDir:
             previous = json.loads((target / MARKER).read_text()).get("files", [])
         except (OSError, ValueError, AttributeError):
             previous = []
+        moved = []
         for name in files:
             dest = target / name
             if (dest.exists() or dest.is_symlink()) and name not in previous and not name.endswith(OUTPUT_SUFFIXES):
@@ -166,8 +166,10 @@ class OutputDir:
             if dest.is_dir() and not dest.is_symlink():
                 shutil.rmtree(dest, ignore_errors=True)
             os.replace(tmp / name, dest)
+            moved.append(name)
         for name in previous:
-            if isinstance(name, str) and name not in files and "/" not in name and name not in ("", ".", ".."):
+            if (isinstance(name, str) and name not in files and "/" not in name and os.sep not in name
+                    and name not in ("", ".", "..", MARKER)):
                 stale = target / name
                 if stale.is_dir() and not stale.is_symlink():
                     shutil.rmtree(stale, ignore_errors=True)
@@ -176,7 +178,7 @@ class OutputDir:
                         stale.unlink()
         fd, name = tempfile.mkstemp(prefix=".tot-marker.", dir=target)
         with os.fdopen(fd, "w") as fh:
-            fh.write(marker)
+            fh.write(_marker(moved))
         os.replace(name, target / MARKER)
 
     def _commit(self, tmp: Path) -> None:
@@ -205,6 +207,10 @@ class OutputDir:
             finally:
                 shutil.rmtree(old, ignore_errors=True)
         raise OSError(f"could not move the results into {target}")
+
+
+def _marker(files: list[str]) -> str:
+    return json.dumps({"pid": os.getpid(), "time": time.time(), "argv": sys.argv[1:], "files": files})
 
 
 def _tag(name: str) -> str:

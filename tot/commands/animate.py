@@ -4,8 +4,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..errors import TotError
-from ..spec import SpecError
+from ..errors import SpecError, TotError
 
 
 def register(sub) -> None:

@@ -49,19 +49,15 @@ def test_version(capsys):
     assert info.value.code == 0 and capsys.readouterr().out.strip() == f"tot {__version__}"
 
 
-def test_solve_no_plots_imports_no_matplotlib_or_toppra(tmp_path):
+def test_json_to_stdout_no_matplotlib_no_toppra(tmp_path):
+    """`--json -` puts only the JSON on stdout (the table moves to stderr; no file named '-'), and
+    the solve path with --no-plots and one solver imports neither matplotlib nor toppra."""
     code = ("import sys; from tot.cli import main; "
-            f"rc = main(['-q', 'solve', {str(SYS2)!r}, '--solver', 'integrator', '--grid', '40', '--no-plots', "
-            f"'--out', {str(tmp_path / 'o')!r}]); "
-            "print(rc, 'matplotlib' in sys.modules, 'toppra' in sys.modules)")
-    res = _py(code)
-    assert res.stdout.split() == ["0", "False", "False"], res.stdout + res.stderr
-
-
-def test_json_to_stdout_and_quiet(tmp_path):
-    res = _tot("solve", str(SYS2), "--solver", "integrator", "--grid", "40", "--no-plots",
-               "--out", str(tmp_path / "o"), "--json", "-")
-    assert res.returncode == 0, res.stderr
+            f"rc = main(['solve', {str(SYS2)!r}, '--solver', 'integrator', '--grid', '40', '--no-plots', "
+            f"'--out', {str(tmp_path / 'o')!r}, '--json', '-']); "
+            "print('MODULES', rc, 'matplotlib' in sys.modules, 'toppra' in sys.modules, file=sys.stderr)")
+    res = _py(code, cwd=tmp_path)
+    assert "MODULES 0 False False" in res.stderr, res.stderr
     d = json.loads(res.stdout)  # nothing but the JSON on stdout
     assert d["results"][0]["status"] == "optimal" and not (tmp_path / "-").exists()
     assert "integrator" in res.stderr  # the table moved to stderr
@@ -181,7 +177,7 @@ def test_read_only_install_runs(tmp_path):
     (tmp_path / "file").write_text("not a directory")
     env.update(HOME=str(tmp_path / "file"), XDG_CACHE_HOME=str(tmp_path / "file"))
     code = ("import os; os.access = lambda *a, **k: False\n"
-            "import tot, tot.allocation, tot.solvers.reachability\n"
+            "import tot, tot.allocation._simplex, tot.solvers.reachability\n"
             "print(os.environ['NUMBA_CACHE_DIR'])")
     res = _py(code, env=env, cwd=tmp_path)
     assert res.returncode == 0 and "tot-numba-" in res.stdout, res.stderr

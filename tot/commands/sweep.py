@@ -3,9 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rich.console import Console
-
-from ..spec import SpecError
+from ..errors import SpecError
 from .common import spec_path
 
 
@@ -33,6 +31,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from rich.console import Console
+
     from ..sweep import base_spec, parse_param, run_sweep, write_outputs
 
     console = Console()

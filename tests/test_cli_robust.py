@@ -154,7 +154,7 @@ def test_clamped_two_point_spline_no_traceback(tmp_path):
     f.write_text(yaml.safe_dump(d))
     res = _tot("solve", str(f), "--solver", "integrator", "--grid", "40", "--no-plots", "--out", str(tmp_path / "o"))
     assert res.returncode in (1, 2) and "Traceback" not in res.stderr + res.stdout
-    assert all(ln.startswith("tot") or ln.startswith("integrator") for ln in res.stderr.splitlines()), res.stderr
+    assert all(ln.startswith(("tot", "integrator", "compiling tot's numba")) for ln in res.stderr.splitlines()), res.stderr
 
 
 def test_numba_cache_dir_for_read_only_install(tmp_path):

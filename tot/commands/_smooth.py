@@ -1,0 +1,162 @@
+"""Implementation of ``tot smooth`` (see tot.commands.smooth)."""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from ..problem import Problem
+from ..result import Result, Status, write_json
+from ..solvers.base import get_solver
+from ..spec import SpecError
+from .common import load, spec_path
+
+BANG_GRID = 1000
+
+
+
+
+def _rates(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise SpecError(f"--rate: expected positive numbers separated by commas, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
+        raise SpecError(f"--rate: rate bounds must be positive and finite, got {text!r}")
+    return vals
+
+
+def _bang_bang(problem: Problem) -> Result:
+    ref = get_solver("reachability").solve(problem, grid=BANG_GRID)
+    if ref.status != Status.OPTIMAL:
+        alt = get_solver("collocation").solve(problem, grid=BANG_GRID)
+        if alt.status == Status.OPTIMAL:
+            return alt
+    return ref
+
+
+def _save_samples(res: Result, path: Path) -> None:
+    """The keys of ``Result.save_samples`` plus the tension rates, torque rates and jerk."""
+    np.savez_compressed(path, s=res.s, sdot=res.sdot, sddot=res.sddot, mvc=res.mvc, time=res.time, q=res.q,
+                        qdot=res.qdot, qddot=res.qddot, tensions=res.tensions, saturation=res.saturation,
+                        tension_rates=res.extra.get("tension_rates", np.zeros((0, 0))),
+                        tau_rates=res.extra.get("tau_rates", np.zeros((0, 0))),
+                        jerk=res.extra.get("jerk", np.zeros(0)))
+
+
+def _info(problem: Problem, path: Path) -> dict:
+    lo, hi = problem.tension_box() if problem.has_tendons else (np.zeros(0), np.zeros(0))
+    return {"name": problem.name, "spec": str(path), "n": problem.model.n, "m": problem.model.m,
+            "allocation": problem.allocation, "margin": problem.margin,
+            "tension_bounds": [lo.tolist(), hi.tolist()], "tendons": list(problem.model.tendon_names)}
+
+
+def _fail_line(r: Result) -> str:
+    where = f" (at s = {r.fail_s:.4g})" if r.fail_s is not None and "s =" not in r.message else ""
+    return f"{r.solver}: {r.status.value}: {r.message}{where}"
+
+
+def run(args) -> int:
+    from ..smoothing import smooth
+
+    path = spec_path(args.spec)
+    problem = Problem.from_spec(load(args.spec))
+    problem.require_path()
+    rates = _rates(args.rate)
+    if rates is None and problem.tension_rate is None and problem.tau_rate is None:
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    if args.knots is not None and args.knots < 4:
+        raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=150)
+    out = Path(args.out) if args.out else Path("tot_out") / problem.name
+    out.mkdir(parents=True, exist_ok=True)
+    with console.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
+        bang = _bang_bang(problem)
+    if bang.status != Status.OPTIMAL:
+        console.print(f"[yellow]{_fail_line(bang)}[/yellow]")
+        bang_ref = None
+    else:
+        bang_ref = bang
+    sweep = sorted(rates) if rates is not None and len(rates) > 1 else None
+    bounds = sweep or ([rates[0]] if rates else [None])
+    results = []
+    prev = None  # a sweep starts each bound from the previous (smaller) bound's solution
+    for R in bounds:
+        with console.status(f"[bold]smooth-{args.method}[/bold] on {problem.name}, R = {R if R else 'spec'}"):
+            r = smooth(problem, rate=R, knots=args.knots, method=args.method, free_ends=args.free_ends,
+                       reference=bang_ref, warm_start=prev)
+        if r.status == Status.OPTIMAL and r.certificate.ok:
+            prev = r
+        results.append((R, r))
+        if r.status != Status.OPTIMAL or not r.certificate.ok:
+            console.print(f"[yellow]{_fail_line(r)}[/yellow]")
+    console.print(_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
+    info = _info(problem, path)
+    if sweep is None:
+        R, r = results[0]
+        payload = {"problem": info, "rate": R, **r.summary(), "bang_bang": bang.summary()}
+        write_json(out / "smooth.json", payload)
+        if r.status == Status.OPTIMAL:
+            _save_samples(r, out / f"samples_{r.solver}.npz")
+        if bang.status == Status.OPTIMAL:
+            bang.save_samples(out / f"samples_{bang.solver}.npz")
+        if not args.no_plots and r.status == Status.OPTIMAL:
+            from .. import plotting_smooth as ps
+
+            ps.phase_plane(r, bang_ref, out / "smooth_phase_plane.png", f"{problem.name}: phase plane")
+            if problem.has_tendons:
+                ps.tensions(r, bang_ref, problem.model.tendon_names, problem.tension_box(),
+                            out / "smooth_tensions.png", f"{problem.name}: smooth vs bang-bang tendon forces")
+                ps.rates(r, problem.model.tendon_names, r.extra.get("rate_bound"), out / "tension_rates.png",
+                         f"{problem.name}: tension rates ({r.solver})")
+    else:
+        rows = [_row(R, r) for R, r in results]
+        with open(out / "smooth_tradeoff.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        payload = {"problem": info, "bang_bang": bang.summary(), "tradeoff": [dict(r.summary(), rate=R) for R, r in results]}
+        write_json(out / "smooth_tradeoff.json", payload)
+        if not args.no_plots:
+            from .. import plotting_smooth as ps
+
+            ps.tradeoff(np.array([row["rate"] for row in rows], float),
+                        np.array([row["duration"] if row["certified"] else np.nan for row in rows], float),
+                        bang.duration if bang.status == Status.OPTIMAL else math.nan,
+                        out / "smooth_tradeoff.png", f"{problem.name}: minimum time against the tension-rate bound")
+    if args.json:
+        write_json(args.json, payload)
+    console.print(f"results in {out}/")
+    return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
+
+
+def _row(R, r: Result) -> dict:
+    return {"rate": R, "duration": r.duration if r.status == Status.OPTIMAL else float("nan"),
+            "bang_bang_duration": r.extra.get("bang_bang_duration", float("nan")),
+            "max_rate": r.extra.get("max_rate", float("nan")), "max_violation": r.extra.get("max_violation", float("nan")),
+            "status": r.status.value, "certified": bool(r.certificate.ok), "method": r.extra.get("method", ""),
+            "knots": r.grid, "solve_time_s": r.solve_time_s}
+
+
+def _table(results, bang: Result, title: str) -> Table:
+    t = Table(title=title)
+    for col in ("rate R [N/s]", "status", "duration [s]", "vs bang-bang", "max rate / R", "violation [N]",
+                "certified", "solve [s]"):
+        t.add_column(col, justify="left" if col == "status" else "right")
+    for R, r in results:
+        ok = r.status == Status.OPTIMAL
+        rel = (r.duration / bang.duration - 1) if ok and bang.status == Status.OPTIMAL else math.nan
+        t.add_row(f"{R:g}" if R else "spec", r.status.value, f"{r.duration:.6g}" if ok else "-",
+                  f"{rel:+.2%}" if math.isfinite(rel) else "-",
+                  f"{r.extra.get('max_rate', math.nan):.7f}" if ok else "-",
+                  f"{r.certificate.max_violation:.2e}" if ok else "-", ("yes" if r.certificate.ok else "NO") if ok else "-",
+                  f"{r.solve_time_s:.2f}")
+    return t

@@ -55,48 +55,15 @@ def stage_rows(problem: Problem, s: np.ndarray):
 @njit(cache=True)
 def _interval(al, be, ga, lo_next, hi_next, two_ds):
     """[b_lo, b_hi] of {b >= 0: exists a, rows al a + be b + ga <= 0, lo_next <= b + two_ds a <= hi_next}
-    (empty: b_lo > b_hi). Fourier-Motzkin: every (upper, lower) pair of bounds on a."""
+    (empty: b_lo > b_hi): the stage rows and the two rows of the next set, projected by :func:`_project`."""
     R = al.shape[0]
-    P = np.empty(R + 2)
-    Q = np.empty(R + 2)
-    kind = np.zeros(R + 2, dtype=np.int8)  # 1 upper, -1 lower
-    b_lo, b_hi = 0.0, np.inf
-    nrow = 0
-    for i in range(R + 2):
-        if i < R:
-            A, B, C = al[i], be[i], ga[i]
-        elif i == R:
-            A, B, C = two_ds, 1.0, -hi_next
-        else:
-            A, B, C = -two_ds, -1.0, lo_next
-        scale = abs(B) + abs(C) + 1e-300
-        if abs(A) <= 1e-13 * scale:
-            if B > 0:
-                b_hi = min(b_hi, -C / B)
-            elif B < 0:
-                b_lo = max(b_lo, -C / B)
-            elif C > 1e-12:
-                return 1.0, -1.0
-            continue
-        P[nrow] = -B / A
-        Q[nrow] = -C / A
-        kind[nrow] = 1 if A > 0 else -1
-        nrow += 1
-    for u in range(nrow):
-        if kind[u] != 1:
-            continue
-        for l in range(nrow):
-            if kind[l] != -1:
-                continue
-            d = P[l] - P[u]  # (P_l - P_u) b <= Q_u - Q_l
-            r = Q[u] - Q[l]
-            if d > 0:
-                b_hi = min(b_hi, r / d)
-            elif d < 0:
-                b_lo = max(b_lo, r / d)
-            elif r < -1e-12 * (abs(Q[u]) + abs(Q[l]) + 1.0):
-                return 1.0, -1.0
-    return b_lo, b_hi
+    A = np.empty(R + 2)
+    B = np.empty(R + 2)
+    C = np.empty(R + 2)
+    A[:R], B[:R], C[:R] = al, be, ga
+    A[R], B[R], C[R] = two_ds, 1.0, -hi_next
+    A[R + 1], B[R + 1], C[R + 1] = -two_ds, -1.0, lo_next
+    return _project(A, B, C)
 
 
 @njit(cache=True)

@@ -103,3 +103,51 @@ def test_export_round_trip(tmp_path, problems_dir_module, capsys):
     assert meta["solver"] == "reachability" and len(jd["t"]) == 41
     assert ju == {k: u for k, (u, _) in ref.columns().items()}
     assert main(["solve", spec, "--dt", "0.01", "--out", str(tmp_path)]) == 2  # --dt needs --export
+
+
+def test_hermite_profile_trajectory(problems_dir_module):
+    """A profile with a at the start and a_end at the end of every segment (b a Hermite cubic):
+    the trajectory reproduces the node times, the samples and the tensions recomputed at the
+    nodes (both sides: a_k to the right, a_end_k-1 to the left), and s(t) inverts the exact
+    time: sdot = ds/dt, sddot = dsdot/dt inside a segment."""
+    from tot.certify import finish
+    from tot.result import Profile, Status
+    from tot.solvers.base import get_solver
+
+    p = tot.Problem.from_file(problems_dir_module / "fig2_system2.yaml")
+    grid = get_solver("reachability").profile(p, 40)
+    a = np.diff(grid.b) / (2 * np.diff(grid.s))
+    a_node = np.concatenate([[a[0]], 0.5 * (a[:-1] + a[1:]), [a[-1]]])  # a smooth a at the nodes
+    prof = Profile(grid.s, grid.b, a=a_node[:-1], a_end=a_node[1:])
+    assert np.all(prof.curved)
+    res = finish(p, "hermite", 40, prof, 0.0)
+    res.status = Status.OPTIMAL  # whatever its certificate says: the trajectory is the point here
+    res.problem = p
+    assert np.array_equal(res.sddot_end, a_node[1:])
+    assert res.time[-1] == res.duration == prof.duration
+    traj = res.trajectory()
+    at = traj(res.time)
+    np.testing.assert_array_equal(at.s, res.s)
+    for f in FIELDS:
+        assert _close(getattr(at, f), getattr(res, f)), f
+    left = traj(res.time[1:], side="left")
+    np.testing.assert_array_equal(left.sddot, res.sddot_end)
+    assert _close(left.sdot, res.sdot[1:])
+    # the time from the node is the quadrature's: t(s) by scipy on the cubic, s(t) its inverse
+    from scipy.integrate import quad
+
+    k = 17
+    tt = np.linspace(res.time[k], res.time[k + 1], 9)[1:-1]
+    st = traj(tt)
+    h_, b0, b1 = res.s[k + 1] - res.s[k], res.sdot[k] ** 2, res.sdot[k + 1] ** 2
+    M = np.array([[1, 0, 0, 0], [1, 1, 1, 1], [0, 1, 0, 0], [0, 1, 2, 3]], dtype=float)
+    c = np.linalg.solve(M, [b0, b1, 2 * a_node[k] * h_, 2 * a_node[k + 1] * h_])
+    bu = np.polynomial.Polynomial(c)
+    for t, s in zip(tt, st.s):
+        u = (s - res.s[k]) / h_
+        t_ref = res.time[k] + h_ * quad(lambda x: 1 / np.sqrt(bu(x)), 0, u, epsabs=0, epsrel=1e-13)[0]
+        assert abs(t_ref - t) < 1e-12 * res.duration
+    np.testing.assert_allclose(st.sdot ** 2, bu((st.s - res.s[k]) / h_), rtol=1e-12)
+    e = 1e-6
+    np.testing.assert_allclose((traj.s(tt + e) - traj.s(tt - e)) / (2 * e), st.sdot, rtol=1e-7)
+    np.testing.assert_allclose((traj.sdot(tt + e) - traj.sdot(tt - e)) / (2 * e), st.sddot, rtol=1e-5)

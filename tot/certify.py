@@ -17,8 +17,9 @@ from typing import NamedTuple
 import numpy as np
 
 from . import allocation as alloc
-from .constraints.discretization import POSITIONS, times
+from .constraints.discretization import POSITIONS
 from .constraints.limits import LIMITS
+from .hermite import at, curved, segment_times
 from .problem import Problem
 from .result import Certificate, Profile, Result, Status
 
@@ -115,12 +116,10 @@ SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and en
 BETWEEN = (0.25, 0.75)  # further positions, reported only: the O(ds^2) interpolation error
 
 
-def _sample(s, a_seg, b, w):
-    """Points at positions w of every segment: s, a (the segment's), b (linear in s: exact)."""
-    w = np.asarray(w)
-    ss = (s[:-1, None] + w[None, :] * np.diff(s)[:, None]).ravel()
-    bb = (b[:-1, None] + w[None, :] * np.diff(b)[:, None]).ravel()
-    return ss, np.repeat(a_seg, len(w)), bb
+def _sample(s, a_seg, b, w, a_end=None):
+    """Points at positions w of every segment: s, a, b of the representation (tot.hermite.at:
+    the segment's a and b linear in s where a_end == a, the Hermite cubic's a and b elsewhere)."""
+    return at(s, b, a_seg, a_seg if a_end is None else a_end, w)
 
 
 def _nanmax(x: float, y: float) -> float:
@@ -188,23 +187,27 @@ def _excess(problem: Problem, ss, aa, bb):
 
 
 class _Nodes(NamedTuple):
-    """What finish() evaluated at the nodes s_k with a_k (a_N-1 at s_N): path q, q', q'' and
-    the samples there."""
+    """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q''
+    and the samples there."""
 
     qs: np.ndarray
     qss: np.ndarray
     x: Samples
 
 
-def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None):
+def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
     """The checked samples (SUBSAMPLES = start, midpoint, end of every segment, in that order)
-    chunk by chunk: (s, Samples). The segment starts and the last end are the nodes that
-    finish() evaluated (same point, same a); the other ends share q, q', q'' with the nodes."""
+    chunk by chunk: (s, Samples), each with the representation's own (a, b) there: a_k at a
+    segment's start, a_end_k at its end, the midpoint by tot.hermite.at. The segment starts and
+    the last end are the nodes that finish() evaluated (same point, same a); the other ends
+    share q, q', q'' with the nodes."""
     path = problem.path
     N = len(s) - 1
+    a_end = a_seg if a_end is None else a_end
+    cv = curved(a_seg, a_end)
     if nodes is None:
         q_n, qs_n, qss_n = path(s, 0), path(s, 1), path(s, 2)
-        qdot_n, qddot_n = _kinematics(qs_n, qss_n, np.concatenate([a_seg, a_seg[-1:]]), b)
+        qdot_n, qddot_n = _kinematics(qs_n, qss_n, np.concatenate([a_seg, a_end[-1:]]), b)
         nodes = _Nodes(qs_n, qss_n, Samples(q_n, qdot_n, qddot_n, *_dynamics(problem, q_n, qdot_n, qddot_n)))
     xn = nodes.x
     ds, db = np.diff(s), np.diff(b)
@@ -214,17 +217,21 @@ def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None):
         # midpoints (w = 1/2) and the segment ends other than s_N (w = 1, a of the segment)
         sm = s[k0:k1] + 0.5 * ds[k0:k1]
         bm = b[k0:k1] + 0.5 * db[k0:k1]
-        e = seg[seg < N - 1]  # segments whose end is evaluated anew (node e + 1 with a_e)
+        am = a_seg[k0:k1]
+        if np.any(cv[k0:k1]):  # the Hermite segments' own midpoint (a, b)
+            _, am_h, bm_h = at(s[k0:k1 + 1], b[k0:k1 + 1], a_seg[k0:k1], a_end[k0:k1], (0.5,))
+            am, bm = np.where(cv[k0:k1], am_h, am), np.where(cv[k0:k1], bm_h, bm)
+        e = seg[seg < N - 1]  # segments whose end is evaluated anew (node e + 1 with a_end_e)
         qs_e, qss_e = nodes.qs[e + 1], nodes.qss[e + 1]
-        qdot_e, qddot_e = _kinematics(qs_e, qss_e, a_seg[e], b[e + 1])
+        qdot_e, qddot_e = _kinematics(qs_e, qss_e, a_end[e], b[e + 1])
         q_m, qs_m, qss_m = path(sm, 0), path(sm, 1), path(sm, 2)
-        qdot_m, qddot_m = _kinematics(qs_m, qss_m, a_seg[k0:k1], bm)
+        qdot_m, qddot_m = _kinematics(qs_m, qss_m, am, bm)
         q_new = np.concatenate([q_m, xn.q[e + 1]])
         qdot_new = np.concatenate([qdot_m, qdot_e])
         qddot_new = np.concatenate([qddot_m, qddot_e])
         tau_new, G_new = _dynamics(problem, q_new, qdot_new, qddot_new)
         nk, ne = k1 - k0, len(e)
-        # interleave: sample 3k node k (finish's), 3k+1 midpoint k, 3k+2 node k+1 with a_k
+        # interleave: sample 3k node k (finish's), 3k+1 midpoint k, 3k+2 node k+1 with a_end_k
         K = 3 * nk
         start, mid, end = np.arange(0, K, 3), np.arange(1, K, 3), np.arange(2, K, 3)
         ss = np.empty(K)
@@ -235,7 +242,7 @@ def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None):
             out[start] = node_vals[k0:k1]
             out[mid] = mid_vals
             out[end[:ne]] = end_vals
-            if ne < nk:  # the last segment's end is s_N, evaluated by finish with a_N-1
+            if ne < nk:  # the last segment's end is s_N, evaluated by finish with a_end_N-1
                 out[end[-1]] = last
             return out
 
@@ -245,28 +252,32 @@ def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None):
         yield ss, x
 
 
-def _between(problem: Problem, s, a_seg, b):
+def _between(problem: Problem, s, a_seg, b, a_end=None):
     """The quarter points (BETWEEN) of every segment, chunk by chunk: (s, Samples)."""
     N = len(s) - 1
+    a_end = a_seg if a_end is None else a_end
     for k0 in range(0, N, CHUNK):
         k1 = min(k0 + CHUNK, N)
-        ss, aa, bb = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], BETWEEN)
+        ss, aa, bb = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], BETWEEN, a_end[k0:k1])
         yield ss, _inverse_dynamics(problem, ss, aa, bb)
 
 
-def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None) -> Certificate:
+def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None) -> Certificate:
     """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
-    is checked with the accelerations of both adjacent segments); the verdict ``ok`` is taken
-    there. The quarter points BETWEEN are checked too and reported (``*_between``): what the
-    piecewise-constant-acceleration trajectory does between the points a grid method enforces.
+    is checked with the accelerations of both adjacent segments: a_end of the one ending there,
+    a of the one starting there); the verdict ``ok`` is taken there. The quarter points BETWEEN
+    are checked too and reported (``*_between``): what the trajectory (the representation of
+    tot.hermite: constant a and linear b where a_end == a, the Hermite cubic elsewhere) does
+    between the points a grid method enforces.
 
     Evaluation: in chunks of CHUNK segments (bounded memory), one mapped inverse-dynamics call
     per chunk and only where a check needs tau (tendons or torque limits); the node samples that
     finish() already evaluated are reused (``_nodes``)."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
+    a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
     scale = problem.box.scale
     ex = _Excess(problem)
-    for ss, x in _checked(problem, s, a_seg, b, _nodes):
+    for ss, x in _checked(problem, s, a_seg, b, _nodes, a_end):
         ex.add(ss, x)
     viol, worst, resid, lim, tau_max = ex.result()
     cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
@@ -274,7 +285,7 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None) -> Cert
     if worst is not None:
         cert.worst_s, cert.worst_tendon = worst
     ex_b = _Excess(problem)
-    for ss, x in _between(problem, s, a_seg, b):
+    for ss, x in _between(problem, s, a_seg, b, a_end):
         ex_b.add(ss, x)
     viol_b, _, _, lim_b, _ = ex_b.result()
     cert.max_violation_between, cert.limit_violation_between = viol_b, lim_b
@@ -283,26 +294,32 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None) -> Cert
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
     cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
                    and cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
-                   and np.isfinite(_duration(s, b)))
+                   and np.isfinite(_duration(s, b, a_seg, a_end)))
     return cert
 
 
-def _duration(s, b) -> float:
-    """sum 2 ds / (sqrt b_k + sqrt b_k+1): inf where sdot = 0 at both ends of a segment, NaN
-    if anything is NaN."""
+def _duration(s, b, a_seg=None, a_end=None) -> float:
+    """sum 2 ds / (sqrt b_k + sqrt b_k+1) (the Hermite segments' quadrature where a_end != a):
+    inf where sdot = 0 at both ends of a segment, NaN if anything is NaN."""
     v = np.sqrt(np.maximum(b, 0.0))
     v = np.where(np.isnan(b), np.nan, v)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return float(np.sum(2 * np.diff(s) / (v[:-1] + v[1:])))
+        dt = 2 * np.diff(s) / (v[:-1] + v[1:])
+    if a_seg is not None and a_end is not None:
+        cv = curved(a_seg, a_end) & np.isfinite(a_seg) & np.isfinite(a_end)
+        if np.any(cv) and np.all(np.isfinite(b)):
+            dt[cv] = segment_times(s, b, a_seg, a_end)[cv]
+    return float(np.sum(dt))
 
 
 def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: float) -> Result:
     """Time samples at the nodes, tensions, saturation, certificate."""
-    s, b, a = prof.s, prof.b, prof.a
+    s, b, a, a_end = prof.s, prof.b, prof.a, prof.a_end
     v = np.sqrt(b)
     with np.errstate(divide="ignore", invalid="ignore"):
-        time = prof.time if prof.time is not None else times(s, b)  # a solver's own times (integrator)
-    a_node = np.concatenate([a, a[-1:]])
+        # a solver's own times (integrator), else the representation's exact segment times
+        time = prof.time if prof.time is not None else prof.times()
+    a_node = np.concatenate([a, a_end[-1:]])  # a_k at node k, a_end_N-1 at s_N
     path = problem.path
     with np.errstate(invalid="ignore"):
         q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
@@ -310,13 +327,14 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     tau, G = _dynamics(problem, q, qdot, qddot)
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
                  duration=float(prof.extra.get("duration_exact", time[-1])), s=s, sdot=v, sddot=a,
+                 sddot_end=a_end,
                  mvc=np.sqrt(np.maximum(prof.mvc_b, 0.0)) if prof.mvc_b is not None else np.zeros(0),
                  switch_points=prof.switch_points, time=time, q=q, qdot=qdot, qddot=qddot)
     res.extra = {k: val for k, val in prof.extra.items() if k != "duration_exact"}
     res.extra["duration_grid"] = float(time[-1])
     if problem.has_tendons:
         res.tensions, res.saturation = _tensions_finite(problem, G, tau)
-    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)))
+    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)), a_end)
     # the rule: optimal only with a finite duration and a passing certificate
     if not np.isfinite(res.duration):
         res.status = Status.FAILED

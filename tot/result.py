@@ -23,27 +23,64 @@ class SwitchPoint:
 
 
 class Profile:
-    """What a back-end returns (``Solver.profile``): grid s (K,), b = sdot^2 (K,), optional a per
-    segment (K-1,) (default: constant a per segment, a = diff(b) / (2 ds)), MVC b values on s,
-    switch points, optional time at every s (K,) (default: the constant-a segment times), extra
-    diagnostics (floats go into the JSON summary)."""
+    """What a back-end returns (``Solver.profile``): grid s (K,), b = sdot^2 (K,), optional a at
+    the start of every segment (K-1,) (default: constant a per segment, a = diff(b) / (2 ds)),
+    optional a_end at the end of every segment (K-1,) (default: a_end = a), MVC b values on s,
+    switch points, optional time at every s (K,) (default: the representation's own segment
+    times, :meth:`times`), extra diagnostics (floats go into the JSON summary).
 
-    def __init__(self, s, b, a=None, mvc_b=None, switch_points=(), time=None, **extra):
+    Representation (tot.hermite): on a segment with a_end_k == a_k, constant a and b linear in s
+    (the grid scheme); otherwise b is the cubic Hermite through (b_k, b' = 2 a_k) and
+    (b_k+1, b' = 2 a_end_k), and a = b' / 2 of that cubic."""
+
+    def __init__(self, s, b, a=None, a_end=None, mvc_b=None, switch_points=(), time=None, **extra):
         self.s = np.asarray(s, dtype=float)
         self.b = np.maximum(np.asarray(b, dtype=float), 0.0)
         ds = np.diff(self.s)
         self.a = np.diff(self.b) / (2 * ds) if a is None else np.asarray(a, dtype=float)
+        self.a_end = self.a if a_end is None else np.asarray(a_end, dtype=float)
+        if self.a_end.shape != self.a.shape:
+            raise ValueError(f"Profile: a_end has shape {self.a_end.shape}, a {self.a.shape}")
         self.mvc_b = None if mvc_b is None else np.asarray(mvc_b, dtype=float)
         self.switch_points: list[SwitchPoint] = list(switch_points)
         self.time = None if time is None else np.asarray(time, dtype=float)
         self.extra = extra
 
     @property
-    def duration(self) -> float:
-        """Traversal time of the profile (tot.constraints.discretization.duration)."""
-        from .constraints.discretization import duration
+    def curved(self) -> np.ndarray:
+        """The segments that are Hermite cubics (a_end != a)."""
+        from .hermite import curved
 
-        return duration(self.s, self.b)
+        return curved(self.a, self.a_end)
+
+    def at(self, w):
+        """(s, a, b) at positions w in [0, 1] (scalar or 1-D) of every segment, each (K-1, len w)
+        (w scalar: (K-1,)), by the representation (linear b where a_end == a, else the cubic)."""
+        from .hermite import at
+
+        ww = np.atleast_1d(np.asarray(w, dtype=float))
+        shape = (len(self.s) - 1,) if np.ndim(w) == 0 else (len(self.s) - 1, len(ww))
+        return tuple(x.reshape(shape) for x in at(self.s, self.b, self.a, self.a_end, ww))
+
+    def segment_times(self) -> np.ndarray:
+        """Exact time of every segment for the representation (tot.hermite.segment_times)."""
+        from .hermite import segment_times
+
+        if not np.any(self.curved):  # today's constant-a profile: the closed form
+            from .constraints.discretization import segment_times as chord_times
+
+            return chord_times(self.s, self.b)
+        return segment_times(self.s, self.b, self.a, self.a_end)
+
+    def times(self) -> np.ndarray:
+        """Time at every node (K,): the cumulative sum of :meth:`segment_times`."""
+        return np.concatenate([[0.0], np.cumsum(self.segment_times())])
+
+    @property
+    def duration(self) -> float:
+        """Traversal time of the profile: the sum of :meth:`segment_times` (for a constant-a
+        profile tot.constraints.discretization.duration)."""
+        return float(np.sum(self.segment_times()))
 
 
 @dataclass
@@ -88,7 +125,9 @@ class Result:
     fail_s: float | None = None
     s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sdot: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    sddot: np.ndarray = field(default_factory=lambda: np.zeros(0))  # a per segment (len(s) - 1)
+    sddot: np.ndarray = field(default_factory=lambda: np.zeros(0))  # a at each segment's start (len(s) - 1)
+    # a at each segment's end (len(s) - 1; == sddot on constant-a segments; empty: == sddot)
+    sddot_end: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mvc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # sdot on the MVC at s
     switch_points: list[SwitchPoint] = field(default_factory=list)
     time: np.ndarray = field(default_factory=lambda: np.zeros(0))  # at the nodes s
@@ -148,9 +187,9 @@ class Result:
         }
 
     def save_samples(self, path: str | Path) -> None:
-        np.savez_compressed(path, s=self.s, sdot=self.sdot, sddot=self.sddot, mvc=self.mvc, time=self.time,
-                            q=self.q, qdot=self.qdot, qddot=self.qddot, tensions=self.tensions,
-                            saturation=self.saturation)
+        np.savez_compressed(path, s=self.s, sdot=self.sdot, sddot=self.sddot, sddot_end=self.sddot_end,
+                            mvc=self.mvc, time=self.time, q=self.q, qdot=self.qdot, qddot=self.qddot,
+                            tensions=self.tensions, saturation=self.saturation)
 
 
 def _num(x):

@@ -1,8 +1,10 @@
 """A Result as a function of time: s(t), q(t), qdot(t), qddot(t), tensions(t), S(t).
 
-Every solver returns a profile on an s grid with constant path acceleration a_k on each
-segment [s_k, s_k+1]. Then b = sdot^2 is exactly linear in s on the segment, sdot is linear
-in t and s(t) is quadratic in t:
+A solver returns a profile on an s grid with path acceleration a_k at the start and a_end_k at
+the end of each segment [s_k, s_k+1] (Result.sddot, Result.sddot_end; tot.hermite).
+
+Constant-a segments (a_end_k == a_k, every grid solver). Then b = sdot^2 is exactly linear in s
+on the segment, sdot is linear in t and s(t) is quadratic in t:
 
     s(t) = s_k + v_k tau + a_k tau^2 / 2,   sdot(t) = v_k + a_k tau,   tau = t - t_k,
 
@@ -16,6 +18,12 @@ problem's mode (tot.certify.tensions_for) -- the same computation the certificat
 at the nodes the trajectory reproduces the result's samples. With ``tensions="interp"`` the
 tensions are interpolated linearly in t between the stored samples instead (exact at the
 nodes, no allocation; what ``tot animate`` uses on a saved result).
+
+Hermite segments (a_end_k != a_k, the integrator): b(s) is the cubic Hermite through
+(b_k, b' = 2 a_k) and (b_k+1, b' = 2 a_end_k) and sddot = b'(s) / 2. The time from the node,
+t - t_k = int_s_k^s ds / sqrt(b), is the quadrature of tot.hermite (the one that gives the
+result's node times), and s(t) its inverse by safeguarded Newton on that exact time; at a
+node t = t_k gives s_k exactly.
 
 At a node the path acceleration jumps; ``side="right"`` (default, like the samples) takes the
 segment that starts there, ``side="left"`` the one that ends there. Times outside [0, T] are
@@ -152,6 +160,9 @@ class Trajectory:
         self.a = np.diff(b) / (2 * np.diff(self.s_nodes))  # joins the nodes exactly
         sdd = np.asarray(result.sddot, dtype=float)
         self.sddot_seg = sdd if sdd.shape == self.a.shape else self.a  # the samples' a (certified)
+        sde = np.asarray(getattr(result, "sddot_end", np.zeros(0)), dtype=float)
+        self.sddot_end = sde if sde.shape == self.a.shape else self.sddot_seg
+        self.curved = self.sddot_end != self.sddot_seg  # Hermite segments (tot.hermite)
         self.dt = np.diff(self.t_nodes)
         if problem is not None:
             self.coords = tuple(problem.model.coords)
@@ -166,7 +177,7 @@ class Trajectory:
 
     @property
     def duration(self) -> float:
-        """T = t(s = 1) of the grid profile (the integrator's exact duration may differ by O(ds^2))."""
+        """T = t(s = 1): the result's last node time."""
         return float(self.t_nodes[-1])
 
     # ------------------------------------------------------------------ evaluation
@@ -183,7 +194,27 @@ class Trajectory:
         a = self.a[k]
         s = self.s_nodes[k] + self.v[k] * tau + 0.5 * a * tau ** 2
         sdot = self.v[k] + a * tau
-        return t, np.clip(s, self.s_nodes[0], self.s_nodes[-1]), np.maximum(sdot, 0.0), self.sddot_seg[k]
+        sddot = self.sddot_seg[k]
+        c = self.curved[k]
+        if np.any(c):
+            s, sdot, sddot = s.copy(), sdot.copy(), sddot.copy()
+            s[c], sdot[c], sddot[c] = self._hermite(k[c], tau[c])
+        return t, np.clip(s, self.s_nodes[0], self.s_nodes[-1]), np.maximum(sdot, 0.0), sddot
+
+    def _hermite(self, k, tau):
+        """(s, sdot, sddot) on Hermite segments k at times tau after their start nodes."""
+        from .hermite import hermite_b, hermite_db, invert
+
+        sn, v = self.s_nodes, self.v
+        h = sn[k + 1] - sn[k]
+        b0, b1 = v[k] ** 2, v[k + 1] ** 2
+        m0, m1 = 2 * self.sddot_seg[k] * h, 2 * self.sddot_end[k] * h
+        u = invert(b0, b1, m0, m1, h, tau, self.dt[k])
+        b = np.where(u == 0, b0, np.where(u == 1, b1, hermite_b(b0, b1, m0, m1, u)))
+        a = np.where(u == 0, self.sddot_seg[k], np.where(u == 1, self.sddot_end[k],
+                                                            hermite_db(b0, b1, m0, m1, u) / (2 * h)))
+        s = np.where(u == 1, sn[k + 1], sn[k] + h * u)
+        return s, np.sqrt(np.maximum(b, 0.0)), a
 
     def __call__(self, t, side: str = "right") -> Samples:
         """Every quantity at times t (scalar or array)."""
@@ -238,11 +269,11 @@ class Trajectory:
         return ten, sat
 
     def s(self, t):
-        """Path parameter s(t) (piecewise quadratic)."""
+        """Path parameter s(t) (piecewise quadratic on constant-a segments)."""
         return self.path_state(t)[1]
 
     def sdot(self, t):
-        """Path speed sdot(t) [1/s] (piecewise linear in t)."""
+        """Path speed sdot(t) [1/s] (piecewise linear in t on constant-a segments)."""
         return self.path_state(t)[2]
 
     def q(self, t):

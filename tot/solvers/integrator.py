@@ -59,9 +59,12 @@ from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
 from ..constraints import bounds, mvc_rows
+from ..constraints.exact_profile import Envelope as ExactEnvelope, build
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
+# straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
+LEAD = 1e-8
 
 
 @dataclass
@@ -153,7 +156,7 @@ class IntegratorSolver(Solver):
     name = "integrator"
 
     def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-                output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
+                output: str = "exact", cert_tol: float = 3e-7, max_samples: int = 20_000,
                 **options) -> Profile:
         try:
             return self._bang_bang(problem, grid, table=table, rtol=rtol, output=output, cert_tol=cert_tol,
@@ -169,7 +172,7 @@ class IntegratorSolver(Solver):
             raise InfeasibleError(f"{where[1]} (integrator: {err})", s=where[0]) from None
 
     def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-                   output: str = "certified", cert_tol: float = 3e-7, max_samples: int = 20_000,
+                   output: str = "exact", cert_tol: float = 3e-7, max_samples: int = 20_000,
                    **options) -> Profile:
         problem.require_path()
         tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
@@ -239,23 +242,32 @@ class IntegratorSolver(Solver):
         S = S[np.r_[True, np.diff(S) > 1e-12]]  # near-duplicates (a curve end at 1 - 1e-16)
         S[-1] = 1.0
         fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
-        S = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
+        S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, b, who = self._sample(S, fns)
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
             raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
                                   f"from the start reaches at most sdot = {np.sqrt(max(b[-1], 0.0)):.6g} at s = 1",
                                   s=1.0)
         self._check_envelope(tab, S, b, who, len(curves), cands)
-        if output == "exact":  # bisect until the chords pass the rows (or the sample budget is spent)
-            S, b, who = self._refine(tab, S, b, who, fns, cert_tol, max_samples)
-        time = self._times(S, b, fns, scale)
         switch = self._switch_points(S, b, who, curves, used)
-        info = dict(duration_optimum=float(time[-1]), curves=len(curves), candidates=len(cands),
-                    table=len(tab.s), row_panels=tab.fit.panels, row_evaluations=tab.fit.evaluations)
-        if output == "exact":
-            return Profile(S, b, mvc_b=tab.mvc_on(S), switch_points=switch, time=time, samples=len(S), **info)
-        if output != "certified":
-            raise TotError(f"integrator: output must be 'certified' or 'exact', not {output!r}")
+        info = dict(curves=len(curves), candidates=len(cands), table=len(tab.s), row_panels=tab.fit.panels,
+                    row_evaluations=tab.fit.evaluations)
+        if output == "exact":  # the exact profile itself: Hermite segments with exact one-sided a
+            ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
+            ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
+            nodes = np.concatenate([np.linspace(0.0, 1.0, int(grid) + 1), ends, [c.s for c in cands], crossings])
+            nodes = np.unique(np.clip(nodes[np.isfinite(nodes)], 0.0, 1.0))
+            nodes = nodes[np.r_[True, np.diff(nodes) > 1e-12]]
+            nodes[-1] = 1.0
+            S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves), nodes, max_nodes=max(max_samples, len(nodes)),
+                                          refine=max_samples > 0)
+            b[0], b[-1] = b0, b1
+            info.update(duration_optimum=float(np.sum(dt)), samples=len(S))
+            return Profile(S, b, a=a, a_end=a_end, mvc_b=tab.mvc_on(S), switch_points=switch, **info)
+        if output not in ("grid", "certified"):
+            raise TotError(f"integrator: output must be 'exact' or 'grid', not {output!r}")
+        time = self._times(S, b, fns, scale)
+        info["duration_optimum"] = float(time[-1])
         # the largest admissible constant-a profile on the output grid under the exact one
         s_out = np.linspace(0.0, 1.0, int(grid) + 1)
         b_out = grid_profile(tab, s_out, self._sample(s_out, fns)[1], b0, b1)
@@ -285,7 +297,7 @@ class IntegratorSolver(Solver):
                     new.append(brentq(d, lo, hi, xtol=1e-14, rtol=1e-15))
             except ValueError:
                 pass
-        return np.unique(np.concatenate([S, new])) if new else S
+        return (np.unique(np.concatenate([S, new])) if new else S), np.asarray(new, dtype=float)
 
     @staticmethod
     def _owners(S, fns):
@@ -523,7 +535,7 @@ class IntegratorSolver(Solver):
         lead = None
         s0, b0 = c.s, c.b * (1 - 1e-12)
         if c.kind == "singular" and c.a is not None:
-            d = min(1e-5, 0.5 * (c.s if direction < 0 else 1 - c.s))
+            d = min(LEAD, 0.5 * (c.s if direction < 0 else 1 - c.s))
             s1 = c.s + direction * d
             b1 = c.b + 2 * c.a * (s1 - c.s)
             lead = (c.s, s1, c.b, c.a)

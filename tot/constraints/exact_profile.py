@@ -1,0 +1,168 @@
+"""The integrator's exact profile as a Profile: nodes, exact b, exact one-sided a, refinement.
+
+The time-optimal profile is the lower envelope of the integrator's curves (b(s) of the ODE
+b' = 2 g or 2 f, dense output) and the MVC. On every interval between neighbouring nodes one
+of them is lowest (its ``owner``); its path acceleration is exact there:
+
+    acc curve:  a = g(s, b(s)),   dec curve:  a = f(s, b(s))      (rows of the ExactTable)
+    lead-in:    a = the singular point's L'Hopital slope a*      (b linear)
+    MVC:        a = b_mvc'(s) / 2                               (central difference)
+
+The returned Profile has at every node the exact b and on every segment the exact one-sided
+accelerations: a at its start (the right limit), a_end at its end (the left limit), so b is the
+cubic Hermite of tot.hermite through them (O(ds^4) in b, O(ds^3) in a). The nodes are the output
+grid, every curve end, switch-point candidate and crossing (the envelope changes owner only at
+nodes); then every segment is bisected until
+
+    b:     its Hermite b at w = 1/4, 1/2, 3/4 matches the owner's b to B_RTOL (relative) plus
+           B_FLOOR max b (the ODE's absolute accuracy; near rest no bisection could do better);
+    rows:  the Hermite (a, b) at w = 1/4, 1/2, 3/4 exceed no row by more than ROW_TOL (relative
+           to the row's scale): what the certificate checks at the segment midpoints, with margin.
+
+Segments that an owner's kink (the active row changes inside) or a rest point make hard are the
+ones that get bisected; the budget is ``max_nodes``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import TotError
+from ..hermite import hermite_b, hermite_db, integral
+from .mvc import bounds
+
+B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
+B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)
+ROW_TOL = 1e-9  # relative row excess of the Hermite (a, b) inside a segment
+CHECK_W = np.array([0.25, 0.5, 0.75])
+MIN_WIDTH = 1e-11
+GL_X, GL_W = np.polynomial.legendre.leggauss(16)
+GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
+
+
+class Envelope:
+    """The curves (tot.solvers.integrator.Curve) and the MVC as owners 0 .. n - 1, n."""
+
+    def __init__(self, tab, curves):
+        self.tab, self.curves = tab, curves
+        self.fns = list(curves) + [lambda x: tab.mvc_on(x)]
+        self.kinds = [cv.kind for cv in curves] + ["mvc"]
+
+    def owners(self, S: np.ndarray) -> np.ndarray:
+        """The lowest function on each interval of S (at its midpoint)."""
+        mid = 0.5 * (S[:-1] + S[1:])
+        return np.argmin(np.vstack([fn(mid) for fn in self.fns]), axis=0)
+
+    def owners_of(self, S: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """The lowest function on the intervals k of S."""
+        mid = 0.5 * (S[k] + S[k + 1])
+        return np.argmin(np.vstack([fn(mid) for fn in self.fns]), axis=0)
+
+    def value(self, o: int, s: np.ndarray) -> np.ndarray:
+        """b of owner o at s; a curve's s clipped to its span (a node within rounding of a
+        curve's end belongs to it)."""
+        if o < len(self.curves):
+            cv = self.curves[o]
+            s = np.clip(s, cv.lo, cv.hi)
+        return self.fns[o](s)
+
+    def b(self, own: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """b of owner own[i] at s[i]."""
+        out = np.empty(len(s))
+        for o in np.unique(own):
+            m = own == o
+            out[m] = self.value(o, s[m])
+        return out
+
+    def a(self, own: np.ndarray, s: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Exact path acceleration of owner own[i] at (s[i], b[i])."""
+        tab = self.tab
+        out = np.empty(len(s))
+        for o in np.unique(own):
+            m = np.flatnonzero(own == o)
+            kind = self.kinds[o]
+            if kind == "mvc":
+                e = 1e-6
+                lo, hi = np.maximum(s[m] - e, 0.0), np.minimum(s[m] + e, 1.0)
+                out[m] = 0.5 * (tab.mvc_on(hi) - tab.mvc_on(lo)) / (hi - lo)
+                continue
+            A, B, C = tab.rows_on(s[m])
+            f, g = bounds(A, B, C, b[m])
+            out[m] = g if kind == "acc" else f
+            lead = self.curves[o].lead
+            if lead is not None:
+                sa, sb, _, a_lead = lead
+                inside = (s[m] >= min(sa, sb)) & (s[m] <= max(sa, sb))
+                out[m[inside]] = a_lead
+        return out
+
+
+def exact_times(env: Envelope, S: np.ndarray, b: np.ndarray, own: np.ndarray, k=None) -> np.ndarray:
+    """Time of the intervals k (default: all) of the nodes S, int ds / sqrt(b) by 16-point
+    Gauss-Legendre on each interval's own function, with s = s_0 + ds u^2 from an end where b
+    vanishes."""
+    k = np.arange(len(S) - 1) if k is None else k
+    x0, x1, own = S[k], S[k + 1], own[k]
+    L = x1 - x0
+    from_lo = b[k] <= b[k + 1]  # u = v^2 toward the smaller end: exact at rest, smooth elsewhere
+    x = np.where(from_lo[:, None], x0[:, None] + L[:, None] * GL_U[None, :] ** 2,
+                 x1[:, None] - L[:, None] * GL_U[None, :] ** 2)
+    jac = 2 * L[:, None] * GL_U[None, :]
+    dt = np.zeros(len(L))
+    for o in np.unique(own):
+        m = own == o
+        bb = np.asarray(env.value(o, x[m].ravel()), dtype=float).reshape(x[m].shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt[m] = np.sum(GL_WU[None, :] * jac[m] / np.sqrt(np.maximum(bb, 0.0)), axis=1)
+    if not np.all(np.isfinite(dt)):
+        j = int(np.argmax(~np.isfinite(dt)))
+        raise TotError(f"the profile rests inside the path near s = {x0[j]:.6g}", s=float(x0[j]))
+    return dt
+
+
+def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.ndarray:
+    """For segments k: does the representation (tot.hermite: the cubic where a_end != a, else
+    linear b) at CHECK_W miss the owner's exact b by more than b_rtol (relative, plus b_floor)
+    or exceed a row by more than row_tol?"""
+    s0, s1, b0, b1, p, q = S[k], S[k + 1], b[k], b[k + 1], a0[k], a1[k]
+    h = s1 - s0
+    cv = (p != q)[:, None]
+    m0, m1 = (2 * p * h)[:, None], (2 * q * h)[:, None]
+    u = CHECK_W[None, :]
+    ss = s0[:, None] + h[:, None] * u
+    bb = np.where(cv, hermite_b(b0[:, None], b1[:, None], m0, m1, u), b0[:, None] + u * (b1 - b0)[:, None])
+    aa = np.where(cv, hermite_db(b0[:, None], b1[:, None], m0, m1, u) / (2 * h[:, None]), p[:, None])
+    ex = env.b(np.repeat(own[k], len(CHECK_W)), ss.ravel()).reshape(ss.shape)
+    bad_b = \
+        ~np.all(np.abs(bb - ex) <= b_rtol * np.abs(ex) + b_floor, axis=1)
+    v = env.tab.violation(ss.ravel(), aa.ravel(), bb.ravel()).reshape(ss.shape).max(axis=1)
+    return bad_b | ~(v <= row_tol)
+
+
+def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float = ROW_TOL,
+          b_rtol: float = B_RTOL, refine: bool = True):
+    """(S, b, a, a_end, dt_exact, own) on the nodes S, bisected until every segment passes
+    (or the node budget is spent). Each round checks only the segments it created."""
+    S = np.asarray(S, dtype=float)
+    own = env.owners(S)
+    b = np.maximum(env.b(np.concatenate([own, own[-1:]]), S), 0.0)
+    a0 = env.a(own, S[:-1], b[:-1])  # right limits at the segment starts
+    a1 = env.a(own, S[1:], b[1:])  # left limits at the segment ends
+    b_floor = B_FLOOR * float(np.max(b))  # the ODE's own absolute accuracy (its atol)
+    k = np.arange(len(S) - 1)
+    for _ in range(60 if refine else 0):
+        bad = _check(env, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) & (S[k + 1] - S[k] > MIN_WIDTH)
+        kb = k[bad]
+        if not kb.size or len(S) + kb.size > max_nodes:
+            break
+        mid = 0.5 * (S[kb] + S[kb + 1])
+        S = np.insert(S, kb + 1, mid)
+        first = kb + np.arange(kb.size)  # the new left halves' indices; right halves: first + 1
+        k = np.sort(np.concatenate([first, first + 1]))
+        own = np.insert(own, kb + 1, own[kb])
+        own[k] = env.owners_of(S, k)  # a crossing the nodes missed is found by the bisection
+        b = np.insert(b, kb + 1, 0.0)
+        b[first + 1] = np.maximum(env.b(own[first + 1], S[first + 1]), 0.0)
+        a0, a1 = (np.insert(x, kb + 1, 0.0) for x in (a0, a1))
+        a0[k] = env.a(own[k], S[k], b[k])
+        a1[k] = env.a(own[k], S[k + 1], b[k + 1])
+    return S, b, a0, a1, exact_times(env, S, b, own), own

@@ -17,7 +17,8 @@ nodes); then every segment is bisected until
     b:     its Hermite b at w = 1/4, 1/2, 3/4 matches the owner's b to B_RTOL (relative) plus
            B_FLOOR max b (the ODE's absolute accuracy; near rest no bisection could do better);
     rows:  the Hermite (a, b) at w = 1/4, 1/2, 3/4 exceed no row by more than ROW_TOL (relative
-           to the row's scale): what the certificate checks at the segment midpoints, with margin.
+           to the row's scale) beyond the exact profile's own excess there: what the certificate
+           checks at the segment midpoints, with margin.
 
 Segments that an owner's kink (the active row changes inside) or a rest point make hard are the
 ones that get bisected; the budget is ``max_nodes``.
@@ -32,9 +33,9 @@ from .mvc import bounds
 
 B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
 B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)
-ROW_TOL = 1e-9  # relative row excess of the Hermite (a, b) inside a segment
+ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
 CHECK_W = np.array([0.25, 0.5, 0.75])
-MIN_WIDTH = 1e-11
+MIN_WIDTH = 1e-7  # narrower, the Hermite a (differences of b over ds) is rounding noise
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
 
@@ -134,8 +135,11 @@ def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.
     ex = env.b(np.repeat(own[k], len(CHECK_W)), ss.ravel()).reshape(ss.shape)
     bad_b = \
         ~np.all(np.abs(bb - ex) <= b_rtol * np.abs(ex) + b_floor, axis=1)
-    v = env.tab.violation(ss.ravel(), aa.ravel(), bb.ravel()).reshape(ss.shape).max(axis=1)
-    return bad_b | ~(v <= row_tol)
+    v = env.tab.violation(ss.ravel(), aa.ravel(), bb.ravel()).reshape(ss.shape)
+    # the exact profile's own excess there (within the ODE's and the fit's accuracy of a row)
+    own_k = np.repeat(own[k], len(CHECK_W))
+    v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel()), ex.ravel()).reshape(ss.shape)
+    return bad_b | ~np.all(v <= v_ex + row_tol, axis=1)
 
 
 def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float = ROW_TOL,

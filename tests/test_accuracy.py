@@ -27,33 +27,37 @@ def test_references_agree_with_the_closed_form(refs):
 
 @pytest.mark.parametrize("name", ONE_DOF)
 def test_integrator_exact_on_quadrature_cases(refs, name):
-    """The returned (exact) trajectory ends at the reported duration (1e-12) and that duration is
+    """The returned trajectory is the exact profile (Hermite segments with the exact one-sided
+    accelerations): certified, it ends at the reported duration (1e-12), and that duration is
     the continuous optimum to 1e-9."""
     p = CASES[name].problem()
-    res = IntegratorSolver().solve(p, grid=50, output="exact", max_samples=0)
-    # the exact (unrefined) profile's chords may exceed the rows between samples: then it is
-    # reported 'failed' with its certificate (issue 10's rule), but it is still the optimum
-    assert res.status.value == "optimal" or res.extra.get("certificate_failed"), res.message
+    res = IntegratorSolver().solve(p, grid=50)
+    assert res.ok, res.message
     assert abs(res.time[-1] - res.duration) <= 1e-12 * res.duration
     assert abs(res.duration / refs[name] - 1) < 1e-9, res.duration / refs[name] - 1
     assert abs(res.extra["duration_optimum"] / refs[name] - 1) < 1e-9
+    traj = res.trajectory()
+    assert abs(traj.duration - res.duration) <= 1e-12 * res.duration
     [sp] = res.switch_points
     assert abs(sp.s - CASES[name].switch) < 1e-9
 
 
 def test_integrator_independent_of_grid(refs):
     p = CASES["anchors_free"].problem()
-    a = IntegratorSolver().profile(p, 37).extra["duration_optimum"]
-    b = IntegratorSolver().profile(p, 1000).extra["duration_optimum"]
-    assert abs(a / b - 1) < 1e-10
+    a = IntegratorSolver().solve(p, grid=200)
+    b = IntegratorSolver().solve(p, grid=2000)
+    assert a.ok and b.ok
+    assert abs(a.duration / b.duration - 1) < 1e-10
+    assert abs(IntegratorSolver().profile(p, 37).extra["duration_optimum"] / b.duration - 1) < 1e-10
 
 
-def test_integrator_certified_output_is_its_own_time(refs):
-    """Default output: the certified constant-a profile on the grid; its duration is the end
-    time of the returned trajectory, never below the optimum."""
+def test_integrator_grid_output_is_its_own_time(refs):
+    """output="grid": the largest certified constant-a profile on the grid under the exact one;
+    its duration is the end time of the returned trajectory, never below the optimum."""
     p = CASES["anchors_free"].problem()
-    res = IntegratorSolver().solve(p, grid=200)
+    res = IntegratorSolver().solve(p, grid=200, output="grid")
     assert res.ok, res.message
+    assert not np.any(res.sddot_end != res.sddot)
     assert abs(res.time[-1] - res.duration) <= 1e-12 * res.duration
     assert res.duration >= refs["anchors_free"] * (1 - 1e-12)
 

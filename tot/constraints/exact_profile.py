@@ -74,17 +74,25 @@ class Envelope:
             out[m] = self.value(o, s[m])
         return out
 
-    def a(self, own: np.ndarray, s: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Exact path acceleration of owner own[i] at (s[i], b[i])."""
+    def a(self, own: np.ndarray, s: np.ndarray, b: np.ndarray, side=0, width=None) -> np.ndarray:
+        """Exact path acceleration of owner own[i] at (s[i], b[i]). On the MVC, b_mvc' / 2 by
+        differences: central (side 0), or one-sided of second order into the segment (side +1
+        at a segment's start, -1 at its end; step at most a quarter of ``width``), so a kink of
+        the MVC at a node (a singular point) is not smeared across it."""
         tab = self.tab
         out = np.empty(len(s))
         for o in np.unique(own):
             m = np.flatnonzero(own == o)
             kind = self.kinds[o]
             if kind == "mvc":
-                e = 1e-6
-                lo, hi = np.maximum(s[m] - e, 0.0), np.minimum(s[m] + e, 1.0)
-                out[m] = 0.5 * (tab.mvc_on(hi) - tab.mvc_on(lo)) / (hi - lo)
+                e = np.full(len(m), 1e-6) if width is None else np.minimum(1e-6, 0.25 * width[m])
+                x = s[m]
+                if side == 0:
+                    lo, hi = np.maximum(x - e, 0.0), np.minimum(x + e, 1.0)
+                    out[m] = 0.5 * (tab.mvc_on(hi) - tab.mvc_on(lo)) / (hi - lo)
+                else:
+                    f0, f1, f2 = (tab.mvc_on(x + side * j * e) for j in (0, 1, 2))
+                    out[m] = 0.5 * side * (-3 * f0 + 4 * f1 - f2) / (2 * e)
                 continue
             A, B, C = tab.rows_on(s[m])
             f, g = bounds(A, B, C, b[m])
@@ -95,6 +103,18 @@ class Envelope:
                 inside = (s[m] >= min(sa, sb)) & (s[m] <= max(sa, sb))
                 out[m[inside]] = a_lead
         return out
+
+
+def initial_nodes(grid: int, curves, candidates, crossings) -> np.ndarray:
+    """The output grid (grid uniform segments) and every curve end (and singular lead-in end),
+    switch-point candidate and crossing; points closer than 1e-12 merged."""
+    ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
+    ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
+    nodes = np.concatenate([np.linspace(0.0, 1.0, int(grid) + 1), ends, candidates, crossings])
+    nodes = np.unique(np.clip(nodes[np.isfinite(nodes)], 0.0, 1.0))
+    nodes = nodes[np.r_[True, np.diff(nodes) > 1e-12]]
+    nodes[-1] = 1.0
+    return nodes
 
 
 def exact_times(env: Envelope, S: np.ndarray, b: np.ndarray, own: np.ndarray, k=None) -> np.ndarray:
@@ -132,13 +152,14 @@ def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.
     ss = s0[:, None] + h[:, None] * u
     bb = np.where(cv, hermite_b(b0[:, None], b1[:, None], m0, m1, u), b0[:, None] + u * (b1 - b0)[:, None])
     aa = np.where(cv, hermite_db(b0[:, None], b1[:, None], m0, m1, u) / (2 * h[:, None]), p[:, None])
+    w = np.repeat(h, len(CHECK_W))
     ex = env.b(np.repeat(own[k], len(CHECK_W)), ss.ravel()).reshape(ss.shape)
     bad_b = \
         ~np.all(np.abs(bb - ex) <= b_rtol * np.abs(ex) + b_floor, axis=1)
     v = env.tab.violation(ss.ravel(), aa.ravel(), bb.ravel()).reshape(ss.shape)
     # the exact profile's own excess there (within the ODE's and the fit's accuracy of a row)
     own_k = np.repeat(own[k], len(CHECK_W))
-    v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel()), ex.ravel()).reshape(ss.shape)
+    v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel(), 0, w), ex.ravel()).reshape(ss.shape)
     return bad_b | ~np.all(v <= v_ex + row_tol, axis=1)
 
 
@@ -149,8 +170,8 @@ def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float 
     S = np.asarray(S, dtype=float)
     own = env.owners(S)
     b = np.maximum(env.b(np.concatenate([own, own[-1:]]), S), 0.0)
-    a0 = env.a(own, S[:-1], b[:-1])  # right limits at the segment starts
-    a1 = env.a(own, S[1:], b[1:])  # left limits at the segment ends
+    a0 = env.a(own, S[:-1], b[:-1], +1, np.diff(S))  # right limits at the segment starts
+    a1 = env.a(own, S[1:], b[1:], -1, np.diff(S))  # left limits at the segment ends
     b_floor = B_FLOOR * float(np.max(b))  # the ODE's own absolute accuracy (its atol)
     k = np.arange(len(S) - 1)
     for _ in range(60 if refine else 0):
@@ -167,6 +188,6 @@ def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float 
         b = np.insert(b, kb + 1, 0.0)
         b[first + 1] = np.maximum(env.b(own[first + 1], S[first + 1]), 0.0)
         a0, a1 = (np.insert(x, kb + 1, 0.0) for x in (a0, a1))
-        a0[k] = env.a(own[k], S[k], b[k])
-        a1[k] = env.a(own[k], S[k + 1], b[k + 1])
+        a0[k] = env.a(own[k], S[k], b[k], +1, S[k + 1] - S[k])
+        a1[k] = env.a(own[k], S[k + 1], b[k + 1], -1, S[k + 1] - S[k])
     return S, b, a0, a1, exact_times(env, S, b, own), own

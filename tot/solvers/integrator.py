@@ -28,18 +28,19 @@ Pham's TOPP for dynamic singularities):
     4. The profile is the lower envelope of all curves and the MVC, sampled at every output
        point, ODE step, curve end, candidate and crossing (crossings located by Brent's method).
        It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
-       integration stuck at a singularity, no switch point found). Its time, int ds / sqrt(b),
-       is 16-point Gauss-Legendre on each interval's own curve (s = s_0 + ds u^2 next to rest):
-       ``duration_optimum``, the continuous optimum, independent of ``grid``.
-    5. Output. ``output="certified"`` (default): the largest constant-a profile on the output grid
-       (N = grid uniform segments) under the exact one that passes the three-point rows
-       (grid_profile), i.e. the certified trajectory the grid solvers also return; its duration
-       is its own end time, above ``duration_optimum`` by O(1/N). ``output="exact"``: the exact
-       profile itself on the non-uniform samples, with the exact times; duration = its end time
-       = duration_optimum. Its constant-a chords exceed the rows at first order in the spacing
-       where a varies (the certificate at 1e-6 f_y needs ~1e5-1e6 samples there), so the
-       samples are bisected where the chords exceed the rows by ``cert_tol`` up to
-       ``max_samples``.
+       integration stuck at a singularity, no switch point found).
+    5. Output. ``output="exact"`` (default): the exact profile itself
+       (tot.constraints.exact_profile): nodes = the output grid (N = grid uniform segments) and
+       every curve end, candidate and crossing, the exact b there and per segment the exact
+       one-sided accelerations (a = g or f of the segment's own curve at its start and end), so
+       b is the cubic Hermite of tot.hermite; segments are bisected where the Hermite b or
+       its rows at w = 1/4, 1/2, 3/4 miss the exact ones (up to ``max_samples`` nodes). Its
+       duration is its own end time (Profile.times) and the continuous optimum: it matches
+       ``duration_optimum`` (16-point Gauss-Legendre on the curves, s = s_0 + ds u^2 toward the
+       smaller end) to ~1e-11 and does not depend on ``grid``. ``output="grid"`` (formerly
+       "certified"): the largest constant-a profile on the output grid under the exact one
+       that passes the three-point rows (grid_profile), the certified trajectory the grid
+       solvers also return; its duration is above the optimum by O(1/N).
 
 Every curve starts on the MVC or at a boundary point and is integrated with extremal
 accelerations, so by the comparison principle it bounds every admissible profile from above;
@@ -59,7 +60,7 @@ from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
 from ..constraints import bounds, mvc_rows
-from ..constraints.exact_profile import Envelope as ExactEnvelope, build
+from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
@@ -145,10 +146,6 @@ class _Envelope:
         return min((cv.at(s) for cv in self.curves), default=np.inf)
 
 
-GL_X, GL_W = np.polynomial.legendre.leggauss(16)
-GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
-
-
 @register
 class IntegratorSolver(Solver):
     """Bang-bang phase-plane integration with switch points (Theorem 2)."""
@@ -156,10 +153,9 @@ class IntegratorSolver(Solver):
     name = "integrator"
 
     def profile(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-                output: str = "exact", cert_tol: float = 3e-7, max_samples: int = 20_000,
-                **options) -> Profile:
+                output: str = "exact", max_samples: int = 20_000, **options) -> Profile:
         try:
-            return self._bang_bang(problem, grid, table=table, rtol=rtol, output=output, cert_tol=cert_tol,
+            return self._bang_bang(problem, grid, table=table, rtol=rtol, output=output,
                                    max_samples=max_samples, **options)
         except InfeasibleError as err:
             # curves integrated backward fail where their sweep stopped; name the first s where a
@@ -172,8 +168,7 @@ class IntegratorSolver(Solver):
             raise InfeasibleError(f"{where[1]} (integrator: {err})", s=where[0]) from None
 
     def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
-                   output: str = "exact", cert_tol: float = 3e-7, max_samples: int = 20_000,
-                   **options) -> Profile:
+                   output: str = "exact", max_samples: int = 20_000, **options) -> Profile:
         problem.require_path()
         tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
@@ -253,12 +248,7 @@ class IntegratorSolver(Solver):
         info = dict(curves=len(curves), candidates=len(cands), table=len(tab.s), row_panels=tab.fit.panels,
                     row_evaluations=tab.fit.evaluations)
         if output == "exact":  # the exact profile itself: Hermite segments with exact one-sided a
-            ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
-            ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
-            nodes = np.concatenate([np.linspace(0.0, 1.0, int(grid) + 1), ends, [c.s for c in cands], crossings])
-            nodes = np.unique(np.clip(nodes[np.isfinite(nodes)], 0.0, 1.0))
-            nodes = nodes[np.r_[True, np.diff(nodes) > 1e-12]]
-            nodes[-1] = 1.0
+            nodes = initial_nodes(grid, curves, [c.s for c in cands], crossings)
             S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves), nodes, max_nodes=max(max_samples, len(nodes)),
                                           refine=max_samples > 0)
             b[0], b[-1] = b0, b1
@@ -266,8 +256,8 @@ class IntegratorSolver(Solver):
             return Profile(S, b, a=a, a_end=a_end, mvc_b=tab.mvc_on(S), switch_points=switch, **info)
         if output not in ("grid", "certified"):
             raise TotError(f"integrator: output must be 'exact' or 'grid', not {output!r}")
-        time = self._times(S, b, fns, scale)
-        info["duration_optimum"] = float(time[-1])
+        env_x = ExactEnvelope(tab, curves)
+        info["duration_optimum"] = float(np.sum(exact_times(env_x, S, b, env_x.owners(S))))
         # the largest admissible constant-a profile on the output grid under the exact one
         s_out = np.linspace(0.0, 1.0, int(grid) + 1)
         b_out = grid_profile(tab, s_out, self._sample(s_out, fns)[1], b0, b1)
@@ -305,61 +295,6 @@ class IntegratorSolver(Solver):
         mid = 0.5 * (S[:-1] + S[1:])
         vals = np.vstack([fn(mid) for fn in fns])
         return np.argmin(vals, axis=0)
-
-    def _refine(self, tab, S, b, who, fns, tol, max_samples):
-        """Bisect the intervals on which the chord (constant a, the certificate's trajectory)
-        exceeds a row by more than ``tol`` (relative to the row's scale) at an end or midpoint."""
-        for _ in range(40):
-            ds = np.diff(S)
-            a = np.diff(b) / (2 * ds)
-            mid = 0.5 * (S[:-1] + S[1:])
-            bm = 0.5 * (b[:-1] + b[1:])
-            v = np.maximum.reduce([tab.violation(S[:-1], a, b[:-1]), tab.violation(S[1:], a, b[1:]),
-                                   tab.violation(mid, a, bm)])
-            bad = (v > tol) & (ds > 1e-9)
-            if not np.any(bad) or len(S) + int(bad.sum()) > max_samples:
-                break
-            S = np.unique(np.concatenate([S, mid[bad]]))
-            S, b, who = self._sample(S, fns)
-        return S, b, who
-
-    def _times(self, S, b, fns, scale) -> np.ndarray:
-        """Time at every sample: int ds / sqrt(b) over each interval by 16-point Gauss-Legendre
-        on the interval's own function, with s = s_0 + ds u^2 where b vanishes at an end."""
-        own = self._owners(S, fns)
-        x0, x1 = S[:-1], S[1:]
-        L = x1 - x0
-        zero = 1e-13 * max(float(np.max(b)), 1e-300)
-        z0, z1 = b[:-1] <= zero, b[1:] <= zero
-        dt = np.zeros(len(L))
-        for o in np.unique(own):
-            m = np.where(own == o)[0]
-            for kind in (0, 1, 2):
-                if kind == 0:
-                    mk = m[~z0[m] & ~z1[m]]
-                    if not mk.size:
-                        continue
-                    x = x0[mk, None] + L[mk, None] * GL_U[None, :]
-                    jac = L[mk, None] * np.ones_like(GL_U)[None, :]
-                elif kind == 1:  # rest at the start of the interval
-                    mk = m[z0[m]]
-                    if not mk.size:
-                        continue
-                    x = x0[mk, None] + L[mk, None] * GL_U[None, :] ** 2
-                    jac = 2 * L[mk, None] * GL_U[None, :]
-                else:  # rest at its end
-                    mk = m[z1[m] & ~z0[m]]
-                    if not mk.size:
-                        continue
-                    x = x1[mk, None] - L[mk, None] * GL_U[None, :] ** 2
-                    jac = 2 * L[mk, None] * GL_U[None, :]
-                bb = np.asarray(fns[o](x.ravel()), dtype=float).reshape(x.shape)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    dt[mk] = np.sum(GL_WU[None, :] * jac / np.sqrt(np.maximum(bb, 0.0)), axis=1)
-        if not np.all(np.isfinite(dt)):
-            k = int(np.argmax(~np.isfinite(dt)))
-            raise TotError(f"the profile rests inside the path near s = {S[k]:.6g}", s=float(S[k]))
-        return np.concatenate([[0.0], np.cumsum(dt)])
 
     # -- checks -------------------------------------------------------------------------------
     @staticmethod

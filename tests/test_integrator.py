@@ -94,7 +94,10 @@ def test_integrator_is_the_reference_the_grid_methods_approach(runs, name):
     r = runs(name)
     ref = r["integrator"]
     assert ref.ok, ref.message
-    assert ref.extra["duration_grid"] >= ref.duration * (1 - 1e-9)  # the admissible grid profile is slower
+    # the returned trajectory is the exact profile: its own end time, the optimum's quadrature
+    assert abs(ref.time[-1] - ref.duration) <= 1e-12 * ref.duration
+    assert abs(ref.duration / ref.extra["duration_optimum"] - 1) < 1e-10
+    assert ref.certificate.max_violation_rel <= 1e-6 and np.any(ref.sddot_end != ref.sddot)
     for solver in ("collocation", "toppra"):
         coarse, fine = r[solver, 250], r[solver, 1000]
         # toppra does not enforce its constraints between gridpoints: a certificate failure there

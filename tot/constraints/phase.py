@@ -282,14 +282,23 @@ class RowFit:
         return np.cos(self._k * acos(x)) @ self.coef[j]  # T_k(x) = cos(k arccos x)
 
     def on(self, s: np.ndarray) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
+        """All columns at every s (K, cols): T_k(x) by the recurrence, summed against each
+        point's panel coefficients (one pass over k for all points, in chunks)."""
+        s = np.asarray(s, dtype=float).reshape(-1)
         j = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, self.panels - 1)
+        a, b = self.edges[j], self.edges[j + 1]
+        x = np.clip((2 * s - a - b) / (b - a), -1.0, 1.0)
         out = np.empty((len(s), self.coef.shape[2]))
-        for p in np.unique(j):
-            m = j == p
-            a, b = self.edges[p], self.edges[p + 1]
-            x = np.clip((2 * s[m] - a - b) / (b - a), -1, 1)
-            out[m] = np.polynomial.chebyshev.chebvander(x, self.d) @ self.coef[p]
+        step = 4096
+        for i in range(0, len(s), step):
+            sl = slice(i, i + step)
+            xi, ci = x[sl, None], self.coef[j[sl]]  # (n, 1), (n, d+1, cols)
+            t0, t1 = np.ones_like(xi), xi
+            acc = ci[:, 0] + (ci[:, 1] * t1 if self.d >= 1 else 0.0)
+            for k in range(2, self.d + 1):
+                t0, t1 = t1, 2 * xi * t1 - t0
+                acc = acc + ci[:, k] * t1
+            out[sl] = acc
         return out
 
     def split(self, cols: np.ndarray):

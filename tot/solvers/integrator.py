@@ -114,15 +114,48 @@ class Curve:
         return out
 
 
+class _Stacked:
+    """An OdeSolution of DOP853 (one state) evaluated in one vectorized pass: the steps'
+    interpolants stacked (scipy's Dop853DenseOutput, same segment choice and recurrence)
+    instead of a Python loop over the steps a batch of points touches."""
+
+    def __init__(self, sol):
+        ip = sol.interpolants
+        self.sol, self.n = sol, len(ip)
+        self.ts_sorted, self.ascending, self.side = sol.ts_sorted, sol.ascending, sol.side
+        self.t_old = np.array([d.t_old for d in ip])
+        self.h = np.array([d.h for d in ip])
+        self.y_old = np.array([d.y_old[0] for d in ip])
+        self.F = np.stack([np.asarray(d.F)[:, 0] for d in ip])  # (steps, 7)
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        seg = np.clip(np.searchsorted(self.ts_sorted, t, side=self.side) - 1, 0, self.n - 1)
+        if not self.ascending:
+            seg = self.n - 1 - seg
+        x = (t - self.t_old[seg]) / self.h[seg]
+        y = np.zeros(t.shape)
+        F = self.F[seg]
+        for i in range(F.shape[1]):
+            y += F[:, F.shape[1] - 1 - i]
+            y *= x if i % 2 == 0 else 1 - x
+        return y + self.y_old[seg]
+
+
 def _dense(sol, s0: float, b0: float, lead: tuple | None):
     """Vectorized b(s) from an OdeSolution, with an optional straight lead-in (s_a, s_b, a)."""
+    try:
+        fast = _Stacked(sol) if sol is not None and sol.n_segments > 0 else None
+    except (AttributeError, IndexError, ValueError):  # not DOP853's dense output: scipy's own call
+        fast = None
 
     def fn(s):
         s = np.asarray(s, dtype=float)
         if sol is None:
             out = np.full(s.shape, b0)
         else:
-            out = np.asarray(sol(np.clip(s, min(sol.t_min, sol.t_max), max(sol.t_min, sol.t_max)))).reshape(-1)
+            x = np.clip(s, min(sol.t_min, sol.t_max), max(sol.t_min, sol.t_max))
+            out = fast(x.reshape(-1)) if fast is not None else np.asarray(sol(x)).reshape(-1)
             out = out if out.shape == s.shape else np.full(s.shape, b0)
         if lead is not None:
             sa, sb, bs, a = lead

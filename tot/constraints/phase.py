@@ -282,24 +282,13 @@ class RowFit:
         return np.cos(self._k * acos(x)) @ self.coef[j]  # T_k(x) = cos(k arccos x)
 
     def on(self, s: np.ndarray) -> np.ndarray:
-        """All columns at every s (K, cols): T_k(x) by the recurrence, summed against each
-        point's panel coefficients (one pass over k for all points, in chunks)."""
+        """All columns at every s (K, cols): each point's panel interpolant by the Chebyshev
+        recurrence (one compiled loop over the points)."""
         s = np.asarray(s, dtype=float).reshape(-1)
         j = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, self.panels - 1)
         a, b = self.edges[j], self.edges[j + 1]
         x = np.clip((2 * s - a - b) / (b - a), -1.0, 1.0)
-        out = np.empty((len(s), self.coef.shape[2]))
-        step = 4096
-        for i in range(0, len(s), step):
-            sl = slice(i, i + step)
-            xi, ci = x[sl, None], self.coef[j[sl]]  # (n, 1), (n, d+1, cols)
-            t0, t1 = np.ones_like(xi), xi
-            acc = ci[:, 0] + (ci[:, 1] * t1 if self.d >= 1 else 0.0)
-            for k in range(2, self.d + 1):
-                t0, t1 = t1, 2 * xi * t1 - t0
-                acc = acc + ci[:, k] * t1
-            out[sl] = acc
-        return out
+        return _cheb_on(self.coef, j, x)
 
     def split(self, cols: np.ndarray):
         r = self.r
@@ -371,6 +360,26 @@ class ExactTable(PhaseTable):
     def mvc_on(self, s: np.ndarray) -> np.ndarray:
         can = self.exact(s)
         return mvc_rows(can.A, can.B, can.C, can.b_max)
+
+
+@njit(cache=True)
+def _cheb_on(coef, j, x):
+    """out[i] = sum_k T_k(x_i) coef[j_i, k] (coef (P, d+1, cols))."""
+    n, d1, cols = len(x), coef.shape[1], coef.shape[2]
+    out = np.zeros((n, cols))
+    for i in range(n):
+        c = coef[j[i]]
+        t0, t1 = 1.0, x[i]
+        for q in range(cols):
+            out[i, q] = c[0, q]
+        if d1 > 1:
+            for q in range(cols):
+                out[i, q] += c[1, q] * t1
+        for k in range(2, d1):
+            t0, t1 = t1, 2 * x[i] * t1 - t0
+            for q in range(cols):
+                out[i, q] += c[k, q] * t1
+    return out
 
 
 @njit(cache=True)

@@ -304,23 +304,55 @@ class IntegratorSolver(Solver):
         return S, vals[who, np.arange(len(S))], who
 
     @staticmethod
-    def _crossings(S, fns, scalar):
+    def _crossings(S, fns, scalar=None):
         """Insert every point where the lowest function changes between neighbouring samples
-        (two curves crossing, a curve meeting the MVC), located by Brent's method."""
+        (two curves crossing, a curve meeting the MVC), located to 1e-14 in s by the Illinois
+        variant of regula falsi on all of them at once (vectorized evaluations)."""
         S, b, who = IntegratorSolver._sample(S, fns)
-        new = []
-        for k in np.where(who[:-1] != who[1:])[0]:
-            i, j = who[k], who[k + 1]
-            lo, hi = S[k], S[k + 1]
-            fi, fj = scalar[i], scalar[j]
-            d = lambda x: fi(x) - fj(x)  # noqa: E731
-            try:
-                da, db = d(lo), d(hi)
-                if np.isfinite(da) and np.isfinite(db) and da * db < 0:
-                    new.append(brentq(d, lo, hi, xtol=1e-14, rtol=1e-15))
-            except ValueError:
-                pass
-        return (np.unique(np.concatenate([S, new])) if new else S), np.asarray(new, dtype=float)
+        k = np.where(who[:-1] != who[1:])[0]
+        I, J = who[k], who[k + 1]
+
+        def d(x, m):
+            out = np.empty(len(x))
+            for o in np.unique(I[m]):
+                q = I[m] == o
+                out[q] = fns[o](x[q])
+            for o in np.unique(J[m]):
+                q = J[m] == o
+                out[q] -= fns[o](x[q])
+            return out
+
+        lo, hi = S[k].copy(), S[k + 1].copy()
+        all_ = np.arange(len(k))
+        with np.errstate(invalid="ignore"):
+            flo, fhi = d(lo, all_), d(hi, all_)
+            act = np.isfinite(flo) & np.isfinite(fhi) & (flo * fhi < 0)
+        keep = act.copy()
+        x = 0.5 * (lo + hi)
+        side = np.zeros(len(k), dtype=int)
+        for it in range(200):
+            m = np.flatnonzero(act)
+            if not m.size:
+                break
+            xs = (lo[m] * fhi[m] - hi[m] * flo[m]) / (fhi[m] - flo[m])
+            mid = 0.5 * (lo[m] + hi[m])
+            xs = np.where(np.isfinite(xs) & (xs > lo[m]) & (xs < hi[m]) & (it % 8 != 7), xs, mid)
+            fx = d(xs, m)
+            x[m] = xs
+            left = fx * flo[m] > 0  # root in [xs, hi]
+            right = ~left & (fx != 0)
+            # Illinois: halve the retained end's value when the same end is kept twice
+            lo_m, hi_m, flo_m, fhi_m, sd = lo[m], hi[m], flo[m], fhi[m], side[m]
+            lo_m, flo_m = np.where(left, xs, lo_m), np.where(left, fx, flo_m)
+            fhi_m = np.where(left & (sd == 1), 0.5 * fhi_m, fhi_m)
+            hi_m, fhi_m = np.where(right, xs, hi_m), np.where(right, fx, fhi_m)
+            flo_m = np.where(right & (sd == -1), 0.5 * flo_m, flo_m)
+            sd = np.where(left, 1, np.where(right, -1, 0))
+            lo[m], hi[m], flo[m], fhi[m], side[m] = lo_m, hi_m, flo_m, fhi_m, sd
+            done = (fx == 0) | ~np.isfinite(fx) | (hi_m - lo_m <= 1e-14 + 1e-15 * np.abs(xs))
+            act[m[done]] = False
+        new = x[keep]
+        return (np.unique(np.concatenate([S, new])) if new.size else S), new
 
     @staticmethod
     def _owners(S, fns):

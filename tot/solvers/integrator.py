@@ -66,6 +66,7 @@ from ..constraints.phase import ExactTable, PhaseTable, grid_profile
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
 LEAD = 1e-8
+SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
 
 
 @dataclass
@@ -221,6 +222,7 @@ class IntegratorSolver(Solver):
         env = _Envelope()
         curves: list[Curve] = []
         used: list[tuple[Candidate, Curve]] = []
+        clean: list[Candidate] = []
 
         first = self._integrate(tab, 0.0, b0, +1, "acc", origin="start")
         curves.append(first)
@@ -233,8 +235,12 @@ class IntegratorSolver(Solver):
                 break
             if env.at(c.s) < c.b * (1 - 1e-9):
                 continue  # already under the envelope: its curves cannot lower it
+            if any(abs(c.s - u.s) <= SAME_S and abs(c.b - u.b) <= 1e-9 * u.b for u in clean):
+                continue  # a candidate at the same point already left it cleanly: same curves
             bwd = self._from_candidate(tab, c, -1, env)
             fwd = self._from_candidate(tab, c, +1, env)
+            if all(cv is None or cv.stop != "stuck" for cv in (bwd, fwd)):
+                clean.append(c)
             for cv in (bwd, fwd):
                 if cv is not None:
                     curves.append(cv)
@@ -435,7 +441,17 @@ class IntegratorSolver(Solver):
         # dynamic singularities
         out.extend(self._singular(tab))
         out.sort(key=lambda c: c.s)
-        return [c for c in out if 0.0 <= c.s <= 1.0 and np.isfinite(c.b) and c.b > 0]
+        out = [c for c in out if 0.0 <= c.s <= 1.0 and np.isfinite(c.b) and c.b > 0]
+        # candidates at one point (a singular point also shows as a tangent one): singular first
+        rank = {"singular": 0, "discontinuity": 1, "tangent": 2}
+        i = 0
+        while i < len(out):
+            j = i + 1
+            while j < len(out) and out[j].s - out[j - 1].s <= SAME_S:
+                j += 1
+            out[i:j] = sorted(out[i:j], key=lambda c: rank.get(c.kind, 3))
+            i = j
+        return out
 
     def _tangent(self, tab, sa, sb, da, db) -> Candidate:
         e = 1e-6

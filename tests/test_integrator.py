@@ -184,3 +184,36 @@ def test_infeasible_at_rest_names_s():
     res = IntegratorSolver().solve(weak, grid=200)
     assert res.status.value == "infeasible"
     assert res.fail_s is not None and f"s = {res.fail_s:.6g}" in res.message
+
+
+# -- the vectorized pieces against scipy ------------------------------------------------------------
+def test_stacked_dense_output_is_scipys():
+    """Curves evaluate DOP853's dense output stacked: bit for bit scipy's OdeSolution."""
+    from scipy.integrate import solve_ivp
+
+    from tot.constraints.curves import _Stacked
+
+    rng = np.random.default_rng(5)
+    for span in ((0.0, 1.0), (1.0, 0.2)):
+        sol = solve_ivp(lambda s, y: [np.cos(5 * s) * y[0] + 1], span, [0.3], method="DOP853", rtol=1e-12,
+                        atol=1e-14, dense_output=True).sol
+        x = np.concatenate([rng.uniform(min(span), max(span), 500), sol.ts])
+        assert np.array_equal(_Stacked(sol)(x), sol(x)[0])
+
+
+def test_crossings_match_brentq():
+    """The vectorized crossing search finds Brent's roots (to its 1e-14)."""
+    from scipy.optimize import brentq
+
+    fns = [lambda x: np.sin(7 * x) + 0.2, lambda x: 0.5 * np.cos(3 * x) + 0.1 * x, lambda x: 0.0 * x + 0.35]
+    S = np.linspace(0, 1, 41)
+    S2, new = IntegratorSolver._crossings(S, fns)
+    vals = np.vstack([f(S) for f in fns])
+    who = np.argmin(vals, axis=0)
+    ref = []
+    for k in np.flatnonzero(who[:-1] != who[1:]):
+        i, j = who[k], who[k + 1]
+        ref.append(brentq(lambda x: fns[i](x) - fns[j](x), S[k], S[k + 1], xtol=1e-14, rtol=1e-15))
+    assert len(ref) >= 3
+    np.testing.assert_allclose(np.sort(new), np.sort(ref), rtol=0, atol=3e-14)
+    assert np.all(np.isin(new, S2))

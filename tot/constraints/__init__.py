@@ -7,7 +7,10 @@
 - discretization.py: the three-point grid scheme, segment times and durations;
 - mvc.py: acceleration bounds f, g and the maximum-velocity curve;
 - polygon.py: exact LP polygons where the zonotope has too many facets;
-- phase.py: the integrator's interpolated phase-plane table.
+- phase.py: the integrator's phase-plane tables (interpolated; ExactTable: rows fitted to 1e-11);
+- curves.py: the integrator's curves (ODE dense output), candidates, their envelope;
+- exact_profile.py: the integrator's exact profile as Hermite segments (nodes, one-sided a,
+  refinement, exact times).
 """
 from .discretization import POSITIONS, duration, segment_points, segment_times, three_point, times
 from .facets import facet_count, facet_normal, facet_normals

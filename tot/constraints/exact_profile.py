@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import TotError
-from ..hermite import hermite_b, hermite_db, integral
+from ..hermite import hermite_b, hermite_db
 from .mvc import bounds
 
 B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...

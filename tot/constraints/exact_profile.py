@@ -20,8 +20,10 @@ nodes); then every segment is bisected until
            to the row's scale) beyond the exact profile's own excess there: what the certificate
            checks at the segment midpoints, with margin.
 
-Segments that an owner's kink (the active row changes inside) or a rest point make hard are the
-ones that get bisected; the budget is ``max_nodes``.
+A segment in which the active row of its curve changes (a kink of a) is split at the kink
+(Brent's method on the two rows' bounds along the curve), any other failing one at its midpoint;
+the budget is ``max_nodes``, and segments narrower than MIN_WIDTH are not split (there the
+Hermite a, differences of the ODE's b over ds, would be rounding noise).
 """
 from __future__ import annotations
 
@@ -74,6 +76,43 @@ class Envelope:
             out[m] = self.value(o, s[m])
         return out
 
+    def split_points(self, own, s0, s1) -> np.ndarray:
+        """Where to split the segments [s0, s1] (owners own): where the active row of an acc /
+        dec curve changes inside (a kink of a, found by Brent's method on the two rows' bounds
+        along the curve), else the midpoint. Bisecting at a kink would only shrink the segment
+        until the Hermite a is rounding noise of b over ds."""
+        from scipy.optimize import brentq
+
+        out = 0.5 * (s0 + s1)
+        for n in range(len(own)):
+            o, kind = own[n], self.kinds[own[n]]
+            if kind not in ("acc", "dec") or self.curves[o].lead is not None:
+                continue
+            x = np.array([s0[n], s1[n]])
+            A, B, C = self.tab.rows_on(x)
+            R = _bound_rows(A, B, C, self.value(o, x), kind)
+            pick = np.argmin if kind == "acc" else np.argmax
+            i, j = int(pick(R[0])), int(pick(R[1]))
+            if i == j:
+                continue
+
+            def phi(y, i=i, j=j, o=o, kind=kind):
+                yy = np.array([y])
+                Ay, By, Cy = self.tab.rows_on(yy)
+                r = _bound_rows(Ay, By, Cy, self.value(o, yy), kind)[0]
+                return float(r[i] - r[j])
+
+            try:
+                fa, fb = phi(s0[n]), phi(s1[n])
+                if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0:
+                    y = brentq(phi, s0[n], s1[n], xtol=1e-14, rtol=1e-15)
+                    width = s1[n] - s0[n]
+                    if s0[n] + 1e-6 * width < y < s1[n] - 1e-6 * width:
+                        out[n] = y
+            except ValueError:
+                pass
+        return out
+
     def a(self, own: np.ndarray, s: np.ndarray, b: np.ndarray, side=0, width=None) -> np.ndarray:
         """Exact path acceleration of owner own[i] at (s[i], b[i]). On the MVC, b_mvc' / 2 by
         differences: central (side 0), or one-sided of second order into the segment (side +1
@@ -103,6 +142,16 @@ class Envelope:
                 inside = (s[m] >= min(sa, sb)) & (s[m] <= max(sa, sb))
                 out[m[inside]] = a_lead
         return out
+
+
+def _bound_rows(A, B, C, b, kind):
+    """Per row the bound it puts on a at b (K, r): upper rows for "acc" (g = min), lower rows
+    for "dec" (f = max); rows that do not bound a on that side are +inf / -inf."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = -(B * b[:, None] + C) / A
+    if kind == "acc":
+        return np.where(A > 0, ratio, np.inf)
+    return np.where(A < 0, ratio, -np.inf)
 
 
 def initial_nodes(grid: int, curves, candidates, crossings) -> np.ndarray:
@@ -179,7 +228,7 @@ def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float 
         kb = k[bad]
         if not kb.size or len(S) + kb.size > max_nodes:
             break
-        mid = 0.5 * (S[kb] + S[kb + 1])
+        mid = env.split_points(own[kb], S[kb], S[kb + 1])
         S = np.insert(S, kb + 1, mid)
         first = kb + np.arange(kb.size)  # the new left halves' indices; right halves: first + 1
         k = np.sort(np.concatenate([first, first + 1]))

@@ -37,6 +37,8 @@ B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
 B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)
 ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
 CHECK_W = np.array([0.25, 0.5, 0.75])
+NEAR = 1e-9  # a grid point this close to a switch point or curve end is dropped
+LINEAR_BELOW = 1e-9  # segments narrower than this: constant a (their Hermite a would be noise)
 MIN_WIDTH = 1e-7  # narrower, the Hermite a (differences of b over ds) is rounding noise
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
@@ -156,11 +158,18 @@ def _bound_rows(A, B, C, b, kind):
 
 def initial_nodes(grid: int, curves, candidates, crossings) -> np.ndarray:
     """The output grid (grid uniform segments) and every curve end (and singular lead-in end),
-    switch-point candidate and crossing; points closer than 1e-12 merged."""
+    switch-point candidate and crossing; grid points within NEAR of one of those dropped (a
+    segment that short has a Hermite a of rounding noise), points closer than 1e-12 merged."""
     ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
     ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
-    nodes = np.concatenate([np.linspace(0.0, 1.0, int(grid) + 1), ends, candidates, crossings])
-    nodes = np.unique(np.clip(nodes[np.isfinite(nodes)], 0.0, 1.0))
+    special = np.concatenate([ends, candidates, crossings])
+    special = np.unique(np.clip(special[np.isfinite(special)], 0.0, 1.0))
+    grid_pts = np.linspace(0.0, 1.0, int(grid) + 1)
+    if special.size:
+        j = np.clip(np.searchsorted(special, grid_pts), 1, len(special)) - 1
+        gap = np.minimum(np.abs(grid_pts - special[j]), np.abs(grid_pts - special[np.minimum(j + 1, len(special) - 1)]))
+        grid_pts = grid_pts[(gap > NEAR) | (grid_pts == 0.0) | (grid_pts == 1.0)]
+    nodes = np.unique(np.concatenate([grid_pts, special]))
     nodes = nodes[np.r_[True, np.diff(nodes) > 1e-12]]
     nodes[-1] = 1.0
     return nodes
@@ -239,4 +248,6 @@ def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float 
         a0, a1 = (np.insert(x, kb + 1, 0.0) for x in (a0, a1))
         a0[k] = env.a(own[k], S[k], b[k], +1, S[k + 1] - S[k])
         a1[k] = env.a(own[k], S[k + 1], b[k + 1], -1, S[k + 1] - S[k])
+    tiny = np.diff(S) < LINEAR_BELOW  # (two switch points this close): constant a, b linear
+    a1 = np.where(tiny, a0, a1)
     return S, b, a0, a1, exact_times(env, S, b, own), own

@@ -358,8 +358,10 @@ class ExactTable(PhaseTable):
         return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], 1.0 / (w * w) if w > 1e-150 else np.inf)
 
     def mvc_on(self, s: np.ndarray) -> np.ndarray:
+        """The MVC at every s: :meth:`mvc_at`'s compiled Newton (tot.constraints.mvc.mvc_rows
+        for one point) on the fitted rows, in one loop."""
         can = self.exact(s)
-        return mvc_rows(can.A, can.B, can.C, can.b_max)
+        return _mvc_batch(can.A, can.B, can.C, can.b_max)
 
 
 @njit(cache=True)
@@ -458,6 +460,14 @@ def _mvc1(A, B, C, cap):
     if dead or b < lo or b < 0:
         return -1.0
     return b
+
+
+@njit(cache=True)
+def _mvc_batch(A, B, C, cap):
+    out = np.empty(A.shape[0])
+    for i in range(A.shape[0]):
+        out[i] = _mvc1(A[i], B[i], C[i], cap[i])
+    return out
 
 
 @njit(cache=True)

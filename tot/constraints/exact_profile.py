@@ -86,17 +86,23 @@ class Envelope:
         from scipy.optimize import brentq
 
         out = 0.5 * (s0 + s1)
-        for n in range(len(own)):
+        cand = np.array([self.kinds[o] in ("acc", "dec") and self.curves[o].lead is None for o in own], dtype=bool)
+        if not np.any(cand):
+            return out
+        idx = np.flatnonzero(cand)
+        x = np.concatenate([s0[idx], s1[idx]])
+        oo = np.concatenate([own[idx], own[idx]])
+        A, B, C = self.tab.rows_on(x)
+        bx = self.b(oo, x)
+        act = np.empty(len(x), dtype=int)
+        for kind, pick in (("acc", np.argmin), ("dec", np.argmax)):
+            m = np.array([self.kinds[o] == kind for o in oo], dtype=bool)
+            if np.any(m):
+                act[m] = pick(_bound_rows(A[m], B[m], C[m], bx[m], kind), axis=1)
+        n_c = len(idx)
+        for q in np.flatnonzero(act[:n_c] != act[n_c:]):
+            n, i, j = idx[q], int(act[q]), int(act[n_c + q])
             o, kind = own[n], self.kinds[own[n]]
-            if kind not in ("acc", "dec") or self.curves[o].lead is not None:
-                continue
-            x = np.array([s0[n], s1[n]])
-            A, B, C = self.tab.rows_on(x)
-            R = _bound_rows(A, B, C, self.value(o, x), kind)
-            pick = np.argmin if kind == "acc" else np.argmax
-            i, j = int(pick(R[0])), int(pick(R[1]))
-            if i == j:
-                continue
 
             def phi(y, i=i, j=j, o=o, kind=kind):
                 yy = np.array([y])

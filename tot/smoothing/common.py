@@ -95,8 +95,14 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     return Setup(problem, R, tau_rate, free_ends, lo, hi, t_d, fixed_start, fixed_end, t_start, t_end)
 
 
+# mumps_pivot_order 0 (AMD): the KKT systems here (a few dozen variables, thousands of
+# inequality rows) factor 2-3x faster than with MUMPS' automatic choice (measured).
 IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
-                 "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive"}
+                 "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
+                 "ipopt.mumps_pivot_order": 0}
+# a re-solve after a local tightening starts from the previous primal-dual point
+IPOPT_WARM = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-7, "ipopt.warm_start_bound_push": 1e-8,
+              "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
 class ConstraintList:

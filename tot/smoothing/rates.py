@@ -135,10 +135,27 @@ class RateCoeffs:
         return self.nu * np.asarray(j, float)[:, None] + self.upsilon(sdot, a)
 
 
+_CACHE: list = []  # the last few (model, path, s bytes, RateCoeffs): a solve evaluates the same grids repeatedly
+_CACHE_SIZE = 6
+
+
 def rate_coeffs(problem: Problem, s) -> RateCoeffs:
-    """Evaluate the eq. 9 coefficient functions at every s (one mapped CasADi call)."""
+    """Evaluate the eq. 9 coefficient functions at every s (one mapped CasADi call). The last
+    few grids are cached (the warm start, the re-tightening loop and the certificate evaluate
+    the same grids); the returned arrays are shared: read them, do not modify them."""
     path = problem.require_path()
     s = np.atleast_1d(np.asarray(s, dtype=float))
+    key = s.tobytes()
+    for model, pth, k, rc in _CACHE:
+        if model is problem.model and pth is path and k == key:
+            return rc
+    rc = _rate_coeffs(problem, path, s)
+    _CACHE.insert(0, (problem.model, path, key, rc))
+    del _CACHE[_CACHE_SIZE:]
+    return rc
+
+
+def _rate_coeffs(problem: Problem, path, s: np.ndarray) -> RateCoeffs:
     N, n, m = len(s), problem.model.n, problem.model.m
     q, qs, qss, qsss = (path(s, k) for k in range(4))
     fn = _rate_function(problem.model)

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..result import Result, Status
-from .common import RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import IPOPT_WARM, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
 from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
@@ -316,21 +316,30 @@ class _NLP:
                 g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        self._solver = g.solver("smooth_spline", x, ca.vertcat(ca.vec(rate_factor), ca.vec(shrink)), f)
+        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
+        self._solver = g.solver("smooth_spline", x, pars, f)
+        self._solver_warm = g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
-    def solve(self, c0, zc0, rate_factor: float, shrink):
+    def solve(self, c0, zc0, rate_factor: float, shrink, lam=None):
+        """One IPOPT solve; ``lam`` (lam_x, lam_g) of a previous solve warm starts the duals."""
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
         lbx = np.full(len(x0), -np.inf)
         lbx[:self.nb] = 1e-9
-        out = self._solver(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
-                           p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
-                           lbg=self._lbg, ubg=self._ubg)
-        st = self._solver.stats()
+        args = dict(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
+                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
+                    lbg=self._lbg, ubg=self._ubg)
+        solver = self._solver
+        if lam is not None:
+            solver = self._solver_warm
+            args.update(lam_x0=lam[0], lam_g0=lam[1])
+        out = solver(**args)
+        st = solver.stats()
         xv = np.asarray(out["x"]).ravel()
         c = xv[:self.nb]
         zc = None if not self._has_z else xv[self.nb:].reshape(self.nb, self.setup.m, order="F") * self.z_scale
+        self.lam = (np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel())
         return c, zc, st
 
 
@@ -424,7 +433,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     shrink = np.zeros((len(nlp.s) + 2, setup.m))
     for attempt in range(6):
-        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
+        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, lam=nlp.lam if attempt else None)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
             tr = SplineProfile(kn, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
@@ -435,7 +444,8 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
                           _time.perf_counter() - t0, s_bad)
         c, zc = c_new, z_new
         prof = SplineProfile(kn, c * beta_scale, nlp.p0, nlp.p1, zc)
-        dense = prof.trajectory(dense_s, setup)
+        dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)  # the certificate's samples
+        dense = dense_full
         # tighten where the dense resampling exceeds what the grid enforced, and re-solve
         ev = evaluate(setup, dense)
         ratios = []  # (dense points, bounds): |rate| / bound, in the NLP's column order
@@ -452,24 +462,26 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             break
         # tighten the bound at each evaluation point by the worst ratio in its cell (local)
         # (and its neighbours), over-correcting by half the excess so that few re-solves suffice
+        ends_ratio, ratio = ratio[[0, -1]], ratio[1:-1]
         per_cell = ratio.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
         per_cell = np.maximum(per_cell, np.maximum(np.r_[per_cell[1:], per_cell[-1:]], np.r_[per_cell[:1], per_cell[:-1]]))
         over = per_cell > 1 + 1e-7
         rate_factor[:-2][over] /= per_cell[over] * (1 + 0.5 * (per_cell[over] - 1)) * (1 + 1e-7)
-        for row, cell in ((-2, per_cell[0]), (-1, per_cell[-1])):  # the end rows s = 0, 1
+        for row, cell in ((-2, np.maximum(per_cell[0], ends_ratio[0])), (-1, np.maximum(per_cell[-1], ends_ratio[1]))):
+            # the end rows s = 0, 1
             o = cell > 1 + 1e-7
             rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
         if setup.m:  # the box likewise: shrink it at the points whose cell exceeds it
+            ex_ends, excess = excess[[0, -1]], excess[1:-1]
             ex_cell = excess.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
             ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
             shrink[:-2] += 1.5 * ex_cell
-            shrink[-2] += 1.5 * ex_cell[0]
-            shrink[-1] += 1.5 * ex_cell[-1]
+            shrink[-2] += 1.5 * np.maximum(ex_cell[0], ex_ends[0])
+            shrink[-1] += 1.5 * np.maximum(ex_cell[-1], ex_ends[1])
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)
     out = prof.trajectory(s_out, setup)
-    dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)
     res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
                         "rate_factor": float(np.min(rate_factor)), "note": status_msg})

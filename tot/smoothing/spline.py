@@ -53,6 +53,7 @@ POINTS = 8  # evaluation points per knot interval
 SYM = ca.MX
 DEFAULT_KNOTS = 40
 COARSE_KNOTS = 40  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
+MONITOR = True
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -101,8 +102,36 @@ def time_knots(K: int, ref_time: np.ndarray, ref_s: np.ndarray, mix: float = KNO
     return np.maximum.accumulate(kn)
 
 
-def knot_vector(K) -> np.ndarray:
-    return np.r_[[0.0] * 3, knots(K), [1.0] * 3]
+MONITOR_MIX = 0.5  # monitor knots: this fraction uniform in time, the rest by the variation of the rates
+
+
+def monitor_knots(K: int, ref: Result, mix: float = MONITOR_MIX) -> np.ndarray:
+    """K knots equidistributing a monitor over the time of a coarse smooth solution ``ref``:
+    F(t) = mix t / T + (1 - mix) V(t) / V(T), V the total variation of the normalized rates
+    tdot_j / R_j (and taudot_i / tau_rate_i) up to t. The optimum switches between rate arcs
+    (|tdot_j| = R_j) and box arcs (tdot_j = 0), where b'' jumps; a C2 spline resolves each
+    switch only over a knot interval, so the knots gather where the rates change."""
+    time, s = ref.time, ref.s
+    rates = []
+    if ref.extra.get("rate_bound") is not None and ref.extra["tension_rates"].size:
+        rates.append(ref.extra["tension_rates"] / np.asarray(ref.extra["rate_bound"]))
+    if ref.extra.get("tau_rate_bound") is not None:
+        rates.append(ref.extra["tau_rates"] / np.asarray(ref.extra["tau_rate_bound"]))
+    r = np.hstack(rates)
+    dv = np.sum(np.abs(np.diff(r, axis=0)), axis=1)
+    V = np.r_[0.0, np.cumsum(dv)]
+    F = mix * time / time[-1] + (1 - mix) * V / max(V[-1], 1e-300)
+    F = np.maximum.accumulate(F)
+    kn = np.interp(np.linspace(0.0, 1.0, K), F, s)
+    kn[0], kn[-1] = 0.0, 1.0
+    return np.maximum.accumulate(kn)
+
+
+def knot_vector(K, emap: "EndMap | None" = None) -> np.ndarray:
+    kn = knots(K)
+    if emap is not None:
+        kn = emap.sigma(kn)
+    return np.r_[[0.0] * 3, kn, [1.0] * 3]
 
 
 def basis(K, s, nu: int = 0) -> np.ndarray:
@@ -110,6 +139,89 @@ def basis(K, s, nu: int = 0) -> np.ndarray:
     tk = knot_vector(K)
     nb = len(tk) - 4
     return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
+
+
+SIGMA_MAP = True
+_SIGMA_CACHE: list = []
+
+
+class EndMap:
+    """The spline variable sigma = psi(s) in [0, 1]: s = phi(sigma) = I_sigma(q0, q1), the
+    regularized incomplete beta function, q = 2 / (2 - p) from the end exponent p of w (q = 3
+    at a rest end with static tensions, 2 with free ends, 1 at a moving end). Near s = 0,
+    s ~ sigma^q0, which is how s grows with time there (s ~ t^3, t^2, t), so beta, a smooth
+    function of t, is a smooth function of sigma but not of s (beta = beta0 + beta1 s^(1/3) + ...
+    at a rest end with static tensions). p0 = p1 = 0: sigma = s."""
+
+    def __init__(self, p0: float, p1: float):
+        from scipy.special import beta as _beta
+
+        self.q0, self.q1 = round(2.0 / (2.0 - p0), 12), round(2.0 / (2.0 - p1), 12)  # 3, 2 or 1
+        self.identity = (self.q0 == 1.0 and self.q1 == 1.0) or not SIGMA_MAP
+        self._B = _beta(self.q0, self.q1)
+
+    def sigma(self, s):
+        """psi(s): Newton on I_sigma(q0, q1) = s from the end asymptotics / a table (scipy's
+        betaincinv is 15x slower); the last few grids are cached."""
+        from scipy.special import betainc
+
+        s = np.asarray(s, float)
+        if self.identity:
+            return s.copy()
+        if s.ndim == 0:
+            return self.sigma(s[None])[0]
+        key = (self.q0, self.q1, s.shape, s.tobytes())
+        for k, v in _SIGMA_CACHE:
+            if k == key:
+                return v.copy()
+        q0, q1, B = self.q0, self.q1, self._B
+        tab = np.linspace(0.0, 1.0, 257)
+        sig = np.interp(s, betainc(q0, q1, tab), tab)
+        lo, hi = s < betainc(q0, q1, tab[1]), s > betainc(q0, q1, tab[-2])
+        sig[lo] = (s[lo] * q0 * B) ** (1 / q0)  # I ~ sigma^q0 / (q0 B) near 0
+        sig[hi] = 1 - ((1 - s[hi]) * q1 * B) ** (1 / q1)
+        for _ in range(8):
+            dphi = sig ** (q0 - 1) * (1 - sig) ** (q1 - 1) / B
+            step = (betainc(q0, q1, sig) - s) / np.where(dphi > 0, dphi, np.inf)
+            sig = np.clip(sig - step, 0.5 * sig, 0.5 * (1 + sig))
+            if np.all(np.abs(step) <= 1e-15 * np.maximum(sig, 1e-300)):
+                break
+        sig[s <= 0], sig[s >= 1] = 0.0, 1.0
+        _SIGMA_CACHE.insert(0, (key, sig))
+        del _SIGMA_CACHE[8:]
+        return sig.copy()
+
+    def phi(self, sig):
+        from scipy.special import betainc
+
+        sig = np.asarray(sig, float)
+        return sig.copy() if self.identity else betainc(self.q0, self.q1, sig)
+
+    def derivs(self, s):
+        """sigma, dsigma/ds, d2sigma/ds2 at 0 < s < 1."""
+        sig = self.sigma(s)
+        if self.identity:
+            return sig, np.ones_like(sig), np.zeros_like(sig)
+        dphi = sig ** (self.q0 - 1) * (1 - sig) ** (self.q1 - 1) / self._B
+        d2phi = dphi * ((self.q0 - 1) / sig - (self.q1 - 1) / (1 - sig))
+        d1 = 1.0 / dphi
+        return sig, d1, -d2phi * d1 ** 3
+
+    def compose(self, values, s):
+        """beta and its s-derivatives from f(sigma) = values(sigma, nu) (a callable)."""
+        sig, d1, d2 = self.derivs(s)
+        f0, f1, f2 = (values(sig, k) for k in range(3))
+        if f0.ndim == 2:
+            d1, d2 = d1[:, None], d2[:, None]
+        return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2
+
+
+def beta_basis(K, emap: EndMap, s) -> list[np.ndarray]:
+    """The basis of beta(s) = sum c_i B_i(psi(s)) and its first two s-derivatives: 3 x (N, K + 2)."""
+    tk = knot_vector(K, emap)
+    nb = len(tk) - 4
+    f = BSpline(tk, np.eye(nb), 3, extrapolate=False)
+    return list(emap.compose(lambda x, nu: np.nan_to_num(f(np.clip(x, 0.0, 1.0), nu)), np.asarray(s, float)))
 
 
 def cell_edges(K, points: int = POINTS) -> np.ndarray:
@@ -154,14 +266,22 @@ class SplineProfile:
 
     def __init__(self, K: int, c: np.ndarray, p0: float, p1: float, zc: np.ndarray | None = None):
         self.K, self.p0, self.p1 = K, p0, p1
+        self.emap = EndMap(p0, p1)
+        self._beta_sigma = BSpline(knot_vector(K, self.emap), np.asarray(c, float), 3)
         tk = knot_vector(K)
-        self.beta = BSpline(tk, np.asarray(c, float), 3)
         self.z = None if zc is None else BSpline(tk, np.asarray(zc, float), 3)  # zc: (K + 2, m)
+
+    def beta(self, s, nu: int = 0):
+        """beta(s) (nu = 0) or its s-derivative of order nu <= 2."""
+        s = np.asarray(s, float)
+        if nu == 0:
+            return self._beta_sigma(self.emap.sigma(s))
+        return self.emap.compose(self._beta_sigma, s)[nu]
 
     def at(self, s) -> dict:
         s = np.asarray(s, float)
         w, w1, w2 = weight(s, self.p0, self.p1)
-        be, be1, be2 = (self.beta(s, k) for k in range(3))
+        be, be1, be2 = self.emap.compose(self._beta_sigma, s)
         b = w * be
         b1 = w1 * be + w * be1
         b2 = w2 * be + 2 * w1 * be1 + w * be2
@@ -203,6 +323,31 @@ class SplineProfile:
 
 # ----------------------------------------------------------------------------- the NLP
 
+def _mirrored_tendons(setup: Setup, rc) -> dict[int, int]:
+    """{k: j} for tendons k > j whose box and rate rows are tendon j's with the opposite sign
+    (least squares, e.g. t2 = f_y - t1 when the rows of G sum to zero): t_k - mid_k = -(t_j - mid_j)
+    and tdot_k = -tdot_j at every point, with the same box half-width and rate bound. Their
+    rows are left out of the NLP (duplicate active constraints only slow IPOPT down)."""
+    m = setup.m
+    half, mid = 0.5 * (setup.hi - setup.lo), 0.5 * (setup.hi + setup.lo)
+    Pz = np.einsum("kij,j->ki", rc.P, setup.t_d)
+    dPz = np.einsum("kij,j->ki", rc.dP, setup.t_d)
+    cols = [np.c_[rc.Ta[:, j], rc.Tb[:, j], rc.Tg[:, j] + Pz[:, j] - mid[j], rc.dTa[:, j], rc.dTb[:, j],
+                  rc.dTg[:, j] + dPz[:, j]] for j in range(m)]
+    out = {}
+    for k in range(m):
+        for j in range(k):
+            if j in out:
+                continue
+            same_bounds = abs(half[k] - half[j]) <= 1e-12 * half[j] and (
+                setup.rate is None or abs(setup.rate[k] - setup.rate[j]) <= 1e-12 * setup.rate[j])
+            scale = max(float(np.max(np.abs(cols[j]))), 1e-300)
+            if same_bounds and np.max(np.abs(cols[k] + cols[j])) <= 1e-10 * scale:
+                out[k] = j
+                break
+    return out
+
+
 class _NLP:
     """min duration over the spline coefficients, built once in CasADi SX (sparse B-spline
     basis) with the tightening factors as parameters; bounds scaled to O(1).
@@ -218,7 +363,9 @@ class _NLP:
         self.s = s
         N = len(s)
         self.Wq = cell_weights(cell_edges(K, points), self.p0, self.p1)
-        self.B = [basis(K, s, k) for k in range(3)]
+        self.emap = EndMap(self.p0, self.p1)
+        self.B = beta_basis(K, self.emap, s)
+        self.Bz = basis(K, s)  # z(s) (free allocation): a plain cubic spline in s
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
         self.nb = len(knots(K)) + 2
@@ -231,7 +378,7 @@ class _NLP:
         if p == 0:
             se = np.array([1e-12 if s_end == 0.0 else 1 - 1e-12])
             w, w1, w2 = (float(x[0]) for x in weight(se, self.p0, self.p1))
-            Bk = [basis(self.K, se, k)[0] for k in range(3)]
+            Bk = [X[0] for X in beta_basis(self.K, self.emap, se)]
             be, be1, be2 = (ca.dot(ca.DM(Bk[k]), beta) for k in range(3))
             b = w * be
             sdot = ca.sqrt(b)
@@ -279,8 +426,8 @@ class _NLP:
         if m:
             if zc is not None:
                 self.z_scale = z_scale = float(np.max(setup.t_d))
-                Bz0 = ca.vertcat(B0, ca.DM(basis(self.K, [0.0])), ca.DM(basis(self.K, [1.0])))
-                Bz1 = ca.vertcat(B1, ca.DM(basis(self.K, [0.0], 1)), ca.DM(basis(self.K, [1.0], 1)))
+                Bz0 = ca.DM(basis(self.K, np.r_[self.s, 0.0, 1.0]))
+                Bz1 = ca.DM(basis(self.K, np.r_[self.s, 0.0, 1.0], 1))
                 z, zs = z_scale * (Bz0 @ zc), z_scale * (Bz1 @ zc)
                 if setup.fixed_start:
                     g.add(z_scale * zc[0, :].T, setup.t_start, setup.t_start)
@@ -288,8 +435,19 @@ class _NLP:
                     g.add(z_scale * zc[-1, :].T, setup.t_end, setup.t_end)
             half = 0.5 * (setup.hi - setup.lo)
             mid = 0.5 * (setup.hi + setup.lo)
+            mirror = _mirrored_tendons(setup, rc) if zc is None else {}
             for jj in range(m):
                 col = lambda X: ca.DM(X[:, jj])  # noqa: E731
+                if jj in mirror:  # the rows of tendon mirror[jj] with the opposite sign: the same constraints
+                    next(col_r) if setup.rate is not None else None
+                    continue
+                kk = [k for k, v in mirror.items() if v == jj]  # tendons whose rows these rows also are
+                sh = shrink[:, jj]
+                rf = rate_factor[:, jj] if setup.rate is not None else None
+                for k in kk:
+                    sh = ca.fmax(sh, shrink[:, k])
+                    if rf is not None:
+                        rf = ca.fmin(rf, rate_factor[:, k])
                 if zc is not None:
                     Pz = sum(ca.DM(rc.P[:, jj, i]) * z[:, i] for i in range(m))
                     dPz = sum(ca.DM(rc.dP[:, jj, i]) * z[:, i] for i in range(m))
@@ -299,11 +457,12 @@ class _NLP:
                     dPz = ca.DM(rc.dP[:, jj, :] @ setup.t_d)
                     Pzs = 0
                 t = col(rc.Ta) * a + col(rc.Tb) * b + col(rc.Tg) + Pz
-                g.add((t - mid[jj]) / (half[jj] - shrink[:, jj]), -1, 1)
+                g.add((t - mid[jj]) / (half[jj] - sh), -1, 1)
                 if setup.rate is not None:
                     tdot = (col(rc.Ta) * j + sdot * (col(rc.dTa) * a + col(rc.dTb) * b + col(rc.dTg) + dPz + Pzs)
                             + 2 * sdot * a * col(rc.Tb))
-                    g.add(tdot / (rate_factor[:, next(col_r)] * setup.rate[jj]), -1, 1)
+                    next(col_r)
+                    g.add(tdot / (rf * setup.rate[jj]), -1, 1)
         for i in range(n):
             col = lambda X: ca.DM(X[:, i])  # noqa: E731
             if setup.tau_rate is not None:
@@ -367,7 +526,7 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     zc = None
     if smooth_ref and setup.m and setup.free_allocation:
         zr = reference.extra["z_nodes"]
-        zc = np.linalg.lstsq(nlp.B[0], np.array([np.interp(s, reference.s, zr[:, i]) for i in range(setup.m)]).T,
+        zc = np.linalg.lstsq(nlp.Bz, np.array([np.interp(s, reference.s, zr[:, i]) for i in range(setup.m)]).T,
                              rcond=None)[0]
     elif setup.m and setup.free_allocation:
         zc = np.tile(setup.t_d, (nlp.nb, 1))
@@ -417,7 +576,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
-    if reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
+    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra and MONITOR:
+        kn = monitor_knots(K, reference)
+    elif reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
         kn = time_knots(K, reference.time, reference.s)
     else:
         kn = knots(K)
@@ -484,6 +645,6 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     out = prof.trajectory(s_out, setup)
     res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
-                        "rate_factor": float(np.min(rate_factor)), "note": status_msg})
+                        "rate_factor": float(np.min(rate_factor)), "note": status_msg, "knot_s": np.asarray(kn)})
     res.duration = float(out.time[-1])
     return res

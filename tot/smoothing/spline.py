@@ -51,9 +51,11 @@ from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
 SYM = ca.MX
-DEFAULT_KNOTS = 40
-COARSE_KNOTS = 40  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
+DEFAULT_KNOTS = 80
+COARSE_KNOTS = 20  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
 MONITOR = True
+SLOW_SMOOTH_REF = False
+WARM_MU = 1e-3  # IPOPT's mu_init when warm started from a smooth (coarser) solution
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -389,7 +391,9 @@ class _NLP:
             return zero, zero, 0.5 * sign * be, zero
         return zero, zero, zero, (2.0 / 9.0) * be ** 1.5
 
-    def build(self, beta_scale: float):
+    def build(self, beta_scale: float, mu_init: float | None = None):
+        """The NLP; ``mu_init``: IPOPT's initial barrier parameter for a start close to the
+        optimum (a coarser smooth solution)."""
         import scipy.sparse as sp
 
         setup, rc, problem = self.setup, self.rc, self.setup.problem
@@ -476,7 +480,7 @@ class _NLP:
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
         pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
-        self._solver = g.solver("smooth_spline", x, pars, f)
+        self._solver = g.solver("smooth_spline", x, pars, f, None if mu_init is None else {"ipopt.mu_init": mu_init})
         self._solver_warm = g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
@@ -534,7 +538,9 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
             zc[0] = setup.t_start
         if setup.fixed_end:
             zc[-1] = setup.t_end
-    for _ in range(80):  # slow down (b -> 0.85 b) until the rates are inside and the box nearly
+    for _ in range(0 if (smooth_ref and not SLOW_SMOOTH_REF) else 80):
+        # slow down (b -> 0.85 b) until the rates are inside and the box nearly (a smooth
+        # reference is nearly feasible already: IPOPT starts from it as it is)
         prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
         tr = prof.trajectory(s, setup)
         if _inside(setup, tr, 0.98):
@@ -557,9 +563,13 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
 
 
 def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS,
-                 warm: Result | None = None) -> Result:
+                 warm: Result | None = None, polish: bool = True) -> Result:
     """``reference``: the bang-bang result (reported, and the warm start unless ``warm``, a
-    smooth result, e.g. the solution for a smaller rate bound in a sweep, is given)."""
+    smooth result, e.g. the solution for a smaller rate bound in a sweep, is given).
+
+    Without ``warm``, K > 2 COARSE_KNOTS is continued from a coarse solution at K // 2 (one
+    IPOPT solve, ``polish=False``: no re-tightening), whose rate switches place the knots
+    (``monitor_knots``) and which warm starts the fine solve."""
     K = int(n_knots or DEFAULT_KNOTS)
     t0 = _time.perf_counter()
     problem = setup.problem
@@ -573,7 +583,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     if K > 2 * COARSE_KNOTS and (reference is None or "jerk" not in reference.extra):
         # continuation: a coarse solution (warm started from the bang-bang profile) warm starts
         # the fine one; IPOPT otherwise settles in poorer local optima at large K
-        coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points)
+        coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points, polish=False)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
     if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra and MONITOR:
@@ -590,10 +600,10 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     shrink = None
     iters, status_msg = 0, ""
     dense_s = eval_grid(kn, points * RESAMPLE)
-    nlp.build(beta_scale)
+    nlp.build(beta_scale, WARM_MU if (reference is not None and "jerk" in reference.extra) else None)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     shrink = np.zeros((len(nlp.s) + 2, setup.m))
-    for attempt in range(6):
+    for attempt in range(6 if polish else 1):
         c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, lam=nlp.lam if attempt else None)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
@@ -605,6 +615,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
                           _time.perf_counter() - t0, s_bad)
         c, zc = c_new, z_new
         prof = SplineProfile(kn, c * beta_scale, nlp.p0, nlp.p1, zc)
+        if not polish:  # a coarse stage: no dense resampling (its certificate uses the output grid)
+            dense_full = None
+            break
         dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)  # the certificate's samples
         dense = dense_full
         # tighten where the dense resampling exceeds what the grid enforced, and re-solve
@@ -643,6 +656,8 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)
     out = prof.trajectory(s_out, setup)
+    if dense_full is None:
+        dense_full, status_msg = out, "coarse stage: certified on the output grid only, not re-tightened"
     res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
                         "rate_factor": float(np.min(rate_factor)), "note": status_msg, "knot_s": np.asarray(kn)})

@@ -29,11 +29,13 @@ import time as _time
 from ..errors import InfeasibleError
 from ..problem import Problem
 from ..result import Result, Status
-from .common import make_setup
+import numpy as np
+
+from .common import make_setup, rate_scale
 
 METHODS = ("spline", "time")
 
-__all__ = ["smooth", "METHODS"]
+__all__ = ["smooth", "rate_scale", "METHODS"]
 
 
 def smooth(problem: Problem, rate=None, knots: int | None = None, method: str = "spline",
@@ -78,4 +80,8 @@ def smooth(problem: Problem, rate=None, knots: int | None = None, method: str = 
     res.extra.setdefault("bang_bang_duration", float(reference.duration) if reference.status == Status.OPTIMAL
                          else float("nan"))
     res.extra.setdefault("knots", int(knots or res.grid))
+    R0 = rate_scale(setup, res.extra["bang_bang_duration"])
+    res.extra["rate_scale"] = R0  # R_0 (see rate_scale); rate_over_scale = min_j R_j / R_0
+    res.extra["rate_over_scale"] = float(np.min(setup.rate) / R0) if setup.rate is not None and np.isfinite(R0) \
+        else float("nan")
     return res

@@ -97,6 +97,18 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
 
 # mumps_pivot_order 0 (AMD): the KKT systems here (a few dozen variables, thousands of
 # inequality rows) factor 2-3x faster than with MUMPS' automatic choice (measured).
+def rate_scale(setup: Setup, bang_bang_duration: float) -> float:
+    """R_0 = max_j (hi_j - lo_j) / T_bb [N/s]: the rate that swings a tension over its whole
+    (margin-shrunk) range once in the bang-bang time. A rest-to-rest motion that can be held
+    still meets every R > 0 (move slowly enough), so there is no smallest feasible bound; R_0 is
+    the scale against which "large" and "small" bounds are measured (docs/smoothing.md). Every
+    full-range tension swing costs about range / (2 R) of time, i.e. T_bb R_0 / (2 R): at
+    R = 100 R_0, 0.5 % of T_bb per swing."""
+    if not setup.m or not np.isfinite(bang_bang_duration) or bang_bang_duration <= 0:
+        return float("nan")
+    return float(np.max(setup.hi - setup.lo) / bang_bang_duration)
+
+
 IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                  "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
                  "ipopt.mumps_pivot_order": 0}

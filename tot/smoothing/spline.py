@@ -430,8 +430,8 @@ class _NLP:
         if m:
             if zc is not None:
                 self.z_scale = z_scale = float(np.max(setup.t_d))
-                Bz0 = ca.DM(basis(self.K, np.r_[self.s, 0.0, 1.0]))
-                Bz1 = ca.DM(basis(self.K, np.r_[self.s, 0.0, 1.0], 1))
+                Bz0, Bz1 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0)))
+                            for X in (basis(self.K, np.r_[self.s, 0.0, 1.0], k) for k in (0, 1)))  # sparse
                 z, zs = z_scale * (Bz0 @ zc), z_scale * (Bz1 @ zc)
                 if setup.fixed_start:
                     g.add(z_scale * zc[0, :].T, setup.t_start, setup.t_start)

@@ -25,7 +25,7 @@ from tot import allocation as alloc
 from tot.cli import main
 from tot.problem import Problem
 from tot.result import Status
-from tot.smoothing import smooth
+from tot.smoothing import rate_scale, smooth
 from tot.smoothing.common import make_setup
 from tot.smoothing.rates import rate_coeffs
 from tot.solvers.base import get_solver
@@ -34,8 +34,14 @@ R_FREE = 200.0  # torque limit not reached (Jk = 160 rad/s^3 < sqrt(2 A^3 / D) =
 R_SAT = 1000.0  # torque limit reached
 
 
-def closed_form(R, r=0.1, J=0.25, D=math.pi / 2, f_y=100.0):
+def closed_form(R, r=0.1, J=0.25, D=math.pi / 2, f_y=100.0, free_ends=False):
+    """Minimum time of fig2_system1 under |tdot_j| <= R. Static ends (a = 0 there): the
+    jerk-limited rest-to-rest profile. Free ends (a jumps to +-A at t = 0, T): a = +A for t1,
+    a ramp to -A in 2 tau (tau = A / Jk), a = -A for t1: D / 2 = A (t1^2 / 2 + t1 tau + tau^2 / 3),
+    so T = 2 t1 + 2 tau = 2 sqrt(tau^2 / 3 + D / A)."""
     A, Jk = r * f_y / J, 2 * r * R / J
+    if free_ends:
+        return 2 * math.sqrt((A / Jk) ** 2 / 3 + D / A), True
     if D >= 2 * A ** 3 / Jk ** 2:
         Tj = A / Jk
         return Tj + math.sqrt(Tj ** 2 + 4 * D / A), True
@@ -134,11 +140,15 @@ def test_closed_form_third_order_profile(fig2, fig2_bang, R, method, coarse):
     assert (S > 0.99) if reached else (S < 0.9)
 
 
-def test_formulations_agree_on_the_default_problem(two_link):
-    """Spline (K = 40) and time grid (N = 100), each at its default resolution, within 0.5 %."""
+@pytest.fixture(scope="module")
+def two_link_defaults(two_link):
     bang = get_solver("reachability").solve(two_link, grid=1000)
-    sp = smooth(two_link, rate=R_SAT, reference=bang)
-    tm = smooth(two_link, rate=R_SAT, method="time", reference=bang)
+    return bang, smooth(two_link, rate=R_SAT, reference=bang), smooth(two_link, rate=R_SAT, method="time", reference=bang)
+
+
+def test_formulations_agree_on_the_default_problem(two_link_defaults):
+    """Spline (K = 80) and time grid (N = 100), each at its default resolution, within 0.5 %."""
+    bang, sp, tm = two_link_defaults
     assert sp.ok and tm.ok, (sp.message, tm.message)
     assert abs(sp.duration / tm.duration - 1) < 5e-3
     assert min(sp.duration, tm.duration) > bang.duration
@@ -164,6 +174,39 @@ def test_duration_falls_monotonically_towards_bang_bang_as_R_grows(fig2, fig2_ba
         exact = closed_form(R)[0]
         assert exact * (1 - 1e-6) <= d < 1.02 * exact
     assert closed_form(1e6)[0] / fig2_bang.duration - 1 < 2e-4
+
+
+@pytest.mark.parametrize("free_ends", [False, True], ids=["static-ends", "free-ends"])
+def test_gap_to_bang_bang_against_R_over_R0(fig2, fig2_bang, free_ends):
+    """R_0 = f_y / T_bb (a full-range swing in the bang-bang time; every R > 0 is feasible here,
+    so there is no smallest feasible bound). The gap to bang-bang falls monotonically in R and
+    follows the closed forms within 0.2 %. At 100 R_0 it is below 0.5 % with free ends
+    (O((R_0 / R)^2)); with static ends the exact gap is R_0 / (2 R) + O((R_0 / R)^2) = 0.501 %:
+    the 0.5 % of issue 11 is then missed by the true optimum itself, not by the method."""
+    R0 = rate_scale(make_setup(fig2, 1.0, free_ends), fig2_bang.duration)
+    assert R0 == pytest.approx(100.0 / fig2_bang.duration)
+    gaps = []
+    for ratio in (1.0, 10.0, 100.0):
+        r = smooth(fig2, rate=ratio * R0, reference=fig2_bang, free_ends=free_ends)
+        assert r.ok, r.message
+        assert r.extra["rate_over_scale"] == pytest.approx(ratio)
+        exact = closed_form(ratio * R0, free_ends=free_ends)[0]
+        assert exact * (1 - 1e-6) <= r.duration < exact * (1 + 2e-3)  # K = 80: 0.11 % at 100 R_0, static ends
+        gaps.append(r.duration / fig2_bang.duration - 1)
+    assert gaps[0] > gaps[1] > gaps[2] > 0
+    exact_gap = closed_form(100 * R0, free_ends=free_ends)[0] / fig2_bang.duration - 1
+    if free_ends:
+        assert gaps[2] < 5e-3 and exact_gap < 1e-4
+    else:
+        assert 5e-3 < exact_gap < 5.05e-3  # and gaps[2] is within 0.2 % of it (asserted above)
+
+
+def test_doubling_K_at_the_default_changes_the_duration_by_under_0_1_percent(two_link, two_link_defaults):
+    """Default problem, R = 1000 N/s: K = 80 (default) against K = 160."""
+    bang, sp, _ = two_link_defaults
+    fine = smooth(two_link, rate=R_SAT, knots=160, reference=bang)
+    assert sp.extra["knots"] == 80 and fine.ok
+    assert abs(fine.duration / sp.duration - 1) < 1e-3
 
 
 def test_free_ends_is_faster_and_starts_off_static(fig2, fig2_bang):

@@ -65,14 +65,16 @@ def _fail_line(r: Result) -> str:
 def run(args) -> int:
     from ..smoothing import smooth
 
-    path = spec_path(args.spec)
-    problem = Problem.from_spec(load(args.spec))
-    problem.require_path()
+    # argument and spec checks before any model is built (a missing rate fails in well under a second)
     rates = _rates(args.rate)
-    if rates is None and problem.tension_rate is None and problem.tau_rate is None:
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    path = spec_path(args.spec)
+    spec = load(args.spec)
+    if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    problem = Problem.from_spec(spec)
+    problem.require_path()
     console = Console()
     if not console.is_terminal:
         console = Console(width=150)

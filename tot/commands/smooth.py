@@ -23,8 +23,43 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _no_rate_in_spec(spec: str | None) -> bool:
+    """A light pre-check (yaml only; no pydantic, casadi or model): True when the spec file (the
+    built-in default problem when omitted) has neither limits.tension_rate nor limits.tau_rate.
+    Anything unexpected returns False and leaves the verdict to the full spec loader."""
+    try:
+        from pathlib import Path
+
+        import yaml
+
+        if spec is None:
+            path = Path(__file__).resolve().parent.parent.parent / "problems" / "two_link_pulley.yaml"
+            if not path.exists():
+                from importlib.resources import files
+
+                path = Path(str(files("tot.problems").joinpath("two_link_pulley.yaml")))
+        else:
+            path = Path(spec)
+        if not path.is_file() or path.stat().st_size > 1_000_000:
+            return False
+        data = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        limits = data.get("limits") if isinstance(data, dict) else None
+        if limits is None:
+            return isinstance(data, dict)
+        return isinstance(limits, dict) and limits.get("tension_rate") is None and limits.get("tau_rate") is None
+    except Exception:  # noqa: BLE001 - the full loader reports every problem with the spec
+        return False
+
+
 def run(args) -> int:
-    """The implementation lives in tot.commands._smooth (heavy imports: loaded only when run)."""
+    """Arguments and the spec's rate limits are checked first (a missing rate bound fails in
+    well under a second); the implementation lives in tot.commands._smooth (heavy imports)."""
+    from ..errors import SpecError
+
+    if args.knots is not None and args.knots < 4:
+        raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    if args.rate is None and _no_rate_in_spec(args.spec):
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
     from ._smooth import run as _run
 
     return _run(args)

@@ -43,7 +43,7 @@ def _bang_bang(problem: Problem) -> Result:
 
 def _save_samples(res: Result, path: Path) -> None:
     """The keys of ``Result.save_samples`` plus the tension rates, torque rates and jerk."""
-    np.savez_compressed(path, s=res.s, sdot=res.sdot, sddot=res.sddot, mvc=res.mvc, time=res.time, q=res.q,
+    np.savez_compressed(path, s=res.s, sdot=res.sdot, sddot=res.sddot, sddot_end=res.sddot_end, mvc=res.mvc, time=res.time, q=res.q,
                         qdot=res.qdot, qddot=res.qddot, tensions=res.tensions, saturation=res.saturation,
                         tension_rates=res.extra.get("tension_rates", np.zeros((0, 0))),
                         tau_rates=res.extra.get("tau_rates", np.zeros((0, 0))),

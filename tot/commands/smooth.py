@@ -12,7 +12,7 @@ def register(sub) -> None:
     p.add_argument("--rate", help="tension-rate bound R [N/s] (overrides limits.tension_rate); "
                                   "R1,R2,... computes the trade-off curve")
     p.add_argument("--knots", type=int, help="spline knots K (spline) or time intervals (time); "
-                                             "default 40 / 100")
+                                             "default 80 / 100")
     p.add_argument("--method", choices=("spline", "time"), default="spline",
                    help="spline: b(s) as a cubic spline (the paper's method); time: direct transcription in time")
     p.add_argument("--free-ends", action="store_true",

@@ -259,7 +259,7 @@ def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: T
     ev = evaluate(setup, out)
     a_seg = 0.5 * (out.a[1:] + out.a[:-1])
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
-                 duration=float(out.time[-1]), s=out.s, sdot=out.sdot, sddot=a_seg, time=out.time,
+                 duration=float(out.time[-1]), s=out.s, sdot=out.sdot, sddot=a_seg, sddot_end=a_seg.copy(), time=out.time,
                  q=ev["q"], qdot=ev["qdot"], qddot=ev["qddot"])
     if reference is not None and reference.mvc.size:
         res.mvc = np.interp(out.s, reference.s, reference.mvc)

@@ -1,28 +1,38 @@
-"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline in s.
+"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline.
 
-Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta(s) on K uniform
-knots, and for free allocation the coefficients of z(s) (m of them per basis function). The
-phase-plane curve is
+Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta on K knots, and
+for free allocation the coefficients of z(s) (m of them per basis function, a plain cubic
+spline in s). The phase-plane curve is
 
-    b(s) = w(s) beta(s),    w(s) = s^p0 (1 - s)^p1                                   (*)
+    b(s) = w(s) beta(sigma(s)),    w(s) = s^p0 (1 - s)^p1,    s = I_sigma(q0, q1)       (*)
 
-with a fixed weight w that carries the behaviour at the ends (see below), so that
-a = b'/2, j = sdot a' = sqrt(b) b''/2 and every tension and rate of eq. 9
-(tot.smoothing.rates) is a smooth function of c. Objective: the traversal time
+with a fixed weight w that carries the behaviour at the ends and the spline variable sigma
+(``EndMap``: the inverse of the regularized incomplete beta function, q = 2 / (2 - p), so that
+s ~ sigma^q near an end, as s ~ t^q in time; see below). Then a = b'/2, j = sdot a' =
+sqrt(b) b''/2 and every tension and rate of eq. 9 (tot.smoothing.rates) is a smooth function
+of c (the basis derivatives in s by the chain rule, ``beta_basis``). Objective: the traversal time
 
     duration = int_0^1 ds / sqrt(b) = int_0^1 w^-1/2 beta^-1/2 ds,
 
 by the product midpoint rule on the evaluation grid (the singular factor w^-1/2 integrated
-exactly per cell by Gauss-Legendre after the substitution s = v^p that removes it; beta^-1/2
-at the cell midpoint). Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot
-interval (never only at the knots): tension box (with margin), |tdot_j| <= R_j,
-|taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits. IPOPT through CasADi
-(nlpsol, MX with a sparse B-spline basis), warm started from the bang-bang (reachability)
-profile, scaled down until its rates and tensions are inside the bounds; for K > 24 continued
-from the solution at K/2. Knots: uniform in the time of the reference (the coarse solution or
-the bang-bang profile) blended with knots graded towards the ends (``time_knots``). Where the
-certificate's 10x resampling exceeds a rate bound between evaluation points, that point's
-bound is tightened and the NLP re-solved.
+exactly per cell by Gauss-Legendre after the substitution s = v^q that removes it; beta^-1/2
+at the cell midpoint); the reported duration is Gauss-Legendre per cell of the returned spline.
+Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot interval (never only at
+the knots) and both end points: tension box (with margin), |tdot_j| <= R_j,
+|taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits (least squares: the rows of
+a tendon that mirror another's, t_k - mid = -(t_j - mid), are left out). IPOPT through CasADi
+(nlpsol, MX with a sparse B-spline basis; MUMPS with AMD ordering).
+
+Knots and continuation (default K = 80). The rate-bounded optimum alternates between rate
+arcs (|tdot_j| = R_j) and box arcs (tdot_j = 0); at every switch tdot jumps, so b'' jumps,
+which a C2 spline resolves only over a knot interval: the duration error is O(h^2) per switch
+(measured: 0.35 % at K = 40 -> 80 with knots uniform in time). So K > 2 ``COARSE_KNOTS`` is
+solved twice: a coarse solution at K/2 (one IPOPT solve, warm started from the bang-bang
+profile, knots uniform in its time blended with ends-graded ones: ``time_knots``) places the K
+knots by equidistributing time and the variation of the rates (``monitor_knots``): they gather
+at the switches; the fine solve starts from the coarse solution. Where the certificate's 10x
+resampling exceeds a rate bound (or the box) between evaluation points, the bounds there are
+tightened and the NLP re-solved from the previous primal-dual point (``IPOPT_WARM``).
 
 Ends (sdot ~ t^2 at a rest end with tensions held at the static allocation). If the tensions
 start at the static allocation of q(0), a(0) = 0 (t = Ta a + Tb b + Tg + P z with b = 0), and
@@ -30,7 +40,9 @@ with the jerk j0 > 0 that the rate bound allows, s = j0 t^3/6, sdot = j0 t^2/2, 
 b = (j0/2)^(2/3) (6 s)^(4/3) / ... ~ s^(4/3): not a polynomial in s. A spline b with b(0) = 0
 and b'(0) = 0 behaves like s^2 instead, and int ds / sqrt(b) then diverges (the robot never
 leaves s = 0). The weight exponent p0 = 4/3 builds the right behaviour into (*): beta(0) > 0
-is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero.
+is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero. The
+jerk then varies (j = j0 + j1 t + ...), so b / w = beta0 + beta1 s^(1/3) + ...: smooth in
+sigma ~ s^(1/3) (q0 = 3), not in s; hence the spline in sigma.
 With ``free_ends`` (tensions chosen by the optimizer, as in the bang-bang answer) p0 = 1:
 b ~ beta(0) s, a(0) = beta(0)/2 free, j(0) = 0. A moving start (sdot_start > 0) has p0 = 0
 and beta(0) = sdot_start^2. The same holds at s = 1 with p1. The exact end points s = 0, 1

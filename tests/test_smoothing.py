@@ -187,7 +187,7 @@ def test_gap_to_bang_bang_against_R_over_R0(fig2, fig2_bang, free_ends):
     assert R0 == pytest.approx(100.0 / fig2_bang.duration)
     gaps = []
     for ratio in (1.0, 10.0, 100.0):
-        r = smooth(fig2, rate=ratio * R0, reference=fig2_bang, free_ends=free_ends)
+        r = smooth(fig2, rate=ratio * R0, reference=fig2_bang, free_ends=free_ends, knots=40 if free_ends else None)
         assert r.ok, r.message
         assert r.extra["rate_over_scale"] == pytest.approx(ratio)
         exact = closed_form(ratio * R0, free_ends=free_ends)[0]

@@ -256,6 +256,17 @@ def test_margin_that_leaves_no_room_names_tendon_and_s(problems_dir_module, tmp_
     assert "tendon t" in capsys.readouterr().out
 
 
+def test_rate_too_small_to_stop_from_a_moving_start_names_tendon_and_s(problems_dir_module, tmp_path, capsys):
+    """fig2_system1 entering at sdot = 3 (4.7 rad/s) must stop within 90 degrees: with
+    R = 1 N/s the torque cannot build up in time (IPOPT's local infeasibility verdict): exit 1,
+    the message names the tendon whose rate bound fails and s."""
+    path = _spec_file(problems_dir_module, tmp_path, "fig2_system1", sdot_start=3.0)
+    rc = main(["smooth", str(path), "--rate", "1", "--knots", "12", "--out", str(tmp_path / "o"), "--no-plots"])
+    assert rc == 1
+    out = capsys.readouterr().out
+    assert "infeasible" in out and "tension rate of t" in out and "s = " in out
+
+
 def test_cli_smooth_writes_json_samples_plots_and_tradeoff(problems_dir_module, tmp_path):
     spec = str(problems_dir_module / "fig2_system1.yaml")
     out = tmp_path / "one"

@@ -198,7 +198,7 @@ class EndMap:
             dphi = sig ** (q0 - 1) * (1 - sig) ** (q1 - 1) / B
             step = (betainc(q0, q1, sig) - s) / np.where(dphi > 0, dphi, np.inf)
             sig = np.clip(sig - step, 0.5 * sig, 0.5 * (1 + sig))
-            if np.all(np.abs(step) <= 1e-15 * np.maximum(sig, 1e-300)):
+            if np.all(np.abs(step) <= 1e-14 * np.minimum(sig, 1 - sig) + 1e-300):
                 break
         sig[s <= 0], sig[s >= 1] = 0.0, 1.0
         _SIGMA_CACHE.insert(0, (key, sig))
@@ -493,7 +493,8 @@ class _NLP:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
         pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
         self._solver = g.solver("smooth_spline", x, pars, f, None if mu_init is None else {"ipopt.mu_init": mu_init})
-        self._solver_warm = g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)
+        self._solver_warm = None
+        self._make_warm = lambda: g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)  # on first re-solve
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
@@ -507,6 +508,8 @@ class _NLP:
                     lbg=self._lbg, ubg=self._ubg)
         solver = self._solver
         if lam is not None:
+            if self._solver_warm is None:
+                self._solver_warm = self._make_warm()
             solver = self._solver_warm
             args.update(lam_x0=lam[0], lam_g0=lam[1])
         out = solver(**args)

@@ -43,7 +43,7 @@ def _bang_bang(problem: Problem) -> Result:
 
 def _save_samples(res: Result, path: Path) -> None:
     """The keys of ``Result.save_samples`` plus the tension rates, torque rates and jerk."""
-    np.savez_compressed(path, s=res.s, sdot=res.sdot, sddot=res.sddot, mvc=res.mvc, time=res.time, q=res.q,
+    np.savez_compressed(path, s=res.s, sdot=res.sdot, sddot=res.sddot, sddot_end=res.sddot_end, mvc=res.mvc, time=res.time, q=res.q,
                         qdot=res.qdot, qddot=res.qddot, tensions=res.tensions, saturation=res.saturation,
                         tension_rates=res.extra.get("tension_rates", np.zeros((0, 0))),
                         tau_rates=res.extra.get("tau_rates", np.zeros((0, 0))),
@@ -65,14 +65,16 @@ def _fail_line(r: Result) -> str:
 def run(args) -> int:
     from ..smoothing import smooth
 
-    path = spec_path(args.spec)
-    problem = Problem.from_spec(load(args.spec))
-    problem.require_path()
+    # argument and spec checks before any model is built (a missing rate fails in well under a second)
     rates = _rates(args.rate)
-    if rates is None and problem.tension_rate is None and problem.tau_rate is None:
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    path = spec_path(args.spec)
+    spec = load(args.spec)
+    if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
+        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    problem = Problem.from_spec(spec)
+    problem.require_path()
     console = Console()
     if not console.is_terminal:
         console = Console(width=150)

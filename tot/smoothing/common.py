@@ -95,8 +95,26 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     return Setup(problem, R, tau_rate, free_ends, lo, hi, t_d, fixed_start, fixed_end, t_start, t_end)
 
 
+# mumps_pivot_order 0 (AMD): the KKT systems here (a few dozen variables, thousands of
+# inequality rows) factor 2-3x faster than with MUMPS' automatic choice (measured).
+def rate_scale(setup: Setup, bang_bang_duration: float) -> float:
+    """R_0 = max_j (hi_j - lo_j) / T_bb [N/s]: the rate that swings a tension over its whole
+    (margin-shrunk) range once in the bang-bang time. A rest-to-rest motion that can be held
+    still meets every R > 0 (move slowly enough), so there is no smallest feasible bound; R_0 is
+    the scale against which "large" and "small" bounds are measured (docs/smoothing.md). Every
+    full-range tension swing costs about range / (2 R) of time, i.e. T_bb R_0 / (2 R): at
+    R = 100 R_0, 0.5 % of T_bb per swing."""
+    if not setup.m or not np.isfinite(bang_bang_duration) or bang_bang_duration <= 0:
+        return float("nan")
+    return float(np.max(setup.hi - setup.lo) / bang_bang_duration)
+
+
 IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
-                 "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive"}
+                 "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
+                 "ipopt.mumps_pivot_order": 0}
+# a re-solve after a local tightening starts from the previous primal-dual point
+IPOPT_WARM = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-7, "ipopt.warm_start_bound_push": 1e-8,
+              "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
 class ConstraintList:
@@ -241,7 +259,7 @@ def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: T
     ev = evaluate(setup, out)
     a_seg = 0.5 * (out.a[1:] + out.a[:-1])
     res = Result(solver, problem.allocation, grid, Status.OPTIMAL, solve_time_s=elapsed,
-                 duration=float(out.time[-1]), s=out.s, sdot=out.sdot, sddot=a_seg, time=out.time,
+                 duration=float(out.time[-1]), s=out.s, sdot=out.sdot, sddot=a_seg, sddot_end=a_seg.copy(), time=out.time,
                  q=ev["q"], qdot=ev["qdot"], qddot=ev["qddot"])
     if reference is not None and reference.mvc.size:
         res.mvc = np.interp(out.s, reference.s, reference.mvc)

@@ -1,28 +1,38 @@
-"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline in s.
+"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline.
 
-Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta(s) on K uniform
-knots, and for free allocation the coefficients of z(s) (m of them per basis function). The
-phase-plane curve is
+Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta on K knots, and
+for free allocation the coefficients of z(s) (m of them per basis function, a plain cubic
+spline in s). The phase-plane curve is
 
-    b(s) = w(s) beta(s),    w(s) = s^p0 (1 - s)^p1                                   (*)
+    b(s) = w(s) beta(sigma(s)),    w(s) = s^p0 (1 - s)^p1,    s = I_sigma(q0, q1)       (*)
 
-with a fixed weight w that carries the behaviour at the ends (see below), so that
-a = b'/2, j = sdot a' = sqrt(b) b''/2 and every tension and rate of eq. 9
-(tot.smoothing.rates) is a smooth function of c. Objective: the traversal time
+with a fixed weight w that carries the behaviour at the ends and the spline variable sigma
+(``EndMap``: the inverse of the regularized incomplete beta function, q = 2 / (2 - p), so that
+s ~ sigma^q near an end, as s ~ t^q in time; see below). Then a = b'/2, j = sdot a' =
+sqrt(b) b''/2 and every tension and rate of eq. 9 (tot.smoothing.rates) is a smooth function
+of c (the basis derivatives in s by the chain rule, ``beta_basis``). Objective: the traversal time
 
     duration = int_0^1 ds / sqrt(b) = int_0^1 w^-1/2 beta^-1/2 ds,
 
 by the product midpoint rule on the evaluation grid (the singular factor w^-1/2 integrated
-exactly per cell by Gauss-Legendre after the substitution s = v^p that removes it; beta^-1/2
-at the cell midpoint). Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot
-interval (never only at the knots): tension box (with margin), |tdot_j| <= R_j,
-|taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits. IPOPT through CasADi
-(nlpsol, MX with a sparse B-spline basis), warm started from the bang-bang (reachability)
-profile, scaled down until its rates and tensions are inside the bounds; for K > 24 continued
-from the solution at K/2. Knots: uniform in the time of the reference (the coarse solution or
-the bang-bang profile) blended with knots graded towards the ends (``time_knots``). Where the
-certificate's 10x resampling exceeds a rate bound between evaluation points, that point's
-bound is tightened and the NLP re-solved.
+exactly per cell by Gauss-Legendre after the substitution s = v^q that removes it; beta^-1/2
+at the cell midpoint); the reported duration is Gauss-Legendre per cell of the returned spline.
+Constraints on the evaluation grid, ``POINTS`` = 8 midpoints per knot interval (never only at
+the knots) and both end points: tension box (with margin), |tdot_j| <= R_j,
+|taudot_i| <= tau_rate_i, and the ordinary qdot, qddot, tau limits (least squares: the rows of
+a tendon that mirror another's, t_k - mid = -(t_j - mid), are left out). IPOPT through CasADi
+(nlpsol, MX with a sparse B-spline basis; MUMPS with AMD ordering).
+
+Knots and continuation (default K = 80). The rate-bounded optimum alternates between rate
+arcs (|tdot_j| = R_j) and box arcs (tdot_j = 0); at every switch tdot jumps, so b'' jumps,
+which a C2 spline resolves only over a knot interval: the duration error is O(h^2) per switch
+(measured: 0.35 % at K = 40 -> 80 with knots uniform in time). So K > 2 ``COARSE_KNOTS`` is
+solved twice: a coarse solution at K/2 (one IPOPT solve, warm started from the bang-bang
+profile, knots uniform in its time blended with ends-graded ones: ``time_knots``) places the K
+knots by equidistributing time and the variation of the rates (``monitor_knots``): they gather
+at the switches; the fine solve starts from the coarse solution. Where the certificate's 10x
+resampling exceeds a rate bound (or the box) between evaluation points, the bounds there are
+tightened and the NLP re-solved from the previous primal-dual point (``IPOPT_WARM``).
 
 Ends (sdot ~ t^2 at a rest end with tensions held at the static allocation). If the tensions
 start at the static allocation of q(0), a(0) = 0 (t = Ta a + Tb b + Tg + P z with b = 0), and
@@ -30,7 +40,9 @@ with the jerk j0 > 0 that the rate bound allows, s = j0 t^3/6, sdot = j0 t^2/2, 
 b = (j0/2)^(2/3) (6 s)^(4/3) / ... ~ s^(4/3): not a polynomial in s. A spline b with b(0) = 0
 and b'(0) = 0 behaves like s^2 instead, and int ds / sqrt(b) then diverges (the robot never
 leaves s = 0). The weight exponent p0 = 4/3 builds the right behaviour into (*): beta(0) > 0
-is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero.
+is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero. The
+jerk then varies (j = j0 + j1 t + ...), so b / w = beta0 + beta1 s^(1/3) + ...: smooth in
+sigma ~ s^(1/3) (q0 = 3), not in s; hence the spline in sigma.
 With ``free_ends`` (tensions chosen by the optimizer, as in the bang-bang answer) p0 = 1:
 b ~ beta(0) s, a(0) = beta(0)/2 free, j(0) = 0. A moving start (sdot_start > 0) has p0 = 0
 and beta(0) = sdot_start^2. The same holds at s = 1 with p1. The exact end points s = 0, 1
@@ -46,13 +58,16 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..result import Result, Status
-from .common import RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import IPOPT_WARM, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
 from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
 SYM = ca.MX
-DEFAULT_KNOTS = 40
-COARSE_KNOTS = 40  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
+DEFAULT_KNOTS = 80
+COARSE_KNOTS = 20  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
+MONITOR = True
+SLOW_SMOOTH_REF = False
+WARM_MU = 1e-3  # IPOPT's mu_init when warm started from a smooth (coarser) solution
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -101,8 +116,36 @@ def time_knots(K: int, ref_time: np.ndarray, ref_s: np.ndarray, mix: float = KNO
     return np.maximum.accumulate(kn)
 
 
-def knot_vector(K) -> np.ndarray:
-    return np.r_[[0.0] * 3, knots(K), [1.0] * 3]
+MONITOR_MIX = 0.5  # monitor knots: this fraction uniform in time, the rest by the variation of the rates
+
+
+def monitor_knots(K: int, ref: Result, mix: float = MONITOR_MIX) -> np.ndarray:
+    """K knots equidistributing a monitor over the time of a coarse smooth solution ``ref``:
+    F(t) = mix t / T + (1 - mix) V(t) / V(T), V the total variation of the normalized rates
+    tdot_j / R_j (and taudot_i / tau_rate_i) up to t. The optimum switches between rate arcs
+    (|tdot_j| = R_j) and box arcs (tdot_j = 0), where b'' jumps; a C2 spline resolves each
+    switch only over a knot interval, so the knots gather where the rates change."""
+    time, s = ref.time, ref.s
+    rates = []
+    if ref.extra.get("rate_bound") is not None and ref.extra["tension_rates"].size:
+        rates.append(ref.extra["tension_rates"] / np.asarray(ref.extra["rate_bound"]))
+    if ref.extra.get("tau_rate_bound") is not None:
+        rates.append(ref.extra["tau_rates"] / np.asarray(ref.extra["tau_rate_bound"]))
+    r = np.hstack(rates)
+    dv = np.sum(np.abs(np.diff(r, axis=0)), axis=1)
+    V = np.r_[0.0, np.cumsum(dv)]
+    F = mix * time / time[-1] + (1 - mix) * V / max(V[-1], 1e-300)
+    F = np.maximum.accumulate(F)
+    kn = np.interp(np.linspace(0.0, 1.0, K), F, s)
+    kn[0], kn[-1] = 0.0, 1.0
+    return np.maximum.accumulate(kn)
+
+
+def knot_vector(K, emap: "EndMap | None" = None) -> np.ndarray:
+    kn = knots(K)
+    if emap is not None:
+        kn = emap.sigma(kn)
+    return np.r_[[0.0] * 3, kn, [1.0] * 3]
 
 
 def basis(K, s, nu: int = 0) -> np.ndarray:
@@ -110,6 +153,89 @@ def basis(K, s, nu: int = 0) -> np.ndarray:
     tk = knot_vector(K)
     nb = len(tk) - 4
     return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
+
+
+SIGMA_MAP = True
+_SIGMA_CACHE: list = []
+
+
+class EndMap:
+    """The spline variable sigma = psi(s) in [0, 1]: s = phi(sigma) = I_sigma(q0, q1), the
+    regularized incomplete beta function, q = 2 / (2 - p) from the end exponent p of w (q = 3
+    at a rest end with static tensions, 2 with free ends, 1 at a moving end). Near s = 0,
+    s ~ sigma^q0, which is how s grows with time there (s ~ t^3, t^2, t), so beta, a smooth
+    function of t, is a smooth function of sigma but not of s (beta = beta0 + beta1 s^(1/3) + ...
+    at a rest end with static tensions). p0 = p1 = 0: sigma = s."""
+
+    def __init__(self, p0: float, p1: float):
+        from scipy.special import beta as _beta
+
+        self.q0, self.q1 = round(2.0 / (2.0 - p0), 12), round(2.0 / (2.0 - p1), 12)  # 3, 2 or 1
+        self.identity = (self.q0 == 1.0 and self.q1 == 1.0) or not SIGMA_MAP
+        self._B = _beta(self.q0, self.q1)
+
+    def sigma(self, s):
+        """psi(s): Newton on I_sigma(q0, q1) = s from the end asymptotics / a table (scipy's
+        betaincinv is 15x slower); the last few grids are cached."""
+        from scipy.special import betainc
+
+        s = np.asarray(s, float)
+        if self.identity:
+            return s.copy()
+        if s.ndim == 0:
+            return self.sigma(s[None])[0]
+        key = (self.q0, self.q1, s.shape, s.tobytes())
+        for k, v in _SIGMA_CACHE:
+            if k == key:
+                return v.copy()
+        q0, q1, B = self.q0, self.q1, self._B
+        tab = np.linspace(0.0, 1.0, 257)
+        sig = np.interp(s, betainc(q0, q1, tab), tab)
+        lo, hi = s < betainc(q0, q1, tab[1]), s > betainc(q0, q1, tab[-2])
+        sig[lo] = (s[lo] * q0 * B) ** (1 / q0)  # I ~ sigma^q0 / (q0 B) near 0
+        sig[hi] = 1 - ((1 - s[hi]) * q1 * B) ** (1 / q1)
+        for _ in range(8):
+            dphi = sig ** (q0 - 1) * (1 - sig) ** (q1 - 1) / B
+            step = (betainc(q0, q1, sig) - s) / np.where(dphi > 0, dphi, np.inf)
+            sig = np.clip(sig - step, 0.5 * sig, 0.5 * (1 + sig))
+            if np.all(np.abs(step) <= 1e-14 * np.minimum(sig, 1 - sig) + 1e-300):
+                break
+        sig[s <= 0], sig[s >= 1] = 0.0, 1.0
+        _SIGMA_CACHE.insert(0, (key, sig))
+        del _SIGMA_CACHE[8:]
+        return sig.copy()
+
+    def phi(self, sig):
+        from scipy.special import betainc
+
+        sig = np.asarray(sig, float)
+        return sig.copy() if self.identity else betainc(self.q0, self.q1, sig)
+
+    def derivs(self, s):
+        """sigma, dsigma/ds, d2sigma/ds2 at 0 < s < 1."""
+        sig = self.sigma(s)
+        if self.identity:
+            return sig, np.ones_like(sig), np.zeros_like(sig)
+        dphi = sig ** (self.q0 - 1) * (1 - sig) ** (self.q1 - 1) / self._B
+        d2phi = dphi * ((self.q0 - 1) / sig - (self.q1 - 1) / (1 - sig))
+        d1 = 1.0 / dphi
+        return sig, d1, -d2phi * d1 ** 3
+
+    def compose(self, values, s):
+        """beta and its s-derivatives from f(sigma) = values(sigma, nu) (a callable)."""
+        sig, d1, d2 = self.derivs(s)
+        f0, f1, f2 = (values(sig, k) for k in range(3))
+        if f0.ndim == 2:
+            d1, d2 = d1[:, None], d2[:, None]
+        return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2
+
+
+def beta_basis(K, emap: EndMap, s) -> list[np.ndarray]:
+    """The basis of beta(s) = sum c_i B_i(psi(s)) and its first two s-derivatives: 3 x (N, K + 2)."""
+    tk = knot_vector(K, emap)
+    nb = len(tk) - 4
+    f = BSpline(tk, np.eye(nb), 3, extrapolate=False)
+    return list(emap.compose(lambda x, nu: np.nan_to_num(f(np.clip(x, 0.0, 1.0), nu)), np.asarray(s, float)))
 
 
 def cell_edges(K, points: int = POINTS) -> np.ndarray:
@@ -154,14 +280,22 @@ class SplineProfile:
 
     def __init__(self, K: int, c: np.ndarray, p0: float, p1: float, zc: np.ndarray | None = None):
         self.K, self.p0, self.p1 = K, p0, p1
+        self.emap = EndMap(p0, p1)
+        self._beta_sigma = BSpline(knot_vector(K, self.emap), np.asarray(c, float), 3)
         tk = knot_vector(K)
-        self.beta = BSpline(tk, np.asarray(c, float), 3)
         self.z = None if zc is None else BSpline(tk, np.asarray(zc, float), 3)  # zc: (K + 2, m)
+
+    def beta(self, s, nu: int = 0):
+        """beta(s) (nu = 0) or its s-derivative of order nu <= 2."""
+        s = np.asarray(s, float)
+        if nu == 0:
+            return self._beta_sigma(self.emap.sigma(s))
+        return self.emap.compose(self._beta_sigma, s)[nu]
 
     def at(self, s) -> dict:
         s = np.asarray(s, float)
         w, w1, w2 = weight(s, self.p0, self.p1)
-        be, be1, be2 = (self.beta(s, k) for k in range(3))
+        be, be1, be2 = self.emap.compose(self._beta_sigma, s)
         b = w * be
         b1 = w1 * be + w * be1
         b2 = w2 * be + 2 * w1 * be1 + w * be2
@@ -203,6 +337,31 @@ class SplineProfile:
 
 # ----------------------------------------------------------------------------- the NLP
 
+def _mirrored_tendons(setup: Setup, rc) -> dict[int, int]:
+    """{k: j} for tendons k > j whose box and rate rows are tendon j's with the opposite sign
+    (least squares, e.g. t2 = f_y - t1 when the rows of G sum to zero): t_k - mid_k = -(t_j - mid_j)
+    and tdot_k = -tdot_j at every point, with the same box half-width and rate bound. Their
+    rows are left out of the NLP (duplicate active constraints only slow IPOPT down)."""
+    m = setup.m
+    half, mid = 0.5 * (setup.hi - setup.lo), 0.5 * (setup.hi + setup.lo)
+    Pz = np.einsum("kij,j->ki", rc.P, setup.t_d)
+    dPz = np.einsum("kij,j->ki", rc.dP, setup.t_d)
+    cols = [np.c_[rc.Ta[:, j], rc.Tb[:, j], rc.Tg[:, j] + Pz[:, j] - mid[j], rc.dTa[:, j], rc.dTb[:, j],
+                  rc.dTg[:, j] + dPz[:, j]] for j in range(m)]
+    out = {}
+    for k in range(m):
+        for j in range(k):
+            if j in out:
+                continue
+            same_bounds = abs(half[k] - half[j]) <= 1e-12 * half[j] and (
+                setup.rate is None or abs(setup.rate[k] - setup.rate[j]) <= 1e-12 * setup.rate[j])
+            scale = max(float(np.max(np.abs(cols[j]))), 1e-300)
+            if same_bounds and np.max(np.abs(cols[k] + cols[j])) <= 1e-10 * scale:
+                out[k] = j
+                break
+    return out
+
+
 class _NLP:
     """min duration over the spline coefficients, built once in CasADi SX (sparse B-spline
     basis) with the tightening factors as parameters; bounds scaled to O(1).
@@ -218,7 +377,9 @@ class _NLP:
         self.s = s
         N = len(s)
         self.Wq = cell_weights(cell_edges(K, points), self.p0, self.p1)
-        self.B = [basis(K, s, k) for k in range(3)]
+        self.emap = EndMap(self.p0, self.p1)
+        self.B = beta_basis(K, self.emap, s)
+        self.Bz = basis(K, s)  # z(s) (free allocation): a plain cubic spline in s
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
         self.nb = len(knots(K)) + 2
@@ -231,7 +392,7 @@ class _NLP:
         if p == 0:
             se = np.array([1e-12 if s_end == 0.0 else 1 - 1e-12])
             w, w1, w2 = (float(x[0]) for x in weight(se, self.p0, self.p1))
-            Bk = [basis(self.K, se, k)[0] for k in range(3)]
+            Bk = [X[0] for X in beta_basis(self.K, self.emap, se)]
             be, be1, be2 = (ca.dot(ca.DM(Bk[k]), beta) for k in range(3))
             b = w * be
             sdot = ca.sqrt(b)
@@ -242,7 +403,9 @@ class _NLP:
             return zero, zero, 0.5 * sign * be, zero
         return zero, zero, zero, (2.0 / 9.0) * be ** 1.5
 
-    def build(self, beta_scale: float):
+    def build(self, beta_scale: float, mu_init: float | None = None):
+        """The NLP; ``mu_init``: IPOPT's initial barrier parameter for a start close to the
+        optimum (a coarser smooth solution)."""
         import scipy.sparse as sp
 
         setup, rc, problem = self.setup, self.rc, self.setup.problem
@@ -279,8 +442,8 @@ class _NLP:
         if m:
             if zc is not None:
                 self.z_scale = z_scale = float(np.max(setup.t_d))
-                Bz0 = ca.vertcat(B0, ca.DM(basis(self.K, [0.0])), ca.DM(basis(self.K, [1.0])))
-                Bz1 = ca.vertcat(B1, ca.DM(basis(self.K, [0.0], 1)), ca.DM(basis(self.K, [1.0], 1)))
+                Bz0, Bz1 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0)))
+                            for X in (basis(self.K, np.r_[self.s, 0.0, 1.0], k) for k in (0, 1)))  # sparse
                 z, zs = z_scale * (Bz0 @ zc), z_scale * (Bz1 @ zc)
                 if setup.fixed_start:
                     g.add(z_scale * zc[0, :].T, setup.t_start, setup.t_start)
@@ -288,8 +451,19 @@ class _NLP:
                     g.add(z_scale * zc[-1, :].T, setup.t_end, setup.t_end)
             half = 0.5 * (setup.hi - setup.lo)
             mid = 0.5 * (setup.hi + setup.lo)
+            mirror = _mirrored_tendons(setup, rc) if zc is None else {}
             for jj in range(m):
                 col = lambda X: ca.DM(X[:, jj])  # noqa: E731
+                if jj in mirror:  # the rows of tendon mirror[jj] with the opposite sign: the same constraints
+                    next(col_r) if setup.rate is not None else None
+                    continue
+                kk = [k for k, v in mirror.items() if v == jj]  # tendons whose rows these rows also are
+                sh = shrink[:, jj]
+                rf = rate_factor[:, jj] if setup.rate is not None else None
+                for k in kk:
+                    sh = ca.fmax(sh, shrink[:, k])
+                    if rf is not None:
+                        rf = ca.fmin(rf, rate_factor[:, k])
                 if zc is not None:
                     Pz = sum(ca.DM(rc.P[:, jj, i]) * z[:, i] for i in range(m))
                     dPz = sum(ca.DM(rc.dP[:, jj, i]) * z[:, i] for i in range(m))
@@ -299,11 +473,12 @@ class _NLP:
                     dPz = ca.DM(rc.dP[:, jj, :] @ setup.t_d)
                     Pzs = 0
                 t = col(rc.Ta) * a + col(rc.Tb) * b + col(rc.Tg) + Pz
-                g.add((t - mid[jj]) / (half[jj] - shrink[:, jj]), -1, 1)
+                g.add((t - mid[jj]) / (half[jj] - sh), -1, 1)
                 if setup.rate is not None:
                     tdot = (col(rc.Ta) * j + sdot * (col(rc.dTa) * a + col(rc.dTb) * b + col(rc.dTg) + dPz + Pzs)
                             + 2 * sdot * a * col(rc.Tb))
-                    g.add(tdot / (rate_factor[:, next(col_r)] * setup.rate[jj]), -1, 1)
+                    next(col_r)
+                    g.add(tdot / (rf * setup.rate[jj]), -1, 1)
         for i in range(n):
             col = lambda X: ca.DM(X[:, i])  # noqa: E731
             if setup.tau_rate is not None:
@@ -316,21 +491,33 @@ class _NLP:
                 g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        self._solver = g.solver("smooth_spline", x, ca.vertcat(ca.vec(rate_factor), ca.vec(shrink)), f)
+        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
+        self._solver = g.solver("smooth_spline", x, pars, f, None if mu_init is None else {"ipopt.mu_init": mu_init})
+        self._solver_warm = None
+        self._make_warm = lambda: g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)  # on first re-solve
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
-    def solve(self, c0, zc0, rate_factor: float, shrink):
+    def solve(self, c0, zc0, rate_factor: float, shrink, lam=None):
+        """One IPOPT solve; ``lam`` (lam_x, lam_g) of a previous solve warm starts the duals."""
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
         lbx = np.full(len(x0), -np.inf)
         lbx[:self.nb] = 1e-9
-        out = self._solver(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
-                           p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
-                           lbg=self._lbg, ubg=self._ubg)
-        st = self._solver.stats()
+        args = dict(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
+                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
+                    lbg=self._lbg, ubg=self._ubg)
+        solver = self._solver
+        if lam is not None:
+            if self._solver_warm is None:
+                self._solver_warm = self._make_warm()
+            solver = self._solver_warm
+            args.update(lam_x0=lam[0], lam_g0=lam[1])
+        out = solver(**args)
+        st = solver.stats()
         xv = np.asarray(out["x"]).ravel()
         c = xv[:self.nb]
         zc = None if not self._has_z else xv[self.nb:].reshape(self.nb, self.setup.m, order="F") * self.z_scale
+        self.lam = (np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel())
         return c, zc, st
 
 
@@ -358,7 +545,7 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     zc = None
     if smooth_ref and setup.m and setup.free_allocation:
         zr = reference.extra["z_nodes"]
-        zc = np.linalg.lstsq(nlp.B[0], np.array([np.interp(s, reference.s, zr[:, i]) for i in range(setup.m)]).T,
+        zc = np.linalg.lstsq(nlp.Bz, np.array([np.interp(s, reference.s, zr[:, i]) for i in range(setup.m)]).T,
                              rcond=None)[0]
     elif setup.m and setup.free_allocation:
         zc = np.tile(setup.t_d, (nlp.nb, 1))
@@ -366,7 +553,9 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
             zc[0] = setup.t_start
         if setup.fixed_end:
             zc[-1] = setup.t_end
-    for _ in range(80):  # slow down (b -> 0.85 b) until the rates are inside and the box nearly
+    for _ in range(0 if (smooth_ref and not SLOW_SMOOTH_REF) else 80):
+        # slow down (b -> 0.85 b) until the rates are inside and the box nearly (a smooth
+        # reference is nearly feasible already: IPOPT starts from it as it is)
         prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
         tr = prof.trajectory(s, setup)
         if _inside(setup, tr, 0.98):
@@ -389,9 +578,13 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
 
 
 def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS,
-                 warm: Result | None = None) -> Result:
+                 warm: Result | None = None, polish: bool = True) -> Result:
     """``reference``: the bang-bang result (reported, and the warm start unless ``warm``, a
-    smooth result, e.g. the solution for a smaller rate bound in a sweep, is given)."""
+    smooth result, e.g. the solution for a smaller rate bound in a sweep, is given).
+
+    Without ``warm``, K > 2 COARSE_KNOTS is continued from a coarse solution at K // 2 (one
+    IPOPT solve, ``polish=False``: no re-tightening), whose rate switches place the knots
+    (``monitor_knots``) and which warm starts the fine solve."""
     K = int(n_knots or DEFAULT_KNOTS)
     t0 = _time.perf_counter()
     problem = setup.problem
@@ -405,10 +598,12 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     if K > 2 * COARSE_KNOTS and (reference is None or "jerk" not in reference.extra):
         # continuation: a coarse solution (warm started from the bang-bang profile) warm starts
         # the fine one; IPOPT otherwise settles in poorer local optima at large K
-        coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points)
+        coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points, polish=False)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
-    if reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
+    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra and MONITOR:
+        kn = monitor_knots(K, reference)
+    elif reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
         kn = time_knots(K, reference.time, reference.s)
     else:
         kn = knots(K)
@@ -420,11 +615,11 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     shrink = None
     iters, status_msg = 0, ""
     dense_s = eval_grid(kn, points * RESAMPLE)
-    nlp.build(beta_scale)
+    nlp.build(beta_scale, WARM_MU if (reference is not None and "jerk" in reference.extra) else None)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     shrink = np.zeros((len(nlp.s) + 2, setup.m))
-    for attempt in range(6):
-        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink)
+    for attempt in range(6 if polish else 1):
+        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, lam=nlp.lam if attempt else None)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
             tr = SplineProfile(kn, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
@@ -435,7 +630,11 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
                           _time.perf_counter() - t0, s_bad)
         c, zc = c_new, z_new
         prof = SplineProfile(kn, c * beta_scale, nlp.p0, nlp.p1, zc)
-        dense = prof.trajectory(dense_s, setup)
+        if not polish:  # a coarse stage: no dense resampling (its certificate uses the output grid)
+            dense_full = None
+            break
+        dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)  # the certificate's samples
+        dense = dense_full
         # tighten where the dense resampling exceeds what the grid enforced, and re-solve
         ev = evaluate(setup, dense)
         ratios = []  # (dense points, bounds): |rate| / bound, in the NLP's column order
@@ -452,26 +651,30 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             break
         # tighten the bound at each evaluation point by the worst ratio in its cell (local)
         # (and its neighbours), over-correcting by half the excess so that few re-solves suffice
+        ends_ratio, ratio = ratio[[0, -1]], ratio[1:-1]
         per_cell = ratio.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
         per_cell = np.maximum(per_cell, np.maximum(np.r_[per_cell[1:], per_cell[-1:]], np.r_[per_cell[:1], per_cell[:-1]]))
         over = per_cell > 1 + 1e-7
         rate_factor[:-2][over] /= per_cell[over] * (1 + 0.5 * (per_cell[over] - 1)) * (1 + 1e-7)
-        for row, cell in ((-2, per_cell[0]), (-1, per_cell[-1])):  # the end rows s = 0, 1
+        for row, cell in ((-2, np.maximum(per_cell[0], ends_ratio[0])), (-1, np.maximum(per_cell[-1], ends_ratio[1]))):
+            # the end rows s = 0, 1
             o = cell > 1 + 1e-7
             rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
         if setup.m:  # the box likewise: shrink it at the points whose cell exceeds it
+            ex_ends, excess = excess[[0, -1]], excess[1:-1]
             ex_cell = excess.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
             ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
             shrink[:-2] += 1.5 * ex_cell
-            shrink[-2] += 1.5 * ex_cell[0]
-            shrink[-1] += 1.5 * ex_cell[-1]
+            shrink[-2] += 1.5 * np.maximum(ex_cell[0], ex_ends[0])
+            shrink[-1] += 1.5 * np.maximum(ex_cell[-1], ex_ends[1])
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)
     out = prof.trajectory(s_out, setup)
-    dense_full = prof.trajectory(np.r_[0.0, dense_s, 1.0], setup)
+    if dense_full is None:
+        dense_full, status_msg = out, "coarse stage: certified on the output grid only, not re-tightened"
     res = build_result(setup, "smooth-spline", K, out, dense_full, bang, elapsed,
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
-                        "rate_factor": float(np.min(rate_factor)), "note": status_msg})
+                        "rate_factor": float(np.min(rate_factor)), "note": status_msg, "knot_s": np.asarray(kn)})
     res.duration = float(out.time[-1])
     return res

@@ -205,19 +205,38 @@ def test_cli_choices_match_the_library():
     assert list(SOLVER_CHOICES) == [*solver_names(), "all"]
 
 
-def test_numba_first_compile_is_announced(monkeypatch, capsys):
-    import types
+def test_numba_first_compile_is_announced(capsys):
+    """The note comes from numba's compile event: a tot kernel compiled now is announced (once);
+    a kernel outside tot is not."""
+    import numba
+    import numpy as np
 
     from tot.commands import ui
 
-    class FakeKernel:  # what numba's cached dispatcher looks like before its first compile
-        signatures = ()
-        _cache = types.SimpleNamespace(_cache_file=types.SimpleNamespace(_index_path="/nonexistent/k.nbi"))
+    def other(x):
+        return x + 1.0
 
-    mod = types.ModuleType("tot._fake_kernels")
-    mod.kernel = FakeKernel()
-    monkeypatch.setitem(sys.modules, "tot._fake_kernels", mod)
-    monkeypatch.setitem(sys.modules, "numba", sys.modules.get("numba") or types.ModuleType("numba"))
+    def kernel(x):
+        return x * 2.0
+
+    kernel.__module__ = "tot._fake_kernels"  # a tot kernel with no cache: compiled on first call
     ui.configure(quiet=False)
     ui.numba_notice()
-    assert "compiling tot's numba kernels" in capsys.readouterr().err
+    numba.njit(other)(np.ones(2))
+    assert "compiling tot's numba kernels" not in capsys.readouterr().err
+    numba.njit(kernel)(np.ones(2))
+    numba.njit(kernel)(np.ones(3, dtype=np.int64))  # another compile: no second note
+    assert capsys.readouterr().err.count("compiling tot's numba kernels") == 1
+
+
+def test_numba_note_only_when_compiling(tmp_path):
+    """A warm run (kernels in numba's on-disk cache) prints no compile note; the first run of a
+    fresh cache directory does (the old check flagged kernels the command never calls)."""
+    cache = tmp_path / "nb"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    args = ("solve", str(SYS2), "--solver", "reachability", "--grid", "20", "--no-plots")
+    first = _tot(*args, "--out", str(tmp_path / "o1"), env=env)
+    second = _tot(*args, "--out", str(tmp_path / "o2"), env=env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert "compiling tot's numba kernels" in first.stderr
+    assert "compiling tot's numba kernels" not in second.stderr, second.stderr

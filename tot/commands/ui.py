@@ -7,7 +7,7 @@
 - ``warn(msg)``: solver messages and warnings on stderr (shown even with ``-q``).
 - ``status(text)``: (plain text) a rich spinner on stderr for anything that may take over a second (only
   on a terminal, never with ``-q``); with ``-v`` the elapsed time is printed afterwards.
-- ``numba_notice()``: one note when tot's numba kernels are not compiled yet (first run).
+- ``numba_notice()``: one note when one of tot's numba kernels is compiled (a cache miss).
 """
 from __future__ import annotations
 
@@ -86,25 +86,58 @@ def status(text: str):
         note(f"{text}: {time.perf_counter() - t0:.2f} s")
 
 
+NUMBA_NOTE = "compiling tot's numba kernels (first run after install; 10-30 s, cached afterwards)"
+
+
 def numba_notice() -> None:
-    """Say so when tot's numba kernels have no on-disk cache yet (the first run compiles them)."""
-    if not _uncached_kernels():
+    """Say so (once) when one of tot's numba kernels is really being compiled: numba's
+    "numba:compile" event, which fires on a cache miss only (a kernel loaded from the on-disk
+    cache says nothing). Listens from now on; if numba is not imported yet, from its import."""
+    if _state.get("numba_listening"):
         return
-    note("compiling tot's numba kernels (first run after install; 10-30 s, cached afterwards)")
+    _state["numba_listening"] = True
+    if "numba" in sys.modules:
+        _listen()
+    else:
+        sys.meta_path.insert(0, _OnImport())
 
 
-def _uncached_kernels() -> list[str]:
-    import os
+def _listen() -> None:
+    from numba.core import event
 
-    if "numba" not in sys.modules:
-        return []
-    out = []
-    for name, mod in list(sys.modules.items()):
-        if not name.startswith("tot.") or mod is None:
-            continue
-        for attr, obj in list(vars(mod).items()):
-            cache = getattr(obj, "_cache", None)
-            index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-            if index is not None and not getattr(obj, "signatures", ()) and not os.path.exists(index):
-                out.append(f"{name}.{attr}")
-    return out
+    class _Note(event.Listener):
+        said = False
+
+        def on_start(self, ev):
+            disp = (ev.data or {}).get("dispatcher")
+            mod = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+            if not self.said and mod.startswith("tot."):
+                self.said = True
+                note(NUMBA_NOTE)
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Note())
+
+
+class _OnImport:
+    """sys.meta_path entry that installs the listener right after numba's own import."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != "numba":
+            return None
+        import importlib.util
+
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run = spec.loader.exec_module
+
+        def exec_module(module):
+            run(module)
+            _listen()
+
+        spec.loader.exec_module = exec_module
+        return spec

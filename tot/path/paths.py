@@ -8,7 +8,6 @@ import ast
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..errors import TotError
 from ..spec import SpecError
@@ -96,7 +95,7 @@ class Path:
 
 
 class SplinePath(Path):
-    """Joint-space cubic spline through waypoints (scipy CubicSpline)."""
+    """Joint-space cubic spline through waypoints (scipy CubicSpline's arithmetic: tot.path.cubic)."""
 
     def __init__(self, q: np.ndarray, s: np.ndarray | None = None, bc: str = "not-a-knot"):
         q = np.asarray(q, dtype=float)
@@ -109,7 +108,9 @@ class SplinePath(Path):
         bc_type = "clamped" if bc == "clamped" else ("natural" if bc == "natural" else "not-a-knot")
         if len(q) == 2 and bc_type == "not-a-knot":
             bc_type = "natural"  # two points: a straight line
-        self._cs = CubicSpline(s, q, bc_type=bc_type, axis=0)  # C2: q'' continuous at knots
+        from .cubic import CubicSpline
+
+        self._cs = CubicSpline(s, q, bc_type=bc_type)  # C2: q'' continuous at knots
         self.knots = s[1:-1]
 
     def _eval(self, s, order):

@@ -87,7 +87,10 @@ def register(cls: type[Solver]) -> type[Solver]:
 
 
 def get_solver(name: str) -> Solver:
-    _load_all()
+    if name not in REGISTRY:
+        _load_builtin(name)  # only the module that defines it (start-up: tot solve --solver X)
+    if name not in REGISTRY:
+        _load_all()
     if name not in REGISTRY:
         raise TotError(f"unknown solver {name!r}; available: {', '.join(solver_names())}")
     cls = REGISTRY[name]
@@ -106,6 +109,27 @@ def solver_names() -> list[str]:
 
     names = sorted(REGISTRY, key=rank)
     return [n for n in names if REGISTRY[n].available()]
+
+
+# built-in solver name -> (its module, the class's ``requires``), so that get_solver and the
+# CLI's --solver check load one module, not all of them (tests/test_cli_startup.py pins both)
+BUILTIN_NAMES = {"integrator": ("integrator", ()), "reachability": ("reachability", ()),
+                 "collocation": ("collocation", ()), "toppra": ("toppra_adapter", ("toppra",))}
+
+
+def is_solver_name(name: str) -> bool:
+    """Whether ``name`` is an available solver (as ``name in solver_names()``), importing no
+    solver module for a built-in name."""
+    if name in BUILTIN_NAMES and name not in REGISTRY:
+        return all(find_spec(m) is not None for m in BUILTIN_NAMES[name][1])
+    return name in solver_names()
+
+
+def _load_builtin(name: str) -> None:
+    import importlib
+
+    if name in BUILTIN_NAMES:
+        importlib.import_module(f"tot.solvers.{BUILTIN_NAMES[name][0]}")
 
 
 _LOADED = False

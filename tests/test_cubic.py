@@ -1,0 +1,48 @@
+"""tot.path.cubic against scipy.interpolate.CubicSpline (the oracle it replaces on the start-up
+path): knots, values and derivatives 0-4 inside, at the knots and outside, every boundary type."""
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline as Scipy
+
+from tot.path.cubic import CubicSpline, _gtsv
+
+
+@pytest.mark.parametrize("bc", ["not-a-knot", "clamped", "natural"])
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 9, 30])
+def test_matches_scipy(bc, n):
+    rng = np.random.default_rng(n)
+    x = np.sort(rng.uniform(0, 1, n))
+    x[0], x[-1] = 0.0, 1.0
+    y = rng.normal(size=(n, 3)) * 2
+    xs = np.r_[np.linspace(-0.2, 1.2, 301), x]
+    bc_ = "natural" if (n == 2 and bc == "not-a-knot") else bc  # as SplinePath does
+    ref, ours = Scipy(x, y, bc_type=bc_, axis=0), CubicSpline(x, y, bc_type=bc_)
+    for nu in range(5):
+        a, b = ref(xs, nu), ours(xs, nu)
+        assert a.shape == b.shape
+        np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13 * max(1.0, np.max(np.abs(a))))
+    np.testing.assert_allclose(ours.c, ref.c, rtol=1e-13, atol=1e-12)
+
+
+def test_not_a_knot_two_points_and_1d():
+    x, y = np.array([0.0, 0.4, 1.0]), np.array([1.0, -2.0, 0.5])
+    np.testing.assert_allclose(CubicSpline(x, y)(np.linspace(0, 1, 11), 1), Scipy(x, y)(np.linspace(0, 1, 11), 1),
+                               rtol=1e-14)
+    assert np.isnan(CubicSpline(x, y)(np.array([np.nan]), 3)[0])
+
+
+def test_gtsv_pivoting_against_dense_solve():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        n = int(rng.integers(2, 12))
+        dl, d, du = rng.normal(size=n - 1), rng.normal(size=n) * 0.1, rng.normal(size=n - 1)  # pivots swap rows
+        A = np.diag(d) + np.diag(dl, -1) + np.diag(du, 1)
+        b = rng.normal(size=(n, 2))
+        np.testing.assert_allclose(A @ _gtsv(dl, d, du, b), b, atol=1e-9 * np.linalg.cond(A))
+
+
+def test_rejects_bad_input():
+    with pytest.raises(ValueError):
+        CubicSpline([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError):
+        CubicSpline([0.0, 0.5, 1.0], [1.0, np.inf, 3.0])

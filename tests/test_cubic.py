@@ -1,4 +1,5 @@
-"""tot.path.cubic against scipy.interpolate.CubicSpline (the oracle it replaces on the start-up
+"""tot.path.cubic against scipy.interpolate.CubicSpline and tot.bounded against scipy.optimize
+(the oracles they replace on the start-up
 path): knots, values and derivatives 0-4 inside, at the knots and outside, every boundary type."""
 import numpy as np
 import pytest
@@ -46,3 +47,17 @@ def test_rejects_bad_input():
         CubicSpline([0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
     with pytest.raises(ValueError):
         CubicSpline([0.0, 0.5, 1.0], [1.0, np.inf, 3.0])
+
+
+@pytest.mark.parametrize("f, lo, hi", [(lambda x: (x - 0.3) ** 2, -1.0, 2.0), (lambda x: abs(np.sin(3 * x)) + 0.1, 0.2, 1.5),
+                                       (lambda x: x, 0.0, 1.0), (lambda x: -x ** 4 + x, -0.5, 0.9)])
+def test_minimize_bounded_is_scipys(f, lo, hi):
+    """tot.bounded against scipy.optimize.minimize_scalar(method='bounded'): the same iterates."""
+    from scipy.optimize import minimize_scalar
+
+    from tot.bounded import minimize_bounded
+
+    for xatol in (1e-5, 1e-15):
+        ref = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
+        ours = minimize_bounded(f, (lo, hi), xatol=xatol)
+        assert (ours.x, ours.fun, ours.nfev) == (ref.x, ref.fun, ref.nfev)

@@ -304,10 +304,10 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
         lo, hi = s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)]
         x, v = float(s[i]), float(speed[i])
         if v > STALL_RTOL * scale:
-            from scipy.optimize import minimize_scalar
+            from ..bounded import minimize_bounded  # scipy's method="bounded", without scipy.optimize
 
-            r = minimize_scalar(lambda u: float(np.max(np.abs(path(np.array([s[i] + u]), 1)))),
-                                bounds=(lo - s[i], hi - s[i]), method="bounded", options={"xatol": 1e-15})
+            r = minimize_bounded(lambda u: float(np.max(np.abs(path(np.array([s[i] + u]), 1)))),
+                                 bounds=(lo - s[i], hi - s[i]), xatol=1e-15)
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= STALL_RTOL * scale:

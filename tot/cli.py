@@ -66,7 +66,71 @@ def _run(args) -> int:
         return int(args.func(args) or 0)
 
 
+class _LightBlas:
+    """sys.meta_path entry of a ``tot`` process: numba's start-up imports scipy.linalg.cython_blas
+    (its BLAS check), which runs scipy/linalg/__init__ (a third of a second of imports tot's
+    commands mostly do not need). When numba is first imported, the extension module is loaded
+    from its file instead, without its package; a later ``import scipy.linalg`` runs the package
+    as usual and gets the same module as its attribute. Anything unexpected: numba imports it
+    the usual way."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname == "numba" and "scipy.linalg" not in sys.modules:
+            _preload_cython_blas()
+        elif fullname == "scipy.linalg":
+            sys.meta_path.remove(self)
+            mod = sys.modules.get("scipy.linalg.cython_blas")
+            if mod is None:
+                return None
+            import importlib.util
+
+            spec = importlib.util.find_spec(fullname)
+            if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+                return spec
+            run = spec.loader.exec_module
+
+            def exec_module(module):
+                module.cython_blas = mod
+                run(module)
+
+            spec.loader.exec_module = exec_module
+            return spec
+        return None
+
+
+def _preload_cython_blas() -> None:
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules:
+        return
+    try:
+        import importlib.machinery
+        import importlib.util
+        import os
+
+        import scipy
+
+        folder = os.path.join(os.path.dirname(scipy.__file__), "linalg")
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            file = os.path.join(folder, "cython_blas" + suffix)
+            if os.path.exists(file):
+                break
+        else:
+            return
+        spec = importlib.util.spec_from_file_location(name, file)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[name]
+            raise
+    except Exception:  # noqa: BLE001 - numba then imports it the usual way
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None and not any(isinstance(f, _LightBlas) for f in sys.meta_path):
+        sys.meta_path.insert(0, _LightBlas())  # a tot process only (not main() called by a library)
     words = sys.argv[1:] if argv is None else list(argv)
     first = next((w for w in words if not w.startswith("-")), None)
     parser = build_parser(first if first in COMMANDS else None)

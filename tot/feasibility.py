@@ -78,7 +78,8 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     s = np.linspace(0.0, 1.0, table + 1)
     knots = np.asarray(getattr(path, "knots", []), dtype=float)
     if knots.size:
-        s = np.union1d(s, knots[(knots > 0) & (knots < 1)])
+        s = np.sort(np.concatenate([s, knots[(knots > 0) & (knots < 1)]]))
+        s = s[np.r_[True, s[1:] != s[:-1]]]  # np.union1d (np.unique would import numpy.ma: start-up)
     c = problem.coeffs(s)
     diag = Diagnosis(problem)
     if problem.has_tendons:

@@ -299,7 +299,8 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
     cand = np.nonzero((speed <= np.r_[np.inf, speed[:-1]]) & (speed <= np.r_[speed[1:], np.inf])
                       & (speed < 1e-2 * scale))[0]
     if knots.size:
-        cand = np.union1d(cand, np.searchsorted(s, knots))
+        cand = np.sort(np.concatenate([cand, np.searchsorted(s, knots)]))
+        cand = cand[np.r_[True, cand[1:] != cand[:-1]]]  # np.union1d (np.unique imports numpy.ma: start-up)
     for i in cand:
         lo, hi = s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)]
         x, v = float(s[i]), float(speed[i])

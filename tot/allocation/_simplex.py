@@ -345,28 +345,38 @@ def _null_qr(G, tau, d, t_d, cond_max):
     ok is False if cond_1(R) > cond_max (then the caller decides rank and existence by SVD)."""
     n, m = G.shape
     rho = m - n
-    A = np.empty((m, n))
+    Z = np.empty((m, rho))
+    up = np.empty(m)
+    ok = _null_qr_into(G, tau, d, t_d, cond_max, np.empty((m, n)), np.empty(n), np.empty((m, n)), np.empty(n),
+                       np.empty(max(n, rho + 1)), Z, up, np.empty((n, n)), np.empty((m, rho + 1)))
+    return ok, Z, up
+
+
+@njit(cache=True, inline="always")  # inlined: no call (and array refcounts) per point
+def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y):
+    """:func:`_null_qr` into work arrays (A, V (m, n), r, beta (n,), dots (max(n, rho+1),),
+    Rinv (n, n), Y (m, rho+1)) and the outputs Z (m, rho), up (m,): the same operations, no
+    allocation (a batch over many points reuses them). Returns ok."""
+    n, m = G.shape
+    rho = m - n
     for k in range(m):
         for i in range(n):
             A[k, i] = G[i, k] / d[k]
-    r = np.empty(n)
     for i in range(n):
         acc = tau[i]
         for k in range(m):
             acc -= G[i, k] * t_d[k]
         r[i] = acc
-    V = np.zeros((m, n))
-    beta = np.empty(n)
-    dots = np.empty(max(n, rho + 1))
-    Z = np.empty((m, rho))
-    up = np.empty(m)
+    for i in range(m):  # (a loop: numba's slice fill is slower)
+        for j in range(n):
+            V[i, j] = 0.0
     for j in range(n):
         nrm = 0.0
         for i in range(j, m):
             nrm += A[i, j] * A[i, j]
         nrm = np.sqrt(nrm)
         if nrm == 0.0:
-            return False, Z, up
+            return False
         a0 = A[j, j]
         alpha = -nrm if a0 >= 0.0 else nrm
         vv = 0.0
@@ -390,7 +400,9 @@ def _null_qr(G, tau, d, t_d, cond_max):
             for c in range(j + 1, n):
                 A[i, c] -= f * dots[c]
     # cond_1(R) = ||R||_1 ||R^-1||_1, R^-1 by back substitution
-    Rinv = np.zeros((n, n))
+    for i in range(n):  # (a loop: numba's slice fill is slower)
+        for j in range(n):
+            Rinv[i, j] = 0.0
     for c in range(n):
         Rinv[c, c] = 1.0 / A[c, c]
         for i in range(c - 1, -1, -1):
@@ -409,10 +421,12 @@ def _null_qr(G, tau, d, t_d, cond_max):
         n1 = max(n1, sa)
         n1i = max(n1i, si)
     if not (n1 * n1i <= cond_max):
-        return False, Z, up
+        return False
     # Y = Q [[w, 0], [0, I]],  w = R^-T r
     p = rho + 1
-    Y = np.zeros((m, p))
+    for i in range(m):  # (a loop: numba's slice fill is slower)
+        for j in range(p):
+            Y[i, j] = 0.0
     for i in range(n):
         acc = r[i]
         for k in range(i):
@@ -435,7 +449,7 @@ def _null_qr(G, tau, d, t_d, cond_max):
         up[k] = Y[k, 0]
         for c in range(rho):
             Z[k, c] = Y[k, 1 + c]
-    return True, Z, up
+    return True
 
 
 @njit(cache=True)
@@ -635,28 +649,35 @@ def _minmax_1d_batch(A, B):
     K, m = A.shape
     out = np.zeros(K)
     for k in range(K):
-        best = np.inf
-        xb = 0.0
-        for i in range(m):
-            if A[k, i] == 0.0:
-                continue
-            pi = abs(A[k, i])
-            ci = B[k, i] if A[k, i] > 0 else -B[k, i]
-            for j in range(m):
-                if A[k, j] == 0.0:
-                    continue
-                pj = abs(A[k, j])
-                cj = B[k, j] if A[k, j] > 0 else -B[k, j]
-                x = (-cj - ci) / (pi + pj)
-                f = 0.0
-                for l in range(m):
-                    if A[k, l] != 0.0:
-                        f = max(f, abs(A[k, l] * x + B[k, l]))
-                if f < best:
-                    best = f
-                    xb = x
-        out[k] = xb
+        out[k] = _minmax_1d_row(A[k], B[k])
     return out
+
+
+@njit(cache=True, inline="always")  # inlined: no call (and array refcounts) per point
+def _minmax_1d_row(a, b):
+    """One row of :func:`_minmax_1d_batch`: argmin_x max_k |a_k x + b_k| over a_k != 0."""
+    m = a.shape[0]
+    best = np.inf
+    xb = 0.0
+    for i in range(m):
+        if a[i] == 0.0:
+            continue
+        pi = abs(a[i])
+        ci = b[i] if a[i] > 0 else -b[i]
+        for j in range(m):
+            if a[j] == 0.0:
+                continue
+            pj = abs(a[j])
+            cj = b[j] if a[j] > 0 else -b[j]
+            x = (-cj - ci) / (pi + pj)
+            f = 0.0
+            for l in range(m):
+                if a[l] != 0.0:
+                    f = max(f, abs(a[l] * x + b[l]))
+            if f < best:
+                best = f
+                xb = x
+    return xb
 
 
 @njit(cache=True)
@@ -668,16 +689,16 @@ def _minmax_rho1_batch(G, tau, d, t_d, cond_max):
     K, n, m = G.shape
     t = np.empty((K, m))
     ok = np.zeros(K, dtype=np.bool_)
-    A = np.empty((1, m))
-    B = np.empty((1, m))
-    for k in range(K):
-        good, Z, up = _null_qr(G[k], tau[k], d, t_d, cond_max)
-        if not good:
+    a = np.empty(m)
+    Z, up = np.empty((m, 1)), np.empty(m)
+    W1, W2, Rinv, Y = np.empty((m, n)), np.empty((m, n)), np.empty((n, n)), np.empty((m, 2))
+    r, beta, dots = np.empty(n), np.empty(n), np.empty(max(n, 2))
+    for k in range(K):  # work arrays allocated once for all points (the same operations)
+        if not _null_qr_into(G[k], tau[k], d, t_d, cond_max, W1, r, W2, beta, dots, Z, up, Rinv, Y):
             continue
         for j in range(m):
-            A[0, j] = Z[j, 0]
-            B[0, j] = up[j]
-        x = _minmax_1d_batch(A, B)[0]
+            a[j] = Z[j, 0]
+        x = _minmax_1d_row(a, up)
         for j in range(m):
             t[k, j] = t_d[j] + (up[j] + Z[j, 0] * x) / d[j]
         ok[k] = True

@@ -146,29 +146,55 @@ class CubicSpline:
         self.c = np.stack((t / dxr, (slope - s[:-1]) / dxr - t, s[:-1], y[:-1]))
         self.x = x
         self._tail = tail
+        self._last = None  # (xs, [orders 0, 1, 2]) of the last evaluation
+        self._ct = np.ascontiguousarray(self.c.reshape(4, len(x) - 1, -1).transpose(1, 0, 2))  # (interval, 4, cols)
 
     def __call__(self, xs, nu: int = 0) -> np.ndarray:
         """The nu-th derivative at xs (1-D), shape (len(xs),) + y.shape[1:] (scipy's
-        evaluate_poly1: ascending powers of xs - x_i; NaN where xs is NaN)."""
+        evaluate_poly1: ascending powers of xs - x_i; NaN where xs is NaN).
+
+        Orders 0, 1 and 2 are evaluated together and kept for the last xs: callers ask for
+        path(s, 0), path(s, 1), path(s, 2) in a row (one interval search, one gather)."""
         xs = np.asarray(xs, dtype=float)
         shape = xs.shape
         xs = xs.ravel()
-        x, c = self.x, self.c.reshape(self.c.shape[0], self.c.shape[1], -1)
-        i = np.clip(np.searchsorted(x, xs, side="right") - 1, 0, len(x) - 2)
+        if nu > 2:
+            return self._orders(xs, (nu,))[0].reshape(shape + self._tail)
+        last = self._last
+        if last is not None and last[0].shape == xs.shape and np.array_equal(last[0], xs):
+            return last[1][nu].copy().reshape(shape + self._tail)
+        out = self._orders(xs, (0, 1, 2))
+        self._last = (xs.copy(), out)
+        return out[nu].copy().reshape(shape + self._tail)
+
+    def _orders(self, xs: np.ndarray, orders) -> list[np.ndarray]:
+        x = self.x
+        i = np.searchsorted(x, xs, side="right") - 1
+        np.clip(i, 0, len(x) - 2, out=i)
+        ci = self._ct[i]  # (K, 4, cols): the interval's coefficients, gathered once
+        K = ci.shape[1]
         loc = (xs - x[i])[:, None]
-        K = c.shape[0]
-        res = np.zeros((len(xs), c.shape[2]))
-        z = np.ones((len(xs), 1))
-        for kp in range(K):
-            if kp < nu:
-                continue
-            pref = 1.0
-            for k in range(kp, kp - nu, -1):
-                pref *= k
-            res = res + c[K - kp - 1, i] * z * pref
-            if kp < K - 1 and kp >= nu:
-                z = z * loc
+        powers = [None, loc]  # z = loc^p as scipy forms it: z *= s from 1 (1 * s = s exactly)
+        for _ in range(2, K):
+            powers.append(powers[-1] * loc)
         nan = np.isnan(xs)
-        if np.any(nan):
-            res[nan] = np.nan
-        return res.reshape(shape + self._tail)
+        outs = []
+        for nu in orders:
+            res = None
+            for kp in range(nu, K):  # terms below the derivative order vanish
+                pref = 1.0
+                for k in range(kp, kp - nu, -1):
+                    pref *= k
+                term = ci[:, K - kp - 1]
+                z = powers[kp - nu]
+                if z is not None:  # (products with 1.0 are exact: skipped)
+                    term = term * z
+                if pref != 1.0:
+                    term = term * pref
+                res = (0.0 + term) if res is None else res + term  # 0.0 + : as scipy (-0.0 -> 0.0)
+            if res is None:
+                res = np.zeros((len(xs), ci.shape[2]))
+            if np.any(nan):
+                res[nan] = np.nan
+            outs.append(res)
+        return outs

@@ -81,26 +81,28 @@ def mvc_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, cap: np.ndarray) -> np
         open_ = (slope > 0) | ((slope == 0) & (Qu >= Ql))
         b = np.where(inf & ~open_, root, b)
         b = np.where(inf & open_, np.inf, b)
-    active = both & np.isfinite(b)
+    act = np.nonzero(both & np.isfinite(b))[0]  # the rows still iterating (only these are evaluated)
     for _ in range(r + 8):
-        if not np.any(active):
+        if not act.size:
             break
-        bb = np.where(active, b, 0.0)
-        lu = np.where(up, P * bb[:, None] + Q, np.inf)
-        ll = np.where(dn, P * bb[:, None] + Q, -np.inf)
+        Pa, Qa, ba, upa, dna = P[act], Q[act], b[act], up[act], dn[act]
+        ra = np.arange(len(act))
+        lu = np.where(upa, Pa * ba[:, None] + Qa, np.inf)
+        ll = np.where(dna, Pa * ba[:, None] + Qa, -np.inf)
         iu, il = lu.argmin(axis=1), ll.argmax(axis=1)
-        gv, fv = lu[rows, iu], ll[rows, il]
+        gv, fv = lu[ra, iu], ll[ra, il]
         ok = gv - fv >= -1e-12 * (np.abs(gv) + np.abs(fv) + 1e-300)
-        slope = P[rows, iu] - P[rows, il]
-        step = active & ~ok
+        slope = Pa[ra, iu] - Pa[ra, il]
+        step = ~ok
         bad = step & (slope >= 0)  # h < 0 and not decreasing to the right: no root left of b
         with np.errstate(divide="ignore", invalid="ignore"):
-            root = (Q[rows, il] - Q[rows, iu]) / slope
+            root = (Qa[ra, il] - Qa[ra, iu]) / slope
         # a Newton step must move left; if rounding makes it stall, accept the point
-        stall = step & ~bad & ~(root < b)
-        b = np.where(step & ~bad & ~stall, root, b)
-        b = np.where(bad, -1.0, b)
-        active = step & ~bad & ~stall
+        stall = step & ~bad & ~(root < ba)
+        move = step & ~bad & ~stall
+        b[act[move]] = root[move]
+        b[act[bad]] = -1.0
+        act = act[move]
     out = np.where(dead | (b < lo) | (b < 0), -1.0, b)
     return out
 

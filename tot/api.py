@@ -24,6 +24,8 @@ def solve_options(solver) -> list[str]:
 
 def check_options(solver, options: dict) -> None:
     """Raise TypeError naming the valid options if ``options`` has a key the solver ignores."""
+    if not options:  # nothing to check (inspect.signature costs milliseconds per solve)
+        return
     valid = solve_options(solver)
     unknown = sorted(set(options) - set(valid))
     if unknown:

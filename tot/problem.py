@@ -155,8 +155,13 @@ class Problem:
 
     @property
     def box(self) -> TensionBox:
-        """The tension box t_min <= t <= f_y of the model with the problem's margin delta (Theorem 1)."""
-        return TensionBox(self.model.t_min, self.model.t_max).shrink(self.margin)
+        """The tension box t_min <= t <= f_y of the model with the problem's margin delta (Theorem 1)
+        (built once per problem: the certificate asks for it at every chunk)."""
+        box = self.__dict__.get("_box")
+        if box is None:
+            box = TensionBox(self.model.t_min, self.model.t_max).shrink(self.margin)
+            object.__setattr__(self, "_box", box)  # frozen dataclass: a cache, not a field
+        return box
 
     def tension_box(self) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) of :attr:`box`: t_d -/+ delta (f_y - t_min)/2."""

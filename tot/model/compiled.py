@@ -224,14 +224,15 @@ class _Auto:
         return self._c is not None
 
     def _try(self, force: bool) -> None:
-        cc = _compiler()
+        if not force and self._looked:  # the cache was looked at once: compile only for a big batch now
+            return
+        cc = _compiler()  # (shutil.which: a dozen stat calls, not on every small batch)
         if cc is None:
             if force:
                 raise RuntimeError("no C compiler")
+            self._looked = True
             return
         if not force:
-            if self._looked:  # the cache was looked at once: compile only for a big batch now
-                return
             self._looked = True
             if not _library(self.dense, cc).exists():
                 return

@@ -205,22 +205,24 @@ class TaskPath(Path):
             out[i] = q = q_new
         return out
 
-    def _mapped(self, name: str, N: int):
-        key = (name, N)
-        if key not in self._maps:
-            self._maps[key] = getattr(self, f"_{name}").map(N)
-        return self._maps[key]
+    def _mapped(self, name: str, N: int | None = None):
+        """``name`` as a batch evaluator (tot.model.compiled: compiled C where cached or large,
+        else CasADi's VM on numpy buffers; the same numbers as ``fn.map``): inputs and outputs
+        (points, values), J of r as (points, n, n)."""
+        if name not in self._maps:
+            from ..model.compiled import batch_function
+
+            self._maps[name] = batch_function(getattr(self, f"_{name}"))
+        return self._maps[name]
 
     def _solve_batch(self, s: np.ndarray, iters: int = 12, tol: float = 1e-12):
         """Vectorized Newton from the continuation grid: q, r_q, r_s, r_ss at every s."""
-        N = len(s)
         q = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)])  # (n, N)
-        rt, r_s, r_ss = (np.asarray(x) for x in self._mapped("rt", N)(s[None, :]))
-        rmap = self._mapped("r", N)
+        rt, r_s, r_ss = (x.T for x in self._mapped("rt")(s[:, None]))  # (n, N) each
+        rmap = self._mapped("r")
         for _ in range(iters):
-            r, J = (np.asarray(x) for x in rmap(q))
-            J = J.reshape(self.n, N, self.n).transpose(1, 0, 2)
-            err = rt - r
+            r, J = rmap(q.T)  # (N, n), (N, n, n)
+            err = rt - r.T
             if np.max(np.abs(err)) < tol:
                 break
             q = q + np.linalg.solve(J, err.T[:, :, None])[:, :, 0].T
@@ -248,11 +250,11 @@ class TaskPath(Path):
             if order == 1:
                 out = q_s
             else:  # r_q q'' = r_ss - (d r_q / ds) q'
-                rqdot = np.asarray(self._mapped("rqdot", len(s))(q, q_s.T))
+                rqdot = self._mapped("rqdot")(q.T, q_s)[0].T
                 out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
                 if order == 3:  # r_q q''' = r_sss - [(d r_q / ds) q'' + d psi / ds]
-                    r_sss = np.asarray(self._mapped("rsss", len(s))(s[None, :]))
-                    e3 = np.asarray(self._mapped("rq3", len(s))(q, q_s.T, out.T))
+                    r_sss = self._mapped("rsss")(s[:, None])[0].T
+                    e3 = self._mapped("rq3")(q.T, q_s, out)[0].T
                     out = np.linalg.solve(J, (r_sss - e3).T[:, :, None])[:, :, 0]
         if len(self._cache) > 16:
             self._cache.clear()

@@ -105,11 +105,18 @@ class RedundantTaskPath(Path):
     def _eval(self, s, order):
         if order > 2:
             raise ValueError("order <= 2")
-        q = self._sol(s)  # (n, N)
+        # q, q', q'' of the last s kept: callers ask for the three orders in a row
+        last = self.__dict__.get("_last")
+        if last is None or last[0].shape != s.shape or not np.array_equal(last[0], s):
+            last = self._last = (s.copy(), self._sol(s), None)  # q (n, N)
+        q = last[1]
         if order == 0:
             return q.T.copy()
-        key = len(s)
-        if key not in self._maps:
-            self._maps[key] = self._fdf.map(key)
-        f, df = (np.asarray(x) for x in self._maps[key](q, s[None, :]))
-        return (f if order == 1 else df).T.copy()
+        if last[2] is None:
+            if "fdf" not in self._maps:  # batch evaluator (tot.model.compiled): the numbers of fdf.map
+                from ..model.compiled import batch_function
+
+                self._maps["fdf"] = batch_function(self._fdf)
+            last = self._last = (last[0], q, self._maps["fdf"](q.T, s[:, None]))  # f, df (N, n)
+        f, df = last[2]
+        return (f if order == 1 else df).copy()

@@ -14,8 +14,10 @@ outside tot, so there the reference is tot's adapter (solver "toppra"), whose se
 Times are medians of repeated runs. tot: ``Solver.solve`` as a user calls it (profile plus
 certificate: the certified answer), split into the profile (``Result.solve_time_s``) and the
 certificate (the rest). toppra: ``compute_parameterization`` (solve) and ``setup +
-compute_trajectory`` (end to end). The CLI row times a whole ``tot solve`` process (warm: its
-second run). The memory row runs plant2 at N = 10000 in a fresh process and reads its peak
+compute_trajectory`` (end to end). The CLI rows time a whole ``tot solve`` process, with
+``--no-plots`` and as the default command (plots written), warm: the median of 5 runs after a
+first. The certificate table runs every shipped problem (problems/*.yaml) with reachability at
+N = 1000 and compares the certificate's time with the profile's. The memory row runs plant2 at N = 10000 in a fresh process and reads its peak
 resident set size (``resource.getrusage``). Nothing about speed is asserted: the targets are
 reported as met / missed. Writes benchmarks/results.md.
 """
@@ -213,10 +215,13 @@ def tot_row(problem: Problem, name: str, N: int, runs: int, budget_s: float) -> 
     return row
 
 
-def cli_time(runs: int = 3) -> tuple[float, str]:
-    """Whole-process wall time of ``tot solve`` (CLI), warm: the median of the runs after a first."""
+def cli_time(runs: int = 5, plots: bool = False) -> tuple[float, str]:
+    """Whole-process wall time of ``tot solve`` (CLI), warm: the median of ``runs`` runs after a
+    first (which fills the numba and compiled-model caches if they are empty). ``plots``: the
+    default command (PNG plots written) instead of ``--no-plots``."""
     exe = Path(sys.executable).with_name("tot")
-    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "tot.cli"]) + CLI
+    args = CLI if not plots else [a for a in CLI if a != "--no-plots"]
+    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "tot.cli"]) + args
     import resource
 
     ts, cpu = [], []
@@ -230,7 +235,36 @@ def cli_time(runs: int = 3) -> tuple[float, str]:
         if i:
             ts.append(time.perf_counter() - t0)
             cpu.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
-    return statistics.median(ts), f"tot {' '.join(CLI)}` (CPU time {statistics.median(cpu):.2f} s)`"
+    return statistics.median(ts), (f"tot {' '.join(args)}` (median of {runs}; CPU time "
+                                   f"{statistics.median(cpu):.2f} s; runs {', '.join(f'{x:.2f}' for x in ts)} s)`")
+
+
+def cert_rows(runs: int = 5, N: int = 1000) -> list[tuple[str, str, float, float, float, str]]:
+    """Every shipped problem (problems/*.yaml with a path) with reachability at N: solve()
+    median, its profile (Result.solve_time_s) and certificate (the rest) medians, certified."""
+    import glob
+
+    out = []
+    solver = get_solver("reachability")
+    for f in sorted(glob.glob(str(ROOT / "problems" / "*.yaml"))):
+        name = Path(f).stem
+        try:
+            problem = Problem.from_file(f)
+            if problem.path is None:
+                continue
+            solver.solve(problem, grid=N)  # warm-up: caches, compiled kernels
+            tot_, prof = [], []
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                r = solver.solve(problem, grid=N)
+                tot_.append(time.perf_counter() - t0)
+                prof.append(r.solve_time_s)
+            cert = statistics.median([a - b for a, b in zip(tot_, prof)])
+            out.append((name, problem.allocation, statistics.median(tot_), statistics.median(prof), cert,
+                        "yes" if r.certificate.ok else "NO"))
+        except (SpecError, TotError) as err:
+            out.append((name, "-", float("nan"), float("nan"), float("nan"), f"fails: {err}"))
+    return out
 
 
 _MEMORY_CHILD = """
@@ -363,9 +397,11 @@ def run(quick: bool, out_path: Path, console, problems=PROBLEMS, solvers_only=No
                 rows.append(row)
                 last = max(row.times_e2e + row.times) if row.times else 0.0
     builds = build_times(1 if quick else 3)
-    cli = cli_time(2 if quick else 3) if extras else (float("nan"), "not run")
+    cli = cli_time(3 if quick else 5) if extras else (float("nan"), "not run")
+    cli_plots = cli_time(3 if quick else 5, plots=True) if extras else (float("nan"), "not run")
     mem = memory_row() if extras and not quick else {}
-    report = Report(rows, builds, notes, info, quick, cli, mem)
+    certs = cert_rows(3 if quick else 5)
+    report = Report(rows, builds, notes, info, quick, cli, mem, certs, cli_plots)
     report.print(console)
     out_path.write_text(report.markdown())
     console.print(f"wrote {out_path.relative_to(ROOT) if out_path.is_relative_to(ROOT) else out_path}")
@@ -384,9 +420,10 @@ def _g(x: float, fmt: str = ".3g") -> str:
 
 
 class Report:
-    def __init__(self, rows, builds, notes, info, quick, cli=(float("nan"), ""), mem=None):
+    def __init__(self, rows, builds, notes, info, quick, cli=(float("nan"), ""), mem=None, certs=(),
+                 cli_plots=(float("nan"), "")):
         self.rows, self.builds, self.notes, self.info, self.quick = rows, builds, notes, info, quick
-        self.cli, self.mem = cli, mem or {}
+        self.cli, self.mem, self.certs, self.cli_plots = cli, mem or {}, list(certs), cli_plots
         self.ref: dict[tuple[str, int], Row] = {}
         for r in rows:  # reference: toppra direct where it exists, else tot's toppra adapter
             if r.status != "optimal":
@@ -465,6 +502,12 @@ class Report:
                         "met" if not bad else "missed",
                         "; ".join(f"{r.problem}/{r.solver}: x{r.t_cert / r.t_profile:.2f}" for r in
                                   sorted(cert, key=lambda r: -r.t_cert / r.t_profile)[:8])))
+        if self.certs:
+            ok = [c for c in self.certs if math.isfinite(c[4])]
+            bad = [c for c in ok if not c[4] <= CERT_VS_SOLVE * c[3]]
+            out.append((f"certificate <= {CERT_VS_SOLVE:g}x the profile's own time, every shipped problem "
+                        "(reachability, N = 1000)", "met" if ok and not bad else "missed",
+                        "; ".join(f"{c[0]}: x{c[4] / c[3]:.2f}" for c in sorted(ok, key=lambda c: -c[4] / c[3]))))
         if self.mem:
             m = self.mem
             if "error" in m:
@@ -476,8 +519,9 @@ class Report:
                             f"{m['rss_mb']:.0f} MB, certified {m['ok']}, solve() {m['wall']:.1f} s "
                             f"(profile {m['profile']:.1f} s)"))
         if math.isfinite(self.cli[0]):
-            out.append((f"whole process `{self.cli[1]}` < {CLI_MAX_S:g} s (warm)",
-                        "met" if self.cli[0] < CLI_MAX_S else "missed", f"{self.cli[0]:.2f} s"))
+            out.append((f"whole process `tot {' '.join(CLI)}` < {CLI_MAX_S:g} s (warm, median)",
+                        "met" if self.cli[0] < CLI_MAX_S else "missed", f"{self.cli[0]:.2f} s"
+                        + (f"; with plots (the default) {self.cli_plots[0]:.2f} s" if math.isfinite(self.cli_plots[0]) else "")))
         tot_names = [n for n in solver_names() if n != "toppra"]
         for p in dict.fromkeys(r.problem for r in self.rows):
             ref = self.ref.get((p, 1000))
@@ -597,12 +641,21 @@ class Report:
               for p, s, a, b, Ns in self.slopes()]
         L += ["", "## Whole process and peak memory", "",
               f"- CLI, warm (median of the runs after a first): `{self.cli[1]}`: "
-              + (f"{self.cli[0]:.2f} s" if math.isfinite(self.cli[0]) else "not measured")]
+              + (f"{self.cli[0]:.2f} s" if math.isfinite(self.cli[0]) else "not measured"),
+              f"- CLI with plots (the default command), warm: `{self.cli_plots[1]}`: "
+              + (f"{self.cli_plots[0]:.2f} s" if math.isfinite(self.cli_plots[0]) else "not measured")]
         if self.mem:
             m = self.mem
             L += [f"- {m['problem']} N = {m['N']}, certified reachability `solve()` in a fresh process: "
                   + (f"peak RSS {m['rss_mb']:.0f} MB, solve() {m['wall']:.1f} s (profile {m['profile']:.1f} s), "
                      f"status {m['status']}, certified {m['ok']}" if "error" not in m else f"failed: {m['error'][:200]}")]
+        if self.certs:
+            L += ["", "## Certificate against the profile, every shipped problem (reachability, N = 1000)", "",
+                  "`solve()` as a user calls it, medians; `certificate` = solve() minus its profile.", "",
+                  "| problem | allocation | solve() [ms] | profile [ms] | certificate [ms] | cert / profile | certified |",
+                  "|---|---|---|---|---|---|---|"]
+            L += [f"| {n} | {a} | {_ms(T)} | {_ms(P)} | {_ms(C)} | {_g(C / P, '.2f')} | {ok} |"
+                  for n, a, T, P, C, ok in self.certs]
         L += ["", "## Model build (`build_model(load_spec(path))`)", "", "| spec | n / m | time [s] | note |",
               "|---|---|---|---|"]
         L += [f"| {n} | {nm} | {_g(t, '.3f')} | {note} |" for n, nm, t, note in self.builds]

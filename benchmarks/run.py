@@ -399,7 +399,7 @@ def run(quick: bool, out_path: Path, console, problems=PROBLEMS, solvers_only=No
     builds = build_times(1 if quick else 3)
     cli = cli_time(3 if quick else 5) if extras else (float("nan"), "not run")
     cli_plots = cli_time(3 if quick else 5, plots=True) if extras else (float("nan"), "not run")
-    mem = memory_row() if extras and not quick else {}
+    mem = memory_row() if extras else {}
     certs = cert_rows(3 if quick else 5)
     report = Report(rows, builds, notes, info, quick, cli, mem, certs, cli_plots)
     report.print(console)

@@ -18,7 +18,8 @@ compute_trajectory`` (end to end). The CLI rows time a whole ``tot solve`` proce
 ``--no-plots`` and as the default command (plots written), warm: the median of 5 runs after a
 first. The certificate table runs every shipped problem (problems/*.yaml) with reachability at
 N = 1000 and compares the certificate's time with the profile's. The memory row runs plant2 at N = 10000 in a fresh process and reads its peak
-resident set size (``resource.getrusage``). Nothing about speed is asserted: the targets are
+resident set size (its own VmHWM from /proc/self/status: ``getrusage``'s ru_maxrss of a
+child also counts the high-water mark of the parent it was forked from). Nothing about speed is asserted: the targets are
 reported as met / missed. Writes benchmarks/results.md.
 """
 from __future__ import annotations
@@ -275,8 +276,19 @@ from tot.solvers.base import get_solver
 p = Problem.from_file({path!r})
 t0 = time.perf_counter()
 r = get_solver("reachability").solve(p, grid={N})
+def peak_mb():
+    # VmHWM: this process's own peak (ru_maxrss also counts the pages of the parent it was forked
+    # from: Linux keeps the pre-exec high-water mark, so a big benchmark parent inflated it)
+    try:
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps({{"wall": time.perf_counter() - t0, "profile": r.solve_time_s, "ok": r.certificate.ok,
-                  "status": r.status.value, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+                  "status": r.status.value, "rss_mb": peak_mb(),
+                  "ru_maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
 """
 
 
@@ -647,7 +659,9 @@ class Report:
         if self.mem:
             m = self.mem
             L += [f"- {m['problem']} N = {m['N']}, certified reachability `solve()` in a fresh process: "
-                  + (f"peak RSS {m['rss_mb']:.0f} MB, solve() {m['wall']:.1f} s (profile {m['profile']:.1f} s), "
+                  + (f"peak RSS {m['rss_mb']:.0f} MB (the child's own VmHWM; its ru_maxrss, "
+                     f"{m.get('ru_maxrss_mb', float('nan')):.0f} MB, counts the forking parent's pages too), "
+                     f"solve() {m['wall']:.1f} s (profile {m['profile']:.1f} s), "
                      f"status {m['status']}, certified {m['ok']}" if "error" not in m else f"failed: {m['error'][:200]}")]
         if self.certs:
             L += ["", "## Certificate against the profile, every shipped problem (reachability, N = 1000)", "",

@@ -221,7 +221,7 @@ def test_numba_first_compile_is_announced(capsys):
 
     kernel.__module__ = "tot._fake_kernels"  # a tot kernel with no cache: compiled on first call
     ui.configure(quiet=False)
-    ui._state.pop("numba_listening", None)  # a fresh listener: an earlier test in this process may have said it
+    ui._state["numba_said"] = False  # an earlier test in this process may have said it already
     ui.numba_notice()
     numba.njit(other)(np.ones(2))
     assert "compiling tot's numba kernels" not in capsys.readouterr().err

@@ -249,4 +249,7 @@ def test_random_arm_through_cli_solver_all(arms, which, tmp_path):
             assert res["certificate"]["ok"] and res["duration"] is not None and res["duration"] > 0
         elif res["status"] == "infeasible":
             confirm_infeasible(p, res["fail_s"], res["message"])
-    assert rc == (0 if which == "feasible" and all(x["status"] == "optimal" for x in results) else 1)
+    # an external reference (toppra) whose certificate fails between its gridpoints is reported, not fatal
+    passed = [x["status"] == "optimal" or (get_solver(x["solver"]).external and x["status"] == "failed"
+                                           and "certificate failed" in x["message"]) for x in results]
+    assert rc == (0 if which == "feasible" and all(passed) else 1)

@@ -106,13 +106,11 @@ def _listen() -> None:
     from numba.core import event
 
     class _Note(event.Listener):
-        said = False
-
         def on_start(self, ev):
             disp = (ev.data or {}).get("dispatcher")
             mod = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
-            if not self.said and mod.startswith("tot."):
-                self.said = True
+            if not _state.get("numba_said") and mod.startswith("tot."):
+                _state["numba_said"] = True  # once per process
                 note(NUMBA_NOTE)
 
         def on_end(self, ev):

@@ -19,8 +19,10 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
+from ..constraints.discretization import ORDER, check_scheme, error_estimate, linear_point
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
+from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
 from .base import Profile, Solver, register
 
 def stage_rows(problem: Problem, s: np.ndarray):
@@ -174,6 +176,125 @@ def _forward_sets(alpha, beta, gamma, ds, b0):
     return lo, hi, -1
 
 
+# -- scheme "linear" (second order) ---------------------------------------------------------------
+# Stage k in v = (x, y, z) = (b_k, b_k+1, a+_k) (tot.constraints.discretization.linear_point):
+# at w = 0, 1/2, 1 every row A a(w) + B b(w) + C <= 0, b(w) <= b_max, and b(1/2) >= 0, as
+# G v <= h (rows scaled to unit size). Backward: K_k = [min x, max x] over the stage polytope with
+# y in K_k+1 (two LPs, tot.solvers._lp3); forward: from x = b_k the largest y in K_k+1 (one LP),
+# then the largest a+ for that (x, y) (the profile b(w) grows with a+ between the nodes).
+
+def stage_rows_linear(problem: Problem, s: np.ndarray):
+    """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows."""
+    N = len(s) - 1
+    ds = np.diff(s)
+    fine, idx, seg, w = segment_points(s)
+    try:
+        can = canonical(problem, problem.coeffs(fine)).take(idx)
+    except FacetLimitError as err:
+        raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
+                              "free allocation here") from None
+    ca, cb = linear_point(w[:, None], ds[seg][:, None])  # each (3N, 1)
+    G = np.stack([can.A * ca[j] + can.B * cb[j] for j in range(3)], axis=-1)  # (3N, R, 3)
+    h = -can.C
+    cbv = np.concatenate(cb, axis=1)  # (3N, 3): b(w) in (x, y, z)
+    fin = np.isfinite(can.b_max)
+    v_G = np.where(fin[:, None], cbv, 0.0)[:, None, :]  # b(w) <= b_max (inert where unlimited)
+    v_h = np.where(fin, can.b_max, 1.0)[:, None]
+    G = np.concatenate([G, v_G], axis=1)
+    h = np.concatenate([h, v_h], axis=1)
+    R = G.shape[1]
+    G = G.reshape(N, 3 * R, 3)
+    h = h.reshape(N, 3 * R)
+    mid = np.stack(np.broadcast_arrays(*linear_point(0.5, ds)[1]), axis=1)  # b(1/2) >= 0
+    G = np.concatenate([G, -mid[:, None, :]], axis=1)
+    h = np.concatenate([h, np.zeros((N, 1))], axis=1)
+    scale = np.max(np.abs(G), axis=2)
+    scale = np.where(scale > 0, scale, 1.0)
+    G, h = G / scale[:, :, None], h / scale
+    node = np.r_[np.arange(0, 3 * N, 3), 3 * N - 1]
+    return (np.ascontiguousarray(G), np.ascontiguousarray(h), ds,
+            (can.A[node], can.B[node], can.C[node], can.b_max[node]))
+
+
+_TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
+
+
+@njit(cache=True)
+def _fin(x):
+    return x if x < 0.5 * BIG else np.inf
+
+
+@njit(cache=True)
+def _backward_linear(G, h, x_cap, b_end):
+    """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
+    (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
+    N, R = h.shape[0], h.shape[1]
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[N] = hi[N] = b_end
+    bmax = -np.ones(3, dtype=np.int64)
+    bmin = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    cmax = np.array([1.0, 0.0, 0.0])
+    cmin = np.array([-1.0, 0.0, 0.0])
+    for k in range(N - 1, -1, -1):
+        vlo[0], vhi[0] = 0.0, min(x_cap[k], BIG)
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, cmax, vlo, vhi, bmax, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        x_hi = _fin(v[0])
+        st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        lo[k], hi[k] = max(v[0], 0.0), max(x_hi, v[0])
+    return lo, hi, -1, OPTIMAL
+
+
+@njit(cache=True)
+def _forward_linear(G, h, ds, lo, hi, b0):
+    """From b_0: b (N + 1,), a+ and a- (N,) of the greedy profile, and the stage at which the LP
+    failed (-1 if none)."""
+    N, R = h.shape[0], h.shape[1]
+    b = np.empty(N + 1)
+    ap = np.empty(N)
+    am = np.empty(N)
+    b[0] = b0
+    basis = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    c = np.array([0.0, 1.0, 0.0])
+    for k in range(N):
+        x = b[k]
+        vlo[0], vhi[0] = x, x
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, _TOL)
+        if st != OPTIMAL:  # x is in K_k up to rounding: accept a little more
+            basis[0] = -1
+            st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, 1e3 * _TOL)
+            if st != OPTIMAL:
+                return b, ap, am, k
+        y = min(max(v[1], lo[k + 1]), hi[k + 1])
+        z_hi, z_lo = np.inf, -np.inf  # a+ for (x, y): the largest the rows allow
+        for i in range(R):
+            p = G[k, i, 2]
+            rest = h[k, i] - G[k, i, 0] * x - G[k, i, 1] * y
+            if p > 1e-13:
+                z_hi = min(z_hi, rest / p)
+            elif p < -1e-13:
+                z_lo = max(z_lo, rest / p)
+        z = z_hi if (z_hi >= z_lo and z_hi < np.inf) else v[2]
+        b[k + 1] = y
+        ap[k] = z
+        am[k] = (y - x) / ds[k] - z
+    return b, ap, am, -1
+
+
 def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str] | None:
     """Where a motion from the start state first fails, on the grid of the discrete problem
     (the reachable sets swept forward from s = 0): (s, why), or None if the end state is
@@ -202,21 +323,26 @@ def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str
 class ReachabilitySolver(Solver):
     name = "reachability"
 
-    def profile(self, problem: Problem, grid: int, error_estimate: bool = True, **_):
-        """The discrete optimum on N = grid segments; with ``error_estimate`` also on N/2, for
-        duration_error_estimate = T(N/2) - T(N) (the scheme is first order: T(N) - T* ~ c/N)."""
-        prof = self._solve(problem, int(grid))
+    def profile(self, problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear", **_):
+        """The discrete optimum on N = grid segments by ``scheme`` ("linear": a linear on each
+        segment, second order, the default; "constant": constant a, first order, the scheme of
+        toppra and of earlier versions); with ``error_estimate`` also on N/2, for
+        duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
+        check_scheme(scheme)
+        prof = self._solve(problem, int(grid), scheme)
         if error_estimate and grid >= 4:
             try:
-                coarse = self._solve(problem, int(grid) // 2)
+                coarse = self._solve(problem, int(grid) // 2, scheme)
             except TotError:
                 return prof
-            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid))
+            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid), ORDER[scheme])
         return prof
 
-    def _solve(self, problem: Problem, N: int) -> Profile:
+    def _solve(self, problem: Problem, N: int, scheme: str = "linear") -> Profile:
         problem.require_path()
         s = np.linspace(0.0, 1.0, N + 1)
+        if scheme == "linear":
+            return self._solve_linear(problem, s)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
         mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
@@ -232,13 +358,43 @@ class ReachabilitySolver(Solver):
             raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
                                   f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
         b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
-        return Profile(s, b, a=a, mvc_b=mvc_b)
+        return Profile(s, b, a=a, mvc_b=mvc_b, scheme="constant")
+
+    def _solve_linear(self, problem: Problem, s: np.ndarray) -> Profile:
+        N = len(s) - 1
+        G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s)
+        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+        lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
+        if status not in (OPTIMAL, INFEASIBLE):
+            raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
+        inside = k_fail < 0 and lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14
+        if not inside:
+            where = first_infeasible(problem, N)  # diagnosis on the constant scheme's grid
+            if where is not None:
+                raise InfeasibleError(f"reachability: {where[1]}", s=where[0])
+        if k_fail >= 0:
+            raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
+                                  "(controllable set empty)", s=float(s[k_fail]))
+        if not inside:
+            raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
+                                  f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
+        b, ap, am, k_bad = _forward_linear(G, h, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+        if k_bad >= 0:
+            raise TotError(f"reachability: the forward pass found no admissible step at s = {s[k_bad]:.6g} "
+                           "(rounding inside a controllable set)")
+        return _linear_profile(s, b, ap, am, mvc_b=mvc_b, scheme="linear")
 
 
-def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int) -> None:
-    """duration_error_estimate (the fine duration's excess over the continuous optimum, from a
-    first-order fit T(N) = T* + c/N through N_coarse and N_fine) and duration_extrapolated (T*)."""
+def _linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
+    """The Profile of scheme "linear" (a from a+ to a- on each segment)."""
+    return Profile(s, b, a=a_plus, a_end=a_minus, **extra)
+
+
+def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int = 1) -> None:
+    """duration_error_estimate (the fine duration's excess over the continuous optimum, from the
+    fit T(N) = T* + c / N^order through N_coarse and N_fine) and duration_extrapolated (T*)."""
     T = prof.duration
-    est = (coarse_duration - T) * n_coarse / (n_fine - n_coarse)
+    est = error_estimate(T, coarse_duration, n_coarse, n_fine, order)
     prof.extra["duration_error_estimate"] = float(est)
     prof.extra["duration_extrapolated"] = float(T - est)

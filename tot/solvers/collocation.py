@@ -1,7 +1,18 @@
 """Direct transcription in s with b = sdot^2, a = sddot (CasADi + IPOPT).
 
-Grid s_0 < ... < s_N; variables b_k (nodes), a_k (segments), v_k = sdot_k, and per allocation
-mode the tension variables:
+Grid s_0 < ... < s_N; the discrete problem of the grid schemes (tot.constraints.discretization),
+the same one reachability solves exactly.
+
+scheme "linear" (default, second order): variables b_k (nodes), a+_k (segments: a at the start,
+a linear on the segment, a- = (b_k+1 - b_k) / ds - a+ at its end), tension variables by mode:
+
+    duration = sum_k ds_k int_0^1 dw / sqrt(b(w))      b(w) = (1 - w^2) b_k + w^2 b_k+1 + 2 ds w (1 - w) a+
+             (Gauss-Legendre in w, tot.constraints.discretization.time_nodes; convex: b(w) is
+             linear in the variables and 1 / sqrt is convex)
+    at the start, midpoint and end of every segment the rows below with a(w), b(w) of the scheme
+    (linear in b_k, b_k+1, a+_k), b(w) <= b_max(s) and b(1/2) >= 0.
+
+scheme "constant" (first order): variables b_k, a_k, v_k = sdot_k and the tension variables:
 
     b_{k+1} - b_k = 2 a_k ds_k                      (constant a on each segment)
     duration = sum_k 2 ds_k / (v_k + v_{k+1}),       v_k^2 <= b_k, v_k >= 0   (convex)
@@ -11,9 +22,9 @@ mode the tension variables:
       least_squares  A_j a_k + B_j b_j + C_j <= 0                           (Corollary 2 rows)
     joint limits as canonical rows, b_j <= b_max(s_j).
 
-Enforcing three points per segment makes the returned piecewise-constant-acceleration
-trajectory feasible at every node from both sides and between nodes up to O(ds^2 / 32). The NLP is convex; IPOPT solves it from a small
-positive b or from a warm start.
+Enforcing three points per segment makes the returned trajectory feasible at every node from both
+sides and between nodes up to O(ds^2 / 32). The NLP is convex; IPOPT solves it from a small
+positive b or from a warm start (reachability's solution of the same discrete problem).
 """
 from __future__ import annotations
 
@@ -24,6 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constraints import canonical, check_rank, check_rest, mvc, segment_points, three_point
+from ..constraints.discretization import ORDER, check_scheme, linear_point, time_nodes
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -52,10 +64,16 @@ class _Rows:
         return A, np.concatenate([b[1] for b in self.blocks]), np.concatenate([b[2] for b in self.blocks])
 
 
-def _ab_term(rr, a_col, b0_col, b1_col, w, A, B):
-    """Entries of A a + B b(w) on rows rr (E, R) in the columns (a_k, b_k, b_k+1) (each (E,))."""
+def _ab_term(rr, a_col, b0_col, b1_col, w, A, B, ds=None):
+    """Entries of A a + B b(w) on rows rr (E, R) in the columns (a_k, b_k, b_k+1) (each (E,));
+    scheme "linear" (``ds`` (E,) given): a_col is a+_k and a(w), b(w) those of linear_point."""
     col = [np.broadcast_to(x[:, None], rr.shape) for x in (a_col, b0_col, b1_col)]
-    return np.stack([rr, rr, rr], -1), np.stack(col, -1), np.stack(three_point(A, B, w), -1)
+    if ds is None:
+        vals = three_point(A, B, w)
+    else:
+        ca_, cb_ = linear_point(w[:, None], ds[:, None])  # on (b_k, b_k+1, a+)
+        vals = (A * ca_[2] + B * cb_[2], A * ca_[0] + B * cb_[0], A * ca_[1] + B * cb_[1])
+    return np.stack([rr, rr, rr], -1), np.stack(col, -1), np.stack(np.broadcast_arrays(*vals), -1)
 
 
 def _dm(A: sp.csc_matrix) -> ca.DM:
@@ -70,8 +88,12 @@ class CollocationSolver(Solver):
 
     def profile(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
                 tol: float = 1e-9, print_level: int = 0, max_iter: int = MAX_ITER,
-                max_time: float = MAX_TIME, **_):
+                max_time: float = MAX_TIME, scheme: str = "linear", ipopt_options: dict | None = None, **_):
+        """The discrete optimum of ``scheme`` ("linear", second order, default; "constant").
+        ``ipopt_options``: further IPOPT options by name (e.g. {"obj_scaling_factor": 1e3} with
+        tol=1e-12 solves the NLP to about 1e-11 relative in duration)."""
         problem.require_path()
+        linear = check_scheme(scheme) == "linear"
         N = int(grid)
         s = np.linspace(0.0, 1.0, N + 1)
         ds = np.diff(s)
@@ -91,8 +113,11 @@ class CollocationSolver(Solver):
         else:
             check_rest(can)
         ce, ca_e = c_fine.take(idx), can_fine.take(idx)
-        ib, iv, ia = 0, K, 2 * K
-        it = 2 * K + N
+        # columns: b (K), then v (K, constant scheme only), a (N: a_k, or a+_k), tensions
+        ib = 0
+        iv = K
+        ia = K if linear else 2 * K
+        it = ia + N
         if tendon_vars:
             lo, hi = problem.tension_box()
             if mode == "free":
@@ -109,18 +134,27 @@ class CollocationSolver(Solver):
         e = np.arange(E)
 
         def ab(rr, A, B):
-            return _ab_term(rr, ia + seg, ib + seg, ib + seg + 1, w1, A, B)
+            return _ab_term(rr, ia + seg, ib + seg, ib + seg + 1, w1, A, B, ds[seg] if linear else None)
 
-        # dynamics of b: b_{k+1} - b_k - 2 ds a_k = 0
         r = np.arange(N)
-        rows.add([(np.repeat(r, 3), np.stack([ib + r + 1, ib + r, ia + r], 1),
-                   np.stack([np.ones(N), -np.ones(N), -2 * ds], 1))], N, 0.0, 0.0)
+        if not linear:  # dynamics of b: b_{k+1} - b_k - 2 ds a_k = 0
+            rows.add([(np.repeat(r, 3), np.stack([ib + r + 1, ib + r, ia + r], 1),
+                       np.stack([np.ones(N), -np.ones(N), -2 * ds], 1))], N, 0.0, 0.0)
+        else:  # b(1/2) >= 0 (as reachability)
+            cb = np.broadcast_arrays(*linear_point(0.5, ds)[1])
+            rows.add([(np.repeat(r, 3), np.stack([ib + r, ib + r + 1, ia + r], 1), np.stack(cb, 1))],
+                     N, 0.0, np.inf)
         vel = np.isfinite(ca_e.b_max)
         if np.any(vel):  # b <= b_max between the nodes too (the nodes are variable bounds)
             ev = e[vel]
             rr = np.arange(len(ev))
-            rows.add([(np.stack([rr, rr], -1), np.stack([ib + seg[ev], ib + seg[ev] + 1], -1),
-                       np.stack([1.0 - w1[ev], w1[ev]], -1))], len(ev), -np.inf, ca_e.b_max[ev])
+            if linear:
+                cb = np.broadcast_arrays(*linear_point(w1[ev], ds[seg[ev]])[1])
+                rows.add([(np.stack([rr, rr, rr], -1), np.stack([ib + seg[ev], ib + seg[ev] + 1, ia + seg[ev]], -1),
+                           np.stack(cb, -1))], len(ev), -np.inf, ca_e.b_max[ev])
+            else:
+                rows.add([(np.stack([rr, rr], -1), np.stack([ib + seg[ev], ib + seg[ev] + 1], -1),
+                           np.stack([1.0 - w1[ev], w1[ev]], -1))], len(ev), -np.inf, ca_e.b_max[ev])
         if ca_e.A.shape[1]:  # canonical rows A a + B b <= -C
             R = ca_e.A.shape[1]
             rows.add([ab(e[:, None] * R + np.arange(R)[None, :], ca_e.A, ca_e.B)], E * R, -np.inf, -ca_e.C.ravel())
@@ -149,18 +183,19 @@ class CollocationSolver(Solver):
         ubx = np.full(nx, np.inf)
         lbx[ib:ib + K] = 0.0
         ubx[ib:ib + K] = np.where(np.isfinite(can.b_max), can.b_max, np.inf)
-        lbx[iv:iv + K] = 0.0
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
         lbx[ib], ubx[ib] = b0, b0
         lbx[ib + N], ubx[ib + N] = b1, b1
-        lbx[iv], ubx[iv] = problem.sdot_start, problem.sdot_start
-        lbx[iv + N], ubx[iv + N] = problem.sdot_end, problem.sdot_end
+        if not linear:
+            lbx[iv:iv + K] = 0.0
+            lbx[iv], ubx[iv] = problem.sdot_start, problem.sdot_start
+            lbx[iv + N], ubx[iv + N] = problem.sdot_end, problem.sdot_end
         if tendon_vars and mode == "free":
             lbx[it:] = np.tile(lo, E)
             ubx[it:] = np.tile(hi, E)
 
         if warm_start == "auto":
-            warm_start = _fast_start(problem, N)
+            warm_start = _fast_start(problem, N, scheme)
         x0 = np.zeros(nx)
         if warm_start is not None:
             bw = np.interp(s, warm_start.s, warm_start.b)
@@ -170,9 +205,13 @@ class CollocationSolver(Solver):
             bw = np.minimum(bw, 0.5 * np.where(np.isfinite(cap), cap, 1.0))
         bw[0], bw[-1] = b0, b1
         x0[ib:ib + K] = bw
-        x0[iv:iv + K] = np.sqrt(np.maximum(bw, 1e-8))
-        x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
         x0[ia:ia + N] = np.diff(bw) / (2 * ds)
+        if linear and warm_start is not None and len(warm_start.s) == K and np.allclose(warm_start.s, s):
+            x0[ia:ia + N] = warm_start.a  # a+ of the same grid
+        if not linear:
+            x0[iv:iv + K] = np.sqrt(np.maximum(bw, 1e-8))
+            x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
+        objective = _objective_linear(s, b0, b1, ib, ia, nx) if linear else _objective_constant(ds, ib, iv, K, nx)
         if tendon_vars and mode == "free":
             x0[it:] = np.tile(0.5 * (lo + hi), E)
 
@@ -180,17 +219,18 @@ class CollocationSolver(Solver):
         # then any the solution violates, until none does (the optimum of the relaxed convex NLP
         # that satisfies every row is the optimum of the full NLP).
         lazy = lbg_lin < ubg_lin
-        active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0) if warm_start is not None else np.ones_like(lazy)
+        active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0, by_value=linear) if warm_start is not None else np.ones_like(lazy)
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
+        opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
         iters, rounds = 0, 0
         t_start = time.perf_counter()
         while True:
             rounds += 1
             opts["ipopt.max_iter"] = max(int(max_iter) - iters, 1)  # caps for all rounds together
             opts["ipopt.max_wall_time"] = max(float(max_time) - (time.perf_counter() - t_start), 1e-3)
-            xs, stats = _ipopt(Alin[active], lbg_lin[active], ubg_lin[active], ds, ib, iv, K, nx,
+            xs, stats = _ipopt(Alin[active], lbg_lin[active], ubg_lin[active], objective, nx,
                                x0, lbx, ubx, opts)
             it_k = int(stats.get("iter_count", 0) or 0)
             iters += it_k if 0 <= it_k < 10**6 else 0  # undefined when IPOPT stops before iterating
@@ -202,7 +242,7 @@ class CollocationSolver(Solver):
             viol = (r - ubg_lin > scale) | (lbg_lin - r > scale)
             if not np.any(viol & ~active) or rounds >= 8:
                 break
-            active |= viol | _near_active(Alin, lbg_lin, ubg_lin, xs)
+            active |= viol | _near_active(Alin, lbg_lin, ubg_lin, xs, by_value=linear)
             x0 = xs
         if not stats.get("success", False):
             if status in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"):
@@ -224,28 +264,71 @@ class CollocationSolver(Solver):
         bs = xs[ib:ib + K]
         a = xs[ia:ia + N]
         mvc_b = mvc(can) if not tendon_vars else None
-        prof = Profile(s, bs, a=a, mvc_b=mvc_b, ipopt_iterations=iters, ipopt_status=status,
-                       ipopt_rounds=rounds, rows_used=int(np.sum(active)), rows_total=int(active.size),
-                       warm_started=warm_start is not None)
+        diag = dict(mvc_b=mvc_b, ipopt_iterations=iters, ipopt_status=status, ipopt_rounds=rounds,
+                    rows_used=int(np.sum(active)), rows_total=int(active.size),
+                    warm_started=warm_start is not None, scheme=scheme)
+        if linear:
+            from .reachability import _linear_profile
+
+            prof = _linear_profile(s, bs, a, (bs[1:] - bs[:-1]) / ds - a, **diag)
+        else:
+            prof = Profile(s, bs, a=a, **diag)
         # error estimate from N/2: the same discrete problem, solved fast by reachability where it
         # can pose it (explicit rows)
-        coarse = _fast_start(problem, N // 2) if N >= 4 else None
+        coarse = _fast_start(problem, N // 2, scheme) if N >= 4 else None
         if coarse is not None:
             from .reachability import add_error_estimate
 
-            add_error_estimate(prof, coarse.duration, N // 2, N)
+            add_error_estimate(prof, coarse.duration, N // 2, N, ORDER[scheme])
         return prof
 
 
-def _ipopt(A, lbg_lin, ubg_lin, ds, ib, iv, K, nx, x0, lbx, ubx, opts):
-    """One IPOPT solve of: min sum 2 ds / (v_k + v_k+1)  s.t.  lbg <= A x <= ubg, v^2 <= b, bounds.
+def _objective_constant(ds, ib, iv, K, nx):
+    """Scheme "constant": J(x) = sum 2 ds / (v_k + v_k+1) and the rows v^2 - b <= 0 (convex)."""
+    def build(x):
+        b, v = x[ib:ib + K], x[iv:iv + K]
+        return ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:])), v**2 - b, np.full(K, -np.inf), np.zeros(K)
+
+    return build
+
+
+def _objective_linear(s, b0, b1, ib, ia, nx):
+    """Scheme "linear": J(x) = sum_k ds_k sum_j W_j / sqrt(b_k(w_j)), b_k(w) linear in x (a sparse
+    matrix L of the quadrature points' b), nodes by time_nodes (from the rest end on a first /
+    last segment that starts / ends at rest)."""
+    N = len(s) - 1
+    ds = np.diff(s)
+    nodes = time_nodes()
+    case = ["inner"] * N
+    if b0 <= 0:
+        case[0] = "rest_start"
+    if b1 <= 0:
+        case[-1] = "rest_end"
+    w = np.stack([nodes[c][0] for c in case])  # (N, n)
+    W = np.stack([nodes[c][1] for c in case]) * ds[:, None]
+    n = w.shape[1]
+    cb = np.broadcast_arrays(*linear_point(w, ds[:, None])[1])
+    k = np.arange(N)[:, None] + np.zeros((1, n), dtype=int)
+    rows = np.arange(N * n).reshape(N, n)
+    L = sp.coo_matrix((np.concatenate([c.ravel() for c in cb]),
+                       (np.tile(rows.ravel(), 3), np.concatenate([(ib + k).ravel(), (ib + k + 1).ravel(), (ia + k).ravel()]))),
+                      shape=(N * n, nx))
+    Ldm, Wdm = _dm(L), ca.DM(W.ravel())
+
+    def build(x):
+        return ca.dot(Wdm, 1 / ca.sqrt(Ldm @ x)), ca.MX(0, 1), np.zeros(0), np.zeros(0)
+
+    return build
+
+
+def _ipopt(A, lbg_lin, ubg_lin, objective, nx, x0, lbx, ubx, opts):
+    """One IPOPT solve of: min J(x)  s.t.  lbg <= A x <= ubg, the objective's own rows, bounds.
     MX keeps the sparse constant matrix as one node: its Jacobian is the matrix itself."""
     x = ca.MX.sym("x", nx)
-    b, v = x[ib:ib + K], x[iv:iv + K]
-    J = ca.sum1(2 * ca.DM(ds) / (v[:-1] + v[1:]))
-    g = ca.vertcat(_dm(A) @ x, v**2 - b)
-    lbg = np.concatenate([lbg_lin, np.full(K, -np.inf)])
-    ubg = np.concatenate([ubg_lin, np.zeros(K)])
+    J, g_obj, lb_obj, ub_obj = objective(x)
+    g = ca.vertcat(_dm(A) @ x, g_obj)
+    lbg = np.concatenate([lbg_lin, lb_obj])
+    ubg = np.concatenate([ubg_lin, ub_obj])
     solver = ca.nlpsol("collocation", "ipopt", {"x": x, "f": J, "g": g}, opts)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     return np.asarray(sol["x"]).ravel(), solver.stats()
@@ -263,17 +346,19 @@ def _first_infeasible(problem: Problem, N: int):
     return first_infeasible(problem, N)
 
 
-def _near_active(A, lbg, ubg, x, frac: float = 0.05) -> np.ndarray:
-    """Rows whose slack at x is within ``frac`` of their size |A| |x| + |bound|."""
+def _near_active(A, lbg, ubg, x, frac: float = 0.05, by_value: bool = False) -> np.ndarray:
+    """Rows whose slack at x is within ``frac`` of their size |A| |x| + |bound| (``by_value``:
+    |A x| + |bound|, for scheme "linear", whose rows hold a = (b_k+1 - b_k) / ds: |A| |x| is
+    then ~ b / ds, far larger than the row's value)."""
     r = A @ x
-    size = abs(A) @ np.abs(x)
+    size = np.abs(r) if by_value else abs(A) @ np.abs(x)
     up = np.where(np.isfinite(ubg), ubg, np.inf)
     lo = np.where(np.isfinite(lbg), lbg, -np.inf)
     slack = np.minimum(up - r, r - lo)
     return slack <= frac * (size + np.abs(np.where(np.isfinite(up), up, 0.0))) + 1e-9
 
 
-def _fast_start(problem: Problem, N: int) -> Profile | None:
+def _fast_start(problem: Problem, N: int, scheme: str = "linear") -> Profile | None:
     """The reachability solution of the same discrete problem, if it can be had (explicit rows)."""
     from importlib.util import find_spec
 
@@ -282,7 +367,7 @@ def _fast_start(problem: Problem, N: int) -> Profile | None:
     from .reachability import ReachabilitySolver
 
     try:
-        return ReachabilitySolver().profile(problem, N, error_estimate=False)
+        return ReachabilitySolver().profile(problem, N, error_estimate=False, scheme=scheme)
     except TotError:  # infeasible or not representable: collocation diagnoses on its own
         return None
 

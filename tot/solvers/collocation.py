@@ -42,6 +42,9 @@ from .base import Profile, Solver, register
 
 MAX_ITER = 1000  # IPOPT iterations over all lazy rounds (the shipped problems need < 100)
 MAX_TIME = 300.0  # s of IPOPT wall time over all rounds
+# scheme "linear": IPOPT's objective scaling; measured on the shipped problems at N = 1000 it puts
+# the duration within 2e-10 of the discrete optimum (1e-7 .. 4e-6 above it unscaled, at tol 1e-9)
+OBJ_SCALING = 1e3
 
 
 class _Rows:
@@ -90,8 +93,8 @@ class CollocationSolver(Solver):
                 tol: float = 1e-9, print_level: int = 0, max_iter: int = MAX_ITER,
                 max_time: float = MAX_TIME, scheme: str = "linear", ipopt_options: dict | None = None, **_):
         """The discrete optimum of ``scheme`` ("linear", second order, default; "constant").
-        ``ipopt_options``: further IPOPT options by name (e.g. {"obj_scaling_factor": 1e3} with
-        tol=1e-12 solves the NLP to about 1e-11 relative in duration)."""
+        ``ipopt_options``: further IPOPT options by name (they override tot's, e.g.
+        {"obj_scaling_factor": 1e4})."""
         problem.require_path()
         linear = check_scheme(scheme) == "linear"
         N = int(grid)
@@ -223,6 +226,8 @@ class CollocationSolver(Solver):
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
+        if linear:  # T in seconds is small against the rows' scale: without this IPOPT stops
+            opts["ipopt.obj_scaling_factor"] = OBJ_SCALING  # 1e-7 .. 4e-6 above the optimum
         opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
         iters, rounds = 0, 0
         t_start = time.perf_counter()
@@ -277,9 +282,9 @@ class CollocationSolver(Solver):
         # can pose it (explicit rows)
         coarse = _fast_start(problem, N // 2, scheme) if N >= 4 else None
         if coarse is not None:
-            from .reachability import add_error_estimate
+            from .reachability import add_error_estimate, coarse_duration
 
-            add_error_estimate(prof, coarse.duration, N // 2, N, ORDER[scheme])
+            add_error_estimate(prof, coarse_duration(coarse), N // 2, N, ORDER[scheme])
         return prof
 
 

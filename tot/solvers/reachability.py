@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
-from ..constraints.discretization import ORDER, check_scheme, error_estimate, linear_point
+from ..constraints.discretization import ORDER, check_scheme, error_estimate, quadratic_segment_times
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
@@ -185,35 +185,55 @@ def _forward_sets(alpha, beta, gamma, ds, b0):
 
 def stage_rows_linear(problem: Problem, s: np.ndarray):
     """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows."""
-    N = len(s) - 1
-    ds = np.diff(s)
     fine, idx, seg, w = segment_points(s)
     try:
-        can = canonical(problem, problem.coeffs(fine)).take(idx)
+        can = canonical(problem, problem.coeffs(fine))  # on the 2N+1 distinct points
     except FacetLimitError as err:
         raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
                               "free allocation here") from None
-    ca, cb = linear_point(w[:, None], ds[seg][:, None])  # each (3N, 1)
-    G = np.stack([can.A * ca[j] + can.B * cb[j] for j in range(3)], axis=-1)  # (3N, R, 3)
-    h = -can.C
-    cbv = np.concatenate(cb, axis=1)  # (3N, 3): b(w) in (x, y, z)
-    fin = np.isfinite(can.b_max)
-    v_G = np.where(fin[:, None], cbv, 0.0)[:, None, :]  # b(w) <= b_max (inert where unlimited)
-    v_h = np.where(fin, can.b_max, 1.0)[:, None]
-    G = np.concatenate([G, v_G], axis=1)
-    h = np.concatenate([h, v_h], axis=1)
-    R = G.shape[1]
-    G = G.reshape(N, 3 * R, 3)
-    h = h.reshape(N, 3 * R)
-    mid = np.stack(np.broadcast_arrays(*linear_point(0.5, ds)[1]), axis=1)  # b(1/2) >= 0
-    G = np.concatenate([G, -mid[:, None, :]], axis=1)
-    h = np.concatenate([h, np.zeros((N, 1))], axis=1)
-    scale = np.max(np.abs(G), axis=2)
-    scale = np.where(scale > 0, scale, 1.0)
-    G, h = G / scale[:, :, None], h / scale
-    node = np.r_[np.arange(0, 3 * N, 3), 3 * N - 1]
-    return (np.ascontiguousarray(G), np.ascontiguousarray(h), ds,
-            (can.A[node], can.B[node], can.C[node], can.b_max[node]))
+    G, h = _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
+                        np.ascontiguousarray(can.b_max), np.diff(s))
+    node = np.arange(0, len(fine), 2)
+    return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
+
+
+@njit(cache=True)
+def _linear_rows(A, B, C, b_max, ds):
+    """The stage rows from the canonical rows at the 2N+1 points (nodes and midpoints): for every
+    segment its rows at w = 0, 1/2, 1, then b(w) <= b_max there (inert where unlimited), then
+    b(1/2) >= 0; each scaled to max |coefficient| = 1."""
+    N = ds.shape[0]
+    R = A.shape[1]
+    nr = 3 * (R + 1) + 1
+    G = np.zeros((N, nr, 3))
+    h = np.empty((N, nr))
+    for k in range(N):
+        d = ds[k]
+        for p in range(3):
+            w = 0.5 * p
+            e = 2 * k + p  # index into the fine points
+            ca0, ca1, ca2 = -w / d, w / d, 1.0 - 2.0 * w
+            cb0, cb1, cb2 = 1.0 - w * w, w * w, 2.0 * d * w * (1.0 - w)
+            base = p * (R + 1)
+            for i in range(R):
+                g0 = A[e, i] * ca0 + B[e, i] * cb0
+                g1 = A[e, i] * ca1 + B[e, i] * cb1
+                g2 = A[e, i] * ca2 + B[e, i] * cb2
+                sc = max(abs(g0), abs(g1), abs(g2))
+                sc = 1.0 / sc if sc > 0 else 1.0
+                G[k, base + i, 0], G[k, base + i, 1], G[k, base + i, 2] = g0 * sc, g1 * sc, g2 * sc
+                h[k, base + i] = -C[e, i] * sc
+            r = base + R
+            if np.isfinite(b_max[e]):
+                sc = 1.0 / max(cb0, cb1, cb2)
+                G[k, r, 0], G[k, r, 1], G[k, r, 2] = cb0 * sc, cb1 * sc, cb2 * sc
+                h[k, r] = b_max[e] * sc
+            else:
+                h[k, r] = 1.0
+        sc = 1.0 / 0.75
+        G[k, nr - 1, 0], G[k, nr - 1, 1], G[k, nr - 1, 2] = -0.75 * sc, -0.25 * sc, -0.5 * d * sc
+        h[k, nr - 1] = 0.0
+    return G, h
 
 
 _TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
@@ -330,12 +350,14 @@ class ReachabilitySolver(Solver):
         duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
         check_scheme(scheme)
         prof = self._solve(problem, int(grid), scheme)
+        if scheme == "linear":
+            prof.time = prof.times()  # the representation's own times, once (finish reuses them)
         if error_estimate and grid >= 4:
             try:
                 coarse = self._solve(problem, int(grid) // 2, scheme)
             except TotError:
                 return prof
-            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid), ORDER[scheme])
+            add_error_estimate(prof, coarse_duration(coarse), int(grid) // 2, int(grid), ORDER[scheme])
         return prof
 
     def _solve(self, problem: Problem, N: int, scheme: str = "linear") -> Profile:
@@ -391,10 +413,19 @@ def _linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
     return Profile(s, b, a=a_plus, a_end=a_minus, **extra)
 
 
+def coarse_duration(prof: Profile) -> float:
+    """The duration of a coarse profile for the error estimate only: for Hermite (curved)
+    segments by the fixed 8-point rule of tot.constraints.discretization.quadratic_segment_times
+    (agrees with Profile.duration to ~1e-13 on these profiles, at a third of its cost)."""
+    if np.any(prof.curved):
+        return float(np.sum(quadratic_segment_times(prof.s, prof.b, prof.a)))
+    return prof.duration
+
+
 def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int = 1) -> None:
     """duration_error_estimate (the fine duration's excess over the continuous optimum, from the
     fit T(N) = T* + c / N^order through N_coarse and N_fine) and duration_extrapolated (T*)."""
-    T = prof.duration
+    T = float(prof.time[-1]) if prof.time is not None else prof.duration
     est = error_estimate(T, coarse_duration, n_coarse, n_fine, order)
     prof.extra["duration_error_estimate"] = float(est)
     prof.extra["duration_extrapolated"] = float(T - est)

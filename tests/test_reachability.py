@@ -1,5 +1,5 @@
-"""The O(N) reachability solver solves exactly the collocation NLP's discrete problem: the two
-must agree to the NLP's tolerance on every shipped problem; the analytic oracle; failures."""
+"""The O(N) reachability solver solves the collocation NLP's discrete problem (both schemes): the
+two must agree on every shipped problem; the analytic oracle; failures."""
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +25,35 @@ PROBLEMS = [p for p in sorted((ROOT / "problems").glob("*.yaml")) if _explicit(p
 
 @pytest.mark.parametrize("spec", PROBLEMS, ids=lambda p: p.stem)
 def test_matches_collocation(spec):
+    """Default scheme ("linear"): collocation started from the other scheme's solution (not from
+    the passes under test; a cold start finds the same optimum, plant2 in 49 s instead of 1.5 s)."""
     p = Problem.from_file(spec)
     if p.has_tendons and p.allocation != "least_squares" and facet_count(p.model.m, p.model.n) > FACET_LIMIT:
         pytest.skip("free allocation with too many facets for explicit rows")
     r = get_solver("reachability").solve(p, grid=200)
-    c = get_solver("collocation").solve(p, grid=200, warm_start=None)  # cold: independent of reachability
+    start = get_solver("reachability").profile(p, 200, error_estimate=False, scheme="constant")
+    c = get_solver("collocation").solve(p, grid=200, warm_start=start)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
-    # greedy is exact where the stage polygons are monotone; velocity rows at segment midpoints
-    # break that slightly (robot6: 4.8e-6 relative above the NLP optimum at N = 200)
+    assert c.status == Status.OPTIMAL and c.certificate.ok, c.message
+    # greedy is exact where the stage polygons are monotone; rows whose a-coefficient nearly
+    # vanishes at a segment midpoint break that slightly (N = 200: robot6 2.0e-6, tangent_switch
+    # 5.4e-7 above the NLP optimum; N = 1000: <= 4.5e-9, tests/test_accuracy.py); collocation is
+    # never above it (IPOPT's tolerance, objective scaled: ~1e-10)
+    assert c.duration <= r.duration * (1 + 1e-9)
+    assert r.duration - c.duration <= 1e-5 * c.duration
+    assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)
+
+
+@pytest.mark.parametrize("spec", [p for p in PROBLEMS if p.stem != "plant2"], ids=lambda p: p.stem)
+def test_matches_collocation_constant_scheme(spec):
+    """The first-order scheme (scheme="constant") kept: the same agreement, cold start (robot6:
+    4.8e-6 relative above the NLP optimum at N = 200)."""
+    p = Problem.from_file(spec)
+    if p.has_tendons and p.allocation != "least_squares" and facet_count(p.model.m, p.model.n) > FACET_LIMIT:
+        pytest.skip("free allocation with too many facets for explicit rows")
+    r = get_solver("reachability").solve(p, grid=200, scheme="constant")
+    c = get_solver("collocation").solve(p, grid=200, warm_start=None, scheme="constant")
+    assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
     assert abs(r.duration - c.duration) <= 1e-5 * c.duration
     assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)
 

@@ -79,9 +79,9 @@ def test_no_compiler_falls_back_once(cache, problems_dir, monkeypatch, tmp_path)
 def test_certificate_in_chunks_equals_one_chunk(problems_dir, monkeypatch, name):
     p = Problem.from_file(problems_dir / f"{name}.yaml")
     prof = get_solver("reachability").profile(p, 60)
-    whole = asdict(C.certify(p, prof.s, prof.a, prof.b))
+    whole = asdict(C.certify(p, prof.s, prof.a, prof.b, a_end=prof.a_end))
     monkeypatch.setattr(C, "CHUNK", 7)
-    parts = asdict(C.certify(p, prof.s, prof.a, prof.b))
+    parts = asdict(C.certify(p, prof.s, prof.a, prof.b, a_end=prof.a_end))
     res = C.finish(p, "reachability", 60, prof, 0.0)  # reuses its node evaluations
     for k, v in whole.items():
         if isinstance(v, float):

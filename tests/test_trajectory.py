@@ -40,7 +40,7 @@ def test_matches_samples_at_nodes(pulley):
     # left limits at the nodes: the previous segment's acceleration, same position and speed
     left = traj(res.time[1:], side="left")
     assert _close(left.q, res.q[1:]) and _close(left.sdot, res.sdot[1:])
-    assert _close(left.qddot[:, 0], p.path(res.s[1:], 1)[:, 0] * res.sddot + p.path(res.s[1:], 2)[:, 0] * res.sdot[1:] ** 2, 1e-9)
+    assert _close(left.qddot[:, 0], p.path(res.s[1:], 1)[:, 0] * res.sddot_end + p.path(res.s[1:], 2)[:, 0] * res.sdot[1:] ** 2, 1e-9)
 
 
 @pytest.mark.parametrize("solver", ["integrator", "reachability"])
@@ -124,7 +124,7 @@ def test_hermite_profile_trajectory(problems_dir_module):
     res.status = Status.OPTIMAL  # whatever its certificate says: the trajectory is the point here
     res.problem = p
     assert np.array_equal(res.sddot_end, a_node[1:])
-    assert res.time[-1] == res.duration == prof.duration
+    assert res.time[-1] == res.duration and abs(res.duration - prof.duration) <= 1e-15 * prof.duration  # cumsum vs sum
     traj = res.trajectory()
     at = traj(res.time)
     np.testing.assert_array_equal(at.s, res.s)

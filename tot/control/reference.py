@@ -8,10 +8,11 @@ qddot may jump at a sample (bang-bang: the path acceleration a = sddot is consta
 segment and switches at the nodes). A Result's qddot at node k belongs to the segment that
 starts there (a_k); when the Result also carries s, sdot and sddot (one per segment), the
 left limit at node k+1 is recovered from the samples as
-    qddot(t_k+1^-) = qddot_k+1 + q'(s_k+1) (a_k - a_k+1),   q'(s_k+1) = qdot_k+1 / sdot_k+1,
+    qddot(t_k+1^-) = qddot_k+1 + q'(s_k+1) (a_end_k - a_k+1),   q'(s_k+1) = qdot_k+1 / sdot_k+1,
+(a_end = sddot_end, a at the segment's end: = a_k for constant a per segment),
 so every piece is the segment's own motion to O(h^6) and the tensions planned at the nodes are
-reproduced exactly. This is done only when the samples are of that kind (b = sdot^2 linear in s
-per segment with slope 2 a, as the grid solvers return); otherwise qddot is taken as continuous. Before t = 0 and after the last sample the reference rests: q_d = q_end,
+reproduced exactly. This is done only when the samples are of that kind (b_k+1 - b_k =
+ds (a_k + a_end_k), as the grid solvers return); otherwise qddot is taken as continuous. Before t = 0 and after the last sample the reference rests: q_d = q_end,
 qdot_d = 0 (the reference ends at rest; if not, it coasts with the last qdot), qddot_d = 0.
 The planned tensions are interpolated linearly (for plots).
 """
@@ -37,21 +38,25 @@ def _left_limits(result, qd, qdd, keep) -> np.ndarray:
     s = np.asarray(getattr(result, "s", np.zeros(0)), dtype=float)
     sdot = np.asarray(getattr(result, "sdot", np.zeros(0)), dtype=float)
     a = np.asarray(getattr(result, "sddot", np.zeros(0)), dtype=float)
+    a_end = np.asarray(getattr(result, "sddot_end", np.zeros(0)), dtype=float)
     N = len(keep)
     if s.size != N or sdot.size != N or a.size != N - 1 or not np.all(keep):
         return qdd.copy()
-    # only for piecewise-constant path acceleration (the grid solvers): b = sdot^2 linear per segment
-    # with slope 2 a. Other Results (e.g. smooth ones, sddot sampled from a spline) have a
-    # continuous qddot: their samples are used as they are.
+    if a_end.size != a.size:
+        a_end = a
+    # only for the grid solvers' per-segment path acceleration, from a_k at the start to a_end_k at
+    # the end (constant: a_end = a): b = sdot^2 with b_k+1 - b_k = ds (a_k + a_end_k). Other Results
+    # (e.g. smooth ones, sddot sampled from a spline) have a continuous qddot: their samples are
+    # used as they are.
     b = sdot**2
-    slope = np.diff(b) / (2.0 * np.diff(s))
-    if np.max(np.abs(slope - a)) > 1e-6 * max(1.0, float(np.max(np.abs(a)))):
+    slope = np.diff(b) / np.diff(s)
+    if np.max(np.abs(slope - (a + a_end))) > 2e-6 * max(1.0, float(np.max(np.abs(a)))):
         return qdd.copy()
     left = qdd.copy()
     inner = np.arange(1, N - 1)
     ok = sdot[inner] > 1e-9 * max(float(np.max(sdot)), 1e-300)
     k = inner[ok]
-    left[k] = qdd[k] + (qd[k] / sdot[k, None]) * (a[k - 1] - a[k])[:, None]
+    left[k] = qdd[k] + (qd[k] / sdot[k, None]) * (a_end[k - 1] - a[k])[:, None]
     return left
 
 

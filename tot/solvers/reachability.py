@@ -1,17 +1,33 @@
-"""Reachability solver: the collocation discretization solved exactly in O(N) (TOPP-RA style).
+"""Reachability solver: the collocation discretization solved in O(N) (TOPP-RA style).
 
-Same discrete problem as ``collocation`` (constant a_k on segment k, rows enforced at the
-start, midpoint and end of every segment, b there = b_k + 2 w ds a_k with w = 0, 1/2, 1):
+Same discrete problem as ``collocation`` (tot.constraints.discretization): rows enforced at the
+start, midpoint and end of every segment, in one of two schemes (option ``scheme``).
+
+scheme "linear" (default, second order): a linear on segment k from a+_k to a-_k, b quadratic;
+stage k in (b_k, b_k+1, a+_k) (a- = (b_k+1 - b_k) / ds - a+ eliminated):
+
+    stage k:  G_k (b_k, b_k+1, a+_k) <= h_k   (rows at w = 0, 1/2, 1; b(w) <= b_max; b(1/2) >= 0)
+
+1. backward pass: the controllable sets [lo_k, hi_k] = the projection on b_k of the stage
+   polytope with b_k+1 in [lo_k+1, hi_k+1]: two 3-variable LPs per stage (compiled dual simplex,
+   tot.solvers._lp3, warm-started from the previous stage's bases);
+2. forward pass: from b_k the largest b_k+1 in the next controllable set (one LP), then the
+   largest a+ for that pair (b(w) grows with a+ between the nodes).
+
+scheme "constant" (first order, the former default and toppra's): constant a_k on segment k,
+b there = b_k + 2 w ds a_k:
 
     stage k:  alpha_i a_k + beta_i b_k + gamma_i <= 0,   lo_{k+1} <= b_k + 2 ds a_k <= hi_{k+1}
 
-1. backward pass: the controllable sets [lo_k, hi_k] (the b_k from which the end is reachable),
-   each a 1-D projection (Fourier-Motzkin over a) of the stage's 2-D polygon;
+1. backward pass: each set a 1-D projection (Fourier-Motzkin over a) of the stage's polygon;
 2. forward pass: from b_0 take the largest a_k that keeps b_{k+1} controllable.
 
-Greedy maximal acceleration inside the controllable sets is optimal for the discrete problem
-(Pham & Pham, TOPP-RA, 2018), so the duration equals the collocation NLP's optimum. The two
-passes are compiled with numba; the rows for the whole grid are built in one vectorized call.
+Greedy maximal b_k+1 inside the controllable sets is the discrete optimum where the largest
+reachable b_k+1 grows with b_k (Pham & Pham, TOPP-RA, 2018); rows whose a-coefficient nearly
+vanishes at a segment midpoint (a b-cap there) break that slightly, in both schemes: measured
+against IPOPT on the same discrete problem, at most 2e-6 relative above its optimum at N = 200
+(robot6_vel_acc) and 4.5e-9 at N = 1000. The passes are compiled with numba; the rows for the
+whole grid are built in one vectorized (constant) or compiled (linear) call.
 """
 from __future__ import annotations
 

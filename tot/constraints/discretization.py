@@ -25,6 +25,8 @@ is still b_k alone (a+ and a- belong to one segment).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 POSITIONS = (0.0, 0.5, 1.0)  # where a segment's rows are enforced (and certified)
@@ -73,6 +75,7 @@ def error_estimate(T_fine: float, T_coarse: float, n_coarse: int, n_fine: int, o
     return (T_coarse - T_fine) / ((n_fine / n_coarse) ** order - 1.0)
 
 
+@lru_cache(maxsize=None)
 def time_nodes(n: int = 8):
     """Quadrature of  int_0^1 dw / sqrt(b(w))  on a segment: (w, W) for each of three cases, the
     integral being sum_j W_j / sqrt(b(w_j)): b > 0 at both ends (Gauss-Legendre, n points), b = 0

@@ -1,17 +1,33 @@
-"""Reachability solver: the collocation discretization solved exactly in O(N) (TOPP-RA style).
+"""Reachability solver: the collocation discretization solved in O(N) (TOPP-RA style).
 
-Same discrete problem as ``collocation`` (constant a_k on segment k, rows enforced at the
-start, midpoint and end of every segment, b there = b_k + 2 w ds a_k with w = 0, 1/2, 1):
+Same discrete problem as ``collocation`` (tot.constraints.discretization): rows enforced at the
+start, midpoint and end of every segment, in one of two schemes (option ``scheme``).
+
+scheme "linear" (default, second order): a linear on segment k from a+_k to a-_k, b quadratic;
+stage k in (b_k, b_k+1, a+_k) (a- = (b_k+1 - b_k) / ds - a+ eliminated):
+
+    stage k:  G_k (b_k, b_k+1, a+_k) <= h_k   (rows at w = 0, 1/2, 1; b(w) <= b_max; b(1/2) >= 0)
+
+1. backward pass: the controllable sets [lo_k, hi_k] = the projection on b_k of the stage
+   polytope with b_k+1 in [lo_k+1, hi_k+1]: two 3-variable LPs per stage (compiled dual simplex,
+   tot.solvers._lp3, warm-started from the previous stage's bases);
+2. forward pass: from b_k the largest b_k+1 in the next controllable set (one LP), then the
+   largest a+ for that pair (b(w) grows with a+ between the nodes).
+
+scheme "constant" (first order, the former default and toppra's): constant a_k on segment k,
+b there = b_k + 2 w ds a_k:
 
     stage k:  alpha_i a_k + beta_i b_k + gamma_i <= 0,   lo_{k+1} <= b_k + 2 ds a_k <= hi_{k+1}
 
-1. backward pass: the controllable sets [lo_k, hi_k] (the b_k from which the end is reachable),
-   each a 1-D projection (Fourier-Motzkin over a) of the stage's 2-D polygon;
+1. backward pass: each set a 1-D projection (Fourier-Motzkin over a) of the stage's polygon;
 2. forward pass: from b_0 take the largest a_k that keeps b_{k+1} controllable.
 
-Greedy maximal acceleration inside the controllable sets is optimal for the discrete problem
-(Pham & Pham, TOPP-RA, 2018), so the duration equals the collocation NLP's optimum. The two
-passes are compiled with numba; the rows for the whole grid are built in one vectorized call.
+Greedy maximal b_k+1 inside the controllable sets is the discrete optimum where the largest
+reachable b_k+1 grows with b_k (Pham & Pham, TOPP-RA, 2018); rows whose a-coefficient nearly
+vanishes at a segment midpoint (a b-cap there) break that slightly, in both schemes: measured
+against IPOPT on the same discrete problem, at most 2e-6 relative above its optimum at N = 200
+(robot6_vel_acc) and 4.5e-9 at N = 1000. The passes are compiled with numba; the rows for the
+whole grid are built in one vectorized (constant) or compiled (linear) call.
 """
 from __future__ import annotations
 
@@ -19,8 +35,10 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
+from ..constraints.discretization import ORDER, check_scheme, error_estimate, quadratic_segment_times
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
+from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
 from .base import Profile, Solver, register
 
 def stage_rows(problem: Problem, s: np.ndarray):
@@ -174,6 +192,145 @@ def _forward_sets(alpha, beta, gamma, ds, b0):
     return lo, hi, -1
 
 
+# -- scheme "linear" (second order) ---------------------------------------------------------------
+# Stage k in v = (x, y, z) = (b_k, b_k+1, a+_k) (tot.constraints.discretization.linear_point):
+# at w = 0, 1/2, 1 every row A a(w) + B b(w) + C <= 0, b(w) <= b_max, and b(1/2) >= 0, as
+# G v <= h (rows scaled to unit size). Backward: K_k = [min x, max x] over the stage polytope with
+# y in K_k+1 (two LPs, tot.solvers._lp3); forward: from x = b_k the largest y in K_k+1 (one LP),
+# then the largest a+ for that (x, y) (the profile b(w) grows with a+ between the nodes).
+
+def stage_rows_linear(problem: Problem, s: np.ndarray):
+    """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows."""
+    fine, idx, seg, w = segment_points(s)
+    try:
+        can = canonical(problem, problem.coeffs(fine))  # on the 2N+1 distinct points
+    except FacetLimitError as err:
+        raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
+                              "free allocation here") from None
+    G, h = _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
+                        np.ascontiguousarray(can.b_max), np.diff(s))
+    node = np.arange(0, len(fine), 2)
+    return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
+
+
+@njit(cache=True)
+def _linear_rows(A, B, C, b_max, ds):
+    """The stage rows from the canonical rows at the 2N+1 points (nodes and midpoints): for every
+    segment its rows at w = 0, 1/2, 1, then b(w) <= b_max there (inert where unlimited), then
+    b(1/2) >= 0; each scaled to max |coefficient| = 1."""
+    N = ds.shape[0]
+    R = A.shape[1]
+    nr = 3 * (R + 1) + 1
+    G = np.zeros((N, nr, 3))
+    h = np.empty((N, nr))
+    for k in range(N):
+        d = ds[k]
+        for p in range(3):
+            w = 0.5 * p
+            e = 2 * k + p  # index into the fine points
+            ca0, ca1, ca2 = -w / d, w / d, 1.0 - 2.0 * w
+            cb0, cb1, cb2 = 1.0 - w * w, w * w, 2.0 * d * w * (1.0 - w)
+            base = p * (R + 1)
+            for i in range(R):
+                g0 = A[e, i] * ca0 + B[e, i] * cb0
+                g1 = A[e, i] * ca1 + B[e, i] * cb1
+                g2 = A[e, i] * ca2 + B[e, i] * cb2
+                sc = max(abs(g0), abs(g1), abs(g2))
+                sc = 1.0 / sc if sc > 0 else 1.0
+                G[k, base + i, 0], G[k, base + i, 1], G[k, base + i, 2] = g0 * sc, g1 * sc, g2 * sc
+                h[k, base + i] = -C[e, i] * sc
+            r = base + R
+            if np.isfinite(b_max[e]):
+                sc = 1.0 / max(cb0, cb1, cb2)
+                G[k, r, 0], G[k, r, 1], G[k, r, 2] = cb0 * sc, cb1 * sc, cb2 * sc
+                h[k, r] = b_max[e] * sc
+            else:
+                h[k, r] = 1.0
+        sc = 1.0 / 0.75
+        G[k, nr - 1, 0], G[k, nr - 1, 1], G[k, nr - 1, 2] = -0.75 * sc, -0.25 * sc, -0.5 * d * sc
+        h[k, nr - 1] = 0.0
+    return G, h
+
+
+_TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
+
+
+@njit(cache=True)
+def _fin(x):
+    return x if x < 0.5 * BIG else np.inf
+
+
+@njit(cache=True)
+def _backward_linear(G, h, x_cap, b_end):
+    """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
+    (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
+    N, R = h.shape[0], h.shape[1]
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[N] = hi[N] = b_end
+    bmax = -np.ones(3, dtype=np.int64)
+    bmin = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    cmax = np.array([1.0, 0.0, 0.0])
+    cmin = np.array([-1.0, 0.0, 0.0])
+    for k in range(N - 1, -1, -1):
+        vlo[0], vhi[0] = 0.0, min(x_cap[k], BIG)
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, cmax, vlo, vhi, bmax, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        x_hi = _fin(v[0])
+        st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        lo[k], hi[k] = max(v[0], 0.0), max(x_hi, v[0])
+    return lo, hi, -1, OPTIMAL
+
+
+@njit(cache=True)
+def _forward_linear(G, h, ds, lo, hi, b0):
+    """From b_0: b (N + 1,), a+ and a- (N,) of the greedy profile, and the stage at which the LP
+    failed (-1 if none)."""
+    N, R = h.shape[0], h.shape[1]
+    b = np.empty(N + 1)
+    ap = np.empty(N)
+    am = np.empty(N)
+    b[0] = b0
+    basis = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    c = np.array([0.0, 1.0, 0.0])
+    for k in range(N):
+        x = b[k]
+        vlo[0], vhi[0] = x, x
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, _TOL)
+        if st != OPTIMAL:  # x is in K_k up to rounding: accept a little more
+            basis[0] = -1
+            st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, 1e3 * _TOL)
+            if st != OPTIMAL:
+                return b, ap, am, k
+        y = min(max(v[1], lo[k + 1]), hi[k + 1])
+        z_hi, z_lo = np.inf, -np.inf  # a+ for (x, y): the largest the rows allow
+        for i in range(R):
+            p = G[k, i, 2]
+            rest = h[k, i] - G[k, i, 0] * x - G[k, i, 1] * y
+            if p > 1e-13:
+                z_hi = min(z_hi, rest / p)
+            elif p < -1e-13:
+                z_lo = max(z_lo, rest / p)
+        z = z_hi if (z_hi >= z_lo and z_hi < np.inf) else v[2]
+        b[k + 1] = y
+        ap[k] = z
+        am[k] = (y - x) / ds[k] - z
+    return b, ap, am, -1
+
+
 def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str] | None:
     """Where a motion from the start state first fails, on the grid of the discrete problem
     (the reachable sets swept forward from s = 0): (s, why), or None if the end state is
@@ -202,21 +359,28 @@ def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str
 class ReachabilitySolver(Solver):
     name = "reachability"
 
-    def profile(self, problem: Problem, grid: int, error_estimate: bool = True, **_):
-        """The discrete optimum on N = grid segments; with ``error_estimate`` also on N/2, for
-        duration_error_estimate = T(N/2) - T(N) (the scheme is first order: T(N) - T* ~ c/N)."""
-        prof = self._solve(problem, int(grid))
+    def profile(self, problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear", **_):
+        """The discrete optimum on N = grid segments by ``scheme`` ("linear": a linear on each
+        segment, second order, the default; "constant": constant a, first order, the scheme of
+        toppra and of earlier versions); with ``error_estimate`` also on N/2, for
+        duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
+        check_scheme(scheme)
+        prof = self._solve(problem, int(grid), scheme)
+        if scheme == "linear":
+            prof.time = prof.times()  # the representation's own times, once (finish reuses them)
         if error_estimate and grid >= 4:
             try:
-                coarse = self._solve(problem, int(grid) // 2)
+                coarse = self._solve(problem, int(grid) // 2, scheme)
             except TotError:
                 return prof
-            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid))
+            add_error_estimate(prof, coarse_duration(coarse), int(grid) // 2, int(grid), ORDER[scheme])
         return prof
 
-    def _solve(self, problem: Problem, N: int) -> Profile:
+    def _solve(self, problem: Problem, N: int, scheme: str = "linear") -> Profile:
         problem.require_path()
         s = np.linspace(0.0, 1.0, N + 1)
+        if scheme == "linear":
+            return self._solve_linear(problem, s)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
         mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
@@ -232,13 +396,52 @@ class ReachabilitySolver(Solver):
             raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
                                   f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
         b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
-        return Profile(s, b, a=a, mvc_b=mvc_b)
+        return Profile(s, b, a=a, mvc_b=mvc_b, scheme="constant")
+
+    def _solve_linear(self, problem: Problem, s: np.ndarray) -> Profile:
+        N = len(s) - 1
+        G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s)
+        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+        lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
+        if status not in (OPTIMAL, INFEASIBLE):
+            raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
+        inside = k_fail < 0 and lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14
+        if not inside:
+            where = first_infeasible(problem, N)  # diagnosis on the constant scheme's grid
+            if where is not None:
+                raise InfeasibleError(f"reachability: {where[1]}", s=where[0])
+        if k_fail >= 0:
+            raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
+                                  "(controllable set empty)", s=float(s[k_fail]))
+        if not inside:
+            raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
+                                  f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
+        b, ap, am, k_bad = _forward_linear(G, h, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+        if k_bad >= 0:
+            raise TotError(f"reachability: the forward pass found no admissible step at s = {s[k_bad]:.6g} "
+                           "(rounding inside a controllable set)")
+        return _linear_profile(s, b, ap, am, mvc_b=mvc_b, scheme="linear")
 
 
-def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int) -> None:
-    """duration_error_estimate (the fine duration's excess over the continuous optimum, from a
-    first-order fit T(N) = T* + c/N through N_coarse and N_fine) and duration_extrapolated (T*)."""
-    T = prof.duration
-    est = (coarse_duration - T) * n_coarse / (n_fine - n_coarse)
+def _linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
+    """The Profile of scheme "linear" (a from a+ to a- on each segment)."""
+    return Profile(s, b, a=a_plus, a_end=a_minus, **extra)
+
+
+def coarse_duration(prof: Profile) -> float:
+    """The duration of a coarse profile for the error estimate only: for Hermite (curved)
+    segments by the fixed 8-point rule of tot.constraints.discretization.quadratic_segment_times
+    (agrees with Profile.duration to ~1e-13 on these profiles, at a third of its cost)."""
+    if np.any(prof.curved):
+        return float(np.sum(quadratic_segment_times(prof.s, prof.b, prof.a)))
+    return prof.duration
+
+
+def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int = 1) -> None:
+    """duration_error_estimate (the fine duration's excess over the continuous optimum, from the
+    fit T(N) = T* + c / N^order through N_coarse and N_fine) and duration_extrapolated (T*)."""
+    T = float(prof.time[-1]) if prof.time is not None else prof.duration
+    est = error_estimate(T, coarse_duration, n_coarse, n_fine, order)
     prof.extra["duration_error_estimate"] = float(est)
     prof.extra["duration_extrapolated"] = float(T - est)

@@ -36,14 +36,20 @@ from .. import allocation as alloc
 from ..errors import TotError
 from ..problem import Problem
 
-_FUNCS: dict[int, tuple] = {}  # id(model) -> (model, ca.Function); the model is kept alive
+_FUNCS: dict[int, tuple] = {}  # id(model) -> (model, ca.Function, batch evaluator); the model is kept alive
 
 
 def _rate_function(model) -> ca.Function:
     """(q, qs, qss, qsss) -> Ta, Tb, Tg, P (vec), m_s, c_s, g_s, G (vec) and their d/ds."""
+    return _rate_batch(model)[0]
+
+
+def _rate_batch(model):
+    """(ca.Function, its batch evaluator ``tot.model.compiled.batch_function``: compiled C where
+    cached or worth compiling, else CasADi's VM on numpy buffers, no DM conversion)."""
     hit = _FUNCS.get(id(model))
     if hit is not None and hit[0] is model:
-        return hit[1]
+        return hit[1], hit[2]
     n, m = model.n, model.m
     q, qs, qss, qsss = (ca.SX.sym(nm, n) for nm in ("q", "qs", "qss", "qsss"))
     m_s, c_s, g_s, G = model.path_coeffs(q, qs, qss)
@@ -57,8 +63,10 @@ def _rate_function(model) -> ca.Function:
     exprs = [outs[k] for k in names] + [ca.jtimes(outs[k], X, Xdot) for k in names]
     names = names + [f"d{k}" for k in names]
     fn = ca.Function("rate_coeffs", [q, qs, qss, qsss], exprs, ["q", "qs", "qss", "qsss"], names)
-    _FUNCS[id(model)] = (model, fn)
-    return fn
+    from ..model.compiled import batch_function
+
+    _FUNCS[id(model)] = (model, fn, batch_function(fn))
+    return fn, _FUNCS[id(model)][2]
 
 
 @dataclass
@@ -158,18 +166,17 @@ def rate_coeffs(problem: Problem, s) -> RateCoeffs:
 def _rate_coeffs(problem: Problem, path, s: np.ndarray) -> RateCoeffs:
     N, n, m = len(s), problem.model.n, problem.model.m
     q, qs, qss, qsss = (path(s, k) for k in range(4))
-    fn = _rate_function(problem.model)
-    out = fn.map(N)(q.T, qs.T, qss.T, qsss.T)
-    out = dict(zip(fn.name_out(), (np.asarray(x) for x in out)))
-    vec = {k: out[k].T for k in ("m_s", "c_s", "g_s", "dm_s", "dc_s", "dg_s")}
+    fn, batch = _rate_batch(problem.model)
+    out = dict(zip(fn.name_out(), batch(q, qs, qss, qsss)))  # (N, rows) each
+    vec = {k: out[k] for k in ("m_s", "c_s", "g_s", "dm_s", "dc_s", "dg_s")}
     rc = RateCoeffs(s=s, q=q, qs=qs, qss=qss, **vec)
     if m > 0:
         for k in ("Ta", "Tb", "Tg", "dTa", "dTb", "dTg"):
-            setattr(rc, k, out[k].T)
+            setattr(rc, k, out[k])
         # ca.vec is column-major: P[i, j] is entry i + m j
-        rc.P = out["P"].T.reshape(N, m, m).transpose(0, 2, 1)
-        rc.dP = out["dP"].T.reshape(N, m, m).transpose(0, 2, 1)
-        rc.G = out["G"].T.reshape(N, m, n).transpose(0, 2, 1)
+        rc.P = out["P"].reshape(N, m, m).transpose(0, 2, 1)
+        rc.dP = out["dP"].reshape(N, m, m).transpose(0, 2, 1)
+        rc.G = out["G"].reshape(N, m, n).transpose(0, 2, 1)
         if not np.all(np.isfinite(rc.P)):
             k = int(np.flatnonzero(~np.all(np.isfinite(rc.P), axis=(1, 2)))[0])
             raise TotError(f"G loses full row rank at s = {s[k]:.6g}: the tension rates of eq. 9 "

@@ -245,13 +245,17 @@ class TaskPath(Path):
         q, J, r_s, r_ss = self._cache[bkey]
         if order == 0:
             out = q.T
-        else:
-            q_s = np.linalg.solve(J, r_s.T[:, :, None])[:, :, 0]  # r_q q' = r_s
-            if order == 1:
-                out = q_s
-            else:  # r_q q'' = r_ss - (d r_q / ds) q'
-                rqdot = self._mapped("rqdot")(q.T, q_s)[0].T
-                out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
+        else:  # the lower orders on the way are cached too (q''' needs q' and q'')
+            q_s = self._cache.get((1, key[1]))
+            if q_s is None:
+                q_s = np.linalg.solve(J, r_s.T[:, :, None])[:, :, 0]  # r_q q' = r_s
+            self._cache[(1, key[1])] = out = q_s
+            if order >= 2:  # r_q q'' = r_ss - (d r_q / ds) q'
+                out = self._cache.get((2, key[1]))
+                if out is None:
+                    rqdot = self._mapped("rqdot")(q.T, q_s)[0].T
+                    out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
+                self._cache[(2, key[1])] = out
                 if order == 3:  # r_q q''' = r_sss - [(d r_q / ds) q'' + d psi / ds]
                     r_sss = self._mapped("rsss")(s[:, None])[0].T
                     e3 = self._mapped("rq3")(q.T, q_s, out)[0].T

@@ -109,12 +109,14 @@ def rate_scale(setup: Setup, bang_bang_duration: float) -> float:
 
 # mumps_pivot_order 0 (AMD): the KKT systems here (a few dozen variables, thousands of
 # inequality rows) factor 2-3x faster than with MUMPS' automatic choice (measured).
-# mumps_permuting_scaling 0, mumps_scaling 0: no MUMPS row/column scaling (the NLP's rows are
-# scaled to O(1) already); the same iterates and durations to ~1e-15 on the default problem
-# and Plant 1, and the default problem's solve about 1.6x faster (measured, smooth2 branch).
 IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                  "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
-                 "ipopt.mumps_pivot_order": 0, "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
+                 "ipopt.mumps_pivot_order": 0}
+# No MUMPS row/column scaling, for the spline NLP (its rows are scaled to O(1) already): the
+# same iterates and durations to ~1e-15 on the default problem and Plant 1 at R = 1000, 3000,
+# and its solves about 1.6x faster (measured). Not for the time grid: there it takes 2-4x more
+# iterations (Plant 1, R = 3000: 71 -> 253 at N = 100).
+MUMPS_UNSCALED = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 # a re-solve after a local tightening starts from the previous primal-dual point
 IPOPT_WARM = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-7, "ipopt.warm_start_bound_push": 1e-8,
               "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}

@@ -58,7 +58,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..result import Result, Status
-from .common import IPOPT_WARM, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
 from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
@@ -492,9 +492,10 @@ class _NLP:
             if problem.qddot_max is not None:
                 g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
         pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
-        self._solver = g.solver("smooth_spline", x, pars, f, None if mu_init is None else {"ipopt.mu_init": mu_init})
+        self._solver = g.solver("smooth_spline", x, pars, f,
+                                MUMPS_UNSCALED if mu_init is None else {**MUMPS_UNSCALED, "ipopt.mu_init": mu_init})
         self._solver_warm = None
-        self._make_warm = lambda: g.solver("smooth_spline_warm", x, pars, f, IPOPT_WARM)  # on first re-solve
+        self._make_warm = lambda: g.solver("smooth_spline_warm", x, pars, f, {**MUMPS_UNSCALED, **IPOPT_WARM})  # on first re-solve
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 

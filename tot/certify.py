@@ -262,7 +262,7 @@ def _between(problem: Problem, s, a_seg, b, a_end=None):
         yield ss, _inverse_dynamics(problem, ss, aa, bb)
 
 
-def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None) -> Certificate:
+def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
     """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
     is checked with the accelerations of both adjacent segments: a_end of the one ending there,
     a of the one starting there); the verdict ``ok`` is taken there. The quarter points BETWEEN
@@ -272,7 +272,8 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
 
     Evaluation: in chunks of CHUNK segments (bounded memory), one mapped inverse-dynamics call
     per chunk and only where a check needs tau (tendons or torque limits); the node samples that
-    finish() already evaluated are reused (``_nodes``)."""
+    finish() already evaluated are reused (``_nodes``), and so are the representation's segment
+    times ``dt`` (Profile.segment_times) when given."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
     a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
     scale = problem.box.scale
@@ -294,21 +295,16 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
     cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
                    and cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
-                   and np.isfinite(_duration(s, b, a_seg, a_end)))
+                   and np.isfinite(_duration(s, b, a_seg, a_end, dt)))
     return cert
 
 
-def _duration(s, b, a_seg=None, a_end=None) -> float:
-    """sum 2 ds / (sqrt b_k + sqrt b_k+1) (the Hermite segments' quadrature where a_end != a):
-    inf where sdot = 0 at both ends of a segment, NaN if anything is NaN."""
-    v = np.sqrt(np.maximum(b, 0.0))
-    v = np.where(np.isnan(b), np.nan, v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dt = 2 * np.diff(s) / (v[:-1] + v[1:])
-    if a_seg is not None and a_end is not None:
-        cv = curved(a_seg, a_end) & np.isfinite(a_seg) & np.isfinite(a_end)
-        if np.any(cv) and np.all(np.isfinite(b)):
-            dt[cv] = segment_times(s, b, a_seg, a_end)[cv]
+def _duration(s, b, a_seg, a_end, dt=None) -> float:
+    """The representation's traversal time (tot.hermite.segment_times, or the given ``dt``):
+    inf where sdot = 0 at both ends of a segment, NaN or inf if anything is NaN."""
+    if dt is None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dt = segment_times(s, b, a_seg, a_end)
     return float(np.sum(dt))
 
 
@@ -334,7 +330,9 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     res.extra["duration_grid"] = float(time[-1])
     if problem.has_tendons:
         res.tensions, res.saturation = _tensions_finite(problem, G, tau)
-    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)), a_end)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = prof.segment_times()
+    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)), a_end, dt)
     # the rule: optimal only with a finite duration and a passing certificate
     if not np.isfinite(res.duration):
         res.status = Status.FAILED

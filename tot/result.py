@@ -45,6 +45,7 @@ class Profile:
         self.switch_points: list[SwitchPoint] = list(switch_points)
         self.time = None if time is None else np.asarray(time, dtype=float)
         self.extra = extra
+        self._dt = None  # segment_times(), computed once (s, b, a, a_end are not changed afterwards)
 
     @property
     def curved(self) -> np.ndarray:
@@ -63,14 +64,18 @@ class Profile:
         return tuple(x.reshape(shape) for x in at(self.s, self.b, self.a, self.a_end, ww))
 
     def segment_times(self) -> np.ndarray:
-        """Exact time of every segment for the representation (tot.hermite.segment_times)."""
-        from .hermite import segment_times
+        """Exact time of every segment for the representation (tot.hermite.segment_times),
+        computed on the first call (the solver's times, finish() and the certificate share it)."""
+        if self._dt is None:
+            from .hermite import segment_times
 
-        if not np.any(self.curved):  # today's constant-a profile: the closed form
-            from .constraints.discretization import segment_times as chord_times
+            if not np.any(self.curved):  # today's constant-a profile: the closed form
+                from .constraints.discretization import segment_times as chord_times
 
-            return chord_times(self.s, self.b)
-        return segment_times(self.s, self.b, self.a, self.a_end)
+                self._dt = chord_times(self.s, self.b)
+            else:
+                self._dt = segment_times(self.s, self.b, self.a, self.a_end)
+        return self._dt
 
     def times(self) -> np.ndarray:
         """Time at every node (K,): the cumulative sum of :meth:`segment_times`."""

@@ -40,22 +40,28 @@ def test_a_crash_mid_write_leaves_the_previous_result(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 
-def test_concurrent_runs_on_one_out_stay_whole(tmp_path):
-    target = tmp_path / "o"
+def _race(job, workers: int = 4, repeats: int = 15) -> list:
+    """job(k, i) for i < repeats in each of ``workers`` threads at once; the exceptions raised."""
     errors = []
 
     def worker(k):
         try:
-            for i in range(15):
-                _run(OutputDir(target), {"summary.json": f"{k}-{i}", "samples.npz": f"{k}-{i}"})
-        except Exception as err:  # noqa: BLE001 - collected and asserted below
+            for i in range(repeats):
+                job(k, i)
+        except Exception as err:  # noqa: BLE001 - collected and asserted by the caller
             errors.append(err)
 
-    threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(workers)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
+    return errors
+
+
+def test_concurrent_runs_on_one_out_stay_whole(tmp_path):
+    target = tmp_path / "o"
+    errors = _race(lambda k, i: _run(OutputDir(target), {"summary.json": f"{k}-{i}", "samples.npz": f"{k}-{i}"}))
     assert not errors
     assert (target / "summary.json").read_text() == (target / "samples.npz").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
@@ -63,20 +69,7 @@ def test_concurrent_runs_on_one_out_stay_whole(tmp_path):
 
 def test_write_json_unique_temp_names(tmp_path):
     f = tmp_path / "s.json"
-    errors = []
-
-    def worker(k):
-        try:
-            for i in range(30):
-                write_json(f, {"k": k, "i": i, "pad": "x" * 5000})
-        except Exception as err:  # noqa: BLE001
-            errors.append(err)
-
-    threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    errors = _race(lambda k, i: write_json(f, {"k": k, "i": i, "pad": "x" * 5000}), repeats=30)
     assert not errors and json.loads(f.read_text())["pad"] == "x" * 5000
     assert [p.name for p in tmp_path.iterdir()] == ["s.json"]
 

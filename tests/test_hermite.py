@@ -9,7 +9,7 @@ from numpy.polynomial import Polynomial
 from scipy.integrate import quad
 
 from tot.constraints.discretization import segment_times as chord_times
-from tot.hermite import integral, invert
+from tot.hermite import integral, invert, quadratic_integral, segment_times
 from tot.result import Profile
 
 QUAD = dict(epsabs=0.0, epsrel=2e-14, limit=500)
@@ -54,6 +54,55 @@ def test_hermite_time_matches_quad(rng):
     got = integral(seg[:, 0], seg[:, 1], seg[:, 2], seg[:, 3], 0.0, 1.0)
     ref = np.array([_reference(*row) for row in seg])
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+
+
+def _random_quadratics(rng, n):
+    """Consistent quadratic segments b = b0 + m0 u + c2 u^2 (b1 = b0 + (m0 + m1) / 2): rising,
+    falling (the mirrored case), a minimum or a maximum inside, rest at either end, c2 from
+    1e-12 to O(1) and exactly 0, all positive inside."""
+    out = []
+    while len(out) < n:
+        kind = len(out) % 6
+        b0 = rng.uniform(0.05, 2)
+        m0 = rng.normal() * rng.choice([1e-6, 1e-2, 1.0, 3.0])
+        c2 = rng.normal() * rng.choice([1e-12, 1e-6, 1e-2, 1.0, 3.0])
+        if kind == 1:  # rest at the start
+            b0, m0 = 0.0, abs(m0) + 1e-3
+        if kind == 5:
+            c2 = 0.0
+        m1 = m0 + 2 * c2
+        b1 = b0 + 0.5 * (m0 + m1)
+        if kind == 2:  # rest at the end: b1 = 0, decreasing into it
+            m1 = -abs(m1) - 1e-3
+            m0 = -2 * b0 - m1
+            b1 = 0.0
+        u = np.linspace(0, 1, 4001)[1:-1]
+        p = b0 + m0 * u + 0.5 * (m1 - m0) * u * u
+        if b1 >= 0 and np.all(p > 1e-3 * np.minimum(u, 1 - u)):
+            out.append((b0, b1, m0, m1))
+    return np.array(out)
+
+
+def test_quadratic_time_closed_form(rng):
+    seg = _random_quadratics(rng, 240)
+    got, ok = quadratic_integral(*seg.T)
+    assert np.all(ok)
+    ref = np.array([_reference(*row) for row in seg])
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(got, integral(*seg.T, 0.0, 1.0), rtol=1e-12, atol=0)
+    # c2 = 0: the chord's closed form
+    flat = seg[:, 3] == seg[:, 2]
+    assert np.any(flat)
+    np.testing.assert_array_equal(got[flat], 2 / (np.sqrt(seg[flat, 0]) + np.sqrt(seg[flat, 1])))
+
+
+def test_cubic_segments_use_the_quadrature(rng):
+    seg = _random_segments(rng, 60)
+    _, ok = quadratic_integral(*seg.T)
+    cubic = np.abs(seg[:, 2] + seg[:, 3] + 2 * (seg[:, 0] - seg[:, 1])) > 1e-6
+    assert np.any(cubic) and not np.any(ok[cubic])
+    dt = [segment_times([0.0, 1.0], [b0, b1], [m0 / 2], [m1 / 2])[0] for b0, b1, m0, m1 in seg]
+    np.testing.assert_allclose(dt, integral(*seg.T, 0.0, 1.0), rtol=1e-12, atol=0)
 
 
 def test_hermite_time_is_inverted(rng):

@@ -12,7 +12,8 @@ In u = (s - s_k) / ds in [0, 1], with slopes m0 = 2 a_k ds, m1 = 2 a_end_k ds:
     b(u) = h00 b_k + h10 m0 + h01 b_k+1 + h11 m1,  a(u) = b'(u) / (2 ds).
 
 Time on a segment: ds * int du / sqrt(b(u)): closed form 2 ds / (sqrt b_k + sqrt b_k+1) for the
-linear segments; adaptive 16-point Gauss-Legendre otherwise, every interval substituted
+linear segments; closed form (log / atan) where the cubic is a quadratic (a linear in s, the
+grid solvers' scheme "linear"); adaptive 16-point Gauss-Legendre otherwise, every interval substituted
 u = u_0 + L v^2 toward its end with the smaller b (smooth for any positive b, and removes the
 1/sqrt singularity where b = 0 at a segment end), intervals bisected until two levels agree to
 RTOL.
@@ -124,9 +125,55 @@ def _gl(b0, b1, m0, m1, lo, hi) -> np.ndarray:
     return np.sum(GL_WV[None, :] * f, axis=1)
 
 
+QUADRATIC_TOL = 1e-13  # a segment counts as quadratic where |cubic coefficient| <= this x its scale
+
+
+def quadratic_integral(b0, b1, m0, m1) -> tuple[np.ndarray, np.ndarray]:
+    """int_0^1 du / sqrt(b(u)) in closed form for segments whose Hermite cubic is a quadratic,
+    b = b0 + m0 u + c2 u^2 with c2 = (m1 - m0) / 2 (a linear in s; b1 = b0 + (m0 + m1) / 2 up to
+    rounding), and the mask of the segments where it applies (|cubic coefficient| <= QUADRATIC_TOL
+    x scale, b0, b1 >= 0, b > 0 inside).
+
+    A segment on which b decreases throughout is mirrored (u -> 1 - u: b0 <-> b1, m0, m1 ->
+    -m1, -m0; the integral is the same), so m0 >= 0 unless b has its minimum inside. With
+    r = sqrt(b), q = sqrt(|c2|), Delta = m0^2 - 4 c2 b0 (= b'^2 - 4 c2 b everywhere) and
+    r1 - r0 = (m0 + m1) / (2 (r0 + r1)):
+      c2 > 0:  I = ln((2 q r1 + m1) / D0) / q = log1p(2 q (r1 - r0 + q) / D0) / q, with
+               D0 = 2 q r0 + m0, or -Delta / (2 q r0 - m0) where m0 < 0 (minimum inside);
+      c2 < 0:  I = (asin(m0 / sqrt Delta) - asin(m1 / sqrt Delta)) / q
+             = atan2(2 q (m0 r1 - m1 r0), 4 q^2 r0 r1 + m0 m1) / q, with m0 r1 - m1 r0 formed
+               as m0 (r1 - r0) + (m0 - m1) r0 where m1 >= 0 (b increasing);
+      c2 = 0:  I = 2 / (r0 + r1).
+    Every sum has terms of one sign; all forms tend to 2 / (r0 + r1) as c2 -> 0."""
+    b0, b1, m0, m1 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (b0, b1, m0, m1)))
+    c3 = m0 + m1 + 2.0 * (b0 - b1)
+    scale = np.abs(b0) + np.abs(b1) + np.abs(m0) + np.abs(m1)
+    down = (m0 < 0) & (m1 <= 0)  # decreasing throughout: mirror
+    b0, b1, m0, m1 = (np.where(down, b1, b0), np.where(down, b0, b1),
+                      np.where(down, -m1, m0), np.where(down, -m0, m1))
+    c2 = 0.5 * (m1 - m0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r0, r1 = np.sqrt(b0), np.sqrt(b1)
+        rsum = r0 + r1
+        dr = 0.5 * (m0 + m1) / rsum  # r1 - r0
+        q = np.sqrt(np.abs(c2))
+        delta = m0 * m0 - 4.0 * c2 * b0
+        d0 = np.where(m0 >= 0, 2 * q * r0 + m0, -delta / (2 * q * r0 - m0))
+        pos = np.log1p(2 * q * (dr + q) / d0) / q
+        cross = np.where(m1 >= 0, m0 * dr + (m0 - m1) * r0, m0 * r1 - m1 * r0)
+        neg = np.arctan2(2 * q * cross, 4 * q * q * r0 * r1 + m0 * m1) / q
+        out = np.where(c2 > 0, pos, np.where(c2 < 0, neg, 2.0 / rsum))
+    inside_ok = ~((c2 > 0) & (m0 < 0) & (delta >= 0))  # a convex b with its minimum inside stays > 0
+    ok = ((np.abs(c3) <= QUADRATIC_TOL * scale) & (b0 >= 0) & (b1 >= 0) & (rsum > 0) & inside_ok
+          & np.isfinite(out) & (out > 0))
+    return out, ok
+
+
 def segment_times(s, b, a, a_end) -> np.ndarray:
     """dt_k on every segment: the closed form where a_k == a_end_k (linear b; the same array as
-    tot.constraints.discretization.segment_times), the quadrature on the cubic segments."""
+    tot.constraints.discretization.segment_times), the closed form of :func:`quadratic_integral`
+    where the Hermite cubic is a quadratic (scheme "linear"), the quadrature on the other cubic
+    segments."""
     s, b, a, a_end = (np.asarray(x, dtype=float) for x in (s, b, a, a_end))
     v = np.sqrt(np.maximum(b, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -135,7 +182,12 @@ def segment_times(s, b, a, a_end) -> np.ndarray:
     if np.any(cv):
         h = np.diff(s)[cv]
         b0, b1 = np.maximum(b[:-1][cv], 0.0), np.maximum(b[1:][cv], 0.0)
-        dt[cv] = h * integral(b0, b1, 2 * a[cv] * h, 2 * a_end[cv] * h, 0.0, 1.0)
+        m0, m1 = 2 * a[cv] * h, 2 * a_end[cv] * h
+        I, quad = quadratic_integral(b0, b1, m0, m1)
+        if not np.all(quad):
+            other = ~quad
+            I[other] = integral(b0[other], b1[other], m0[other], m1[other], 0.0, 1.0)
+        dt[cv] = h * I
     return dt
 
 

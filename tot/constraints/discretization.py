@@ -87,25 +87,6 @@ def time_nodes(n: int = 8):
     return {"inner": (u, W), "rest_start": (u * u, 2 * u * W), "rest_end": (1.0 - u * u, 2 * u * W)}
 
 
-def quadratic_segment_times(s, b, a_plus, n: int = 8) -> np.ndarray:
-    """dt_k of scheme "linear" (b quadratic on the segment with start slope 2 a+_k), by
-    :func:`time_nodes` (inf where b = 0 at both ends, NaN where b < 0 inside)."""
-    s, a_plus = np.asarray(s, dtype=float), np.asarray(a_plus, dtype=float)
-    b = np.maximum(np.asarray(b, dtype=float), 0.0)
-    ds = np.diff(s)
-    nodes = time_nodes(n)
-    dt = np.empty(len(ds))
-    case = np.where(b[:-1] <= 0, 1, np.where(b[1:] <= 0, 2, 0))
-    for c, key in enumerate(("inner", "rest_start", "rest_end")):
-        k = np.nonzero(case == c)[0]
-        w, W = nodes[key]
-        _, cb = linear_point(w[None, :], ds[k, None])
-        bw = cb[0] * b[k, None] + cb[1] * b[k + 1, None] + cb[2] * a_plus[k, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dt[k] = ds[k] * np.sum(W / np.sqrt(bw), axis=1)
-    return np.where((b[:-1] <= 0) & (b[1:] <= 0), np.inf, dt)
-
-
 def segment_times(s: np.ndarray, b: np.ndarray) -> np.ndarray:
     """dt_k = 2 ds_k / (sqrt b_k + sqrt b_k+1): exact for constant a on each segment (inf where
     the profile rests at both ends of a segment)."""

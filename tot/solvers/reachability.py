@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
-from ..constraints.discretization import ORDER, check_scheme, error_estimate, quadratic_segment_times
+from ..constraints.discretization import ORDER, check_scheme, error_estimate
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
@@ -199,17 +199,26 @@ def _forward_sets(alpha, beta, gamma, ds, b0):
 # y in K_k+1 (two LPs, tot.solvers._lp3); forward: from x = b_k the largest y in K_k+1 (one LP),
 # then the largest a+ for that (x, y) (the profile b(w) grows with a+ between the nodes).
 
-def stage_rows_linear(problem: Problem, s: np.ndarray):
-    """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows."""
+def linear_canonical(problem: Problem, s: np.ndarray):
+    """The canonical rows at the 2N+1 distinct points of scheme "linear" (nodes and midpoints,
+    in order: point 2k is node k)."""
     fine, idx, seg, w = segment_points(s)
     try:
-        can = canonical(problem, problem.coeffs(fine))  # on the 2N+1 distinct points
+        return canonical(problem, problem.coeffs(fine))
     except FacetLimitError as err:
         raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
                               "free allocation here") from None
+
+
+def stage_rows_linear(problem: Problem, s: np.ndarray, can=None):
+    """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows
+    (``can``: the rows of :func:`linear_canonical`, if already evaluated)."""
+    fine = 2 * len(s) - 1
+    if can is None:
+        can = linear_canonical(problem, s)
     G, h = _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
                         np.ascontiguousarray(can.b_max), np.diff(s))
-    node = np.arange(0, len(fine), 2)
+    node = np.arange(0, fine, 2)
     return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
 
 
@@ -365,12 +374,22 @@ class ReachabilitySolver(Solver):
         toppra and of earlier versions); with ``error_estimate`` also on N/2, for
         duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
         check_scheme(scheme)
-        prof = self._solve(problem, int(grid), scheme)
+        grid = int(grid)
         if scheme == "linear":
+            problem.require_path()
+            s = np.linspace(0.0, 1.0, grid + 1)
+            can = linear_canonical(problem, s)
+            prof = self._solve_linear(problem, s, can)
             prof.time = prof.times()  # the representation's own times, once (finish reuses them)
+        else:
+            prof = self._solve(problem, grid, scheme)
         if error_estimate and grid >= 4:
             try:
-                coarse = self._solve(problem, int(grid) // 2, scheme)
+                if scheme == "linear" and grid % 2 == 0:  # every other node: the coarse grid's
+                    # nodes and midpoints are the fine nodes, whose rows and MVC are known
+                    coarse = self._solve_linear(problem, s[::2], can.take(slice(None, None, 2)), prof.mvc_b[::2])
+                else:
+                    coarse = self._solve(problem, grid // 2, scheme)
             except TotError:
                 return prof
             add_error_estimate(prof, coarse_duration(coarse), int(grid) // 2, int(grid), ORDER[scheme])
@@ -398,11 +417,14 @@ class ReachabilitySolver(Solver):
         b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
         return Profile(s, b, a=a, mvc_b=mvc_b, scheme="constant")
 
-    def _solve_linear(self, problem: Problem, s: np.ndarray) -> Profile:
+    def _solve_linear(self, problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profile:
+        """Scheme "linear" on the nodes s (``can``: their rows by :func:`linear_canonical`,
+        ``mvc_b``: the MVC at the nodes, if known)."""
         N = len(s) - 1
-        G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s)
+        G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s, can)
         b0, b1 = problem.sdot_start**2, problem.sdot_end**2
-        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+        if mvc_b is None:
+            mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
         lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
         if status not in (OPTIMAL, INFEASIBLE):
             raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
@@ -430,11 +452,8 @@ def _linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
 
 
 def coarse_duration(prof: Profile) -> float:
-    """The duration of a coarse profile for the error estimate only: for Hermite (curved)
-    segments by the fixed 8-point rule of tot.constraints.discretization.quadratic_segment_times
-    (agrees with Profile.duration to ~1e-13 on these profiles, at a third of its cost)."""
-    if np.any(prof.curved):
-        return float(np.sum(quadratic_segment_times(prof.s, prof.b, prof.a)))
+    """The duration of a coarse profile, for the error estimate (Profile.duration: the closed
+    forms of tot.hermite for every segment of these profiles)."""
     return prof.duration
 
 

@@ -147,7 +147,8 @@ class CubicSpline:
         self.x = x
         self._tail = tail
         self._last = None  # (xs, [orders 0, 1, 2]) of the last evaluation
-        self._ct = np.ascontiguousarray(self.c.reshape(4, len(x) - 1, -1).transpose(1, 0, 2))  # (interval, 4, cols)
+        # per power of (xs - x_i), highest first as in c: (interval, cols) each, contiguous for the gather
+        self._cp = [np.ascontiguousarray(ck.reshape(len(x) - 1, -1)) for ck in self.c]
 
     def __call__(self, xs, nu: int = 0) -> np.ndarray:
         """The nu-th derivative at xs (1-D), shape (len(xs),) + y.shape[1:] (scipy's
@@ -171,8 +172,8 @@ class CubicSpline:
         x = self.x
         i = np.searchsorted(x, xs, side="right") - 1
         np.clip(i, 0, len(x) - 2, out=i)
-        ci = self._ct[i]  # (K, 4, cols): the interval's coefficients, gathered once
-        K = ci.shape[1]
+        K = len(self._cp)
+        ci = [np.take(ck, i, axis=0) for ck in self._cp]  # the intervals' coefficients, (len(xs), cols) each
         loc = (xs - x[i])[:, None]
         powers = [None, loc]  # z = loc^p as scipy forms it: z *= s from 1 (1 * s = s exactly)
         for _ in range(2, K):
@@ -185,7 +186,7 @@ class CubicSpline:
                 pref = 1.0
                 for k in range(kp, kp - nu, -1):
                     pref *= k
-                term = ci[:, K - kp - 1]
+                term = ci[K - kp - 1]
                 z = powers[kp - nu]
                 if z is not None:  # (products with 1.0 are exact: skipped)
                     term = term * z
@@ -193,7 +194,7 @@ class CubicSpline:
                     term = term * pref
                 res = (0.0 + term) if res is None else res + term  # 0.0 + : as scipy (-0.0 -> 0.0)
             if res is None:
-                res = np.zeros((len(xs), ci.shape[2]))
+                res = np.zeros((len(xs), ci[0].shape[1]))
             if np.any(nan):
                 res[nan] = np.nan
             outs.append(res)

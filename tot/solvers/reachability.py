@@ -270,6 +270,16 @@ def _fin(x):
 
 
 @njit(cache=True)
+def _rest_ok(h, R):
+    """v = (0, 0, 0) satisfies the stage rows G v <= h (the LP's own tolerance: a row is violated
+    where -h_i > tol (1 + |h_i|))."""
+    for i in range(R):
+        if -h[i] > _TOL * (1.0 + abs(h[i])):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _backward_linear(G, h, x_cap, b_end):
     """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
     (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
@@ -292,6 +302,9 @@ def _backward_linear(G, h, x_cap, b_end):
         if st != OPTIMAL:
             return lo, hi, k, st
         x_hi = _fin(v[0])
+        if vlo[1] <= 0.0 and _rest_ok(h[k], R):  # v = 0 (rest through the stage) is admissible:
+            lo[k], hi[k] = 0.0, x_hi  # min x = 0, its lower bound (no LP needed)
+            continue
         st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
         if st != OPTIMAL:
             return lo, hi, k, st

@@ -4,6 +4,7 @@ maximum-velocity curve b_MVC(s) (Sec. 5, eq. after Theorem 1; exact, vectorized 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..errors import InfeasibleError
 from .rows import Canonical
@@ -49,68 +50,103 @@ def mvc_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, cap: np.ndarray) -> np
 
     Lines a = P b + Q with P = -B/A, Q = -C/A. Rows with A = 0 shrink [lo, cap]. Where the cap
     is infinite the start is the root of the pair active as b -> inf (or +inf if the interval
-    never closes). Then Newton from the right: b <- root of the active (upper, lower) pair."""
+    never closes). Then Newton from the right: b <- root of the active (upper, lower) pair
+    (compiled, point by point: :func:`_mvc_points`)."""
+    A, B, C = (np.ascontiguousarray(x, dtype=float) for x in (A, B, C))
+    K = A.shape[0]
+    cap = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, dtype=float), (K,)))
+    return _mvc_points(A.reshape(K, -1), B.reshape(K, -1), C.reshape(K, -1), cap)
+
+
+@njit(cache=True)
+def _first_min(x, keep, tie):
+    """Index of the smallest x[i] among keep[i] (NaN counts as smallest, first wins; ties of x:
+    the smallest tie[i] if tie is given, first wins), -1 if none."""
+    best = -1
+    for i in range(x.shape[0]):
+        if not keep[i]:
+            continue
+        if best < 0:
+            best = i
+            continue
+        xi, xb = x[i], x[best]
+        if np.isnan(xb):
+            continue
+        if np.isnan(xi) or xi < xb or (tie is not None and xi == xb and tie[i] < tie[best]):
+            best = i
+    return best
+
+
+@njit(cache=True)
+def _mvc_points(A, B, C, cap):
     K, r = A.shape
-    up, dn = A > 0, A < 0
-    zr = ~(up | dn)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        P = np.where(zr, 0.0, -B / A)
-        Q = np.where(zr, 0.0, -C / A)
-        zb = -C / B
-    hi = np.asarray(cap, dtype=float).copy()
-    lo = np.zeros(K)
-    hi = np.minimum(hi, np.where(zr & (B > 0), zb, np.inf).min(axis=1, initial=np.inf))
-    lo = np.maximum(lo, np.where(zr & (B < 0), zb, -np.inf).max(axis=1, initial=-np.inf))
-    dead = np.any(zr & (B == 0) & (C > 0), axis=1)
-    has_up, has_dn = up.any(axis=1), dn.any(axis=1)
-    both = has_up & has_dn
-    b = hi.copy()
-    rows = np.arange(K)
-    # asymptotic start where the cap is infinite
-    inf = both & ~np.isfinite(b)
-    if np.any(inf):
-        # upper line with the smallest slope (ties: smallest offset), lower with the largest
-        keyu = np.where(up, P, np.inf)
-        iu = _argbest(keyu, np.where(up, Q, np.inf), min)
-        keyl = np.where(dn, P, -np.inf)
-        il = _argbest(keyl, np.where(dn, Q, -np.inf), max)
-        Pu, Qu, Pl, Ql = P[rows, iu], Q[rows, iu], P[rows, il], Q[rows, il]
-        slope = Pu - Pl
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = (Ql - Qu) / slope
-        open_ = (slope > 0) | ((slope == 0) & (Qu >= Ql))
-        b = np.where(inf & ~open_, root, b)
-        b = np.where(inf & open_, np.inf, b)
-    act = np.nonzero(both & np.isfinite(b))[0]  # the rows still iterating (only these are evaluated)
-    for _ in range(r + 8):
-        if not act.size:
-            break
-        Pa, Qa, ba, upa, dna = P[act], Q[act], b[act], up[act], dn[act]
-        ra = np.arange(len(act))
-        lu = np.where(upa, Pa * ba[:, None] + Qa, np.inf)
-        ll = np.where(dna, Pa * ba[:, None] + Qa, -np.inf)
-        iu, il = lu.argmin(axis=1), ll.argmax(axis=1)
-        gv, fv = lu[ra, iu], ll[ra, il]
-        ok = gv - fv >= -1e-12 * (np.abs(gv) + np.abs(fv) + 1e-300)
-        slope = Pa[ra, iu] - Pa[ra, il]
-        step = ~ok
-        bad = step & (slope >= 0)  # h < 0 and not decreasing to the right: no root left of b
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = (Qa[ra, il] - Qa[ra, iu]) / slope
-        # a Newton step must move left; if rounding makes it stall, accept the point
-        stall = step & ~bad & ~(root < ba)
-        move = step & ~bad & ~stall
-        b[act[move]] = root[move]
-        b[act[bad]] = -1.0
-        act = act[move]
-    out = np.where(dead | (b < lo) | (b < 0), -1.0, b)
+    out = np.empty(K)
+    P = np.empty(r)
+    Q = np.empty(r)
+    up = np.empty(r, dtype=np.bool_)
+    dn = np.empty(r, dtype=np.bool_)
+    neg = np.empty(r)
+    lu = np.empty(r)
+    nll = np.empty(r)
+    for k in range(K):
+        hi, lo = cap[k], 0.0
+        zhi, zlo = np.inf, -np.inf
+        dead = False
+        has_up, has_dn = False, False
+        for i in range(r):
+            a = A[k, i]
+            up[i], dn[i] = a > 0, a < 0
+            if up[i] or dn[i]:
+                P[i], Q[i] = -B[k, i] / a, -C[k, i] / a
+                has_up |= up[i]
+                has_dn |= dn[i]
+            else:
+                P[i], Q[i] = 0.0, 0.0
+                zb = -C[k, i] / B[k, i] if B[k, i] != 0 else np.nan
+                if B[k, i] > 0:
+                    zhi = min(zhi, zb)
+                elif B[k, i] < 0:
+                    zlo = max(zlo, zb)
+                elif C[k, i] > 0:
+                    dead = True
+        hi = min(hi, zhi)
+        lo = max(lo, zlo)
+        b = hi
+        if has_up and has_dn and not np.isfinite(b):
+            # upper line with the smallest slope (ties: smallest offset), lower with the largest
+            for i in range(r):
+                neg[i] = -P[i]
+                nll[i] = -Q[i]
+            iu = _first_min(P, up, Q)
+            il = _first_min(neg, dn, nll)
+            slope = P[iu] - P[il]
+            num = Q[il] - Q[iu]
+            if slope != 0:
+                root = num / slope
+            else:  # IEEE x / (+-0), as numpy (numba would raise)
+                root = (np.inf if num > 0 else (-np.inf if num < 0 else np.nan)) * np.copysign(1.0, slope)
+            if slope > 0 or (slope == 0 and Q[iu] >= Q[il]):
+                b = np.inf
+            else:
+                b = root
+        if has_up and has_dn and np.isfinite(b):
+            for _ in range(r + 8):
+                for i in range(r):
+                    val = P[i] * b + Q[i]
+                    lu[i] = val
+                    nll[i] = -val
+                iu = _first_min(lu, up, None)
+                il = _first_min(nll, dn, None)
+                gv, fv = lu[iu], lu[il]
+                if gv - fv >= -1e-12 * (abs(gv) + abs(fv) + 1e-300):
+                    break
+                slope = P[iu] - P[il]
+                if slope >= 0:  # h < 0 and not decreasing to the right: no root left of b
+                    b = -1.0
+                    break
+                root = (Q[il] - Q[iu]) / slope
+                if not (root < b):  # a Newton step must move left; if rounding stalls, accept
+                    break
+                b = root
+        out[k] = -1.0 if (dead or b < lo or b < 0) else b
     return out
-
-
-def _argbest(key: np.ndarray, tie: np.ndarray, how) -> np.ndarray:
-    """Row-wise argmin (how=min) or argmax of key, ties broken by tie in the same sense."""
-    if how is min:
-        best = key.min(axis=1, keepdims=True)
-        return np.where(key == best, tie, np.inf).argmin(axis=1)
-    best = key.max(axis=1, keepdims=True)
-    return np.where(key == best, tie, -np.inf).argmax(axis=1)

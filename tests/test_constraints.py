@@ -51,3 +51,31 @@ def test_mvc_is_where_interval_closes(rng):
         assert f[0] <= g[0] + 1e-9
         f, g = accel_bounds(can, np.array([b_mvc[k] * (1 + 1e-4)]), k=sl)
         assert f[0] > g[0]
+
+
+def test_mvc_rows_against_lp(rng):
+    """mvc_rows on random row sets (zero A and B entries, finite and infinite caps) against an LP:
+    maximize b over (a, b) with A a + B b + C <= 0, 0 <= b <= cap (-1 where infeasible)."""
+    from scipy.optimize import linprog
+
+    from tot.constraints import mvc_rows
+
+    K, r = 60, 5
+    A = rng.normal(size=(K, r)) * (rng.random((K, r)) > 0.15)
+    B = rng.normal(size=(K, r)) * (rng.random((K, r)) > 0.15)
+    C = -np.abs(rng.normal(size=(K, r))) * rng.choice([1.0, -0.3], size=(K, r), p=[0.8, 0.2])
+    cap = np.where(rng.random(K) > 0.5, np.inf, rng.uniform(0.1, 3.0, K))
+    got = mvc_rows(A, B, C, cap)
+    checked = 0
+    for k in range(K):
+        lp = linprog([0.0, -1.0], A_ub=np.c_[A[k], B[k]], b_ub=-C[k],
+                     bounds=[(None, None), (0.0, None if np.isinf(cap[k]) else cap[k])], method="highs")
+        if lp.status == 2:
+            assert got[k] == -1.0
+        elif lp.status == 3:
+            assert got[k] == np.inf
+        else:
+            assert lp.status == 0
+            assert got[k] == pytest.approx(lp.x[1], rel=1e-7, abs=1e-9)
+            checked += 1
+    assert checked > K // 3

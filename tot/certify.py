@@ -19,7 +19,7 @@ import numpy as np
 from . import allocation as alloc
 from .constraints.discretization import POSITIONS
 from .constraints.limits import LIMITS
-from .hermite import at, curved, segment_times
+from .hermite import at, segment_times
 from .problem import Problem
 from .result import Certificate, Profile, Result, Status
 
@@ -146,7 +146,8 @@ class _Excess:
         # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
         bad = np.zeros(len(ss), dtype=bool)
         for arr in x:
-            bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
+            if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
+                bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
             t, _ = _tensions_finite(problem, G, tau, ~bad, self.tensions)
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
@@ -195,47 +196,45 @@ class _Nodes(NamedTuple):
     x: Samples
 
 
-def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
-    """The checked samples (SUBSAMPLES = start, midpoint, end of every segment, in that order)
-    chunk by chunk: (s, Samples), each with the representation's own (a, b) there: a_k at a
-    segment's start, a_end_k at its end, the midpoint by tot.hermite.at. The segment starts and
-    the last end are the nodes that finish() evaluated (same point, same a); the other ends
-    share q, q', q'' with the nodes."""
+def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
+    """The checked samples and the quarter points, chunk by chunk: ((s, Samples), (s, Samples)).
+
+    Checked (SUBSAMPLES = start, midpoint, end of every segment, in that order), each with the
+    representation's own (a, b): a_k at a segment's start, a_end_k at its end, the midpoint by
+    tot.hermite.at. The segment starts and the last end are the nodes that finish() evaluated
+    (same point, same a); the other ends share q, q', q'' with the nodes. The quarter points
+    (BETWEEN) come from the same tot.hermite.at call and path evaluation as the midpoints."""
     path = problem.path
     N = len(s) - 1
     a_end = a_seg if a_end is None else a_end
-    cv = curved(a_seg, a_end)
     if nodes is None:
         q_n, qs_n, qss_n = path(s, 0), path(s, 1), path(s, 2)
         qdot_n, qddot_n = _kinematics(qs_n, qss_n, np.concatenate([a_seg, a_end[-1:]]), b)
         nodes = _Nodes(qs_n, qss_n, Samples(q_n, qdot_n, qddot_n, *_dynamics(problem, q_n, qdot_n, qddot_n)))
     xn = nodes.x
-    ds, db = np.diff(s), np.diff(b)
+    ds = np.diff(s)
+    W = (BETWEEN[0], 0.5, BETWEEN[1])
     for k0 in range(0, N, CHUNK):
         k1 = min(k0 + CHUNK, N)
         seg = np.arange(k0, k1)
-        # midpoints (w = 1/2) and the segment ends other than s_N (w = 1, a of the segment)
-        sm = s[k0:k1] + 0.5 * ds[k0:k1]
-        bm = b[k0:k1] + 0.5 * db[k0:k1]
-        am = a_seg[k0:k1]
-        if np.any(cv[k0:k1]):  # the Hermite segments' own midpoint (a, b)
-            _, am_h, bm_h = at(s[k0:k1 + 1], b[k0:k1 + 1], a_seg[k0:k1], a_end[k0:k1], (0.5,))
-            am, bm = np.where(cv[k0:k1], am_h, am), np.where(cv[k0:k1], bm_h, bm)
+        nk = k1 - k0
+        # the points at W of every segment (segment k's three first): midpoints and quarter points
+        sw, aw, bw = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], W, a_end[k0:k1])
+        qw, qsw, qssw = path(sw, 0), path(sw, 1), path(sw, 2)
+        qdot_w, qddot_w = _kinematics(qsw, qssw, aw, bw)
+        m = np.arange(1, 3 * nk, 3)  # the midpoints among them
         e = seg[seg < N - 1]  # segments whose end is evaluated anew (node e + 1 with a_end_e)
-        qs_e, qss_e = nodes.qs[e + 1], nodes.qss[e + 1]
-        qdot_e, qddot_e = _kinematics(qs_e, qss_e, a_end[e], b[e + 1])
-        q_m, qs_m, qss_m = path(sm, 0), path(sm, 1), path(sm, 2)
-        qdot_m, qddot_m = _kinematics(qs_m, qss_m, am, bm)
-        q_new = np.concatenate([q_m, xn.q[e + 1]])
-        qdot_new = np.concatenate([qdot_m, qdot_e])
-        qddot_new = np.concatenate([qddot_m, qddot_e])
+        qdot_e, qddot_e = _kinematics(nodes.qs[e + 1], nodes.qss[e + 1], a_end[e], b[e + 1])
+        q_new = np.concatenate([qw[m], xn.q[e + 1]])
+        qdot_new = np.concatenate([qdot_w[m], qdot_e])
+        qddot_new = np.concatenate([qddot_w[m], qddot_e])
         tau_new, G_new = _dynamics(problem, q_new, qdot_new, qddot_new)
-        nk, ne = k1 - k0, len(e)
+        ne = len(e)
         # interleave: sample 3k node k (finish's), 3k+1 midpoint k, 3k+2 node k+1 with a_end_k
         K = 3 * nk
         start, mid, end = np.arange(0, K, 3), np.arange(1, K, 3), np.arange(2, K, 3)
         ss = np.empty(K)
-        ss[start], ss[mid], ss[end] = s[k0:k1], sm, s[k0:k1] + ds[k0:k1]
+        ss[start], ss[mid], ss[end] = s[k0:k1], sw[m], s[k0:k1] + ds[k0:k1]
 
         def weave(node_vals, mid_vals, end_vals, last):
             out = np.empty((K,) + node_vals.shape[1:])
@@ -249,17 +248,11 @@ def _checked(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         x = Samples(*(weave(getattr(xn, f), new[:nk], new[nk:], getattr(xn, f)[N])
                       for f, new in (("q", q_new), ("qdot", qdot_new), ("qddot", qddot_new),
                                      ("tau", tau_new), ("G", G_new))))
-        yield ss, x
-
-
-def _between(problem: Problem, s, a_seg, b, a_end=None):
-    """The quarter points (BETWEEN) of every segment, chunk by chunk: (s, Samples)."""
-    N = len(s) - 1
-    a_end = a_seg if a_end is None else a_end
-    for k0 in range(0, N, CHUNK):
-        k1 = min(k0 + CHUNK, N)
-        ss, aa, bb = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], BETWEEN, a_end[k0:k1])
-        yield ss, _inverse_dynamics(problem, ss, aa, bb)
+        qb = np.ones(3 * nk, dtype=bool)
+        qb[m] = False  # the quarter points, in order
+        qdot_b, qddot_b = qdot_w[qb], qddot_w[qb]
+        xb = Samples(qw[qb], qdot_b, qddot_b, *_dynamics(problem, qw[qb], qdot_b, qddot_b))
+        yield (ss, x), (sw[qb], xb)
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
@@ -277,17 +270,15 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
     a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
     scale = problem.box.scale
-    ex = _Excess(problem)
-    for ss, x in _checked(problem, s, a_seg, b, _nodes, a_end):
+    ex, ex_b = _Excess(problem), _Excess(problem)
+    for (ss, x), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
         ex.add(ss, x)
+        ex_b.add(sb, xb)
     viol, worst, resid, lim, tau_max = ex.result()
     cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
                        max_violation_rel=viol / scale, max_residual=resid, limit_violation=lim)
     if worst is not None:
         cert.worst_s, cert.worst_tendon = worst
-    ex_b = _Excess(problem)
-    for ss, x in _between(problem, s, a_seg, b, a_end):
-        ex_b.add(ss, x)
     viol_b, _, _, lim_b, _ = ex_b.result()
     cert.max_violation_between, cert.limit_violation_between = viol_b, lim_b
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))

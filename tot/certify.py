@@ -101,15 +101,20 @@ def _finite_rows(G: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def _tensions_finite(problem: Problem, G: np.ndarray, tau: np.ndarray, good: np.ndarray | None = None,
-                     tensions=None):
-    """Tensions and S where G and tau are finite (and ``good``); NaN elsewhere (never allocated)."""
+                     tensions=None, saturation: bool = True):
+    """Tensions and S (None without ``saturation``) where G and tau are finite (and ``good``);
+    NaN elsewhere (never allocated)."""
     N, m = len(tau), problem.model.m
     fin = _finite_rows(G, tau) if good is None else good & _finite_rows(G, tau)
+    allocate = tensions or _Tensions(problem)
+    if fin.all():  # (no copies of G and tau where every point is allocated)
+        t = allocate(G, tau)
+        return t, (problem.box.saturation(t) if saturation else None)
     t, S = np.full((N, m), np.nan), np.full(N, np.nan)
     if np.any(fin):
-        t[fin] = (tensions or _Tensions(problem))(G[fin], tau[fin])
+        t[fin] = allocate(G[fin], tau[fin])
         S[fin] = problem.box.saturation(t[fin])
-    return t, S
+    return t, (S if saturation else None)
 
 
 SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)
@@ -149,7 +154,7 @@ class _Excess:
             if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
                 bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
-            t, _ = _tensions_finite(problem, G, tau, ~bad, self.tensions)
+            t, _ = _tensions_finite(problem, G, tau, ~bad, self.tensions, saturation=False)
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
             excess[bad] = np.inf
             k, j = np.unravel_index(np.argmax(excess), excess.shape)

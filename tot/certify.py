@@ -146,7 +146,9 @@ class _Excess:
         self.tau_max = 0.0
         self.any = False
 
-    def add(self, ss, x: Samples) -> None:
+    def add(self, ss, x: Samples, known=None) -> None:
+        """Reduce one chunk; ``known`` = (mask, t): tensions already allocated at those samples
+        (by a per-point allocation: :func:`_per_point`), used instead of allocating again."""
         problem, tau, G = self.problem, x.tau, x.G
         # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
         bad = np.zeros(len(ss), dtype=bool)
@@ -154,7 +156,10 @@ class _Excess:
             if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
                 bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
-            t, _ = _tensions_finite(problem, G, tau, ~bad, self.tensions, saturation=False)
+            todo = ~bad if known is None else ~bad & ~known[0]
+            t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False)
+            if known is not None:
+                t[known[0]] = known[1][known[0]]
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
             excess[bad] = np.inf
             k, j = np.unravel_index(np.argmax(excess), excess.shape)
@@ -181,24 +186,22 @@ class _Excess:
         return viol, worst, self.resid, max(lim, 0.0), self.tau_max
 
 
-def _excess(problem: Problem, ss, aa, bb):
-    """Worst tension excess beyond the box (N) with (sample, tendon), |G t - tau|, and the worst
-    relative excess of the joint limits, at the given points."""
-    ex = _Excess(problem)
-    step = 3 * CHUNK
-    for i in range(0, len(ss), step):
-        sl = slice(i, i + step)
-        ex.add(ss[sl], _inverse_dynamics(problem, ss[sl], aa[sl], bb[sl]))
-    return ex.result()
-
-
 class _Nodes(NamedTuple):
-    """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q''
-    and the samples there."""
+    """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q'',
+    the samples there and, where the allocation is a function of the point alone
+    (:func:`_per_point`), the tensions there."""
 
     qs: np.ndarray
     qss: np.ndarray
     x: Samples
+    t: np.ndarray | None = None
+
+
+def _per_point(problem: Problem) -> bool:
+    """Whether the allocation of a sample depends on that sample alone: least squares
+    (Corollary 2), or min-max with a one-dimensional null space (the exact 1-D minimum); the
+    simplex of larger null spaces is warm-started along the stream."""
+    return problem.allocation == "least_squares" or problem.model.m - problem.model.n == 1
 
 
 def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
@@ -253,11 +256,21 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         x = Samples(*(weave(getattr(xn, f), new[:nk], new[nk:], getattr(xn, f)[N])
                       for f, new in (("q", q_new), ("qdot", qdot_new), ("qddot", qddot_new),
                                      ("tau", tau_new), ("G", G_new))))
+        known = None
+        if nodes.t is not None:  # finish's tensions at the nodes (samples 3k and the last end)
+            mask = np.zeros(K, dtype=bool)
+            mask[start] = True
+            kt = np.empty((K, nodes.t.shape[1]))
+            kt[start] = nodes.t[k0:k1]
+            if ne < nk:
+                mask[end[-1]] = True
+                kt[end[-1]] = nodes.t[N]
+            known = (mask, kt)
         qb = np.ones(3 * nk, dtype=bool)
         qb[m] = False  # the quarter points, in order
         qdot_b, qddot_b = qdot_w[qb], qddot_w[qb]
         xb = Samples(qw[qb], qdot_b, qddot_b, *_dynamics(problem, qw[qb], qdot_b, qddot_b))
-        yield (ss, x), (sw[qb], xb)
+        yield (ss, x, known), (sw[qb], xb)
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
@@ -276,8 +289,8 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
     scale = problem.box.scale
     ex, ex_b = _Excess(problem), _Excess(problem)
-    for (ss, x), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
-        ex.add(ss, x)
+    for (ss, x, known), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
+        ex.add(ss, x, known)
         ex_b.add(sb, xb)
     viol, worst, resid, lim, tau_max = ex.result()
     cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
@@ -328,7 +341,8 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
         res.tensions, res.saturation = _tensions_finite(problem, G, tau)
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = prof.segment_times()
-    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G)), a_end, dt)
+    t_nodes = res.tensions if problem.has_tendons and _per_point(problem) else None
+    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G), t_nodes), a_end, dt)
     # the rule: optimal only with a finite duration and a passing certificate
     if not np.isfinite(res.duration):
         res.status = Status.FAILED

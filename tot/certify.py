@@ -101,11 +101,15 @@ def _finite_rows(G: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def _tensions_finite(problem: Problem, G: np.ndarray, tau: np.ndarray, good: np.ndarray | None = None,
-                     tensions=None, saturation: bool = True):
+                     tensions=None, saturation: bool = True, finite: bool = False):
     """Tensions and S (None without ``saturation``) where G and tau are finite (and ``good``);
-    NaN elsewhere (never allocated)."""
+    NaN elsewhere (never allocated). ``finite``: ``good`` already excludes every row of G and
+    tau that is not finite."""
     N, m = len(tau), problem.model.m
-    fin = _finite_rows(G, tau) if good is None else good & _finite_rows(G, tau)
+    if finite:
+        fin = good
+    else:
+        fin = _finite_rows(G, tau) if good is None else good & _finite_rows(G, tau)
     allocate = tensions or _Tensions(problem)
     if fin.all():  # (no copies of G and tau where every point is allocated)
         t = allocate(G, tau)
@@ -157,7 +161,7 @@ class _Excess:
                 bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
             todo = ~bad if known is None else ~bad & ~known[0]
-            t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False)
+            t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False, finite=True)
             if known is not None:
                 t[known[0]] = known[1][known[0]]
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable

@@ -54,19 +54,27 @@ def at(s, b, a, a_end, w):
     w = np.atleast_1d(np.asarray(w, dtype=float))
     ds = np.diff(s)
     ss = s[:-1, None] + w[None, :] * ds[:, None]
-    bb = b[:-1, None] + w[None, :] * np.diff(b)[:, None]  # linear: today's expression
-    aa = np.repeat(a[:, None], len(w), axis=1)
     cv = curved(a, a_end)
+    every = cv.size > 0 and bool(np.all(cv))  # (scheme "linear": no masked copies)
+    if not every:
+        bb = b[:-1, None] + w[None, :] * np.diff(b)[:, None]  # linear: today's expression
+        aa = np.repeat(a[:, None], len(w), axis=1)
     if np.any(cv):
-        b0, b1, h = b[:-1][cv, None], b[1:][cv, None], ds[cv, None]
-        m0, m1 = 2 * a[cv, None] * h, 2 * a_end[cv, None] * h
+        sel = slice(None) if every else cv
+        b0, b1, h = b[:-1][sel, None], b[1:][sel, None], ds[sel, None]
+        ak, ae = a[sel, None], a_end[sel, None]
+        m0, m1 = 2 * ak * h, 2 * ae * h
         u = w[None, :]
         bc = hermite_b(b0, b1, m0, m1, u)
         ac = hermite_db(b0, b1, m0, m1, u) / (2 * h)
         # the ends exactly: b_k, b_k+1, a_k, a_end_k
-        bc = np.where(u == 0, b0, np.where(u == 1, b1, bc))
-        ac = np.where(u == 0, a[cv, None], np.where(u == 1, a_end[cv, None], ac))
-        bb[cv], aa[cv] = bc, ac
+        if np.any(w == 0) or np.any(w == 1):
+            bc = np.where(u == 0, b0, np.where(u == 1, b1, bc))
+            ac = np.where(u == 0, ak, np.where(u == 1, ae, ac))
+        if every:
+            bb, aa = bc, ac
+        else:
+            bb[cv], aa[cv] = bc, ac
     return ss.ravel(), aa.ravel(), bb.ravel()
 
 

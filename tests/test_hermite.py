@@ -83,6 +83,7 @@ def _random_quadratics(rng, n):
     return np.array(out)
 
 
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")  # quad's own error estimate near 1e-14
 def test_quadratic_time_closed_form(rng):
     seg = _random_quadratics(rng, 240)
     got, ok = quadratic_integral(*seg.T)

@@ -73,6 +73,7 @@ class RedundantTaskPath(Path):
         if not sol.success:
             raise TotError(f"redundant task path: integration failed ({sol.message})")
         self._sol = sol.sol
+        self._dense = _Dop853Table.of(sol.sol)  # None: another interpolant, scipy's own loop
         self._maps: dict = {}
         # check the result once on a fine grid: on the path, away from singularities
         grid = np.linspace(0.0, 1.0, 401)
@@ -108,7 +109,8 @@ class RedundantTaskPath(Path):
         # q, q', q'' of the last s kept: callers ask for the three orders in a row
         last = self.__dict__.get("_last")
         if last is None or last[0].shape != s.shape or not np.array_equal(last[0], s):
-            last = self._last = (s.copy(), self._sol(s), None)  # q (n, N)
+            q = self._dense(s) if self._dense is not None else self._sol(s)
+            last = self._last = (s.copy(), q, None)  # q (n, N)
         q = last[1]
         if order == 0:
             return q.T.copy()
@@ -120,3 +122,51 @@ class RedundantTaskPath(Path):
             last = self._last = (last[0], q, self._maps["fdf"](q.T, s[:, None]))  # f, df (N, n)
         f, df = last[2]
         return (f if order == 1 else df).copy()
+
+
+class _Dop853Table:
+    """scipy's DOP853 dense output (``OdeSolution`` of ``Dop853DenseOutput`` pieces) evaluated
+    for all points at once: the same segment choice (``searchsorted`` on the step times, side
+    "left", clipped) and, per point, the same floating-point operations in the same order as
+    ``Dop853DenseOutput._call_impl``, so the values are bit for bit those of ``sol(s)``.
+
+    ``OdeSolution.__call__`` loops in Python over the steps the points fall in (about 180 here,
+    ~25 ms per call at N = 1000: most of three_link_redundant's path evaluation); this is a few
+    vectorized numpy passes. tests/test_redundant.py pins the equality with scipy's own call."""
+
+    def __init__(self, ts, t_old, h, y_old, F):
+        self.ts, self.t_old, self.h, self.y_old, self.F = ts, t_old, h, y_old, F  # F (m, steps, n)
+
+    @classmethod
+    def of(cls, sol):
+        """The table of an ascending OdeSolution of Dop853DenseOutput pieces, else None."""
+        pieces = getattr(sol, "interpolants", None)
+        if (not pieces or not getattr(sol, "ascending", False) or getattr(sol, "side", None) != "left"
+                or any(type(p).__name__ != "Dop853DenseOutput" for p in pieces)):
+            return None
+        try:
+            t_old = np.array([p.t_old for p in pieces], dtype=float)
+            h = np.array([p.h for p in pieces], dtype=float)
+            y_old = np.array([p.y_old for p in pieces], dtype=float)
+            F = np.array([p.F[::-1] for p in pieces], dtype=float).transpose(1, 0, 2)
+            ts = np.asarray(sol.ts_sorted, dtype=float)
+        except (AttributeError, ValueError):
+            return None
+        if F.ndim != 3 or y_old.shape != F.shape[1:] or len(ts) != len(pieces) + 1:
+            return None
+        return cls(ts, t_old, h, y_old, F)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """q at the points t (1-D): (n, len(t)), as ``sol(t)``."""
+        seg = np.searchsorted(self.ts, t, side="left") - 1
+        np.clip(seg, 0, len(self.h) - 1, out=seg)
+        x = ((t - self.t_old[seg]) / self.h[seg])[:, None]
+        y = np.zeros((len(t), self.y_old.shape[1]))
+        for i, f in enumerate(self.F):  # F reversed: as _call_impl's loop
+            y += f[seg]
+            if i % 2 == 0:
+                y *= x
+            else:
+                y *= 1 - x
+        y += self.y_old[seg]
+        return y.T

@@ -37,6 +37,47 @@ def test_path_follows_r_and_rule(problem):
     assert np.max(np.abs(N0 @ (path.posture - q[0]))) < 1e-9
 
 
+def _certificate_points(res):
+    """The points where the certificate evaluates the path: nodes, midpoints, quarter points."""
+    s = res.s
+    ds = np.diff(s)
+    return np.concatenate([s, s[:-1] + 0.5 * ds, s[:-1] + 0.25 * ds, s[:-1] + 0.75 * ds])
+
+
+def test_q_at_certificate_points_is_scipys_dense_output(problem):
+    """The vectorized dense output (_Dop853Table) is scipy's OdeSolution call bit for bit: on the
+    certificate's points of an N = 1000 solve, unsorted, on the step times themselves (the
+    segment choice at a boundary), outside [0, 1] (the clipped end segments), one point."""
+    path = problem.path
+    assert path._dense is not None  # the vectorized evaluation is the one used
+    res = tot.solve(problem, solver="reachability", grid=1000)
+    ts = path._sol.ts
+    rng = np.random.default_rng(3)
+    for s in (_certificate_points(res), rng.permutation(np.r_[rng.uniform(0, 1, 3000), ts, np.nextafter(ts, -1), np.nextafter(ts, 2)]),
+              np.array([-0.05, 1.05, 0.0, 1.0]), np.array([0.37])):
+        assert np.array_equal(path(s, 0), path._sol(s).T)
+
+
+def test_fk_and_derivatives_at_certificate_points(problem):
+    """Independent oracle at the points the certificate uses (N = 1000, in the unsorted order of
+    a batch): the tip's forward kinematics at q(s) is r(s); q' and q'' are the central
+    differences of q and q'."""
+    import casadi as ca
+
+    path, model = problem.path, problem.model
+    res = tot.solve(problem, solver="reachability", grid=1000)
+    s = np.random.default_rng(4).permutation(_certificate_points(res))
+    s = s[(s > 1e-4) & (s < 1 - 1e-4)]
+    q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
+    x = ca.SX.sym("q", model.n)
+    tip = ca.Function("tip", [x], [model.nodes(x)[:2, model.node_names.index("arm.l3.tip")]]).map(len(s))
+    r = np.asarray(tip(q.T)).T
+    np.testing.assert_allclose(r, np.c_[1.2 + 0.8 * s, 1.4 - 0.4 * np.sin(np.pi * s)], atol=1e-9, rtol=0)
+    h = 1e-5
+    np.testing.assert_allclose((path(s + h) - path(s - h)) / (2 * h), qs, atol=1e-7, rtol=0)
+    np.testing.assert_allclose((path(s + h, 1) - path(s - h, 1)) / (2 * h), qss, atol=1e-6, rtol=0)
+
+
 def test_solves_certified(problem):
     res = tot.solve(problem, solver="reachability", grid=60)
     assert res.ok and 1.0 < res.duration < 1.4

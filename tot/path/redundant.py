@@ -135,7 +135,8 @@ class _Dop853Table:
     vectorized numpy passes. tests/test_redundant.py pins the equality with scipy's own call."""
 
     def __init__(self, ts, t_old, h, y_old, F):
-        self.ts, self.t_old, self.h, self.y_old, self.F = ts, t_old, h, y_old, F  # F (m, steps, n)
+        # per step: t_old, h (steps,); y_old (n, steps); F reversed, (m, n, steps): point-last layout
+        self.ts, self.t_old, self.h, self.y_old, self.F = ts, t_old, h, y_old, F
 
     @classmethod
     def of(cls, sol):
@@ -147,8 +148,8 @@ class _Dop853Table:
         try:
             t_old = np.array([p.t_old for p in pieces], dtype=float)
             h = np.array([p.h for p in pieces], dtype=float)
-            y_old = np.array([p.y_old for p in pieces], dtype=float)
-            F = np.array([p.F[::-1] for p in pieces], dtype=float).transpose(1, 0, 2)
+            y_old = np.ascontiguousarray(np.array([p.y_old for p in pieces], dtype=float).T)
+            F = np.ascontiguousarray(np.array([p.F[::-1] for p in pieces], dtype=float).transpose(1, 2, 0))
             ts = np.asarray(sol.ts_sorted, dtype=float)
         except (AttributeError, ValueError):
             return None
@@ -160,13 +161,12 @@ class _Dop853Table:
         """q at the points t (1-D): (n, len(t)), as ``sol(t)``."""
         seg = np.searchsorted(self.ts, t, side="left") - 1
         np.clip(seg, 0, len(self.h) - 1, out=seg)
-        x = ((t - self.t_old[seg]) / self.h[seg])[:, None]
-        y = np.zeros((len(t), self.y_old.shape[1]))
-        for i, f in enumerate(self.F):  # F reversed: as _call_impl's loop
-            y += f[seg]
-            if i % 2 == 0:
-                y *= x
-            else:
-                y *= 1 - x
-        y += self.y_old[seg]
-        return y.T
+        x = (t - self.t_old[seg]) / self.h[seg]
+        x1 = 1 - x
+        Fs = self.F[:, :, seg]  # (m, n, K)
+        y = np.zeros((self.y_old.shape[0], len(t)))
+        for i in range(len(Fs)):  # F reversed: _call_impl's loop, the same operations per point
+            y += Fs[i]
+            y *= x if i % 2 == 0 else x1
+        y += self.y_old[:, seg]
+        return y

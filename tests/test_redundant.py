@@ -53,7 +53,8 @@ def test_q_at_certificate_points_is_scipys_dense_output(problem):
     res = tot.solve(problem, solver="reachability", grid=1000)
     ts = path._sol.ts
     rng = np.random.default_rng(3)
-    for s in (_certificate_points(res), rng.permutation(np.r_[rng.uniform(0, 1, 3000), ts, np.nextafter(ts, -1), np.nextafter(ts, 2)]),
+    around_steps = np.r_[ts, np.nextafter(ts, -1), np.nextafter(ts, 2)]
+    for s in (_certificate_points(res), rng.permutation(np.r_[rng.uniform(0, 1, 3000), around_steps]),
               np.array([-0.05, 1.05, 0.0, 1.0]), np.array([0.37])):
         assert np.array_equal(path(s, 0), path._sol(s).T)
 

@@ -12,8 +12,8 @@ configuration toward the posture q_p inside the null space of J, without moving 
 q(0) is the configuration nearest to q_p that reaches r(0) (min ||q - q_p|| subject to
 r(q) = r(0), by projected Newton steps from q_seed). q(s) is the solution of this ODE
 (DOP853, rtol 1e-11; its dense output evaluated for all points at once, bit for bit scipy's
-own evaluation: _Dop853Table); q' is the right-hand side at q(s) and q'' = (df/dq) q' + df/ds, both by
-CasADi AD, so q' and q'' are exact for the q(s) that is returned.
+own evaluation: _Dop853Table); q' is the right-hand side at q(s) and q'' = (df/dq) q' + df/ds,
+both by CasADi AD, so q' and q'' are exact for the q(s) that is returned.
 
 Spec keys (``path: {type: task, ...}``): ``posture`` (n values, default q_seed) and
 ``posture_gain`` k [1/unit s] (default 1; 0 = pure minimum-norm velocity).

@@ -79,6 +79,28 @@ def test_fk_and_derivatives_at_certificate_points(problem):
     np.testing.assert_allclose((path(s + h, 1) - path(s - h, 1)) / (2 * h), qss, atol=1e-6, rtol=0)
 
 
+def test_construction_numbers_are_the_plain_calls(problem):
+    """The right-hand side on CasADi buffers is the plain DM call bit for bit, and the grid check
+    (one mapped call, one batched SVD) gives the point-by-point loop's task error and cond(J)."""
+    from tot.path.redundant import _buffered
+
+    path = problem.path
+    rhs = _buffered(path._f)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q, sv = rng.normal(size=3) * 2, rng.uniform(-0.5, 1.5)
+        assert np.array_equal(rhs(sv, q), np.asarray(path._f(q, sv)).ravel())
+    grid = np.linspace(0.0, 1.0, 401)
+    err_max, cond_max = 0.0, 0.0
+    for sv, qv in zip(grid, path._sol(grid).T):
+        e, J, _, _, _ = (np.asarray(x) for x in path._err(qv, sv))
+        err_max = max(err_max, float(np.max(np.abs(e))))
+        sing = np.linalg.svd(J, compute_uv=False)
+        cond_max = max(cond_max, float(sing[0] / sing[-1]))
+    assert path.task_error == err_max and path.cond_max == cond_max
+    assert 1.0 < cond_max < 10.0 and err_max < 1e-9
+
+
 def test_solves_certified(problem):
     res = tot.solve(problem, solver="reachability", grid=60)
     assert res.ok and 1.0 < res.duration < 1.4

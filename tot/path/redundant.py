@@ -69,27 +69,26 @@ class RedundantTaskPath(Path):
         self._fdf = ca.Function("fdf", [q, s], [f, f_q @ f + f_s])
         self._err = ca.Function("err", [q, s], [rt - r, J, Jp, N, ca.sqrt(ca.fabs(ca.det(JJt)))])
         q0 = self._start(np.asarray(q_seed, dtype=float), qp_np=self.posture)
-        sol = solve_ivp(lambda sv, qv: np.asarray(self._f(qv, sv)).ravel(), (0.0, 1.0), q0,
-                        method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
+        rhs = _buffered(self._f)  # the right-hand side on numpy buffers: ~4 us a call, not ~140
+        sol = solve_ivp(rhs, (0.0, 1.0), q0, method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
         if not sol.success:
             raise TotError(f"redundant task path: integration failed ({sol.message})")
         self._sol = sol.sol
         self._dense = _Dop853Table.of(sol.sol)  # None: another interpolant, scipy's own loop
         self._maps: dict = {}
-        # check the result once on a fine grid: on the path, away from singularities
+        # check the result once on a fine grid: on the path, away from singularities (one mapped
+        # call of err over the grid, one batched SVD: the numbers of the point-by-point calls)
         grid = np.linspace(0.0, 1.0, 401)
-        qg = self._sol(grid)
-        err_max, cond_max = 0.0, 0.0
-        for sv, qv in zip(grid, qg.T):
-            e, Jv, _, _, _ = (np.asarray(x) for x in self._err(qv, sv))
-            err_max = max(err_max, float(np.max(np.abs(e))))
-            sv_ = np.linalg.svd(Jv, compute_uv=False)
-            cond_max = max(cond_max, float(sv_[0] / max(sv_[-1], 1e-300)))
+        qg = self._dense(grid) if self._dense is not None else self._sol(grid)
+        e, Jg = (np.asarray(x) for x in self._err.map(len(grid))(qg, grid[None, :])[:2])
+        err_max = float(np.max(np.abs(e)))
+        sv_ = np.linalg.svd(Jg.reshape(d, len(grid), n).transpose(1, 0, 2), compute_uv=False)
+        cond_max = float(np.max(sv_[:, 0] / np.maximum(sv_[:, -1], 1e-300)))
         if cond_max > self.COND_MAX:
             raise TotError(f"redundant task path meets a kinematic singularity (cond(J) = {cond_max:.3g})")
         if err_max > 1e-6:
             raise TotError(f"redundant task path: the node leaves r(s) by {err_max:.3g} (workspace boundary?)")
-        self.task_error = err_max
+        self.task_error, self.cond_max = err_max, cond_max
 
     def _start(self, q, qp_np, iters: int = 200, tol: float = 1e-12) -> np.ndarray:
         """min ||q - q_p|| s.t. r(q) = r(0): projected Newton (KKT: e = 0, N (q_p - q) = 0)."""
@@ -123,6 +122,28 @@ class RedundantTaskPath(Path):
             last = self._last = (last[0], q, self._maps["fdf"](q.T, s[:, None]))  # f, df (N, n)
         f, df = last[2]
         return (f if order == 1 else df).copy()
+
+
+def _buffered(fn: ca.Function):
+    """``(s, q) -> fn(q, s)`` (first output, flat) evaluated on numpy buffers (CasADi's
+    ``Function.buffer``: the same virtual machine and numbers as ``fn(q, s)``, without the DM
+    conversions); the plain call where ``buffer`` does not exist."""
+    if not hasattr(fn, "buffer"):
+        return lambda sv, qv: np.asarray(fn(qv, sv)).ravel()
+    buf, run = fn.buffer()
+    q_in, s_in, out = np.zeros(fn.size1_in(0)), np.zeros(1), np.zeros(fn.size1_out(0))
+    buf.set_arg(0, memoryview(q_in))
+    buf.set_arg(1, memoryview(s_in))
+    buf.set_res(0, memoryview(out))
+
+    def call(sv, qv):
+        q_in[:] = qv
+        s_in[0] = sv
+        run()
+        return out.copy()
+
+    call.buffers = (buf, q_in, s_in, out)  # kept alive with the closure
+    return call
 
 
 class _Dop853Table:

@@ -91,6 +91,7 @@ def lp3(G, h, n, c, lo, hi, basis, v, tol):
             lam[j] = abs(c[j])
         _inv3(M, Minv)
     ntot = n + 6
+    viol = np.empty(ntot)
     for it in range(MAX_ITER):
         for j in range(3):
             v[j] = Minv[j, 0] * rhs[0] + Minv[j, 1] * rhs[1] + Minv[j, 2] * rhs[2]
@@ -98,14 +99,25 @@ def lp3(G, h, n, c, lo, hi, basis, v, tol):
         enter = -1
         worst = 0.0
         bland = it >= MAX_ITER // 2
-        for i in range(ntot):
-            if i == basis[0] or i == basis[1] or i == basis[2]:
-                continue
+        v0, v1, v2 = v[0], v[1], v[2]
+        for i in range(n):
+            p0 = G[i, 0] * v0
+            p1 = G[i, 1] * v1
+            p2 = G[i, 2] * v2
+            r = p0 + p1 + p2 - h[i]
+            viol[i] = r if r > tol * (1.0 + abs(h[i]) + abs(p0) + abs(p1) + abs(p2)) else -1.0
+        for i in range(n, ntot):
             hi_ = _normal(G, h, lo, hi, n, i, g)
-            r = g[0] * v[0] + g[1] * v[1] + g[2] * v[2] - hi_
-            if r > tol * (1.0 + abs(hi_) + abs(g[0] * v[0]) + abs(g[1] * v[1]) + abs(g[2] * v[2])) and r > worst:
+            p0, p1, p2 = g[0] * v0, g[1] * v1, g[2] * v2
+            r = p0 + p1 + p2 - hi_
+            viol[i] = r if r > tol * (1.0 + abs(hi_) + abs(p0) + abs(p1) + abs(p2)) else -1.0
+        viol[basis[0]] = -1.0
+        viol[basis[1]] = -1.0
+        viol[basis[2]] = -1.0
+        for i in range(ntot):
+            if viol[i] > worst:
                 enter = i
-                worst = r
+                worst = viol[i]
                 if bland:
                     break
         if enter < 0:

@@ -1,0 +1,432 @@
+"""tot's compiled kernels: ahead-of-time extension modules (numba.pycc), numba JIT as fallback.
+
+The kernel modules (tot.solvers._lp3, tot.solvers.reachability, tot.constraints.phase,
+tot.allocation._simplex) decorate their kernels with ``@kernel()`` (a kernel called only by other
+kernels) or ``@kernel("float64[:, ::1], int64, ...")`` (one called from Python: numba's argument
+types, C layout ``::1`` or any layout ``:``). Importing them imports no numba.
+
+On the first call of a kernel of a module (a *group*), tot loads that module's extension: its
+kernels with a signature, compiled ahead of time by numba.pycc with their callees (from other
+modules too) compiled in. It is cached by a hash of the group's source files (and of the modules
+its kernels call), this file, and the Python, numpy and numba versions: in the package's
+``__pycache__`` (like numba's own cache), else ($XDG_CACHE_HOME or ~/.cache)/tot/kernels. When
+absent it is built once in a subprocess (``python -m tot.kernels GROUP PATH``, 10-40 s; the
+built file appears atomically, a lock file serializes concurrent builders). Loading it takes
+about a millisecond, against numba's import and cache load (~1.3 s) of the JIT.
+
+A call runs the extension only if its arguments have exactly the signature's types (the
+extension itself would not check them): numpy arrays of that dtype, dimension and layout, and
+float / int scalars. Anything else, a kernel without a signature called from Python, no
+numba.pycc, a failing build (no C compiler), or ``TOT_KERNELS=jit``: the process switches to
+numba JIT with ``cache=True`` exactly as before (every kernel name in tot's modules rebound to a
+numba dispatcher, because compiled callers find their callees through module globals). The
+reason is kept in ``fallbacks``. Both paths run numba's code for the same types, so they give
+the same numbers bit for bit (tests/test_kernels.py).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import threading
+import time
+import warnings
+from types import FunctionType
+
+ENV = "TOT_KERNELS"  # "jit": numba JIT only, as before AOT kernels
+_BUILD_VERSION = "1"
+_LOCK = threading.RLock()
+_REGISTRY: dict[str, list["Kernel"]] = {}  # module -> its kernels, in definition order
+_GROUPS: dict[str, object] = {}  # module -> loaded extension (None: unavailable)
+_JIT: dict[str, bool] = {"on": False}
+fallbacks: list[str] = []  # why this process uses numba JIT (empty: it does not)
+build_listeners: list = []  # f(group, seconds) called before an extension is built
+BUILD_SECONDS = {"tot.solvers.reachability": 25, "tot.constraints.phase": 20, "tot.allocation._simplex": 40}
+
+
+def _jit_requested() -> bool:
+    return os.environ.get(ENV, "").strip().lower() == "jit"
+
+
+def kernel(sig: str | None = None, **options):
+    """``@kernel(sig, **njit_options)``: a lazily compiled kernel (see the module docstring).
+    ``cache=True`` is implied."""
+    options.setdefault("cache", True)
+
+    def wrap(fn):
+        k = Kernel(fn, sig, options)
+        _REGISTRY.setdefault(fn.__module__, []).append(k)
+        if _JIT["on"] or _jit_requested():
+            _switch_to_jit(f"{ENV}=jit" if _jit_requested() else "")
+            return k.impl
+        return k
+
+    return wrap
+
+
+class Kernel:
+    """A kernel before its first call; afterwards its module global is the extension's function
+    (behind an argument check) or a numba dispatcher, and this object forwards to it."""
+
+    def __init__(self, fn, sig, options):
+        self.py_func = fn
+        self.sig = sig
+        self.options = options
+        self.module = fn.__module__
+        self.__name__ = fn.__name__
+        self.__qualname__ = fn.__qualname__
+        self.__doc__ = fn.__doc__
+        self.__wrapped__ = fn
+        self.impl = None  # the extension's (checked) function or a numba dispatcher
+        self.jit = None  # the numba dispatcher, once the process uses JIT
+
+    def __call__(self, *args):
+        impl = self.impl
+        if impl is None:
+            impl = _resolve(self)
+        return impl(*args)
+
+    def __repr__(self):
+        return f"<tot kernel {self.module}.{self.__name__}>"
+
+
+def _resolve(k: Kernel):
+    with _LOCK:
+        if k.impl is None and k.sig is not None:
+            _load_group(k.module)
+        if k.impl is None:
+            _switch_to_jit(f"{k.module}.{k.__name__}: no ahead-of-time build" if k.sig is not None else
+                           f"{k.module}.{k.__name__} (no signature) called from Python")
+        return k.impl
+
+
+# -- the JIT fallback ---------------------------------------------------------------------------
+
+def _switch_to_jit(reason: str) -> None:
+    """Make every kernel (registered now or later) a numba dispatcher and rebind tot's globals."""
+    with _LOCK:
+        if reason and reason not in fallbacks:
+            fallbacks.append(reason)
+        import numba
+
+        for ks in _REGISTRY.values():
+            for k in ks:
+                if k.jit is None:
+                    k.jit = numba.njit(**k.options)(k.py_func)
+                k.impl = k.jit
+        if not _JIT["on"]:
+            _JIT["on"] = True
+            _rebind(lambda k: True)
+
+
+def _rebind(which) -> None:
+    """Every name in tot's modules bound to a kernel (its Kernel object or its extension wrapper)
+    for which ``which(kernel)`` holds: bound to the kernel's ``impl`` now."""
+    for name, mod in list(sys.modules.items()):
+        if mod is None or not (name == "tot" or name.startswith("tot.")):
+            continue
+        d = getattr(mod, "__dict__", None)
+        if not d:
+            continue
+        for attr, val in list(d.items()):
+            k = _kernel_of(val)
+            if k is not None and which(k) and k.impl is not None and val is not k.impl:
+                d[attr] = k.impl
+
+
+def _kernel_of(val) -> Kernel | None:
+    """The kernel that ``val`` is (a Kernel or an extension wrapper made by :func:`_checked`)."""
+    if isinstance(val, Kernel):
+        return val
+    if isinstance(val, FunctionType):
+        return val.__dict__.get("_tot_kernel")
+    return None
+
+
+def _jit_call(k: Kernel, args, why: str):
+    _switch_to_jit(why)
+    return k.jit(*args)
+
+
+# -- ahead-of-time extensions ---------------------------------------------------------------------
+
+def _numba_stamp() -> str:
+    """numba's version file (version and git revision), found without importing numba."""
+    import importlib.machinery
+
+    spec = importlib.machinery.PathFinder.find_spec("numba")
+    if spec is None or not spec.submodule_search_locations:
+        return "no numba"
+    try:
+        with open(os.path.join(list(spec.submodule_search_locations)[0], "_version.py"), "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        return "numba without _version.py"
+
+
+def _sources(module: str) -> list[str]:
+    """The files whose code the group's extension holds: the module's and those of the kernels it
+    calls from other modules (found as Kernel objects in its namespace)."""
+    mod = sys.modules[module]
+    files = {mod.__file__}
+    for val in vars(mod).values():
+        k = _kernel_of(val)
+        if k is not None and k.module != module:
+            files.add(sys.modules[k.module].__file__)
+    return sorted(files)
+
+
+def extension_name(module: str) -> str:
+    """The extension module's name: the group and a hash of everything its machine code depends on."""
+    import numpy as np
+
+    h = hashlib.sha256()
+    for part in (_BUILD_VERSION, sys.version, sys.platform, np.__version__, _numba_stamp(), __file__,
+                 *_sources(module)):
+        h.update(part.encode() + b"\0")
+    for f in (__file__, *_sources(module)):
+        with open(f, "rb") as fh:
+            h.update(fh.read())
+    return "_totk_" + module.removeprefix("tot.").replace(".", "_") + "_" + h.hexdigest()[:16]
+
+
+def cache_dirs() -> list[str]:
+    """Where extensions are looked for and built: the package's __pycache__, then the user cache."""
+    pkg = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return [pkg, os.path.join(base, "tot", "kernels")]
+
+
+def _suffix() -> str:
+    import importlib.machinery
+
+    return importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def _load_group(module: str) -> None:
+    if module in _GROUPS:
+        return
+    _GROUPS[module] = None
+    name = extension_name(module)
+    file = name + _suffix()
+    path = next((os.path.join(d, file) for d in cache_dirs() if os.path.exists(os.path.join(d, file))), None)
+    if path is None:
+        path = _build(module, name, file)
+        if path is None:
+            return
+    try:
+        ext = _import_extension(name, path)
+    except Exception as err:  # noqa: BLE001 - a broken file: JIT instead
+        fallbacks.append(f"{module}: {path} did not import ({err})")
+        return
+    _GROUPS[module] = ext
+    for k in _REGISTRY[module]:
+        if k.sig is not None and hasattr(ext, k.__name__):
+            k.impl = _checked(k, getattr(ext, k.__name__))
+    _rebind(lambda k: k.module == module)
+
+
+def _import_extension(name: str, path: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _build(module: str, name: str, file: str) -> str | None:
+    """Build the group's extension in the first writable cache directory; its path, or None
+    (the reason appended to ``fallbacks``, a warning once)."""
+    for d in cache_dirs():
+        try:
+            os.makedirs(d, exist_ok=True)
+            if os.access(d, os.W_OK):
+                break
+        except OSError:
+            continue
+    else:
+        return _build_failed(module, "no writable cache directory")
+    final = os.path.join(d, file)
+    import tempfile
+
+    with open(os.path.join(d, name + ".lock"), "a") as lock:
+        try:
+            import fcntl
+
+            fcntl.flock(lock, fcntl.LOCK_EX)  # another process building the same: wait for it
+        except (ImportError, OSError):
+            pass
+        if os.path.exists(final):
+            return final
+        for f in build_listeners:
+            f(module, BUILD_SECONDS.get(module, 30))
+        with tempfile.TemporaryDirectory(dir=d, prefix=name + ".tmp") as tmp:
+            env = {**os.environ, ENV: "jit", "CFLAGS": (os.environ.get("CFLAGS", "") + " -g0").strip()}
+            root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+            env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+            t0 = time.perf_counter()
+            try:
+                proc = subprocess.run([sys.executable, "-m", "tot.kernels", module, name, tmp], env=env,
+                                      capture_output=True, text=True, timeout=900)
+            except (OSError, subprocess.SubprocessError) as err:
+                return _build_failed(module, str(err))
+            built = os.path.join(tmp, file)
+            if proc.returncode != 0 or not os.path.exists(built):
+                tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
+                return _build_failed(module, f"build failed: {tail[0][:300]}")
+            os.replace(built, final)  # atomic: readers see the whole file or none
+        _LAST_BUILD[module] = time.perf_counter() - t0
+    _remove_stale(d, name)
+    return final
+
+
+_LAST_BUILD: dict[str, float] = {}
+
+
+def _remove_stale(folder: str, name: str) -> None:
+    """Older builds of the same group (other hashes) in that folder."""
+    stem = name[:-16]
+    for f in os.listdir(folder):
+        if f.startswith(stem) and not f.startswith(name):
+            try:
+                os.remove(os.path.join(folder, f))
+            except OSError:
+                pass
+
+
+def _build_failed(module: str, why: str) -> None:
+    msg = f"{module}: ahead-of-time kernels unavailable ({why}); using numba JIT"
+    fallbacks.append(msg)
+    if not any("ahead-of-time kernels unavailable" in f for f in fallbacks[:-1]):
+        warnings.warn(f"tot: {msg}", RuntimeWarning, stacklevel=4)
+    return None
+
+
+# -- argument checks --------------------------------------------------------------------------------
+
+def _split_top(sig: str) -> list[str]:
+    parts, depth, cur = [], 0, ""
+    for ch in sig:
+        if ch == "," and depth == 0:
+            parts.append(cur.strip())
+            cur = ""
+            continue
+        depth += ch == "["
+        depth -= ch == "]"
+        cur += ch
+    if cur.strip():
+        parts.append(cur.strip())
+    return parts
+
+
+def _arg_check(a: str, t: str) -> str:
+    """A Python expression: argument ``a`` has numba type ``t`` (the parser knows what tot uses)."""
+    t = t.replace(" ", "")
+    if "[" in t:
+        dtype, dims = t[:-1].split("[")
+        dims = dims.split(",")
+        cond = f"type({a}) is _nd and ({a}.dtype is _{dtype} or {a}.dtype == _{dtype}) and {a}.ndim == {len(dims)}"
+        if dims[-1] == "::1":
+            cond += f" and {a}.flags.c_contiguous"
+        elif any(x != ":" for x in dims):
+            raise ValueError(f"unsupported array type {t!r}")
+        return cond
+    scalars = {"float64": "_pyfloat, _np.float64", "int64": "_pyint, _np.int64", "boolean": "_pybool, _np.bool_"}
+    if t not in scalars:
+        raise ValueError(f"unsupported argument type {t!r}")
+    return f"type({a}) in ({scalars[t]})"
+
+
+def _checked(k: Kernel, fast):
+    """``fast`` (the extension's function) behind a check of the argument types; other calls go to
+    numba JIT."""
+    import numpy as np
+
+    types = _split_top(k.sig)
+    args = [f"a{i}" for i in range(len(types))]
+    cond = " and ".join(_arg_check(a, t) for a, t in zip(args, types))
+    ns = {"_nd": np.ndarray, "_np": np, "_fast": fast, "_pyfloat": float, "_pyint": int, "_pybool": bool,
+          "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64), "_int8": np.dtype(np.int8),
+          "_slow": lambda *a: _jit_call(k, a, f"{k.module}.{k.__name__}: arguments outside its signature "
+                                               f"({', '.join(_typename(x) for x in a)})")}
+    al = ", ".join(args)
+    src = (f"def {k.__name__}({al}):\n"
+           f"    if {cond}:\n"
+           f"        return _fast({al})\n"
+           f"    return _slow({al})\n")
+    exec(compile(src, f"<tot kernel {k.__name__}>", "exec"), ns)
+    f = ns[k.__name__]
+    f._tot_kernel = k
+    f.__doc__ = k.__doc__
+    f.__module__ = k.module
+    f.__wrapped__ = k.py_func
+    return f
+
+
+def _typename(x) -> str:
+    if hasattr(x, "dtype") and hasattr(x, "ndim"):
+        return f"{x.dtype}[{x.ndim}d{', C' if getattr(x, 'flags', None) is not None and x.flags.c_contiguous else ''}]"
+    return type(x).__name__
+
+
+# -- the build (child process) ----------------------------------------------------------------------
+
+def _build_main(module: str, name: str, out_dir: str) -> None:
+    """Compile the group's kernels with a signature into ``out_dir/<name><suffix>`` (run with
+    TOT_KERNELS=jit: the callees are numba dispatchers in their modules' globals)."""
+    import importlib
+
+    warnings.simplefilter("ignore")  # numba.pycc's pending-deprecation warning
+    importlib.import_module(module)
+    from numba.pycc import CC
+
+    cc = CC(name)
+    cc.output_dir = out_dir
+    cc.verbose = False
+    for k in _REGISTRY[module]:
+        if k.sig is not None:
+            cc.export(k.__name__, f"({k.sig},)")(k.py_func)
+    _reuse_mixins(cc, os.path.dirname(os.path.abspath(out_dir)))
+    cc.compile()
+
+
+def _reuse_mixins(cc, folder: str) -> None:
+    """numba.pycc compiles its C runtime (NRT, helperlib: the same for every extension) with the C
+    compiler for every extension, 5-10 s: keep those object files in ``folder`` and reuse them
+    (keyed by numba, Python and the C flags). Uses pycc's CC._compile_mixins; anything unexpected:
+    pycc compiles them as usual."""
+    import shutil
+    import tempfile
+
+    compile_mixins = getattr(cc, "_compile_mixins", None)
+    if compile_mixins is None:
+        return
+    key = hashlib.sha256("\0".join([_numba_stamp(), sys.version, os.environ.get("CFLAGS", "")]).encode())
+    kept = os.path.join(folder, "_totk_mixins_" + key.hexdigest()[:16])
+    objs = sorted(os.path.join(kept, f) for f in os.listdir(kept)) if os.path.isdir(kept) else []
+    if objs:
+        cc._compile_mixins = lambda build_dir: objs
+        return
+
+    def compile_and_keep(build_dir):
+        built = compile_mixins(build_dir)
+        tmp = None
+        try:
+            tmp = tempfile.mkdtemp(dir=folder, prefix="_totk_mixins.tmp")
+            for i, f in enumerate(built):
+                shutil.copy(f, os.path.join(tmp, f"{i:02d}_{os.path.basename(f)}"))
+            os.replace(tmp, kept)  # atomic; fails (harmlessly) if another build kept them first
+        except OSError:
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
+        return built
+
+    cc._compile_mixins = compile_and_keep
+
+
+if __name__ == "__main__":  # the registry lives in tot.kernels, not in this __main__ copy
+    from tot.kernels import _build_main as _main
+
+    _main(*sys.argv[1:4])

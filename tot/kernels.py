@@ -7,21 +7,29 @@ types, C layout ``::1`` or any layout ``:``). Importing them imports no numba.
 
 On the first call of a kernel of a module (a *group*), tot loads that module's extension: its
 kernels with a signature, compiled ahead of time by numba.pycc with their callees (from other
-modules too) compiled in. It is cached by a hash of the group's source files (and of the modules
-its kernels call), this file, and the Python, numpy and numba versions: in the package's
-``__pycache__`` (like numba's own cache), else ($XDG_CACHE_HOME or ~/.cache)/tot/kernels. When
-absent it is built once in a subprocess (``python -m tot.kernels GROUP PATH``, 10-40 s; the
-built file appears atomically, a lock file serializes concurrent builders). Loading it takes
-about a millisecond, against numba's import and cache load (~1.3 s) of the JIT.
+modules too) compiled in. It is named by a hash of the group's source files (and those of the
+kernels it calls), the Python, numpy and numba versions and ``_BUILD_VERSION``, and kept in the package's
+``__pycache__`` (like numba's cache), else ($XDG_CACHE_HOME or ~/.cache)/tot/kernels, or in
+``$TOT_KERNELS_DIR``. Loading it takes about a millisecond, against numba's import and cache load
+(about 1.3 s) for the JIT.
+
+Where an extension is missing, ``TOT_KERNELS`` decides:
+
+- ``auto`` (default): this process uses numba JIT (as before: compiled on the first run, then
+  from numba's cache), and one background process (``python -m tot.kernels --missing``, detached,
+  one core) builds the missing extensions for the next processes (the build costs about twice
+  numba's JIT compile: doing it in the foreground would double the first run);
+- ``aot``: build it now (in a subprocess) and use it;
+- ``jit``: numba JIT only, no extension loaded or built (exactly as before AOT kernels).
 
 A call runs the extension only if its arguments have exactly the signature's types (the
-extension itself would not check them): numpy arrays of that dtype, dimension and layout, and
+extension itself does not check them): numpy arrays of that dtype, dimension and layout, and
 float / int scalars. Anything else, a kernel without a signature called from Python, no
-numba.pycc, a failing build (no C compiler), or ``TOT_KERNELS=jit``: the process switches to
-numba JIT with ``cache=True`` exactly as before (every kernel name in tot's modules rebound to a
-numba dispatcher, because compiled callers find their callees through module globals). The
-reason is kept in ``fallbacks``. Both paths run numba's code for the same types, so they give
-the same numbers bit for bit (tests/test_kernels.py).
+numba.pycc or a failing build (no C compiler): the process switches to numba JIT with
+``cache=True`` as before, every kernel name in tot's modules rebound to a numba dispatcher
+(compiled callers find their callees through module globals). Why is kept in ``fallbacks``.
+Both run numba's code for the same types: the same numbers bit for bit (tests/test_kernels.py).
+``python -m tot.kernels`` builds every extension now (e.g. in a container image).
 """
 from __future__ import annotations
 
@@ -34,31 +42,35 @@ import time
 import warnings
 from types import FunctionType
 
-ENV = "TOT_KERNELS"  # "jit": numba JIT only, as before AOT kernels
-_BUILD_VERSION = "1"
+ENV = "TOT_KERNELS"  # auto (default) | aot | jit, see the module docstring
+DIR_ENV = "TOT_KERNELS_DIR"
+MODULES = ("tot.solvers.reachability", "tot.constraints.phase", "tot.allocation._simplex")  # with extensions
+_BUILD_VERSION = "1"  # part of the extensions' hash: change it when the build (_build_main) changes
 _LOCK = threading.RLock()
 _REGISTRY: dict[str, list["Kernel"]] = {}  # module -> its kernels, in definition order
 _GROUPS: dict[str, object] = {}  # module -> loaded extension (None: unavailable)
 _JIT: dict[str, bool] = {"on": False}
+_BACKGROUND: list = []  # the background build (Popen), if this process started one
 fallbacks: list[str] = []  # why this process uses numba JIT (empty: it does not)
-build_listeners: list = []  # f(group, seconds) called before an extension is built
-BUILD_SECONDS = {"tot.solvers.reachability": 25, "tot.constraints.phase": 20, "tot.allocation._simplex": 40}
+build_listeners: list = []  # f(kind, module) before a build: kind "now" or "background"
+build_seconds: dict[str, float] = {}  # module -> seconds of the builds this process waited for
 
 
-def _jit_requested() -> bool:
-    return os.environ.get(ENV, "").strip().lower() == "jit"
+def mode() -> str:
+    m = os.environ.get(ENV, "").strip().lower()
+    return m if m in ("aot", "jit") else "auto"
 
 
 def kernel(sig: str | None = None, **options):
-    """``@kernel(sig, **njit_options)``: a lazily compiled kernel (see the module docstring).
+    """``@kernel(sig, **njit_options)``: a lazily compiled kernel (see the module docstring);
     ``cache=True`` is implied."""
     options.setdefault("cache", True)
 
     def wrap(fn):
         k = Kernel(fn, sig, options)
         _REGISTRY.setdefault(fn.__module__, []).append(k)
-        if _JIT["on"] or _jit_requested():
-            _switch_to_jit(f"{ENV}=jit" if _jit_requested() else "")
+        if _JIT["on"] or mode() == "jit":
+            _switch_to_jit(f"{ENV}=jit" if mode() == "jit" else "")
             return k.impl
         return k
 
@@ -96,12 +108,12 @@ def _resolve(k: Kernel):
         if k.impl is None and k.sig is not None:
             _load_group(k.module)
         if k.impl is None:
-            _switch_to_jit(f"{k.module}.{k.__name__}: no ahead-of-time build" if k.sig is not None else
+            _switch_to_jit(f"{k.module}: no ahead-of-time extension yet" if k.sig is not None else
                            f"{k.module}.{k.__name__} (no signature) called from Python")
         return k.impl
 
 
-# -- the JIT fallback ---------------------------------------------------------------------------
+# -- the JIT fallback -----------------------------------------------------------------------------
 
 def _switch_to_jit(reason: str) -> None:
     """Make every kernel (registered now or later) a numba dispatcher and rebind tot's globals."""
@@ -167,7 +179,7 @@ def _numba_stamp() -> str:
 
 def _sources(module: str) -> list[str]:
     """The files whose code the group's extension holds: the module's and those of the kernels it
-    calls from other modules (found as Kernel objects in its namespace)."""
+    calls from other modules (found as kernels in its namespace)."""
     mod = sys.modules[module]
     files = {mod.__file__}
     for val in vars(mod).values():
@@ -182,26 +194,34 @@ def extension_name(module: str) -> str:
     import numpy as np
 
     h = hashlib.sha256()
-    for part in (_BUILD_VERSION, sys.version, sys.platform, np.__version__, _numba_stamp(), __file__,
-                 *_sources(module)):
+    for part in (_BUILD_VERSION, sys.version, sys.platform, np.__version__, _numba_stamp()):
         h.update(part.encode() + b"\0")
-    for f in (__file__, *_sources(module)):
+    for f in _sources(module):
         with open(f, "rb") as fh:
-            h.update(fh.read())
+            h.update(fh.read() + b"\0")
     return "_totk_" + module.removeprefix("tot.").replace(".", "_") + "_" + h.hexdigest()[:16]
 
 
 def cache_dirs() -> list[str]:
-    """Where extensions are looked for and built: the package's __pycache__, then the user cache."""
+    """Where extensions are looked for, and built in the first writable one: $TOT_KERNELS_DIR if
+    set, else the package's __pycache__ and the user cache directory."""
+    if os.environ.get(DIR_ENV):
+        return [os.environ[DIR_ENV]]
     pkg = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return [pkg, os.path.join(base, "tot", "kernels")]
 
 
-def _suffix() -> str:
+def _file(name: str) -> str:
     import importlib.machinery
 
-    return importlib.machinery.EXTENSION_SUFFIXES[0]
+    return name + importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def _find(name: str, suffix: str | None = None) -> str | None:
+    """The extension's file (or ``name + suffix``) in the cache directories, or None."""
+    file = _file(name) if suffix is None else name + suffix
+    return next((os.path.join(d, file) for d in cache_dirs() if os.path.exists(os.path.join(d, file))), None)
 
 
 def _load_group(module: str) -> None:
@@ -209,10 +229,16 @@ def _load_group(module: str) -> None:
         return
     _GROUPS[module] = None
     name = extension_name(module)
-    file = name + _suffix()
-    path = next((os.path.join(d, file) for d in cache_dirs() if os.path.exists(os.path.join(d, file))), None)
+    path = _find(name)
     if path is None:
-        path = _build(module, name, file)
+        failed = _find(name, ".failed")
+        if failed is not None:  # an earlier build of this very source failed: not again (python -m tot.kernels retries)
+            fallbacks.append(f"{module}: ahead-of-time build failed before (see {failed})")
+            return
+        if mode() != "aot":
+            _build_in_background()
+            return
+        path = _build(module, name)
         if path is None:
             return
     try:
@@ -236,69 +262,139 @@ def _import_extension(name: str, path: str):
     return mod
 
 
-def _build(module: str, name: str, file: str) -> str | None:
-    """Build the group's extension in the first writable cache directory; its path, or None
-    (the reason appended to ``fallbacks``, a warning once)."""
+def _writable_dir() -> str | None:
     for d in cache_dirs():
         try:
             os.makedirs(d, exist_ok=True)
             if os.access(d, os.W_OK):
-                break
+                return d
         except OSError:
             continue
-    else:
-        return _build_failed(module, "no writable cache directory")
-    final = os.path.join(d, file)
+    return None
+
+
+def _locked(path: str, block: bool = True):
+    """An exclusive lock on ``path`` (flock; a no-op where there is none), or None if ``block``
+    is False and another process holds it."""
+    f = open(path, "a")
+    try:
+        import fcntl
+
+        fcntl.flock(f, fcntl.LOCK_EX if block else fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except ImportError:
+        pass
+    except OSError:
+        f.close()
+        return None
+    return f
+
+
+def _build(module: str, name: str) -> str | None:
+    """Build the group's extension (a subprocess) in the first writable cache directory; its
+    path, or None (the reason appended to ``fallbacks``, a warning once)."""
     import tempfile
 
-    with open(os.path.join(d, name + ".lock"), "a") as lock:
-        try:
-            import fcntl
-
-            fcntl.flock(lock, fcntl.LOCK_EX)  # another process building the same: wait for it
-        except (ImportError, OSError):
-            pass
+    d = _writable_dir()
+    if d is None:
+        return _build_failed(module, "no writable cache directory")
+    final = os.path.join(d, _file(name))
+    with _locked(os.path.join(d, name + ".lock")):  # another process building the same: wait for it
         if os.path.exists(final):
             return final
         for f in build_listeners:
-            f(module, BUILD_SECONDS.get(module, 30))
+            f("now", module)
         with tempfile.TemporaryDirectory(dir=d, prefix=name + ".tmp") as tmp:
             env = {**os.environ, ENV: "jit", "CFLAGS": (os.environ.get("CFLAGS", "") + " -g0").strip()}
             root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
             env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
             t0 = time.perf_counter()
             try:
-                proc = subprocess.run([sys.executable, "-m", "tot.kernels", module, name, tmp], env=env,
-                                      capture_output=True, text=True, timeout=900)
+                proc = subprocess.run([sys.executable, "-m", "tot.kernels", "--build", module, name, tmp], env=env,
+                                      stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=1800)
             except (OSError, subprocess.SubprocessError) as err:
-                return _build_failed(module, str(err))
-            built = os.path.join(tmp, file)
+                return _build_failed(module, str(err), os.path.join(d, name + ".failed"))
+            built = os.path.join(tmp, _file(name))
             if proc.returncode != 0 or not os.path.exists(built):
                 tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
-                return _build_failed(module, f"build failed: {tail[0][:300]}")
+                return _build_failed(module, f"build failed: {tail[0][:300]}", os.path.join(d, name + ".failed"),
+                                     proc.stderr + proc.stdout)
             os.replace(built, final)  # atomic: readers see the whole file or none
-        _LAST_BUILD[module] = time.perf_counter() - t0
+            try:
+                os.remove(os.path.join(d, name + ".failed"))
+            except OSError:
+                pass
+            build_seconds[module] = time.perf_counter() - t0
     _remove_stale(d, name)
     return final
 
 
-_LAST_BUILD: dict[str, float] = {}
+def _build_in_background() -> None:
+    """Start (once per process) a detached ``python -m tot.kernels --missing``."""
+    if _BACKGROUND or _writable_dir() is None:
+        return
+    env = dict(os.environ)
+    env.pop(ENV, None)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    try:
+        _BACKGROUND.append(subprocess.Popen([sys.executable, "-m", "tot.kernels", "--missing"], env=env,
+                                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL, start_new_session=True))
+    except OSError:
+        return
+    for f in build_listeners:
+        f("background", None)
+
+
+def build_missing(block: bool = True) -> list[str]:
+    """Build every group's missing extension now (one at a time); the modules built. With
+    ``block`` False: nothing if another process is doing this already."""
+    import importlib
+
+    d = _writable_dir()
+    if d is None:
+        return []
+    guard = _locked(os.path.join(d, "_totk_build_missing.lock"), block=block)
+    if guard is None:
+        return []
+    built = []
+    with guard:
+        for module in MODULES:
+            importlib.import_module(module)
+            name = extension_name(module)
+            if _find(name) is None and (block or _find(name, ".failed") is None) and _build(module, name) is not None:
+                built.append(module)
+    return built
 
 
 def _remove_stale(folder: str, name: str) -> None:
     """Older builds of the same group (other hashes) in that folder."""
+    import shutil
+
     stem = name[:-16]
     for f in os.listdir(folder):
-        if f.startswith(stem) and not f.startswith(name):
-            try:
-                os.remove(os.path.join(folder, f))
-            except OSError:
-                pass
+        path = os.path.join(folder, f)
+        try:
+            if ".tmp" in f:  # a build directory left by a killed build (an hour old: not running)
+                if f.startswith("_totk_") and time.time() - os.path.getmtime(path) > 3600:
+                    shutil.rmtree(path, ignore_errors=True)
+            elif f.startswith(stem) and not f.startswith(name):
+                os.remove(path)
+        except OSError:
+            pass
 
 
-def _build_failed(module: str, why: str) -> None:
+def _build_failed(module: str, why: str, marker: str | None = None, log: str = "") -> None:
+    """Record why (``fallbacks``, a warning once per process, and the ``marker`` file with the
+    build's output, so that later processes do not try the same build again)."""
     msg = f"{module}: ahead-of-time kernels unavailable ({why}); using numba JIT"
     fallbacks.append(msg)
+    if marker is not None:
+        try:
+            with open(marker, "w") as f:
+                f.write(msg + "\n\n" + log[-20000:])
+        except OSError:
+            pass
     if not any("ahead-of-time kernels unavailable" in f for f in fallbacks[:-1]):
         warnings.warn(f"tot: {msg}", RuntimeWarning, stacklevel=4)
     return None
@@ -393,31 +489,42 @@ def _build_main(module: str, name: str, out_dir: str) -> None:
 
 
 def _reuse_mixins(cc, folder: str) -> None:
-    """numba.pycc compiles its C runtime (NRT, helperlib: the same for every extension) with the C
-    compiler for every extension, 5-10 s: keep those object files in ``folder`` and reuse them
-    (keyed by numba, Python and the C flags). Uses pycc's CC._compile_mixins; anything unexpected:
-    pycc compiles them as usual."""
+    """numba.pycc compiles its C runtime (NRT, typed containers: the same for every extension)
+    with the C compiler for every extension: keep those object files in ``folder`` and reuse them
+    (keyed by numba, Python and the C flags); only modulemixin.c, which holds the module's name, is
+    compiled each time. Uses pycc's CC._compile_mixins / _get_mixin_sources; anything unexpected:
+    pycc compiles everything as usual."""
     import shutil
     import tempfile
 
-    compile_mixins = getattr(cc, "_compile_mixins", None)
-    if compile_mixins is None:
+    try:
+        compile_mixins, sources = cc._compile_mixins, cc._get_mixin_sources()
+    except Exception:  # noqa: BLE001 - another pycc: no reuse
         return
-    key = hashlib.sha256("\0".join([_numba_stamp(), sys.version, os.environ.get("CFLAGS", "")]).encode())
+    own = [f for f in sources if os.path.basename(f) == "modulemixin.c"]
+    if len(own) != 1:
+        return
+    key = hashlib.sha256("\0".join([_numba_stamp(), sys.version, os.environ.get("CFLAGS", ""), *sources]).encode())
     kept = os.path.join(folder, "_totk_mixins_" + key.hexdigest()[:16])
     objs = sorted(os.path.join(kept, f) for f in os.listdir(kept)) if os.path.isdir(kept) else []
-    if objs:
-        cc._compile_mixins = lambda build_dir: objs
+    if len(objs) == len(sources) - 1:
+        def reuse(build_dir):
+            cc._get_mixin_sources = lambda: own
+            return compile_mixins(build_dir) + objs
+
+        cc._compile_mixins = reuse
         return
 
     def compile_and_keep(build_dir):
         built = compile_mixins(build_dir)
+        shared = [f for f in built if not os.path.basename(f).startswith("modulemixin.")]
         tmp = None
         try:
-            tmp = tempfile.mkdtemp(dir=folder, prefix="_totk_mixins.tmp")
-            for i, f in enumerate(built):
-                shutil.copy(f, os.path.join(tmp, f"{i:02d}_{os.path.basename(f)}"))
-            os.replace(tmp, kept)  # atomic; fails (harmlessly) if another build kept them first
+            if len(shared) == len(sources) - 1:
+                tmp = tempfile.mkdtemp(dir=folder, prefix="_totk_mixins.tmp")
+                for i, f in enumerate(shared):
+                    shutil.copy(f, os.path.join(tmp, f"{i:02d}_{os.path.basename(f)}"))
+                os.replace(tmp, kept)  # atomic; fails (harmlessly) if another build kept them first
         except OSError:
             if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -427,6 +534,9 @@ def _reuse_mixins(cc, folder: str) -> None:
 
 
 if __name__ == "__main__":  # the registry lives in tot.kernels, not in this __main__ copy
-    from tot.kernels import _build_main as _main
+    import tot.kernels as _k
 
-    _main(*sys.argv[1:4])
+    if sys.argv[1:2] == ["--build"]:  # one group, into a directory (by _build, with TOT_KERNELS=jit)
+        _k._build_main(*sys.argv[2:5])
+    else:  # every missing extension; --missing: not if another process is at it already
+        print("built:", ", ".join(_k.build_missing(block=sys.argv[1:2] != ["--missing"])) or "nothing")

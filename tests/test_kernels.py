@@ -62,6 +62,16 @@ for name, alloc, solver, opts in CASES:
         v = getattr(r, key, None)
         if isinstance(v, np.ndarray):
             h.update(np.ascontiguousarray(v).tobytes())
+# the two exported kernels these solves do not reach from Python (an infeasible constant-scheme
+# problem; minmax's fallback): called directly, on rows of a real problem / a random Chebyshev problem
+from tot.allocation import _simplex
+from tot.solvers import reachability as R
+p = Problem.from_file(f"{sys.argv[1]}/problems/robot6_vel_acc.yaml")
+alpha, beta, gamma, ds, _ = R.stage_rows(p, np.linspace(0.0, 1.0, 101))
+rng = np.random.default_rng(3)
+Z, up = rng.normal(size=(12, 3)), rng.normal(size=12)
+for out in (*R._forward_sets(alpha, beta, gamma, ds, 0.0), *_simplex._cheb(Z, up, np.empty(0, dtype=np.int64), np.empty(0), 100)):
+    h.update(out.tobytes() if isinstance(out, np.ndarray) else repr(out).encode())  # every bit
 print(json.dumps({"digest": h.hexdigest(), "fallbacks": K.fallbacks, "numba": "numba" in sys.modules, "calls": calls,
                   "groups": sorted(m for m, e in K._GROUPS.items() if e is not None)}))
 """
@@ -201,8 +211,8 @@ def test_build_note_once(capsys):
 
 def test_signature_checks():
     """The argument check accepts exactly numba's type for each signature entry."""
-    ns = {"_nd": np.ndarray, "_np": np, "_pyfloat": float, "_pyint": int, "_pybool": bool,
-          "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64)}
+    ns = {"_nd": np.ndarray, "_pyfloat": float, "_pyint": int, "_pybool": bool, "_npfloat": np.float64,
+          "_npint": np.int64, "_npbool": np.bool_, "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64)}
 
     def ok(t, x):
         return eval(K._arg_check("x", t), {**ns, "x": x})

@@ -177,6 +177,18 @@ def _numba_stamp() -> str:
         return "numba without _version.py"
 
 
+def _cpu_stamp() -> str:
+    """The host CPU (Linux: model and feature flags of the first CPU in /proc/cpuinfo), for
+    extensions compiled for it; "" elsewhere (those are compiled for a generic CPU)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            lines = f.read(1 << 16).splitlines()
+    except OSError:
+        return ""
+    keys = ("model name", "flags", "Features", "CPU implementer", "CPU part")
+    return "\n".join(dict.fromkeys(ln for ln in lines if ln.startswith(keys)))
+
+
 def _sources(module: str) -> list[str]:
     """The files whose code the group's extension holds: the module's and those of the kernels it
     calls from other modules (found as kernels in its namespace)."""
@@ -194,7 +206,7 @@ def extension_name(module: str) -> str:
     import numpy as np
 
     h = hashlib.sha256()
-    for part in (_BUILD_VERSION, sys.version, sys.platform, np.__version__, _numba_stamp()):
+    for part in (_BUILD_VERSION, sys.version, sys.platform, np.__version__, _numba_stamp(), _cpu_stamp()):
         h.update(part.encode() + b"\0")
     for f in _sources(module):
         with open(f, "rb") as fh:
@@ -429,10 +441,11 @@ def _arg_check(a: str, t: str) -> str:
         elif any(x != ":" for x in dims):
             raise ValueError(f"unsupported array type {t!r}")
         return cond
-    scalars = {"float64": "_pyfloat, _np.float64", "int64": "_pyint, _np.int64", "boolean": "_pybool, _np.bool_"}
+    scalars = {"float64": ("_pyfloat", "_npfloat"), "int64": ("_pyint", "_npint"), "boolean": ("_pybool", "_npbool")}
     if t not in scalars:
         raise ValueError(f"unsupported argument type {t!r}")
-    return f"type({a}) in ({scalars[t]})"
+    py, npy = scalars[t]
+    return f"(type({a}) is {py} or type({a}) is {npy})"
 
 
 def _checked(k: Kernel, fast):
@@ -443,8 +456,8 @@ def _checked(k: Kernel, fast):
     types = _split_top(k.sig)
     args = [f"a{i}" for i in range(len(types))]
     cond = " and ".join(_arg_check(a, t) for a, t in zip(args, types))
-    ns = {"_nd": np.ndarray, "_np": np, "_fast": fast, "_pyfloat": float, "_pyint": int, "_pybool": bool,
-          "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64), "_int8": np.dtype(np.int8),
+    ns = {"_nd": np.ndarray, "_fast": fast, "_pyfloat": float, "_pyint": int, "_pybool": bool, "_npfloat": np.float64,
+          "_npint": np.int64, "_npbool": np.bool_, "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64),
           "_slow": lambda *a: _jit_call(k, a, f"{k.module}.{k.__name__}: arguments outside its signature "
                                                f"({', '.join(_typename(x) for x in a)})")}
     al = ", ".join(args)
@@ -481,6 +494,8 @@ def _build_main(module: str, name: str, out_dir: str) -> None:
     cc = CC(name)
     cc.output_dir = out_dir
     cc.verbose = False
+    if _cpu_stamp():  # this CPU's instructions, like numba's JIT (the name's hash holds the CPU)
+        cc.target_cpu = "host"
     for k in _REGISTRY[module]:
         if k.sig is not None:
             cc.export(k.__name__, f"({k.sig},)")(k.py_func)

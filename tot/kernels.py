@@ -555,4 +555,6 @@ if __name__ == "__main__":  # the registry lives in tot.kernels, not in this __m
     if sys.argv[1:2] == ["--build"]:  # one group, into a directory (by _build, with TOT_KERNELS=jit)
         _k._build_main(*sys.argv[2:5])
     else:  # every missing extension; --missing: not if another process is at it already
+        if sys.argv[1:2] == ["--missing"] and hasattr(os, "nice"):
+            os.nice(19)  # the background build: the foreground process (JIT) keeps the cores
         print("built:", ", ".join(_k.build_missing(block=sys.argv[1:2] != ["--missing"])) or "nothing")

@@ -49,7 +49,7 @@ from tot.problem import Problem
 from tot.solvers.base import get_solver
 
 CASES = [("robot6_vel_acc", None, "reachability", {}), ("robot6_vel_acc", None, "reachability", {"scheme": "constant"}),
-         ("two_link_pulley", None, "integrator", {}), ("two_link_pulley", "minmax", "reachability", {}),
+         ("two_link_pulley", "least_squares", "integrator", {}), ("two_link_pulley", "least_squares", "reachability", {}),
          ("plant1", None, "reachability", {}), ("fig2_system1", "minmax", "integrator", {})]
 h = hashlib.sha256()
 for name, alloc, solver, opts in CASES:
@@ -62,15 +62,13 @@ for name, alloc, solver, opts in CASES:
         v = getattr(r, key, None)
         if isinstance(v, np.ndarray):
             h.update(np.ascontiguousarray(v).tobytes())
-# the two exported kernels these solves do not reach from Python (an infeasible constant-scheme
-# problem; minmax's fallback): called directly, on rows of a real problem / a random Chebyshev problem
-from tot.allocation import _simplex
+# the exported kernel these solves do not reach from Python (an infeasible constant-scheme
+# problem): called directly, on the rows of a real problem. (Min-max with a null space of
+# dimension > 1, _fast_minmax / _cheb, runs on numba JIT: no signature, so the process switches.)
 from tot.solvers import reachability as R
 p = Problem.from_file(f"{sys.argv[1]}/problems/robot6_vel_acc.yaml")
 alpha, beta, gamma, ds, _ = R.stage_rows(p, np.linspace(0.0, 1.0, 101))
-rng = np.random.default_rng(3)
-Z, up = rng.normal(size=(12, 3)), rng.normal(size=12)
-for out in (*R._forward_sets(alpha, beta, gamma, ds, 0.0), *_simplex._cheb(Z, up, np.empty(0, dtype=np.int64), np.empty(0), 100)):
+for out in R._forward_sets(alpha, beta, gamma, ds, 0.0):
     h.update(out.tobytes() if isinstance(out, np.ndarray) else repr(out).encode())  # every bit
 print(json.dumps({"digest": h.hexdigest(), "fallbacks": K.fallbacks, "numba": "numba" in sys.modules, "calls": calls,
                   "groups": sorted(m for m, e in K._GROUPS.items() if e is not None)}))

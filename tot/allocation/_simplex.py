@@ -209,7 +209,7 @@ def _cold_basis(Z, up, bk, bs, M, Minv) -> bool:
     return _gj_inverse(M, Minv)
 
 
-@kernel("float64[:, ::1], float64[::1], int64[::1], float64[::1], int64")
+@kernel()  # per-point: numba JIT (its ahead-of-time build measured 1.9x slower in MinMaxAllocator)
 def _cheb(Z, up, ks0, sg0, max_iter):
     """Dual simplex for min_eta max_k |up_k + Z_k eta|: (code, u, bk, bs, pivots, warm).
 
@@ -452,7 +452,7 @@ def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y)
     return True
 
 
-@kernel("float64[:, ::1], float64[::1], float64[::1], float64[::1], int64[::1], float64[::1], float64, int64")
+@kernel()  # per-point: numba JIT (its ahead-of-time build measured 1.9x slower in MinMaxAllocator)
 def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     """QR null space + dual simplex: (code, t, S, bk, bs, pivots, warm), t = t_d + u / d,
     S = max_k |d_k (t_k - t_d,k)| (as :func:`saturation`). code is _FAST_FAIL also when the

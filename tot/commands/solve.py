@@ -16,9 +16,9 @@ class SolverChoices:
     (checking a --solver value or printing ``tot solve --help``), never at start-up."""
 
     def __contains__(self, name) -> bool:
-        from ..solvers.base import is_solver_name
+        from ..solvers.names import is_solver_name
 
-        return name == "all" or is_solver_name(name)  # a built-in name imports no solver module
+        return name == "all" or is_solver_name(name)  # a built-in name imports no solver (nor numpy)
 
     def __iter__(self):
         from ..solvers.base import solver_names

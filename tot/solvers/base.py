@@ -23,6 +23,7 @@ from ..feasibility import precheck
 from ..problem import Problem
 from ..result import Profile, Result, Status
 from ..spec import ALLOCATIONS
+from .names import BUILTIN_NAMES, is_solver_name  # noqa: F401 (is_solver_name: re-exported)
 
 __all__ = ["Solver", "Profile", "register", "get_solver", "solver_names", "BUILTIN", "ALLOCATIONS"]
 
@@ -109,20 +110,6 @@ def solver_names() -> list[str]:
 
     names = sorted(REGISTRY, key=rank)
     return [n for n in names if REGISTRY[n].available()]
-
-
-# built-in solver name -> (its module, the class's ``requires``), so that get_solver and the
-# CLI's --solver check load one module, not all of them (tests/test_cli_startup.py pins both)
-BUILTIN_NAMES = {"integrator": ("integrator", ()), "reachability": ("reachability", ()),
-                 "collocation": ("collocation", ()), "toppra": ("toppra_adapter", ("toppra",))}
-
-
-def is_solver_name(name: str) -> bool:
-    """Whether ``name`` is an available solver (as ``name in solver_names()``), importing no
-    solver module for a built-in name."""
-    if name in BUILTIN_NAMES and name not in REGISTRY:
-        return all(find_spec(m) is not None for m in BUILTIN_NAMES[name][1])
-    return name in solver_names()
 
 
 def _load_builtin(name: str) -> None:

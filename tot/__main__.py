@@ -1,6 +1,4 @@
 """``python -m tot``: the same as the ``tot`` command."""
-import sys
+from .cli import process
 
-from .cli import main
-
-sys.exit(main())
+process()

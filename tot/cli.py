@@ -163,5 +163,43 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+def process() -> None:
+    """The ``tot`` process (the console script, ``python -m tot``, ``python -m tot.cli``): main(),
+    then exit without Python's interpreter teardown. Finalizing the modules of a solve (numpy,
+    CasADi, numba's LLVM, HiGHS, ...) costs a few tenths of a second of every ``tot`` command and
+    does nothing a finished command needs: the output streams are flushed and the atexit
+    handlers run (weakref finalizers, logging, multiprocessing, coverage) as at a normal exit.
+    A normal exit instead when other threads still run, under a profiler or tracer
+    (``python -m cProfile``), or when flushing fails (a closed pipe: Python reports it as usual)."""
+    rc = main()
+    _exit(rc)
+
+
+def _exit(rc) -> None:
+    import threading
+
+    if sys.getprofile() is not None or sys.gettrace() is not None or threading.active_count() > 1:
+        sys.exit(rc)
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except Exception:  # noqa: BLE001 - the interpreter's own exit reports it
+        sys.exit(rc)
+    import atexit
+    import os
+
+    atexit._run_exitfuncs()
+    if threading.active_count() > 1:  # an atexit handler started one
+        sys.exit(rc)
+    try:
+        for stream in (sys.stdout, sys.stderr):  # what the handlers printed
+            if stream is not None:
+                stream.flush()
+    except Exception:  # noqa: BLE001
+        sys.exit(rc)
+    os._exit(rc if isinstance(rc, int) else 1)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    process()

@@ -1,0 +1,66 @@
+"""The ``tot`` process as a whole (issue 14: whole-process time): how it ends (tot.cli.process)
+and which modules a kinematic-limits reachability solve loads."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+ROBOT6 = ROOT / "problems" / "robot6_vel_acc.yaml"
+
+# an object whose finalizer prints: Python's interpreter teardown runs it, tot's process exit not
+_PROBE = ("import atexit, os, sys\n"
+          "class Probe:\n"
+          "    def __del__(self, write=os.write):\n"
+          "        write(1, b'TEARDOWN\\n')\n"
+          "probe = Probe()\n"
+          "atexit.register(lambda: print('ATEXIT', flush=True))\n")
+
+
+def _run(code: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def test_process_exit_skips_teardown_runs_atexit_keeps_code_and_output(tmp_path):
+    out = tmp_path / "o"
+    code = _PROBE + (f"sys.argv = ['tot', 'solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', "
+                     f"'--no-plots', '--out', {str(out)!r}, '--json', '-']\n"
+                     "from tot.cli import process\nprocess()\nprint('NOT REACHED')\n")
+    res = _run(code, tmp_path)
+    assert res.returncode == 0, res.stderr
+    # stdout: the JSON (flushed before the exit), then what the atexit handler printed; no teardown
+    text, tail = res.stdout.rsplit("}", 1)
+    assert tail.split() == ["ATEXIT"], res.stdout
+    assert json.loads(text + "}")["results"][0]["status"] == "optimal"
+    assert (out / "summary.json").exists() and (out / "samples_reachability.npz").exists()
+
+
+def test_process_exit_code_of_a_bad_spec(tmp_path):
+    code = _PROBE + ("sys.argv = ['tot', 'solve', 'missing.yaml', '--no-plots']\n"
+                     "from tot.cli import process\nprocess()\n")
+    res = _run(code, tmp_path)
+    assert res.returncode == 2 and res.stdout.split() == ["ATEXIT"], res.stdout + res.stderr
+    assert res.stderr.startswith("tot: error: missing.yaml: cannot read")
+
+
+def test_process_exits_normally_under_a_profiler(tmp_path):
+    """Under a profiler or tracer (python -m cProfile -m tot.cli ...), or with another thread
+    running, the interpreter's usual exit: the profile is written, teardown runs."""
+    for setup in ("sys.setprofile(lambda *a: None)\n",
+                  "import threading\nthreading.Thread(target=threading.Event().wait, daemon=True).start()\n"):
+        code = _PROBE + setup + ("sys.argv = ['tot', 'solve', 'missing.yaml', '--no-plots']\n"
+                                 "from tot.cli import process\nprocess()\n")
+        res = _run(code, tmp_path)
+        assert res.returncode == 2 and res.stdout.split() == ["ATEXIT", "TEARDOWN"], res.stdout + res.stderr
+
+
+def test_process_broken_stdout_pipe_is_reported_as_python_does(tmp_path):
+    """A closed stdout (tot solve ... | head -0): the flush fails, the exit is Python's own."""
+    code = ("import os, sys\nr, w = os.pipe()\nos.close(r)\nos.dup2(w, 1)\n"
+            f"sys.argv = ['tot', 'solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '20', "
+            f"'--no-plots', '--out', {str(tmp_path / 'o')!r}]\n"
+            "from tot.cli import process\nprocess()\n")
+    res = _run(code, tmp_path)
+    assert res.returncode != 0 and "Traceback" not in res.stderr, res.stderr

@@ -38,9 +38,12 @@ def verbose() -> int:
 def _make(stderr: bool, quiet_ok: bool):
     from rich.console import Console
 
-    c = Console(stderr=stderr, quiet=bool(_state["quiet"]) and quiet_ok, highlight=False)
+    # emoji=False: tot prints names and paths, never emoji codes (":x:" stays ":x:"; rich's table
+    # of 4000 codes is not loaded)
+    c = Console(stderr=stderr, quiet=bool(_state["quiet"]) and quiet_ok, highlight=False, emoji=False)
     if not c.is_terminal:
-        c = Console(stderr=stderr, quiet=bool(_state["quiet"]) and quiet_ok, width=150, highlight=False)
+        c = Console(stderr=stderr, quiet=bool(_state["quiet"]) and quiet_ok, width=150, highlight=False,
+                    emoji=False)
     return c
 
 

@@ -6,7 +6,6 @@ conventions (tendon lower bound 0, Definition 1; thin-rod inertia m a^2 / 12, Se
 
 Validation errors are raised as :class:`SpecError` with one line naming the key.
 """
-from __future__ import annotations
 
 import math
 

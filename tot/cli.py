@@ -170,7 +170,14 @@ def process() -> None:
     does nothing a finished command needs: the output streams are flushed and the atexit
     handlers run (weakref finalizers, logging, multiprocessing, coverage) as at a normal exit.
     A normal exit instead when other threads still run, under a profiler or tracer
-    (``python -m cProfile``), or when flushing fails (a closed pipe: Python reports it as usual)."""
+    (``python -m cProfile``), or when flushing fails (a closed pipe: Python reports it as usual).
+
+    pydantic plugins (observability hooks found through package entry points) are off in a tot
+    process unless PYDANTIC_DISABLE_PLUGINS is set: tot's spec models need none, and looking
+    for them reads the metadata of every installed distribution (15 ms of each command)."""
+    import os
+
+    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     rc = main()
     _exit(rc)
 

@@ -64,3 +64,49 @@ def test_process_broken_stdout_pipe_is_reported_as_python_does(tmp_path):
             "from tot.cli import process\nprocess()\n")
     res = _run(code, tmp_path)
     assert res.returncode != 0 and "Traceback" not in res.stderr, res.stderr
+
+
+def test_robot6_reachability_process_imports_no_casadi(tmp_path):
+    """The command issue 14 times (a spline path, kinematic limits only, no tendons): CasADi is
+    never imported (the model's symbolic functions are derived on first use and this problem
+    uses none), nor rich's emoji table; argparse's --solver check imports no solver stack."""
+    code = ("import sys\nfrom tot.cli import build_parser\n"
+            f"build_parser('solve').parse_args(['solve', {str(ROBOT6)!r}, '--solver', 'reachability'])\n"
+            "early = [m for m in ('numpy', 'pydantic', 'tot.solvers.base', 'tot.spec') if m in sys.modules]\n"
+            "from tot.cli import main\n"
+            f"rc = main(['solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', '--no-plots', "
+            f"'--out', {str(tmp_path / 'o')!r}])\n"
+            "late = [m for m in ('casadi', 'rich._emoji_codes', 'tot.model.bodies', 'scipy.optimize') "
+            "if m in sys.modules]\n"
+            "print('RESULT', rc, early, late)\n")
+    res = _run(code, tmp_path)
+    assert "RESULT 0 [] []" in res.stdout, res.stdout + res.stderr
+
+
+def test_a_problem_with_tendons_still_builds_casadi_at_once(tmp_path):
+    """A plant with tendons is derived by build_model itself (its errors are spec errors)."""
+    code = ("import sys\nfrom tot.problem import Problem\n"
+            f"p = Problem.from_file({str(ROOT / 'problems' / 'plant1.yaml')!r})\n"
+            "print('RESULT', 'casadi' in sys.modules, 'derived' in p.model._maps, p.model.m)\n")
+    res = _run(code, tmp_path)
+    assert "RESULT True True 6" in res.stdout, res.stdout + res.stderr
+
+
+def test_lazy_model_of_a_plant_without_tendons():
+    """robot6 (no tendons): nothing symbolic until used; then the same plant as ever (M
+    symmetric positive definite, K = qdot' M qdot / 2, the names of the coordinates and nodes),
+    derived once per model."""
+    import numpy as np
+
+    from tot.problem import Problem
+
+    model = Problem.from_file(ROBOT6).model
+    assert "derived" not in model._maps and (model.n, model.m) == (6, 0)
+    q, qdot = np.linspace(-1, 1, 6), np.linspace(0.3, -0.7, 6)
+    M = np.asarray(model.M(q))
+    assert np.allclose(M, M.T, atol=1e-14) and np.all(np.linalg.eigvalsh(M) > 0)
+    assert abs(float(model.K(q, qdot)) - 0.5 * qdot @ M @ qdot) < 1e-12
+    assert model.coords == tuple(f"arm.b{i}.theta" for i in range(1, 7))
+    assert model.node_names == (*(f"arm.b{i}.{end}" for i in range(1, 7) for end in ("tail", "tip")), "arm.base")
+    derived = model._maps["derived"]
+    assert model.g is derived["g"] and model._derived() is derived

@@ -13,13 +13,26 @@ f = -C^T D t, so that G = -dL/dq for every tendon and t >= 0 means tension.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ..spec import Spec, SpecError
-from .bodies import Body, build_body, kinetic_energy, potential_energy
+
+# CasADi (and tot.model.bodies, which builds on it) are imported by _derive, on first use of a
+# symbolic attribute: a plant without tendons whose problem has kinematic limits only never
+# evaluates M, V, g or G (Problem.needs_dynamics), so `tot solve` of such a problem does not
+# import CasADi at all (about 70 ms: the import and the derivation).
+_DERIVE_LOCK = threading.Lock()
+
+
+def _symbolic(name: str):
+    def get(self):
+        return self._derived()[name]
+
+    get.__name__ = name
+    return property(get)
 
 
 @dataclass(frozen=True)
@@ -31,27 +44,46 @@ class Model:
       nodes(q) 3 x N_nodes (columns in the order of ``node_names``),
       path_coeffs(q, qs, qss) -> (m_s, c_s, g_s, G) of the path dynamics (eq. 4),
       inverse_dynamics(q, qdot, qddot) -> tau = M qddot + V qdot + g.
+
+    n, m, the tendon names and bounds are fields; the functions, ``coords`` and ``node_names``
+    are derived symbolically from the spec on first use (at once by build_model when the plant
+    has tendons, whose errors are spec errors), once per model.
     """
 
     spec: Spec
     n: int
     m: int
-    coords: tuple[str, ...]
     tendon_names: tuple[str, ...]
-    node_names: tuple[str, ...]
     t_min: np.ndarray
     t_max: np.ndarray
-    M: ca.Function
-    V: ca.Function
-    g: ca.Function
-    G: ca.Function
-    L: ca.Function
-    nodes: ca.Function
-    K: ca.Function
-    U: ca.Function
-    path_coeffs: ca.Function
-    inverse_dynamics: ca.Function
     _maps: dict = field(default_factory=dict, compare=False, repr=False)
+
+    SYMBOLIC = ("coords", "node_names", "M", "V", "g", "G", "L", "nodes", "K", "U", "path_coeffs",
+                "inverse_dynamics")
+    coords = _symbolic("coords")
+    node_names = _symbolic("node_names")
+    M = _symbolic("M")
+    V = _symbolic("V")
+    g = _symbolic("g")
+    G = _symbolic("G")
+    L = _symbolic("L")
+    nodes = _symbolic("nodes")
+    K = _symbolic("K")
+    U = _symbolic("U")
+    path_coeffs = _symbolic("path_coeffs")
+    inverse_dynamics = _symbolic("inverse_dynamics")
+
+    def _derived(self) -> dict:
+        d = self._maps.get("derived")
+        if d is None:
+            with _DERIVE_LOCK:
+                d = self._maps.get("derived")
+                if d is None:
+                    d = _derive(self.spec)
+                    if d["m"] != self.m:  # one column of G per tendon
+                        raise AssertionError(f"model: G has {d['m']} columns for {self.m} tendons")
+                    self._maps["derived"] = d
+        return d
 
     @property
     def f_y(self) -> np.ndarray:
@@ -102,6 +134,8 @@ class Model:
 
 
 def _bodies(spec: Spec, q: ca.SX) -> list[Body]:
+    from .bodies import build_body
+
     out, k = [], 0
     for b in spec.bodies:
         nq = b.n_coords
@@ -111,6 +145,8 @@ def _bodies(spec: Spec, q: ca.SX) -> list[Body]:
 
 
 def _node_table(spec: Spec, bodies: list[Body]) -> dict[str, ca.SX]:
+    import casadi as ca
+
     nodes: dict[str, ca.SX] = {}
     for a in spec.anchors:
         nodes[a.name] = ca.SX(ca.DM(a.position))
@@ -121,6 +157,8 @@ def _node_table(spec: Spec, bodies: list[Body]) -> dict[str, ca.SX]:
 
 def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     """Return (G, L) expressions: G = -H C^T D for straight tendons, routing for pulleys."""
+    import casadi as ca
+
     n = q.shape[0]
     joints = {k: v for b in bodies for k, v in b.joints.items()}
     moving = [k for k, p in nodes.items() if ca.depends_on(p, q)]
@@ -165,7 +203,28 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
 
 
 def build_model(spec: Spec) -> Model:
-    """Derive M, V, g, G, L symbolically from the spec and compile them (Sec. 7)."""
+    """The model of a spec (Sec. 7): M, V, g, G, L derived symbolically and compiled, on first
+    use (:class:`Model`); at once when the plant has tendons, so that their errors (unknown
+    nodes or joints) are raised here."""
+    n = sum(b.n_coords for b in spec.bodies)
+    t_min = np.array([t.t_min if t.t_min is not None else spec.tendon_defaults.t_min for t in spec.tendons])
+    t_max = np.array([t.f_y if t.f_y is not None else spec.tendon_defaults.f_y for t in spec.tendons], dtype=float)
+    for t, lo, hi in zip(spec.tendons, t_min, t_max):
+        if lo >= hi:
+            raise SpecError(f"tendons.{t.name}: t_min {lo} must be below f_y {hi}")
+    model = Model(spec=spec, n=n, m=len(spec.tendons), tendon_names=tuple(t.name for t in spec.tendons),
+                  t_min=t_min.astype(float), t_max=t_max)
+    if spec.tendons:
+        model._derived()
+    return model
+
+
+def _derive(spec: Spec) -> dict:
+    """The symbolic attributes of :class:`Model` (and m, the number of columns of G)."""
+    import casadi as ca
+
+    from .bodies import kinetic_energy, potential_energy
+
     n = sum(b.n_coords for b in spec.bodies)
     q = ca.SX.sym("q", n)
     qdot = ca.SX.sym("qdot", n)
@@ -200,26 +259,18 @@ def build_model(spec: Spec) -> Model:
     tau = M @ qddot + V @ qdot + g
 
     f = ca.Function
-    t_min = np.array([t.t_min if t.t_min is not None else spec.tendon_defaults.t_min for t in spec.tendons])
-    t_max = np.array([t.f_y if t.f_y is not None else spec.tendon_defaults.f_y for t in spec.tendons], dtype=float)
-    for t, lo, hi in zip(spec.tendons, t_min, t_max):
-        if lo >= hi:
-            raise SpecError(f"tendons.{t.name}: t_min {lo} must be below f_y {hi}")
-    coords = tuple(c for b in bodies for c in b.coords)
-    return Model(
-        spec=spec, n=n, m=m, coords=coords,
-        tendon_names=tuple(t.name for t in spec.tendons), node_names=names,
-        t_min=t_min.astype(float), t_max=t_max,
-        M=f("M", [q], [M], ["q"], ["M"]),
-        V=f("V", [q, qdot], [V], ["q", "qdot"], ["V"]),
-        g=f("g", [q], [g], ["q"], ["g"]),
-        G=f("G", [q], [G], ["q"], ["G"]),
-        L=f("L", [q], [L], ["q"], ["L"]),
-        nodes=f("nodes", [q], [P], ["q"], ["nodes"]),
-        K=f("K", [q, qdot], [K], ["q", "qdot"], ["K"]),
-        U=f("U", [q], [U], ["q"], ["U"]),
-        path_coeffs=f("path_coeffs", [q, qs, qss], [m_s, c_s, g, G],
-                      ["q", "qs", "qss"], ["m_s", "c_s", "g_s", "G"]),
-        inverse_dynamics=f("inverse_dynamics", [q, qdot, qddot], [tau, G],
-                           ["q", "qdot", "qddot"], ["tau", "G"]),
-    )
+    return {
+        "m": m, "coords": tuple(c for b in bodies for c in b.coords), "node_names": names,
+        "M": f("M", [q], [M], ["q"], ["M"]),
+        "V": f("V", [q, qdot], [V], ["q", "qdot"], ["V"]),
+        "g": f("g", [q], [g], ["q"], ["g"]),
+        "G": f("G", [q], [G], ["q"], ["G"]),
+        "L": f("L", [q], [L], ["q"], ["L"]),
+        "nodes": f("nodes", [q], [P], ["q"], ["nodes"]),
+        "K": f("K", [q, qdot], [K], ["q", "qdot"], ["K"]),
+        "U": f("U", [q], [U], ["q"], ["U"]),
+        "path_coeffs": f("path_coeffs", [q, qs, qss], [m_s, c_s, g, G],
+                         ["q", "qs", "qss"], ["m_s", "c_s", "g_s", "G"]),
+        "inverse_dynamics": f("inverse_dynamics", [q, qdot, qddot], [tau, G],
+                              ["q", "qdot", "qddot"], ["tau", "G"]),
+    }

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import ast
 
-import casadi as ca
 import numpy as np
 
 from ..errors import TotError
@@ -28,6 +27,8 @@ def parse_expression(text: str, s: ca.SX, where: str) -> ca.SX:
     are allowed; every number is made a float within the spec's numeric range before anything
     is evaluated, so ``9**9**9`` overflows at once instead of computing a huge integer and
     ``[0]*10**8`` is a syntax error, not a 800 MB list."""
+    import casadi as ca  # here and in the expression/task paths only: a spline path needs no CasADi
+
     from ..spec import MAX_ABS, MAX_EXPR
 
     def short(x: str) -> str:
@@ -121,6 +122,8 @@ class ExpressionPath(Path):
     """q(s) given as expressions; q', q'' and q''' by CasADi AD."""
 
     def __init__(self, exprs: list[str], where: str = "path.q"):
+        import casadi as ca
+
         s = ca.SX.sym("s")
         q = ca.vertcat(*[parse_expression(e, s, f"{where}.{i}") for i, e in enumerate(exprs)])
         qs = ca.jacobian(q, s)
@@ -158,6 +161,8 @@ class TaskPath(Path):
                             "(kinematic inversion needs as many)")
         if len(q_seed) != model.n:
             raise SpecError(f"path.q_seed: {len(q_seed)} values, expected {model.n}")
+        import casadi as ca
+
         s = ca.SX.sym("s")
         q = ca.SX.sym("q", model.n)
         qs = ca.SX.sym("qs", model.n)

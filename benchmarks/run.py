@@ -222,7 +222,10 @@ def cli_time(runs: int = 5, plots: bool = False) -> tuple[float, str]:
     default command (PNG plots written) instead of ``--no-plots``."""
     exe = Path(sys.executable).with_name("tot")
     args = CLI if not plots else [a for a in CLI if a != "--no-plots"]
-    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "tot.cli"]) + args
+    # the console script as installed; `python -m tot` (the same entry, tot.cli.process) when there
+    # is none or it predates tot.cli.process (an install older than the source: pip install -e .)
+    current = exe.exists() and "process" in exe.read_text(errors="replace")
+    cmd = ([str(exe)] if current else [sys.executable, "-m", "tot"]) + args
     import resource
 
     ts, cpu = [], []

@@ -110,3 +110,20 @@ def test_lazy_model_of_a_plant_without_tendons():
     assert model.node_names == (*(f"arm.b{i}.{end}" for i in range(1, 7) for end in ("tail", "tip")), "arm.base")
     derived = model._maps["derived"]
     assert model.g is derived["g"] and model._derived() is derived
+
+
+def test_samples_file_round_trip(tmp_path):
+    """Result.save_samples (uncompressed npz): every array read back bit for bit."""
+    import numpy as np
+
+    from tot.problem import Problem
+    from tot.solvers.base import get_solver
+
+    r = get_solver("reachability").solve(Problem.from_file(ROOT / "problems" / "plant1.yaml"), grid=60)
+    r.save_samples(tmp_path / "x.npz")
+    with np.load(tmp_path / "x.npz") as f:
+        assert sorted(f.files) == sorted(["s", "sdot", "sddot", "sddot_end", "mvc", "time", "q", "qdot", "qddot",
+                                          "tensions", "saturation"])
+        for k in f.files:
+            assert np.array_equal(f[k], getattr(r, k), equal_nan=True) and f[k].dtype == getattr(r, k).dtype, k
+        assert f["tensions"].shape == r.tensions.shape and r.tensions.size > 0

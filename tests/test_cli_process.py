@@ -66,17 +66,18 @@ def test_process_broken_stdout_pipe_is_reported_as_python_does(tmp_path):
     assert res.returncode != 0 and "Traceback" not in res.stderr, res.stderr
 
 
-def test_robot6_reachability_process_imports_no_casadi(tmp_path):
+def test_robot6_reachability_process_imports_no_casadi_no_highs(tmp_path):
     """The command issue 14 times (a spline path, kinematic limits only, no tendons): CasADi is
     never imported (the model's symbolic functions are derived on first use and this problem
-    uses none), nor rich's emoji table; argparse's --solver check imports no solver stack."""
+    uses none), nor HiGHS (the precheck's end checks pass without an LP), nor rich's emoji
+    table; argparse's --solver check imports no solver stack."""
     code = ("import sys\nfrom tot.cli import build_parser\n"
             f"build_parser('solve').parse_args(['solve', {str(ROBOT6)!r}, '--solver', 'reachability'])\n"
             "early = [m for m in ('numpy', 'pydantic', 'tot.solvers.base', 'tot.spec') if m in sys.modules]\n"
             "from tot.cli import main\n"
             f"rc = main(['solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', '--no-plots', "
             f"'--out', {str(tmp_path / 'o')!r}])\n"
-            "late = [m for m in ('casadi', 'rich._emoji_codes', 'tot.model.bodies', 'scipy.optimize') "
+            "late = [m for m in ('casadi', 'highspy', 'rich._emoji_codes', 'tot.model.bodies', 'scipy.optimize') "
             "if m in sys.modules]\n"
             "print('RESULT', rc, early, late)\n")
     res = _run(code, tmp_path)

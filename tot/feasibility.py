@@ -95,6 +95,8 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     _check_motion(problem, c, holding)
     b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
     for k, sk, b, name in ((0, 0.0, b0, "sdot_start"), (-1, 1.0, b1, "sdot_end")):
+        if clearly_admissible(problem, sk, b, start=k == 0):
+            continue  # the LP below could only agree (and its numbers only enter the messages)
         f, g, t_f, t_g = accel_range(problem, sk, b)
         speed = problem.sdot_start if k == 0 else problem.sdot_end
         if f > g:
@@ -173,6 +175,44 @@ def _check_motion(problem: Problem, c, holding) -> None:
         k = int(np.argmax(b < 0))
         raise InfeasibleError(f"no admissible motion at s = {c.s[k]:.6g}, at any path speed" + holding(k),
                               s=float(c.s[k]))
+
+
+CLEAR_MARGIN = 1e-6  # of clearly_admissible, far beyond HiGHS's feasibility tolerance (1e-7)
+
+
+def clearly_admissible(problem: Problem, s: float, b: float, start: bool) -> bool:
+    """Whether the end checks of the precheck pass at (s, b) beyond doubt, without an LP: for a
+    plant without tendons the path acceleration a at (s, b) has joint rows A a <= r only, its
+    range is [max r_i / A_i (A_i < 0), min r_i / A_i (A_i > 0)] (rows with A_i = 0: r_i >= 0),
+    and True means that range is nonempty, and (at rest) reaches above 0 at the start / below 0
+    at the end, each by CLEAR_MARGIN times its scale (in a and in every row). Anything else,
+    tendons, or rows not finite: False, and accel_range decides by LP (HiGHS) as before. A `tot
+    solve` of such a problem then needs no HiGHS (its import: ~30 ms)."""
+    if problem.has_tendons:
+        return False
+    from .constraints import canonical
+
+    joint = canonical(problem, problem.coeffs(np.array([s])), tendons=False)
+    if np.isfinite(joint.b_max[0]) and not b < joint.b_max[0] * (1 - CLEAR_MARGIN):
+        return False
+    A, r = joint.A[0], -(joint.B[0] * b + joint.C[0])
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(r))):
+        return False
+    zero, neg, pos = A == 0, A < 0, A > 0
+    if np.any(r[zero] <= CLEAR_MARGIN * (1.0 + np.abs(r[zero]))):
+        return False
+    lo = float(np.max(r[neg] / A[neg])) if np.any(neg) else -np.inf
+    hi = float(np.min(r[pos] / A[pos])) if np.any(pos) else np.inf
+    scale = max([1.0] + [abs(x) for x in (lo, hi) if np.isfinite(x)])
+    a_min = float(np.min(np.abs(A[~zero]))) if np.any(~zero) else 1.0
+    margin = CLEAR_MARGIN * (scale + 1.0 / a_min)  # in a: CLEAR_MARGIN in the least steep row too
+    if not hi - lo > margin:
+        return False
+    if b == 0 and start and not hi > margin:
+        return False
+    if b == 0 and not start and not lo < -margin:
+        return False
+    return True
 
 
 def accel_range(problem: Problem, s: float, b: float):

@@ -128,3 +128,11 @@ def test_samples_file_round_trip(tmp_path):
         for k in f.files:
             assert np.array_equal(f[k], getattr(r, k), equal_nan=True) and f[k].dtype == getattr(r, k).dtype, k
         assert f["tensions"].shape == r.tensions.shape and r.tensions.size > 0
+
+
+def test_process_gc_threshold(tmp_path):
+    """A tot process collects its young generation every 50 000 allocations (start-up), not 700."""
+    code = ("import gc, sys\nsys.argv = ['tot', '--version']\nfrom tot import cli\n"
+            "cli.main = lambda: print('THRESHOLD', gc.get_threshold()[0]) or 0\ncli.process()\n")
+    res = _run(code, tmp_path)
+    assert res.returncode == 0 and "THRESHOLD 50000" in res.stdout, res.stdout + res.stderr

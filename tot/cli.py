@@ -174,10 +174,17 @@ def process() -> None:
 
     pydantic plugins (observability hooks found through package entry points) are off in a tot
     process unless PYDANTIC_DISABLE_PLUGINS is set: tot's spec models need none, and looking
-    for them reads the metadata of every installed distribution (15 ms of each command)."""
+    for them reads the metadata of every installed distribution (15 ms of each command).
+
+    The cyclic garbage collector's young generation collects every 50 000 net allocations instead
+    of 700: start-up (importing numpy, pydantic and building the spec models, numba) allocates
+    millions of objects that are no garbage, and collecting after every 700 of them cost ~0.2 s
+    CPU of a robot6 `tot solve` (median of 9 interleaved runs, load 2); cycles are still freed."""
+    import gc
     import os
 
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+    gc.set_threshold(50_000, *gc.get_threshold()[1:])
     rc = main()
     _exit(rc)
 

@@ -115,6 +115,30 @@ def test_least_squares_batch_equals_the_svd(rng):
     assert np.isnan(alloc.least_squares_batch(G, tau2, lo, hi)[3]).all()
 
 
+def test_minmax_batch_one_joint_two_tendons(rng):
+    """n = 1, m = 2 (fig2's systems): the scalar branch of _minmax_rho1_batch is the generic QR null
+    space (_null_qr) and 1-D minimum bit for bit, and agrees with the call per point (SVD)."""
+    from tot.allocation._simplex import _minmax_1d_batch, _minmax_rho1_batch, _null_qr
+
+    G = rng.standard_normal((80, 1, 2)) * 10.0 ** rng.uniform(-3, 3, (80, 1, 1))
+    G[3, 0, 0] = 0.0
+    G[4, 0, 1] = 0.0
+    G[5, 0, 0] = -G[5, 0, 0]
+    G[6] = 0.0  # rank 0: through the call
+    tau = 3.0 * rng.standard_normal((80, 1))
+    tau[6] = 0.0
+    lo, hi = np.array([0.0, 5.0]), np.array([10.0, 40.0])
+    a = alloc.MinMaxAllocator(lo, hi)
+    t, ok = _minmax_rho1_batch(G, tau, a.d, a.t_d, 1e12)
+    assert not ok[6] and ok.sum() == 79
+    for k in np.flatnonzero(ok):
+        okk, Z, up = _null_qr(G[k], tau[k], a.d, a.t_d, 1e12)
+        x = _minmax_1d_batch(Z.T.copy(), up[None])[0]
+        assert okk and np.array_equal(t[k], a.t_d + (up + Z[:, 0] * x) / a.d)
+    ref = np.array([alloc.MinMaxAllocator(lo, hi)(Gk, tk).t for Gk, tk in zip(G, tau)])
+    _close(alloc.MinMaxAllocator(lo, hi).batch(G, tau), ref, 1e-11)
+
+
 def test_minmax_batch_equals_one_call_per_point(rng):
     G = rng.standard_normal((60, 2, 3))
     G[7, 1] = 0.5 * G[7, 0]  # rank deficient: through the call

@@ -80,7 +80,7 @@ class _Tensions:
         if self.mode == "least_squares":
             return alloc.least_squares_batch(G, tau, box.t_min, box.t_max)
         if self.allocator is None:
-            self.allocator = alloc.MinMaxAllocator(box.t_min, box.t_max)  # warm-started along the path
+            self.allocator = alloc.MinMaxAllocator(box.t_min, box.t_max, box=box)  # warm-started along the path
         return _minmax_stream(self.allocator, G, tau)
 
 
@@ -114,11 +114,13 @@ def _tensions_finite(problem: Problem, G: np.ndarray, tau: np.ndarray, good: np.
     if fin.all():  # (no copies of G and tau where every point is allocated)
         t = allocate(G, tau)
         return t, (problem.box.saturation(t) if saturation else None)
-    t, S = np.full((N, m), np.nan), np.full(N, np.nan)
+    t = np.full((N, m), np.nan)
+    S = np.full(N, np.nan) if saturation else None
     if np.any(fin):
         t[fin] = allocate(G[fin], tau[fin])
-        S[fin] = problem.box.saturation(t[fin])
-    return t, (S if saturation else None)
+        if saturation:
+            S[fin] = problem.box.saturation(t[fin])
+    return t, S
 
 
 SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)

@@ -693,6 +693,35 @@ def _minmax_rho1_batch(G, tau, d, t_d, cond_max):
     Z, up = np.empty((m, 1)), np.empty(m)
     W1, W2, Rinv, Y = np.empty((m, n)), np.empty((m, n)), np.empty((n, n)), np.empty((m, 2))
     r, beta, dots = np.empty(n), np.empty(n), np.empty(max(n, 2))
+    if n == 1:  # m = 2: the same operations as _null_qr_into on scalars (no work-array traffic)
+        for k in range(K):
+            a0 = G[k, 0, 0] / d[0]
+            a1 = G[k, 0, 1] / d[1]
+            r0 = tau[k, 0]
+            r0 -= G[k, 0, 0] * t_d[0]
+            r0 -= G[k, 0, 1] * t_d[1]
+            nrm = np.sqrt(0.0 + a0 * a0 + a1 * a1)
+            if nrm == 0.0:
+                continue
+            alpha = -nrm if a0 >= 0.0 else nrm
+            v0 = a0 - alpha
+            beta0 = 2.0 / (0.0 + v0 * v0 + a1 * a1)
+            if not (max(0.0, abs(alpha)) * max(0.0, abs(1.0 / alpha)) <= cond_max):
+                continue
+            w = r0 / alpha  # Y[:, 0] = (w, 0), Y[:, 1] = (0, 1), then the reflector
+            d0 = 0.0 + v0 * w + a1 * 0.0
+            d1 = 0.0 + v0 * 0.0 + a1 * 1.0
+            f0 = beta0 * v0
+            f1 = beta0 * a1
+            up[0] = w - f0 * d0
+            up[1] = 0.0 - f1 * d0
+            a[0] = 0.0 - f0 * d1
+            a[1] = 1.0 - f1 * d1
+            x = _minmax_1d_row(a, up)
+            for j in range(2):
+                t[k, j] = t_d[j] + (up[j] + a[j] * x) / d[j]
+            ok[k] = True
+        return t, ok
     for k in range(K):  # work arrays allocated once for all points (the same operations)
         if not _null_qr_into(G[k], tau[k], d, t_d, cond_max, W1, r, W2, beta, dots, Z, up, Rinv, Y):
             continue

@@ -89,6 +89,16 @@ def minmax_1d(a, b) -> tuple[float, float]:
     return x, max(pp * x + cp, C0)
 
 
+def _unshrunk(box: TensionBox) -> TensionBox:
+    """TensionBox(box.t_min, box.t_max) without validating the bounds again."""
+    if box.delta == 1.0:
+        return box
+    out = object.__new__(TensionBox)
+    for name, value in (("t_min", box.t_min), ("t_max", box.t_max), ("delta", 1.0)):
+        object.__setattr__(out, name, value)
+    return out
+
+
 class MinMaxAllocator:
     """Real-time min-max allocation: ``alloc(G, tau) -> Allocation`` (eta_inf tensions).
 
@@ -120,8 +130,9 @@ class MinMaxAllocator:
     "highs" (HiGHS solves), "fallback" (dual simplex gave up, HiGHS used), "pivots" (total).
     """
 
-    def __init__(self, t_min, t_max, delta: float = 1.0, warm_start: bool = True):
-        self.box = TensionBox(t_min, t_max)
+    def __init__(self, t_min, t_max, delta: float = 1.0, warm_start: bool = True, box: TensionBox | None = None):
+        # box: a TensionBox with these bounds (validated already: its t_min, t_max are taken as they are)
+        self.box = TensionBox(t_min, t_max) if box is None else _unshrunk(box)
         self.t_min, self.t_max = self.box.t_min, self.box.t_max
         self.m = self.box.m
         self.d, self.t_d = self.box.d, self.box.t_d

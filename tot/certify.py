@@ -152,18 +152,22 @@ class _Excess:
         self.tau_max = 0.0
         self.any = False
 
-    def add(self, ss, x: Samples, known=None) -> None:
+    def add(self, ss, x: Samples, known=None):
         """Reduce one chunk; ``known`` = (mask, t): tensions already allocated at those samples
-        (by a per-point allocation: :func:`_per_point`), used instead of allocating again."""
+        (by a per-point allocation: :func:`_per_point`), used instead of allocating again.
+        Returns (t, allocated): the chunk's tensions and where they were allocated (None without
+        tendons)."""
         problem, tau, G = self.problem, x.tau, x.G
         # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
         bad = np.zeros(len(ss), dtype=bool)
+        out = None
         for arr in x:
             if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
                 bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
             todo = ~bad if known is None else ~bad & ~known[0]
             t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False, finite=True)
+            out = (t, todo)
             if known is not None:
                 t[known[0]] = known[1][known[0]]
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
@@ -181,6 +185,7 @@ class _Excess:
             tm = float(np.max(np.abs(tau)))
             self.tau_max = _nanmax(self.tau_max, tm if np.isfinite(tm) else np.inf)
         self.any = True
+        return out
 
     def result(self):
         """(viol, worst, resid, lim, tau_max) as the one-shot evaluation over all samples."""
@@ -195,12 +200,15 @@ class _Excess:
 class _Nodes(NamedTuple):
     """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q'',
     the samples there and, where the allocation is a function of the point alone
-    (:func:`_per_point`), the tensions there."""
+    (:func:`_per_point`), the tensions there. ``collect`` = (t (N+1, m), allocated (N+1,)):
+    filled by the certificate with the tensions it allocates at the nodes (least squares:
+    finish() takes its node tensions from there instead of allocating them apart)."""
 
     qs: np.ndarray
     qss: np.ndarray
     x: Samples
     t: np.ndarray | None = None
+    collect: tuple | None = None
 
 
 def _per_point(problem: Problem) -> bool:
@@ -276,7 +284,10 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         qb[m] = False  # the quarter points, in order
         qdot_b, qddot_b = qdot_w[qb], qddot_w[qb]
         xb = Samples(qw[qb], qdot_b, qddot_b, *_dynamics(problem, qw[qb], qdot_b, qddot_b))
-        yield (ss, x, known), (sw[qb], xb)
+        at = (start, np.arange(k0, k1))  # (samples, nodes): the nodes among the checked samples
+        if ne < nk:
+            at = (np.append(start, end[-1]), np.append(at[1], N))
+        yield (ss, x, known, at), (sw[qb], xb)
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
@@ -295,8 +306,12 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
     scale = problem.box.scale
     ex, ex_b = _Excess(problem), _Excess(problem)
-    for (ss, x, known), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
-        ex.add(ss, x, known)
+    collect = _nodes.collect if _nodes is not None else None
+    for (ss, x, known, at), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
+        out = ex.add(ss, x, known)
+        if collect is not None and out is not None:
+            collect[0][at[1]] = out[0][at[0]]
+            collect[1][at[1]] = out[1][at[0]]
         ex_b.add(sb, xb)
     viol, worst, resid, lim, tau_max = ex.result()
     cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
@@ -323,6 +338,22 @@ def _duration(s, b, a_seg, a_end, dt=None) -> float:
     return float(np.sum(dt))
 
 
+def _node_tensions(problem: Problem, G, tau, t, allocated):
+    """What :func:`_tensions_finite` (problem, G, tau) returns, from the tensions ``t`` allocated
+    already where ``allocated``: the other nodes where G and tau are finite are allocated here."""
+    fin = _finite_rows(G, tau)
+    todo = fin & ~allocated
+    if np.any(todo):
+        t[todo] = _Tensions(problem)(G[todo], tau[todo])
+    t[~fin] = np.nan
+    if fin.all():
+        return t, problem.box.saturation(t)
+    S = np.full(len(tau), np.nan)
+    if np.any(fin):
+        S[fin] = problem.box.saturation(t[fin])
+    return t, S
+
+
 def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: float) -> Result:
     """Time samples at the nodes, tensions, saturation, certificate."""
     s, b, a, a_end = prof.s, prof.b, prof.a, prof.a_end
@@ -343,12 +374,21 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
                  switch_points=prof.switch_points, time=time, q=q, qdot=qdot, qddot=qddot)
     res.extra = {k: val for k, val in prof.extra.items() if k != "duration_exact"}
     res.extra["duration_grid"] = float(time[-1])
-    if problem.has_tendons:
+    # least squares (a function of the point alone): the node tensions are those the certificate
+    # allocates at its node samples (the same points, (G, tau) and allocation; in one call with the
+    # samples at the same nodes with a_end, whose G it factors once); the others allocate here
+    collect = None
+    if problem.has_tendons and problem.allocation == "least_squares":
+        collect = (np.full((len(s), problem.model.m), np.nan), np.zeros(len(s), dtype=bool))
+    elif problem.has_tendons:
         res.tensions, res.saturation = _tensions_finite(problem, G, tau)
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = prof.segment_times()
-    t_nodes = res.tensions if problem.has_tendons and _per_point(problem) else None
-    res.certificate = certify(problem, s, a, b, _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G), t_nodes), a_end, dt)
+    t_nodes = res.tensions if problem.has_tendons and _per_point(problem) and collect is None else None
+    nodes = _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G), t_nodes, collect)
+    res.certificate = certify(problem, s, a, b, nodes, a_end, dt)
+    if collect is not None:
+        res.tensions, res.saturation = _node_tensions(problem, G, tau, *collect)
     # the rule: optimal only with a finite duration and a passing certificate
     if not np.isfinite(res.duration):
         res.status = Status.FAILED

@@ -498,62 +498,82 @@ def _least_squares_batch(G, tau, t_d, cond_max):
     w = np.empty(n)
     y = np.empty(m)
     Rinv = np.empty((n, n))
+    held = 0  # what A, beta, w hold: 0 nothing, 1 the factors of G[k - 1], 2 G[k - 1] was not factored (ok False)
     for k in range(K):
-        for i in range(m):
-            for j in range(n):
-                A[i, j] = G[k, j, i]
+        # G[k] equal to G[k - 1] entry by entry (signed zeros too): the same factors, not computed
+        # again (a node and a sample at it with another acceleration: the same q, the same G)
+        same = held != 0
+        if same:
+            for i in range(n):
+                for j in range(m):
+                    g, g0 = G[k, i, j], G[k - 1, i, j]
+                    if g != g0 or (g == 0.0 and np.copysign(1.0, g) != np.copysign(1.0, g0)):
+                        same = False
+                        break
+                if not same:
+                    break
         for i in range(n):
             acc = tau[k, i]
             for j in range(m):
                 acc -= G[k, i, j] * t_d[j]
             r[i] = acc
-        dead = False
-        for j in range(n):  # Householder vector v_j in A[j:, j] (v_j[0] stored apart in beta's pass)
-            nrm = 0.0
-            for i in range(j, m):
-                nrm += A[i, j] * A[i, j]
-            nrm = np.sqrt(nrm)
-            if nrm == 0.0:
-                dead = True
-                break
-            a0 = A[j, j]
-            alpha = -nrm if a0 >= 0.0 else nrm
-            A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
-            vv = 0.0
-            for i in range(j, m):
-                vv += A[i, j] * A[i, j]
-            beta[j] = 2.0 / vv
-            for c in range(j + 1, n):
-                dot = 0.0
+        if same:
+            if held == 2:
+                continue
+        else:
+            for i in range(m):
+                for j in range(n):
+                    A[i, j] = G[k, j, i]
+            dead = False
+            for j in range(n):  # Householder vector v_j in A[j:, j] (v_j[0] stored apart in beta's pass)
+                nrm = 0.0
                 for i in range(j, m):
-                    dot += A[i, j] * A[i, c]
-                f = beta[j] * dot
+                    nrm += A[i, j] * A[i, j]
+                nrm = np.sqrt(nrm)
+                if nrm == 0.0:
+                    dead = True
+                    break
+                a0 = A[j, j]
+                alpha = -nrm if a0 >= 0.0 else nrm
+                A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
+                vv = 0.0
                 for i in range(j, m):
-                    A[i, c] -= f * A[i, j]
-            w[j] = alpha  # R[j, j]
-        if dead:
-            continue
-        # R: diagonal in w, strictly upper part in A; cond_1(R) by R^-1
-        for c in range(n):
-            Rinv[c, c] = 1.0 / w[c]
-            for i in range(c - 1, -1, -1):
-                acc = 0.0
-                for l in range(i + 1, c + 1):
-                    acc += A[i, l] * Rinv[l, c]
-                Rinv[i, c] = -acc / w[i]
-        n1 = 0.0
-        n1i = 0.0
-        for c in range(n):
-            sa = abs(w[c])
-            si = 0.0
-            for i in range(c):
-                sa += abs(A[i, c])
-            for i in range(c + 1):
-                si += abs(Rinv[i, c])
-            n1 = max(n1, sa)
-            n1i = max(n1i, si)
-        if not (n1 * n1i <= cond_max):
-            continue
+                    vv += A[i, j] * A[i, j]
+                beta[j] = 2.0 / vv
+                for c in range(j + 1, n):
+                    dot = 0.0
+                    for i in range(j, m):
+                        dot += A[i, j] * A[i, c]
+                    f = beta[j] * dot
+                    for i in range(j, m):
+                        A[i, c] -= f * A[i, j]
+                w[j] = alpha  # R[j, j]
+            if dead:
+                held = 2
+                continue
+            # R: diagonal in w, strictly upper part in A; cond_1(R) by R^-1
+            for c in range(n):
+                Rinv[c, c] = 1.0 / w[c]
+                for i in range(c - 1, -1, -1):
+                    acc = 0.0
+                    for l in range(i + 1, c + 1):
+                        acc += A[i, l] * Rinv[l, c]
+                    Rinv[i, c] = -acc / w[i]
+            n1 = 0.0
+            n1i = 0.0
+            for c in range(n):
+                sa = abs(w[c])
+                si = 0.0
+                for i in range(c):
+                    sa += abs(A[i, c])
+                for i in range(c + 1):
+                    si += abs(Rinv[i, c])
+                n1 = max(n1, sa)
+                n1i = max(n1i, si)
+            if not (n1 * n1i <= cond_max):
+                held = 2
+                continue
+            held = 1
         # z = R^-T r (forward substitution), y = Q [z; 0] (reflectors in reverse)
         for i in range(n):
             acc = r[i]

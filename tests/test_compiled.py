@@ -91,6 +91,42 @@ def test_certificate_in_chunks_equals_one_chunk(problems_dir, monkeypatch, name)
             assert parts[k] == v, k
 
 
+@pytest.mark.parametrize("name", ["plant1", "two_link_pulley"])
+def test_least_squares_node_tensions_from_the_certificate(problems_dir, monkeypatch, name):
+    """finish's node tensions (taken from the certificate's node samples, in chunks) are the
+    allocation of finish's own (G, tau) at the nodes, bit for bit, with the same saturation."""
+    p = Problem.from_file(problems_dir / f"{name}.yaml")
+    assert p.allocation == "least_squares"
+    prof = get_solver("reachability").profile(p, 60)
+    monkeypatch.setattr(C, "CHUNK", 7)
+    res = C.finish(p, "reachability", 60, prof, 0.0)
+    tau, G = C._dynamics(p, res.q, res.qdot, res.qddot)
+    t, S = C._tensions_finite(p, G, tau)
+    assert np.array_equal(res.tensions, t) and np.array_equal(res.saturation, S)
+    assert np.isfinite(t).all()
+
+
+def test_least_squares_batch_reuses_equal_G_bit_for_bit(rng):
+    """Runs of equal G (signed zeros told apart): the same t and ok as every point on its own."""
+    from tot.allocation._simplex import _least_squares_batch
+
+    G = rng.standard_normal((90, 3, 5))
+    G[1::3] = G[0::3]
+    G[2::6] = G[1::6]
+    G[10, 1] = 2.0 * G[10, 0]  # rank deficient, repeated: ok False twice
+    G[11] = G[10]
+    G[20, 0, 0] = 0.0
+    G[21] = G[20]
+    G[21, 0, 0] = -0.0
+    tau = rng.standard_normal((90, 3))
+    t_d = np.linspace(1.0, 5.0, 5)
+    t, ok = _least_squares_batch(G, tau, t_d, 1e10)
+    for k in range(90):
+        tk, okk = _least_squares_batch(G[k:k + 1].copy(), tau[k:k + 1].copy(), t_d, 1e10)
+        assert ok[k] == okk[0] and np.array_equal(t[k], tk[0], equal_nan=True), k
+    assert not ok[10] and not ok[11] and ok.sum() == 88
+
+
 def test_kinematic_problem_never_evaluates_dynamics(problems_dir):
     p = Problem.from_file(problems_dir / "robot6_vel_acc.yaml")
     res = get_solver("reachability").solve(p, grid=50)

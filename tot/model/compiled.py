@@ -35,42 +35,29 @@ _LIBS: dict[str, ctypes.CDLL] = {}
 
 _LOOP = r"""
 /* tot: evaluate {name} at K points; argument i of point k at in[i] + k * in_sz[i], result j at
-   out[j] + k * out_sz[j]: dense, column-major per point where out_rows[j] = 0, else row-major
-   (the point's rows of out_rows[j] values: transposed from a scratch copy, in cache). */
+   out[j] + k * out_sz[j] (dense, column-major per point). */
 CASADI_SYMBOL_EXPORT int tot_batch_{name}(long long K, const casadi_real* const* in, const long long* in_sz,
-                                          casadi_real* const* out, const long long* out_sz,
-                                          const long long* out_rows) {{
+                                          casadi_real* const* out, const long long* out_sz) {{
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   const casadi_real** arg;
   casadi_real** res;
   casadi_int* iw;
   casadi_real* w;
-  casadi_real* tr;
-  long long k, r, c, nr, nc, off[{n_out} + 1];
+  long long k;
   int i, flag = 0;
   {name}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  off[0] = 0;
-  for (i = 0; i < {n_out}; ++i) off[i + 1] = off[i] + (out_rows[i] ? out_sz[i] : 0);
   arg = (const casadi_real**)malloc(sizeof(casadi_real*) * (sz_arg + {n_in} + 1));
   res = (casadi_real**)malloc(sizeof(casadi_real*) * (sz_res + {n_out} + 1));
   iw = (casadi_int*)malloc(sizeof(casadi_int) * (sz_iw + 1));
   w = (casadi_real*)malloc(sizeof(casadi_real) * (sz_w + 1));
-  tr = (casadi_real*)malloc(sizeof(casadi_real) * (off[{n_out}] + 1));
-  if (!arg || !res || !iw || !w || !tr) {{ flag = 1; goto done; }}
+  if (!arg || !res || !iw || !w) {{ flag = 1; goto done; }}
   for (k = 0; k < K; ++k) {{
     for (i = 0; i < {n_in}; ++i) arg[i] = in[i] + k * in_sz[i];
-    for (i = 0; i < {n_out}; ++i) res[i] = out_rows[i] ? tr + off[i] : out[i] + k * out_sz[i];
+    for (i = 0; i < {n_out}; ++i) res[i] = out[i] + k * out_sz[i];
     if ({name}(arg, res, iw, w, 0)) {{ flag = 2; break; }}
-    for (i = 0; i < {n_out}; ++i) {{
-      if (!out_rows[i]) continue;
-      nr = out_rows[i];
-      nc = out_sz[i] / nr;
-      for (r = 0; r < nr; ++r)
-        for (c = 0; c < nc; ++c) out[i][k * out_sz[i] + r * nc + c] = tr[off[i] + c * nr + r];
-    }}
   }}
 done:
-  free(arg); free(res); free(iw); free(w); free(tr);
+  free(arg); free(res); free(iw); free(w);
   return flag;
 }}
 """
@@ -103,7 +90,7 @@ def _dense(fn: ca.Function) -> ca.Function:
 
 def _library(fn: ca.Function, cc: str) -> Path:
     """The cached library of fn: named by a hash of fn, the CasADi version, compiler and flags."""
-    key = hashlib.sha256("\n".join([fn.serialize(), ca.__version__, " ".join(CFLAGS), cc, _LOOP]).encode()).hexdigest()[:20]
+    key = hashlib.sha256("\n".join([fn.serialize(), ca.__version__, " ".join(CFLAGS), cc]).encode()).hexdigest()[:20]
     return cache_dir() / f"{fn.name()}_{key}.so"
 
 
@@ -139,10 +126,7 @@ class _Compiled:
         self.shapes_out = [fn.size_out(i) for i in range(fn.n_out())]
         self._c = getattr(cdll, f"tot_batch_{fn.name()}")
         self._c.restype = ctypes.c_int
-        self._c.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
-        # matrix outputs row-major per point, (K, r, c) C-contiguous; column vectors (K, r)
-        self._rows = (ctypes.c_longlong * len(self.shapes_out))(*[r if c > 1 else 0 for r, c in self.shapes_out])
-        self._out_sz = (ctypes.c_longlong * len(self.shapes_out))(*[r * c for r, c in self.shapes_out])
+        self._c.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         self.compiled = True
 
     def __call__(self, *args):
@@ -151,13 +135,14 @@ class _Compiled:
         for a, (r, c) in zip(ins, self.shapes_in):
             if a.shape[1] != r * c:
                 raise ValueError(f"{self.fn.name()}: input of {a.shape[1]} values per point, expected {r * c}")
-        outs = [np.empty((K, r) if c == 1 else (K, r, c)) for r, c in self.shapes_out]
+        outs = [np.empty((K, c, r)) for r, c in self.shapes_out]  # column-major per point
         in_p = (ctypes.c_void_p * len(ins))(*[a.ctypes.data for a in ins])
         out_p = (ctypes.c_void_p * len(outs))(*[o.ctypes.data for o in outs])
         in_sz = (ctypes.c_longlong * len(ins))(*[a.shape[1] for a in ins])
-        if K and self._c(K, in_p, in_sz, out_p, self._out_sz, self._rows) != 0:
+        out_sz = (ctypes.c_longlong * len(outs))(*[r * c for r, c in self.shapes_out])
+        if K and self._c(K, in_p, in_sz, out_p, out_sz) != 0:
             raise RuntimeError(f"{self.fn.name()}: compiled evaluation failed")
-        return tuple(outs)
+        return tuple(_shape(o, r, c) for o, (r, c) in zip(outs, self.shapes_out))
 
 
 def _shape(o: np.ndarray, r: int, c: int) -> np.ndarray:

@@ -152,11 +152,9 @@ class _Excess:
         self.tau_max = 0.0
         self.any = False
 
-    def add(self, ss, x: Samples, known=None):
-        """Reduce one chunk; ``known`` = (mask, t): tensions already allocated at those samples
-        (by a per-point allocation: :func:`_per_point`), used instead of allocating again.
-        Returns (t, allocated): the chunk's tensions and where they were allocated (None without
-        tendons)."""
+    def add(self, ss, x: Samples):
+        """Reduce one chunk. Returns (t, allocated): the chunk's tensions and where they were
+        allocated (None without tendons)."""
         problem, tau, G = self.problem, x.tau, x.G
         # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
         bad = np.zeros(len(ss), dtype=bool)
@@ -165,11 +163,9 @@ class _Excess:
             if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
                 bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
         if self.tensions is not None:
-            todo = ~bad if known is None else ~bad & ~known[0]
+            todo = ~bad
             t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False, finite=True)
             out = (t, todo)
-            if known is not None:
-                t[known[0]] = known[1][known[0]]
             excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
             excess[bad] = np.inf
             k, j = np.unravel_index(np.argmax(excess), excess.shape)
@@ -198,16 +194,15 @@ class _Excess:
 
 
 class _Nodes(NamedTuple):
-    """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q'',
-    the samples there and, where the allocation is a function of the point alone
-    (:func:`_per_point`), the tensions there. ``collect`` = (t (N+1, m), allocated (N+1,)):
-    filled by the certificate with the tensions it allocates at the nodes (least squares:
-    finish() takes its node tensions from there instead of allocating them apart)."""
+    """What finish() evaluated at the nodes s_k with a_k (a_end_N-1 at s_N): path q, q', q''
+    and the samples there. ``collect`` = (t (N+1, m), allocated (N+1,)): filled by the
+    certificate with the tensions it allocates at the nodes, where the allocation is a function
+    of the point alone (:func:`_per_point`): finish() takes its node tensions from there instead
+    of allocating them apart."""
 
     qs: np.ndarray
     qss: np.ndarray
     x: Samples
-    t: np.ndarray | None = None
     collect: tuple | None = None
 
 
@@ -270,16 +265,6 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         x = Samples(*(weave(getattr(xn, f), new[:nk], new[nk:], getattr(xn, f)[N])
                       for f, new in (("q", q_new), ("qdot", qdot_new), ("qddot", qddot_new),
                                      ("tau", tau_new), ("G", G_new))))
-        known = None
-        if nodes.t is not None:  # finish's tensions at the nodes (samples 3k and the last end)
-            mask = np.zeros(K, dtype=bool)
-            mask[start] = True
-            kt = np.empty((K, nodes.t.shape[1]))
-            kt[start] = nodes.t[k0:k1]
-            if ne < nk:
-                mask[end[-1]] = True
-                kt[end[-1]] = nodes.t[N]
-            known = (mask, kt)
         qb = np.ones(3 * nk, dtype=bool)
         qb[m] = False  # the quarter points, in order
         qdot_b, qddot_b = qdot_w[qb], qddot_w[qb]
@@ -287,7 +272,7 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         at = (start, np.arange(k0, k1))  # (samples, nodes): the nodes among the checked samples
         if ne < nk:
             at = (np.append(start, end[-1]), np.append(at[1], N))
-        yield (ss, x, known, at), (sw[qb], xb)
+        yield (ss, x, at), (sw[qb], xb)
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
@@ -307,8 +292,8 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     scale = problem.box.scale
     ex, ex_b = _Excess(problem), _Excess(problem)
     collect = _nodes.collect if _nodes is not None else None
-    for (ss, x, known, at), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
-        out = ex.add(ss, x, known)
+    for (ss, x, at), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
+        out = ex.add(ss, x)
         if collect is not None and out is not None:
             collect[0][at[1]] = out[0][at[0]]
             collect[1][at[1]] = out[1][at[0]]
@@ -374,18 +359,17 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
                  switch_points=prof.switch_points, time=time, q=q, qdot=qdot, qddot=qddot)
     res.extra = {k: val for k, val in prof.extra.items() if k != "duration_exact"}
     res.extra["duration_grid"] = float(time[-1])
-    # least squares (a function of the point alone): the node tensions are those the certificate
-    # allocates at its node samples (the same points, (G, tau) and allocation; in one call with the
-    # samples at the same nodes with a_end, whose G it factors once); the others allocate here
+    # an allocation that is a function of the point alone: the node tensions are those the
+    # certificate allocates at its node samples (the same points, (G, tau) and allocation; least
+    # squares factors G once for them and the samples at the same nodes with a_end); others here
     collect = None
-    if problem.has_tendons and problem.allocation == "least_squares":
+    if problem.has_tendons and _per_point(problem):
         collect = (np.full((len(s), problem.model.m), np.nan), np.zeros(len(s), dtype=bool))
     elif problem.has_tendons:
         res.tensions, res.saturation = _tensions_finite(problem, G, tau)
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = prof.segment_times()
-    t_nodes = res.tensions if problem.has_tendons and _per_point(problem) and collect is None else None
-    nodes = _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G), t_nodes, collect)
+    nodes = _Nodes(qs, qss, Samples(q, qdot, qddot, tau, G), collect)
     res.certificate = certify(problem, s, a, b, nodes, a_end, dt)
     if collect is not None:
         res.tensions, res.saturation = _node_tensions(problem, G, tau, *collect)

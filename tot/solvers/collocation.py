@@ -282,9 +282,9 @@ class CollocationSolver(Solver):
         # can pose it (explicit rows)
         coarse = _fast_start(problem, N // 2, scheme) if N >= 4 else None
         if coarse is not None:
-            from .reachability import add_error_estimate, coarse_duration
+            from .reachability import add_error_estimate
 
-            add_error_estimate(prof, coarse_duration(coarse), N // 2, N, ORDER[scheme])
+            add_error_estimate(prof, coarse.duration, N // 2, N, ORDER[scheme])
         return prof
 
 

@@ -405,7 +405,7 @@ class ReachabilitySolver(Solver):
                     coarse = self._solve(problem, grid // 2, scheme)
             except TotError:
                 return prof
-            add_error_estimate(prof, coarse_duration(coarse), int(grid) // 2, int(grid), ORDER[scheme])
+            add_error_estimate(prof, coarse.duration, int(grid) // 2, int(grid), ORDER[scheme])
         return prof
 
     def _solve(self, problem: Problem, N: int, scheme: str = "linear") -> Profile:
@@ -462,12 +462,6 @@ class ReachabilitySolver(Solver):
 def _linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
     """The Profile of scheme "linear" (a from a+ to a- on each segment)."""
     return Profile(s, b, a=a_plus, a_end=a_minus, **extra)
-
-
-def coarse_duration(prof: Profile) -> float:
-    """The duration of a coarse profile, for the error estimate (Profile.duration: the closed
-    forms of tot.hermite for every segment of these profiles)."""
-    return prof.duration
 
 
 def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int = 1) -> None:

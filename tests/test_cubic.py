@@ -25,6 +25,27 @@ def test_matches_scipy(bc, n):
     np.testing.assert_allclose(ours.c, ref.c, rtol=1e-13, atol=1e-12)
 
 
+@pytest.mark.parametrize("n", [2, 3, 5, 30])
+def test_evaluation_is_scipys_bit_for_bit(n):
+    """The compiled evaluation (tot.path.cubic._evaluate) against scipy's PPoly on the same
+    coefficients: equal bit for bit, orders 0-5, inside, at knots, outside and at NaN."""
+    from scipy.interpolate import PPoly
+
+    rng = np.random.default_rng(10 + n)
+    x = np.sort(rng.uniform(0, 1, n))
+    x[0], x[-1] = 0.0, 1.0
+    ours = CubicSpline(x, rng.normal(size=(n, 4)) * 3)
+    pp = PPoly(ours.c, x)
+    xs = np.r_[np.linspace(-0.3, 1.3, 2001), x, np.nan, rng.uniform(0, 1, 100)]
+    for nu in range(6):
+        np.testing.assert_array_equal(ours(xs, nu), pp(xs, nu))
+    for nu in (2, 0, 1):  # the orders kept for the last xs: copies, in any order
+        np.testing.assert_array_equal(ours(xs, nu), pp(xs, nu))
+    ours(xs, 0)[:] = 7.0
+    np.testing.assert_array_equal(ours(xs, 0), pp(xs, 0))
+    np.testing.assert_array_equal(ours(xs[::3], 1), pp(xs[::3], 1))  # a strided view
+
+
 def test_not_a_knot_two_points_and_1d():
     x, y = np.array([0.0, 0.4, 1.0]), np.array([1.0, -2.0, 0.5])
     np.testing.assert_allclose(CubicSpline(x, y)(np.linspace(0, 1, 11), 1), Scipy(x, y)(np.linspace(0, 1, 11), 1),

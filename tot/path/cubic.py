@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels import kernel
+
 
 def _gtsv(dl: np.ndarray, d: np.ndarray, du: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve the tridiagonal system (sub-diagonal dl, diagonal d, super-diagonal du) for the
@@ -144,11 +146,11 @@ class CubicSpline:
         # CubicHermiteSpline's coefficients
         t = (s[:-1] + s[1:] - 2 * slope) / dxr
         self.c = np.stack((t / dxr, (slope - s[:-1]) / dxr - t, s[:-1], y[:-1]))
-        self.x = x
+        self.x = np.ascontiguousarray(x)
         self._tail = tail
         self._last = None  # (xs, [orders 0, 1, 2]) of the last evaluation
-        # per power of (xs - x_i), highest first as in c: (interval, cols) each, contiguous for the gather
-        self._cp = [np.ascontiguousarray(ck.reshape(len(x) - 1, -1)) for ck in self.c]
+        # per power of (xs - x_i), highest first as in c: (4, interval, cols), for the kernel
+        self._cp = np.ascontiguousarray(self.c.reshape(4, len(x) - 1, -1))
 
     def __call__(self, xs, nu: int = 0) -> np.ndarray:
         """The nu-th derivative at xs (1-D), shape (len(xs),) + y.shape[1:] (scipy's
@@ -172,30 +174,40 @@ class CubicSpline:
         x = self.x
         i = np.searchsorted(x, xs, side="right") - 1
         np.clip(i, 0, len(x) - 2, out=i)
-        K = len(self._cp)
-        ci = [np.take(ck, i, axis=0) for ck in self._cp]  # the intervals' coefficients, (len(xs), cols) each
-        loc = (xs - x[i])[:, None]
-        powers = [None, loc]  # z = loc^p as scipy forms it: z *= s from 1 (1 * s = s exactly)
-        for _ in range(2, K):
-            powers.append(powers[-1] * loc)
-        nan = np.isnan(xs)
+        top = max(orders)
+        out = np.empty((min(top, 3) + 1, len(xs), self._cp.shape[2]))
+        _evaluate(xs, i, x, self._cp, out)  # orders 0 .. min(top, 3)
         outs = []
         for nu in orders:
-            res = None
-            for kp in range(nu, K):  # terms below the derivative order vanish
-                pref = 1.0
-                for k in range(kp, kp - nu, -1):
-                    pref *= k
-                term = ci[K - kp - 1]
-                z = powers[kp - nu]
-                if z is not None:  # (products with 1.0 are exact: skipped)
-                    term = term * z
-                if pref != 1.0:
-                    term = term * pref
-                res = (0.0 + term) if res is None else res + term  # 0.0 + : as scipy (-0.0 -> 0.0)
-            if res is None:
-                res = np.zeros((len(xs), ci[0].shape[1]))
-            if np.any(nan):
-                res[nan] = np.nan
-            outs.append(res)
+            if nu <= 3:
+                outs.append(out[nu])
+            else:  # a cubic: zero (NaN where xs is NaN)
+                outs.append(np.where(np.isnan(xs)[:, None], np.nan, np.zeros_like(out[0])))
         return outs
+
+
+@kernel("float64[::1], int64[::1], float64[::1], float64[:, :, ::1], float64[:, :, ::1]")
+def _evaluate(xs, i, x, cp, out):
+    """Orders 0 .. len(out) - 1 of the cubic at xs (interval i, coefficients cp (4, intervals,
+    cols), highest power first) into out (orders, len(xs), cols): scipy's evaluate_poly1 term by
+    term, ascending powers of loc = xs - x_i, each term (c * loc^p) * p!/(p-nu)!, summed from
+    0.0 (its -0.0 -> 0.0); NaN where xs is NaN."""
+    R = out.shape[0]
+    for k in range(xs.shape[0]):
+        s = xs[k]
+        if np.isnan(s):
+            out[:, k, :] = np.nan
+            continue
+        j = i[k]
+        loc = s - x[j]
+        p2 = loc * loc
+        p3 = p2 * loc
+        for col in range(cp.shape[2]):
+            c0, c1, c2, c3 = cp[0, j, col], cp[1, j, col], cp[2, j, col], cp[3, j, col]
+            out[0, k, col] = ((0.0 + c3) + c2 * loc) + c1 * p2 + c0 * p3
+            if R > 1:
+                out[1, k, col] = ((0.0 + c2) + (c1 * loc) * 2.0) + (c0 * p2) * 3.0
+            if R > 2:
+                out[2, k, col] = (0.0 + c1 * 2.0) + (c0 * loc) * 6.0
+            if R > 3:
+                out[3, k, col] = 0.0 + c0 * 6.0

@@ -231,48 +231,56 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
     xn = nodes.x
     ds = np.diff(s)
     W = (BETWEEN[0], 0.5, BETWEEN[1])
+    dyn = problem.needs_dynamics
     for k0 in range(0, N, CHUNK):
         k1 = min(k0 + CHUNK, N)
-        seg = np.arange(k0, k1)
         nk = k1 - k0
+        K = 3 * nk
+        last = k1 == N  # the last segment's end is s_N, evaluated by finish with a_end_N-1
+
+        def by_seg(v):  # rows 3k, 3k + 1, 3k + 2 of segment k as v[k, 0 .. 2] (a view)
+            return v.reshape((nk, 3) + v.shape[1:])
+
         # the points at W of every segment (segment k's three first): midpoints and quarter points
         sw, aw, bw = _sample(s[k0:k1 + 1], a_seg[k0:k1], b[k0:k1 + 1], W, a_end[k0:k1])
         qw, qsw, qssw = path(sw, 0), path(sw, 1), path(sw, 2)
         qdot_w, qddot_w = _kinematics(qsw, qssw, aw, bw)
-        m = np.arange(1, 3 * nk, 3)  # the midpoints among them
-        e = seg[seg < N - 1]  # segments whose end is evaluated anew (node e + 1 with a_end_e)
-        qdot_e, qddot_e = _kinematics(nodes.qs[e + 1], nodes.qss[e + 1], a_end[e], b[e + 1])
-        q_new = np.concatenate([qw[m], xn.q[e + 1]])
-        qdot_new = np.concatenate([qdot_w[m], qdot_e])
-        qddot_new = np.concatenate([qddot_w[m], qddot_e])
-        tau_new, G_new = _dynamics(problem, q_new, qdot_new, qddot_new)
-        ne = len(e)
+        # the segment ends: node k + 1 with a_end_k (elementwise: node N's values are finish's)
+        qdot_e, qddot_e = _kinematics(nodes.qs[k0 + 1:k1 + 1], nodes.qss[k0 + 1:k1 + 1], a_end[k0:k1],
+                                      b[k0 + 1:k1 + 1])
+        q_m, qdot_m, qddot_m = by_seg(qw)[:, 1], by_seg(qdot_w)[:, 1], by_seg(qddot_w)[:, 1]
+        if dyn:  # midpoints and ends anew (node N: finish's)
+            ne = nk - 1 if last else nk
+            tau_new, G_new = _dynamics(problem, np.concatenate([q_m, xn.q[k0 + 1:k0 + 1 + ne]]),
+                                       np.concatenate([qdot_m, qdot_e[:ne]]),
+                                       np.concatenate([qddot_m, qddot_e[:ne]]))
+            tau_e, G_e = tau_new[nk:], G_new[nk:]
+            if last:
+                tau_e, G_e = np.concatenate([tau_e, xn.tau[N:]]), np.concatenate([G_e, xn.G[N:]])
+
         # interleave: sample 3k node k (finish's), 3k+1 midpoint k, 3k+2 node k+1 with a_end_k
-        K = 3 * nk
-        start, mid, end = np.arange(0, K, 3), np.arange(1, K, 3), np.arange(2, K, 3)
-        ss = np.empty(K)
-        ss[start], ss[mid], ss[end] = s[k0:k1], sw[m], s[k0:k1] + ds[k0:k1]
+        def weave(node_vals, mid_vals, end_vals):
+            out = np.empty((nk, 3) + node_vals.shape[1:])
+            out[:, 0], out[:, 1], out[:, 2] = node_vals, mid_vals, end_vals
+            return out.reshape((K,) + node_vals.shape[1:])
 
-        def weave(node_vals, mid_vals, end_vals, last):
-            out = np.empty((K,) + node_vals.shape[1:])
-            out[start] = node_vals[k0:k1]
-            out[mid] = mid_vals
-            out[end[:ne]] = end_vals
-            if ne < nk:  # the last segment's end is s_N, evaluated by finish with a_end_N-1
-                out[end[-1]] = last
-            return out
-
-        x = Samples(*(weave(getattr(xn, f), new[:nk], new[nk:], getattr(xn, f)[N])
-                      for f, new in (("q", q_new), ("qdot", qdot_new), ("qddot", qddot_new),
-                                     ("tau", tau_new), ("G", G_new))))
-        qb = np.ones(3 * nk, dtype=bool)
-        qb[m] = False  # the quarter points, in order
-        qdot_b, qddot_b = qdot_w[qb], qddot_w[qb]
-        xb = Samples(qw[qb], qdot_b, qddot_b, *_dynamics(problem, qw[qb], qdot_b, qddot_b))
+        ss = weave(s[k0:k1], by_seg(sw)[:, 1], s[k0:k1] + ds[k0:k1])
+        q = weave(xn.q[k0:k1], q_m, xn.q[k0 + 1:k1 + 1])
+        qdot = weave(xn.qdot[k0:k1], qdot_m, qdot_e)
+        qddot = weave(xn.qddot[k0:k1], qddot_m, qddot_e)
+        if dyn:
+            x = Samples(q, qdot, qddot, weave(xn.tau[k0:k1], tau_new[:nk], tau_e),
+                        weave(xn.G[k0:k1], G_new[:nk], G_e))
+        else:
+            x = Samples(q, qdot, qddot, *_dynamics(problem, q, qdot, qddot))  # (zeros)
+        # the quarter points, in order (segment k: w = 1/4, 3/4)
+        quarter = [by_seg(v)[:, ::2].reshape((2 * nk,) + v.shape[1:]) for v in (sw, qw, qdot_w, qddot_w)]
+        xb = Samples(*quarter[1:], *_dynamics(problem, *quarter[1:]))
+        start = np.arange(0, K, 3)
         at = (start, np.arange(k0, k1))  # (samples, nodes): the nodes among the checked samples
-        if ne < nk:
-            at = (np.append(start, end[-1]), np.append(at[1], N))
-        yield (ss, x, at), (sw[qb], xb)
+        if last:
+            at = (np.append(start, K - 1), np.append(at[1], N))
+        yield (ss, x, at), (quarter[0], xb)
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:

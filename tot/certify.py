@@ -52,7 +52,7 @@ def _dynamics(problem: Problem, q, qdot, qddot):
 
 
 def _kinematics(qs, qss, a, b):
-    sdot = np.where(np.isnan(b), np.nan, np.sqrt(np.maximum(b, 0.0)))  # NaN stays NaN
+    sdot = np.sqrt(np.maximum(b, 0.0))  # NaN stays NaN (np.maximum propagates it)
     with np.errstate(invalid="ignore"):
         return qs * sdot[:, None], qs * a[:, None] + qss * b[:, None]
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import kernel
+
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_V, GL_WV = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
 RTOL = 1e-13  # two bisection levels agree to this (relative): accept the finer (far better)
@@ -152,29 +154,49 @@ def quadratic_integral(b0, b1, m0, m1) -> tuple[np.ndarray, np.ndarray]:
              = atan2(2 q (m0 r1 - m1 r0), 4 q^2 r0 r1 + m0 m1) / q, with m0 r1 - m1 r0 formed
                as m0 (r1 - r0) + (m0 - m1) r0 where m1 >= 0 (b increasing);
       c2 = 0:  I = 2 / (r0 + r1).
-    Every sum has terms of one sign; all forms tend to 2 / (r0 + r1) as c2 -> 0."""
-    b0, b1, m0, m1 = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (b0, b1, m0, m1)))
-    c3 = m0 + m1 + 2.0 * (b0 - b1)
-    scale = np.abs(b0) + np.abs(b1) + np.abs(m0) + np.abs(m1)
-    down = (m0 < 0) & (m1 <= 0)  # decreasing throughout: mirror
-    b0, b1, m0, m1 = (np.where(down, b1, b0), np.where(down, b0, b1),
-                      np.where(down, -m1, m0), np.where(down, -m0, m1))
-    c2 = 0.5 * (m1 - m0)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r0, r1 = np.sqrt(b0), np.sqrt(b1)
-        rsum = r0 + r1
-        dr = 0.5 * (m0 + m1) / rsum  # r1 - r0
-        q = np.sqrt(np.abs(c2))
-        delta = m0 * m0 - 4.0 * c2 * b0
-        d0 = np.where(m0 >= 0, 2 * q * r0 + m0, -delta / (2 * q * r0 - m0))
-        pos = np.log1p(2 * q * (dr + q) / d0) / q
-        cross = np.where(m1 >= 0, m0 * dr + (m0 - m1) * r0, m0 * r1 - m1 * r0)
-        neg = np.arctan2(2 * q * cross, 4 * q * q * r0 * r1 + m0 * m1) / q
-        out = np.where(c2 > 0, pos, np.where(c2 < 0, neg, 2.0 / rsum))
-    inside_ok = ~((c2 > 0) & (m0 < 0) & (delta >= 0))  # a convex b with its minimum inside stays > 0
-    ok = ((np.abs(c3) <= QUADRATIC_TOL * scale) & (b0 >= 0) & (b1 >= 0) & (rsum > 0) & inside_ok
-          & np.isfinite(out) & (out > 0))
+    Every sum has terms of one sign; all forms tend to 2 / (r0 + r1) as c2 -> 0. The integral is
+    NaN where the mask is False. Compiled (:func:`_quadratic`)."""
+    b0, b1, m0, m1 = (np.ascontiguousarray(x, dtype=float).ravel() for x in
+                      np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (b0, b1, m0, m1))))
+    out, ok = np.empty(b0.shape), np.empty(b0.shape, dtype=np.bool_)
+    _quadratic(b0, b1, m0, m1, out, ok)  # NaN where not ok
     return out, ok
+
+
+@kernel("float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], boolean[::1]")
+def _quadratic(b0, b1, m0, m1, out, ok):
+    """:func:`quadratic_integral` segment by segment (no division by zero is formed)."""
+    for k in range(b0.shape[0]):
+        B0, B1, M0, M1 = b0[k], b1[k], m0[k], m1[k]
+        out[k], ok[k] = np.nan, False
+        c3 = M0 + M1 + 2.0 * (B0 - B1)
+        scale = abs(B0) + abs(B1) + abs(M0) + abs(M1)
+        if M0 < 0 and M1 <= 0:  # decreasing throughout: mirror
+            B0, B1, M0, M1 = B1, B0, -M1, -M0
+        if not (abs(c3) <= QUADRATIC_TOL * scale and B0 >= 0 and B1 >= 0):
+            continue
+        c2 = 0.5 * (M1 - M0)
+        r0, r1 = np.sqrt(B0), np.sqrt(B1)
+        rsum = r0 + r1
+        if not rsum > 0:
+            continue
+        dr = 0.5 * (M0 + M1) / rsum  # r1 - r0
+        q = np.sqrt(abs(c2))
+        if c2 > 0:
+            delta = M0 * M0 - 4.0 * c2 * B0
+            if M0 < 0 and delta >= 0:  # a convex b with its minimum inside reaches 0
+                continue
+            d0 = 2 * q * r0 + M0 if M0 >= 0 else -delta / (2 * q * r0 - M0)
+            if not d0 > 0:
+                continue
+            v = np.log1p(2 * q * (dr + q) / d0) / q
+        elif c2 < 0:
+            cross = M0 * dr + (M0 - M1) * r0 if M1 >= 0 else M0 * r1 - M1 * r0
+            v = np.arctan2(2 * q * cross, 4 * q * q * r0 * r1 + M0 * M1) / q
+        else:
+            v = 2.0 / rsum
+        if np.isfinite(v) and v > 0:
+            out[k], ok[k] = v, True
 
 
 def segment_times(s, b, a, a_end) -> np.ndarray:

@@ -1,7 +1,7 @@
 """tot's compiled kernels: ahead-of-time extension modules (numba.pycc), numba JIT as fallback.
 
 The kernel modules (tot.solvers._lp3, tot.solvers.reachability, tot.constraints.mvc,
-tot.constraints.phase, tot.allocation._simplex, tot.path.cubic) decorate their kernels with ``@kernel()`` (a kernel called only by other
+tot.constraints.phase, tot.allocation._simplex, tot.path.cubic, tot.hermite) decorate their kernels with ``@kernel()`` (a kernel called only by other
 kernels) or ``@kernel("float64[:, ::1], int64, ...")`` (one called from Python: numba's argument
 types, C layout ``::1`` or any layout ``:``). Importing them imports no numba.
 
@@ -45,7 +45,7 @@ from types import FunctionType
 ENV = "TOT_KERNELS"  # auto (default) | aot | jit, see the module docstring
 DIR_ENV = "TOT_KERNELS_DIR"
 MODULES = ("tot.solvers.reachability", "tot.constraints.mvc", "tot.constraints.phase",
-           "tot.allocation._simplex", "tot.path.cubic")  # the kernel modules with extensions
+           "tot.allocation._simplex", "tot.path.cubic", "tot.hermite")  # the kernel modules with extensions
 _BUILD_VERSION = "1"  # part of the extensions' hash: change it when the build (_build_main) changes
 _LOCK = threading.RLock()
 _REGISTRY: dict[str, list["Kernel"]] = {}  # module -> its kernels, in definition order
@@ -459,7 +459,7 @@ def _checked(k: Kernel, fast):
     cond = " and ".join(_arg_check(a, t) for a, t in zip(args, types))
     ns = {"_nd": np.ndarray, "_fast": fast, "_pyfloat": float, "_pyint": int, "_pybool": bool, "_npfloat": np.float64,
           "_npint": np.int64, "_npbool": np.bool_, "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64),
-          "_slow": lambda *a: _jit_call(k, a, f"{k.module}.{k.__name__}: arguments outside its signature "
+          "_boolean": np.dtype(np.bool_), "_slow": lambda *a: _jit_call(k, a, f"{k.module}.{k.__name__}: arguments outside its signature "
                                                f"({', '.join(_typename(x) for x in a)})")}
     al = ", ".join(args)
     src = (f"def {k.__name__}({al}):\n"

@@ -45,6 +45,19 @@ MAX_TIME = 300.0  # s of IPOPT wall time over all rounds
 # scheme "linear": IPOPT's objective scaling; measured on the shipped problems at N = 1000 it puts
 # the duration within 2e-10 of the discrete optimum (1e-7 .. 4e-6 above it unscaled, at tol 1e-9)
 OBJ_SCALING = 1e3
+# A warm start (reachability's optimum of the same discrete problem) lies on many rows at once
+# (about three per segment). IPOPT's default start pushes it into the interior by 1e-2
+# (bound_push, slack_bound_push) with bound multipliers 1: far from feasible and far from
+# central, it then needs ~30 iterations, the count jumping with N (28, 32, 46, 31, 30 at
+# N = 1000 .. 20000 on robot6). Instead the warm start is shrunk towards rest,
+# (b, a) -> (1 - WARM_SHRINK) (b, a): strictly inside every row whose bound is not 0 (the rows are
+# linear in (a, b) and hold at rest); IPOPT keeps it where it is and starts its multipliers
+# central for a small barrier parameter (WARM_IPOPT). Measured at N = 1000 on every shipped problem:
+# the same or fewer iterations except allocation "minmax" (its eta variables start at 0, not at
+# the warm start: 53 -> 93 .. 194 -> 211 iterations), which keeps IPOPT's default start.
+WARM_SHRINK = 1e-4
+WARM_IPOPT = {"bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8, "slack_bound_frac": 1e-8,
+              "bound_mult_init_method": "mu-based", "mu_init": 1e-4}
 
 
 class _Rows:
@@ -209,7 +222,8 @@ class CollocationSolver(Solver):
         bw[0], bw[-1] = b0, b1
         x0[ib:ib + K] = bw
         x0[ia:ia + N] = np.diff(bw) / (2 * ds)
-        if linear and warm_start is not None and len(warm_start.s) == K and np.allclose(warm_start.s, s):
+        same_grid = warm_start is not None and len(warm_start.s) == K and np.allclose(warm_start.s, s)
+        if linear and same_grid:
             x0[ia:ia + N] = warm_start.a  # a+ of the same grid
         if not linear:
             x0[iv:iv + K] = np.sqrt(np.maximum(bw, 1e-8))
@@ -223,11 +237,19 @@ class CollocationSolver(Solver):
         # that satisfies every row is the optimum of the full NLP).
         lazy = lbg_lin < ubg_lin
         active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0, by_value=linear) if warm_start is not None else np.ones_like(lazy)
+        interior = same_grid and not (tendon_vars and mode == "minmax")
+        if interior:  # strictly inside: see WARM_SHRINK (fixed end values kept)
+            x0[:it] *= 1.0 - WARM_SHRINK
+            x0[ib], x0[ib + N] = b0, b1
+            if not linear:
+                x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}
         if linear:  # T in seconds is small against the rows' scale: without this IPOPT stops
             opts["ipopt.obj_scaling_factor"] = OBJ_SCALING  # 1e-7 .. 4e-6 above the optimum
+        if interior:  # start at the (shrunk, strictly interior) warm start, central
+            opts.update({f"ipopt.{k}": v for k, v in WARM_IPOPT.items()})
         opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or {}).items()})
         iters, rounds = 0, 0
         t_start = time.perf_counter()

@@ -88,3 +88,23 @@ def test_lazy_rows_same_optimum(name):
     assert not cold.extra["warm_started"] and cold.extra["rows_used"] == cold.extra["rows_total"]
     assert warm.certificate.ok and cold.certificate.ok
     assert abs(warm.duration - cold.duration) <= 1e-6 * cold.duration
+
+
+def test_interior_warm_start_few_iterations_same_optimum():
+    """The warm start shrunk into the interior (collocation.WARM_SHRINK) converges to the same
+    discrete optimum as reachability and as IPOPT's default start, in fewer iterations (robot6,
+    N = 1000: 12 against 28 measured)."""
+    import tot.solvers.collocation as col
+
+    p = Problem.from_file(PROBLEMS / "robot6_vel_acc.yaml")
+    sol = get_solver("collocation")
+    exact = get_solver("reachability").profile(p, 1000, error_estimate=False).duration
+    new = sol.profile(p, 1000)
+    saved = col.WARM_SHRINK, col.WARM_IPOPT
+    try:
+        col.WARM_SHRINK, col.WARM_IPOPT = 0.0, {}  # IPOPT's default start from the same warm start
+        old = sol.profile(p, 1000)
+    finally:
+        col.WARM_SHRINK, col.WARM_IPOPT = saved
+    assert abs(new.duration - exact) <= 1e-7 * exact and abs(old.duration - exact) <= 1e-7 * exact
+    assert new.extra["ipopt_iterations"] <= 20 < old.extra["ipopt_iterations"]

@@ -54,7 +54,8 @@ OBJ_SCALING = 1e3
 # linear in (a, b) and hold at rest); IPOPT keeps it where it is and starts its multipliers
 # central for a small barrier parameter (WARM_IPOPT). Measured at N = 1000 on every shipped problem:
 # the same or fewer iterations except allocation "minmax" (its eta variables start at 0, not at
-# the warm start: 53 -> 93 .. 194 -> 211 iterations), which keeps IPOPT's default start.
+# the warm start: 53 -> 93 .. 194 -> 211 iterations), which keeps IPOPT's default start, as does
+# scheme "constant" (mixed there: 22 -> 19, 15 -> 28, 18 -> 10, 29 -> 30 iterations).
 WARM_SHRINK = 1e-4
 WARM_IPOPT = {"bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8, "slack_bound_frac": 1e-8,
               "bound_mult_init_method": "mu-based", "mu_init": 1e-4}
@@ -237,12 +238,10 @@ class CollocationSolver(Solver):
         # that satisfies every row is the optimum of the full NLP).
         lazy = lbg_lin < ubg_lin
         active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0, by_value=linear) if warm_start is not None else np.ones_like(lazy)
-        interior = same_grid and not (tendon_vars and mode == "minmax")
+        interior = same_grid and linear and not (tendon_vars and mode == "minmax")
         if interior:  # strictly inside: see WARM_SHRINK (fixed end values kept)
             x0[:it] *= 1.0 - WARM_SHRINK
             x0[ib], x0[ib + N] = b0, b1
-            if not linear:
-                x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}

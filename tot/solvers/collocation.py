@@ -352,9 +352,13 @@ def _ipopt(A, lbg_lin, ubg_lin, objective, nx, x0, lbx, ubx, opts):
     MX keeps the sparse constant matrix as one node: its Jacobian is the matrix itself."""
     x = ca.MX.sym("x", nx)
     J, g_obj, lb_obj, ub_obj = objective(x)
-    g = ca.vertcat(_dm(A) @ x, g_obj)
+    Adm = _dm(A)
+    g = ca.vertcat(Adm @ x, g_obj)
     lbg = np.concatenate([lbg_lin, lb_obj])
     ubg = np.concatenate([ubg_lin, ub_obj])
+    if g_obj.numel() == 0:  # the Jacobian is the constant matrix itself: handed over, not derived
+        p = ca.MX.sym("p", 0)
+        opts = dict(opts, jac_g=ca.Function("nlp_jac_g", [x, p], [g, Adm], ["x", "p"], ["g", "jac_g_x"]))
     solver = ca.nlpsol("collocation", "ipopt", {"x": x, "f": J, "g": g}, opts)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     return np.asarray(sol["x"]).ravel(), solver.stats()

@@ -521,56 +521,7 @@ def _least_squares_batch(G, tau, t_d, cond_max):
             if held == 2:
                 continue
         else:
-            for i in range(m):
-                for j in range(n):
-                    A[i, j] = G[k, j, i]
-            dead = False
-            for j in range(n):  # Householder vector v_j in A[j:, j] (v_j[0] stored apart in beta's pass)
-                nrm = 0.0
-                for i in range(j, m):
-                    nrm += A[i, j] * A[i, j]
-                nrm = np.sqrt(nrm)
-                if nrm == 0.0:
-                    dead = True
-                    break
-                a0 = A[j, j]
-                alpha = -nrm if a0 >= 0.0 else nrm
-                A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
-                vv = 0.0
-                for i in range(j, m):
-                    vv += A[i, j] * A[i, j]
-                beta[j] = 2.0 / vv
-                for c in range(j + 1, n):
-                    dot = 0.0
-                    for i in range(j, m):
-                        dot += A[i, j] * A[i, c]
-                    f = beta[j] * dot
-                    for i in range(j, m):
-                        A[i, c] -= f * A[i, j]
-                w[j] = alpha  # R[j, j]
-            if dead:
-                held = 2
-                continue
-            # R: diagonal in w, strictly upper part in A; cond_1(R) by R^-1
-            for c in range(n):
-                Rinv[c, c] = 1.0 / w[c]
-                for i in range(c - 1, -1, -1):
-                    acc = 0.0
-                    for l in range(i + 1, c + 1):
-                        acc += A[i, l] * Rinv[l, c]
-                    Rinv[i, c] = -acc / w[i]
-            n1 = 0.0
-            n1i = 0.0
-            for c in range(n):
-                sa = abs(w[c])
-                si = 0.0
-                for i in range(c):
-                    sa += abs(A[i, c])
-                for i in range(c + 1):
-                    si += abs(Rinv[i, c])
-                n1 = max(n1, sa)
-                n1i = max(n1i, si)
-            if not (n1 * n1i <= cond_max):
+            if not _householder(G, k, A, beta, w) or not (_cond1(A, w, Rinv) <= cond_max):
                 held = 2
                 continue
             held = 1
@@ -595,68 +546,77 @@ def _least_squares_batch(G, tau, t_d, cond_max):
     return t, ok
 
 
+@kernel()
+def _householder(G, k, A, beta, w):
+    """Householder QR of G[k]^T = Q R (m, n) in place: reflector v_j in A[j:, j] (v_j[0] =
+    a_jj - alpha_j), beta_j = 2 / |v_j|^2, R's diagonal in w, its strict upper part in A.
+    False where a column vanishes (A, beta, w then partial)."""
+    n, m = G.shape[1], G.shape[2]
+    for i in range(m):
+        for j in range(n):
+            A[i, j] = G[k, j, i]
+    for j in range(n):
+        nrm = 0.0
+        for i in range(j, m):
+            nrm += A[i, j] * A[i, j]
+        nrm = np.sqrt(nrm)
+        if nrm == 0.0:
+            return False
+        a0 = A[j, j]
+        alpha = -nrm if a0 >= 0.0 else nrm
+        A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
+        vv = 0.0
+        for i in range(j, m):
+            vv += A[i, j] * A[i, j]
+        beta[j] = 2.0 / vv
+        for c in range(j + 1, n):
+            dot = 0.0
+            for i in range(j, m):
+                dot += A[i, j] * A[i, c]
+            f = beta[j] * dot
+            for i in range(j, m):
+                A[i, c] -= f * A[i, j]
+        w[j] = alpha  # R[j, j]
+    return True
+
+
+@kernel()
+def _cond1(A, w, Rinv):
+    """cond_1(R) of :func:`_householder`'s R (diagonal w, strict upper part in A), R^-1 into Rinv."""
+    n = w.shape[0]
+    for c in range(n):
+        Rinv[c, c] = 1.0 / w[c]
+        for i in range(c - 1, -1, -1):
+            acc = 0.0
+            for l in range(i + 1, c + 1):
+                acc += A[i, l] * Rinv[l, c]
+            Rinv[i, c] = -acc / w[i]
+    n1 = 0.0
+    n1i = 0.0
+    for c in range(n):
+        sa = abs(w[c])
+        si = 0.0
+        for i in range(c):
+            sa += abs(A[i, c])
+        for i in range(c + 1):
+            si += abs(Rinv[i, c])
+        n1 = max(n1, sa)
+        n1i = max(n1i, si)
+    return n1 * n1i
+
+
 @kernel("float64[:, :, ::1]")
 def _cond1_R(G):
     """cond_1(R) of the Householder QR G^T = Q R at every point of G (K, n, m), m >= n (inf
     where a column vanishes): n cond_1(R) bounds cond_2(G) from above."""
     K, n, m = G.shape
     out = np.empty(K)
+    A = np.empty((m, n))
+    beta = np.empty(n)
+    w = np.empty(n)
+    Rinv = np.empty((n, n))
     for k in range(K):
-        A = np.empty((m, n))
-        for i in range(m):
-            for j in range(n):
-                A[i, j] = G[k, j, i]
-        dead = False
-        for j in range(n):
-            nrm = 0.0
-            for i in range(j, m):
-                nrm += A[i, j] * A[i, j]
-            nrm = np.sqrt(nrm)
-            if nrm == 0.0:
-                dead = True
-                break
-            a0 = A[j, j]
-            alpha = -nrm if a0 >= 0.0 else nrm
-            v = np.empty(m - j)
-            for i in range(j, m):
-                v[i - j] = A[i, j]
-            v[0] = a0 - alpha
-            vv = 0.0
-            for i in range(m - j):
-                vv += v[i] * v[i]
-            beta = 2.0 / vv
-            A[j, j] = alpha
-            for i in range(j + 1, m):
-                A[i, j] = 0.0
-            for c in range(j + 1, n):
-                dot = 0.0
-                for i in range(j, m):
-                    dot += v[i - j] * A[i, c]
-                f = beta * dot
-                for i in range(j, m):
-                    A[i, c] -= f * v[i - j]
-        if dead:
-            out[k] = np.inf
-            continue
-        Rinv = np.zeros((n, n))
-        for c in range(n):
-            Rinv[c, c] = 1.0 / A[c, c]
-            for i in range(c - 1, -1, -1):
-                acc = 0.0
-                for l in range(i + 1, c + 1):
-                    acc += A[i, l] * Rinv[l, c]
-                Rinv[i, c] = -acc / A[i, i]
-        n1 = 0.0
-        n1i = 0.0
-        for c in range(n):
-            sa = 0.0
-            si = 0.0
-            for i in range(c + 1):
-                sa += abs(A[i, c])
-                si += abs(Rinv[i, c])
-            n1 = max(n1, sa)
-            n1i = max(n1i, si)
-        out[k] = n1 * n1i
+        out[k] = _cond1(A, w, Rinv) if _householder(G, k, A, beta, w) else np.inf
     return out
 
 

@@ -59,19 +59,7 @@ class Model:
     _maps: dict = field(default_factory=dict, compare=False, repr=False)
 
     SYMBOLIC = ("coords", "node_names", "M", "V", "g", "G", "L", "nodes", "K", "U", "path_coeffs",
-                "inverse_dynamics")
-    coords = _symbolic("coords")
-    node_names = _symbolic("node_names")
-    M = _symbolic("M")
-    V = _symbolic("V")
-    g = _symbolic("g")
-    G = _symbolic("G")
-    L = _symbolic("L")
-    nodes = _symbolic("nodes")
-    K = _symbolic("K")
-    U = _symbolic("U")
-    path_coeffs = _symbolic("path_coeffs")
-    inverse_dynamics = _symbolic("inverse_dynamics")
+                "inverse_dynamics")  # read-only properties, derived on first use (set below the class)
 
     def _derived(self) -> dict:
         d = self._maps.get("derived")
@@ -131,6 +119,10 @@ class Model:
         matrices (M, V, G, nodes) kept 2-D whatever their size."""
         out = np.asarray(getattr(self, name)(*args))
         return out.ravel() if name in self.VECTORS else out
+
+
+for _name in Model.SYMBOLIC:
+    setattr(Model, _name, _symbolic(_name))
 
 
 def _bodies(spec: Spec, q: ca.SX) -> list[Body]:

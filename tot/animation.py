@@ -11,6 +11,8 @@ backend is never changed.
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -195,7 +197,9 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
     ``out`` (a directory, default: the result directory or ./tot_out/<problem>) as
     animation.gif (pillow) and animation.mp4 (only where ffmpeg is on PATH). ``frames`` are
     uniform in time, plus a 0.5 s hold at the end. Tensions are the result's samples
-    interpolated in time. Returns {format: path}."""
+    interpolated in time. ``out`` may be a tot.output.OutputDir; the files are written through
+    it (checked before any frame is drawn, committed together, the directory's other tot files
+    kept). Returns {format: path}."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
@@ -211,6 +215,11 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
         raise TotError("animate: the result carries no problem; pass animate(result, problem)")
     if frames < 2:
         raise ValueError(f"frames: need at least 2, got {frames}")
+    from .output import OutputDir, safe_name
+
+    if not isinstance(out, OutputDir):
+        out = OutputDir(out, default=src_dir if src_dir is not None else Path("tot_out") / safe_name(problem.name),
+                        flag="out", owner="animate")
     traj = result.trajectory(problem, tensions="interp")
     t = np.linspace(0.0, traj.duration, int(frames))
     smp = traj(t)
@@ -231,23 +240,25 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
         art.update(P[k], None if ten is None else ten[k], float(t[k]))
         art.blit(canvas, background)
         images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
-    out = Path(out) if out is not None else (src_dir if src_dir is not None else Path("tot_out") / problem.name)
-    out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     hold = max(1, int(round(0.5 * fps)))
     seq = images + [images[-1]] * hold
-    if "gif" in formats:
-        pil = [Image.fromarray(a).quantize(colors=96, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
-               for a in seq]
-        path = out / "animation.gif"
-        pil[0].save(path, save_all=True, append_images=pil[1:], duration=int(1000 / fps), loop=0, optimize=False)
-        written["gif"] = path
-    if "mp4" in formats and shutil.which("ffmpeg"):
-        path = out / "animation.mp4"
-        h, w = seq[0].shape[:2]
-        cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
-               "-r", str(fps), "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", str(path)]
-        proc = subprocess.run(cmd, input=b"".join(a.tobytes() for a in seq), capture_output=True)
-        if proc.returncode == 0:
-            written["mp4"] = path
+    with out.staging() as d:
+        if "gif" in formats:
+            pil = [Image.fromarray(a).quantize(colors=96, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+                   for a in seq]
+            pil[0].save(d / "animation.gif", save_all=True, append_images=pil[1:], duration=int(1000 / fps), loop=0,
+                        optimize=False)
+            written["gif"] = out.path / "animation.gif"
+        if "mp4" in formats and shutil.which("ffmpeg"):
+            h, w = seq[0].shape[:2]
+            cmd = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
+                   "-r", str(fps), "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
+                   str(d / "animation.mp4")]
+            proc = subprocess.run(cmd, input=b"".join(a.tobytes() for a in seq), capture_output=True)
+            if proc.returncode == 0:
+                written["mp4"] = out.path / "animation.mp4"
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(d / "animation.mp4")
     return written

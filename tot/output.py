@@ -1,39 +1,53 @@
-"""Where results go: checked before any work, written all together or not at all.
+"""Where results go: checked before any work, written all together or not at all, and only
+ever replacing what tot itself wrote.
 
-Every command that writes files goes through this module (``tot solve``, ``tot saturation``,
-``tot model --json`` today; ``tot smooth``, ``tot simulate``, ``tot sweep`` should too)::
+Every command that writes files goes through this module (solve, saturation, smooth, simulate,
+sweep, animate; ``--json`` of every command)::
 
     from tot.output import JsonTarget, OutputDir, safe_name
 
-    out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name))  # checks now
+    out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="solve")  # checks now
     js = JsonTarget(args.json)                  # "-" means stdout; checks now
     ...                                         # the long part: solve, simulate, sweep
     with out.staging() as d:                    # a fresh, uniquely named directory beside the target
         write_json(d / "summary.json", payload) # write every file of the run into d
-        np.savez_compressed(d / "samples.npz", ...)
-    # leaving the block normally puts d in the target's place in one rename (the previous
-    # run's files leave together); an exception (or kill -9) leaves the target untouched
+    # leaving the block normally puts d in the target's place in one atomic exchange; an
+    # exception (or kill -9) leaves the target as it was
     js.write(payload)
-    print(f"results in {out.path}/")
 
-Rules it enforces (each a SpecError, exit code 2, raised by the constructor, i.e. before solving):
+**Whose directory.** A directory is tot's only if it carries tot's marker ``.tot-output`` (in
+the spirit of CACHEDIR.TAG: a fixed first line, ``SIGNATURE``, then comments saying what it
+means, then one JSON line listing every entry tot wrote there and which command wrote it).
+``OutputDir`` accepts as target (else a one-line SpecError, exit 2, before any work):
 
-- the target is not an existing file; the directory that will hold it can be created and
-  written to (read-only file systems, a file in the way, no permission);
-- ``--json``: not a directory, its directory exists and is writable.
+- a path that does not exist (created), or an empty directory;
+- a directory with tot's marker in which every entry is listed in the marker, or is itself a
+  directory with tot's marker (a nested output, e.g. ``tot_out/<name>/sweep``, carried over).
 
-An existing target directory that holds only tot output (files listed in its ``.tot-output``
-marker, .json/.npz/.png/.csv/.txt files and folders of such files) is replaced as a whole in one
-rename (an atomic exchange on Linux). A directory shared with other files (the current
-directory, a folder holding the spec) is never swapped away: the run's files are moved in one
-by one (never over a file of the user's that the previous run did not write, such as their
-spec.yaml) and the files the previous run listed in its marker and this run did not write are
-removed (so no stale samples or plots remain), the marker last.
+A non-empty directory without the marker (``papers/`` holding a thesis), or a marked one that
+also holds a file tot did not write, is refused, never emptied or merged into (as ``git clone``
+refuses a non-empty destination). The current directory and its ancestors are always refused
+(replacing them would pull the directory out from under the shell). The folder holding the spec
+is refused unless it is a marked tot output (``tot solve tot_out/x/spec.yaml --out tot_out/x``
+works: the spec is read before anything is replaced). A symlinked ``--out`` is followed: the
+results replace the directory it points to (under the same rules), the link stays as it is.
 
-Temporary names are unique (``tempfile``), so concurrent runs on one ``--out`` never collide:
-each run's files stay together and the last run to finish wins. ``safe_name`` turns a spec's
-``name`` into one harmless path component, so a name like ``../../x`` or ``/etc`` cannot
-write outside the output directory.
+**What a run replaces.** Each command owns the entries it wrote: a run replaces the previous
+files of its own command (no stale samples or plots remain) and keeps those of the other
+commands (``tot solve`` and ``tot smooth`` share ``tot_out/<name>/``). The new directory is
+built beside the target (kept entries hard-linked into it, so the live directory is never
+touched) and exchanged with it in one ``renameat2(RENAME_EXCHANGE)``: a kill -9 at any moment
+leaves either the previous complete directory or the new one. Staging directories of killed
+runs (``.tot-<name>.p<pid>.<random>.tmp`` whose process is gone) are removed by the next run
+that writes beside them.
+
+**Files.** ``write_text`` (and ``tot.result.write_json``) replaces a regular file atomically
+(a temporary file beside it, fsync, rename; a symlink is followed) and writes a non-regular
+target (``/dev/null``, ``/dev/stdout``, a FIFO) directly, never replacing it. Write errors
+(``/dev/full``: no space) are one-line errors.
+
+``safe_name`` turns a spec's ``name`` into one harmless path component (``../../x``, ``/etc``,
+NUL bytes, 500 characters), the one rule for every command's default ``tot_out/<name>``.
 """
 from __future__ import annotations
 
@@ -43,16 +57,23 @@ import json
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from .errors import SpecError
+from .errors import SpecError, TotError
 
 MARKER = ".tot-output"
-OUTPUT_SUFFIXES = (".json", ".npz", ".png", ".csv", ".txt", ".svg", ".pdf")
+SIGNATURE = "Signature: tot-output-directory 1"
+MARKER_TEXT = (f"{SIGNATURE}\n"
+               "# This directory was written by tot (time-optimal path following). The JSON line below\n"
+               "# lists every entry tot wrote here and which command wrote it. A later tot run with this\n"
+               "# directory as --out replaces its own command's entries and keeps the others; it refuses\n"
+               "# the directory if it holds anything else. Without this file tot never writes here.\n")
 _NAME_MAX = 80
+_LITTER = re.compile(r"\.tot-[A-Za-z0-9_-]*\.p(\d+)\.[A-Za-z0-9_]+\.(tmp|old)")
 
 
 def safe_name(name: str, fallback: str = "problem") -> str:
@@ -68,6 +89,10 @@ def umask_mode(mode: int = 0o777) -> int:
     return mode & ~mask
 
 
+def _why(err: OSError) -> str:
+    return err.strerror or type(err).__name__
+
+
 def _probe_dir(d: Path) -> str | None:
     """None if a directory can be created inside d, else the reason."""
     try:
@@ -75,166 +100,272 @@ def _probe_dir(d: Path) -> str | None:
         os.rmdir(t)
         return None
     except OSError as err:
-        return err.strerror or type(err).__name__
-
-
-def _looks_like_output(d: Path, depth: int = 0) -> bool:
-    try:
-        entries = list(os.scandir(d))
-    except OSError:
-        return False
-    listed: set = set()
-    if any(e.name == MARKER for e in entries):
-        with contextlib.suppress(OSError, ValueError, TypeError, AttributeError):
-            listed = set(json.loads((d / MARKER).read_text()).get("files", []))
-    for e in entries:
-        if e.name.startswith(".tot-") or e.name in listed:
-            continue
-        if e.is_dir(follow_symlinks=False):
-            if depth >= 2 or not _looks_like_output(Path(e.path), depth + 1):
-                return False
-        elif not (e.is_file(follow_symlinks=False) and e.name.endswith(OUTPUT_SUFFIXES)):
-            return False
-    return True
-
-
-class OutputDir:
-    """A run's output directory: validated at construction, filled through ``staging()``."""
-
-    def __init__(self, path: str | os.PathLike | None, default: str | os.PathLike | None = None,
-                 flag: str = "--out"):
-        if path is None and default is None:
-            raise ValueError("OutputDir needs a path or a default")
-        self.flag = flag
-        self.path = Path(path if path is not None else default)
-        p = self.path
-        self.merge = False  # True: update a shared directory file by file
-        if p.exists() or p.is_symlink():
-            if not p.is_dir():
-                raise SpecError(f"{flag}: {p} exists and is not a directory")
-            if not os.access(p, os.W_OK | os.X_OK):
-                raise SpecError(f"{flag}: {p} is not writable")
-            self.merge = p.resolve() in (Path.cwd().resolve(), *Path.cwd().resolve().parents) \
-                or not _looks_like_output(p)
-        if self.merge:
-            why = _probe_dir(p)
-            if why:
-                raise SpecError(f"{flag}: cannot write in {p} ({why})")
-            return
-        parent = p.parent
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise SpecError(f"{flag}: cannot create {parent} ({err.strerror or type(err).__name__})") from None
-        if not parent.is_dir():
-            raise SpecError(f"{flag}: {parent} is not a directory")
-        why = _probe_dir(parent)
-        if why:
-            raise SpecError(f"{flag}: cannot write in {parent} ({why})")
-
-    @contextlib.contextmanager
-    def staging(self):
-        """Yield a fresh temporary directory beside the target; commit it on normal exit."""
-        where = self.path if self.merge else self.path.parent
-        _remove_orphans(where)
-        tmp = Path(tempfile.mkdtemp(prefix=f".tot-{_tag(self.path.name)}.p{os.getpid()}.", suffix=".tmp", dir=where))
-        try:
-            os.chmod(tmp, umask_mode(0o777))
-            yield tmp
-            files = sorted(x.name for x in tmp.iterdir())
-            if self.merge:
-                self._merge(tmp, files)
-            else:
-                (tmp / MARKER).write_text(_marker(files))
-                self._commit(tmp)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-
-    def _merge(self, tmp: Path, files: list[str]) -> None:
-        """A directory shared with other files: move ours in one by one, then drop the files the
-        previous run listed in its marker that this run did not write, then write the marker."""
-        target = self.path
-        try:
-            previous = json.loads((target / MARKER).read_text()).get("files", [])
-        except (OSError, ValueError, AttributeError):
-            previous = []
-        moved = []
-        for name in files:
-            dest = target / name
-            if (dest.exists() or dest.is_symlink()) and name not in previous and not name.endswith(OUTPUT_SUFFIXES):
-                continue  # a file of the user's (e.g. their spec.yaml): never overwritten
-            if dest.is_dir() and not dest.is_symlink():
-                shutil.rmtree(dest, ignore_errors=True)
-            os.replace(tmp / name, dest)
-            moved.append(name)
-        for name in previous:
-            if (isinstance(name, str) and name not in files and "/" not in name and os.sep not in name
-                    and name not in ("", ".", "..", MARKER)):
-                stale = target / name
-                if stale.is_dir() and not stale.is_symlink():
-                    shutil.rmtree(stale, ignore_errors=True)
-                elif stale.name.endswith(OUTPUT_SUFFIXES):
-                    with contextlib.suppress(OSError):
-                        stale.unlink()
-        fd, name = tempfile.mkstemp(prefix=".tot-marker.", dir=target)
-        with os.fdopen(fd, "w") as fh:
-            fh.write(_marker(moved))
-        os.replace(name, target / MARKER)
-
-    def _commit(self, tmp: Path) -> None:
-        target = self.path
-        for _ in range(50):
-            if not (target.exists() or target.is_symlink()):
-                try:
-                    os.rename(tmp, target)  # onto nothing (or an empty directory)
-                    return
-                except OSError as err:
-                    if err.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
-                        raise
-                    continue  # someone else committed meanwhile: swap with theirs
-            if _exchange(tmp, target):  # atomic: target now holds ours, tmp the old files
-                return
-            old = target.parent / f".tot-{_tag(target.name)}.p{os.getpid()}.{time.monotonic_ns()}.old"
-            try:
-                os.rename(target, old)
-            except FileNotFoundError:
-                continue
-            try:
-                os.rename(tmp, target)
-                return
-            except OSError:
-                continue
-            finally:
-                shutil.rmtree(old, ignore_errors=True)
-        raise OSError(f"could not move the results into {target}")
-
-
-def _marker(files: list[str]) -> str:
-    return json.dumps({"pid": os.getpid(), "time": time.time(), "argv": sys.argv[1:], "files": files})
+        return _why(err)
 
 
 def _tag(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]", "_", name[:40])
 
 
-def _remove_orphans(where: Path) -> None:
-    """Delete staging directories left by killed runs (``.tot-<name>.<pid>.<random>.tmp`` whose
-    process is gone), so a kill -9 leaves no litter beyond the next run."""
+def _temp_name(name: str) -> str:
+    return f".tot-{_tag(name)}.p{os.getpid()}."
+
+
+# ----------------------------------------------------------------------------- the marker
+
+def read_marker(d: Path) -> dict | None:
+    """{name: owner} of a tot directory's marker (owner None: listed by an older tot, or a marker
+    without a list, which claims everything in the directory: ``{"*": None}``); None: no marker."""
+    try:
+        with open(d / MARKER, "rb") as fh:
+            text = fh.read(1 << 20).decode("utf-8", "replace")
+    except OSError:
+        return None
+    if text.startswith(SIGNATURE):
+        line = next((x for x in text.splitlines() if x.startswith("{")), None)
+        try:
+            files = json.loads(line)["files"] if line else None
+        except (ValueError, KeyError, TypeError):
+            files = None
+        if isinstance(files, dict):
+            return {str(k): (v if isinstance(v, str) else None) for k, v in files.items()}
+        return {"*": None}
+    try:  # the marker of tot before 0.x: a JSON object with a list of top-level names
+        files = json.loads(text).get("files")
+    except (ValueError, AttributeError):
+        return None
+    return {str(k): None for k in files} if isinstance(files, list) else None
+
+
+def marker_text(files: dict) -> str:
+    meta = {"files": files, "pid": os.getpid(), "time": time.time(), "argv": sys.argv[1:]}
+    return MARKER_TEXT + json.dumps(meta) + "\n"
+
+
+def _write_marker(d: Path, files: dict) -> None:
+    write_text(d / MARKER, marker_text(files), sync=False)
+
+
+# ----------------------------------------------------------------------------- files
+
+def _is_special(p: Path) -> bool:
+    try:
+        return not stat.S_ISREG(os.stat(p).st_mode)
+    except OSError:
+        return False
+
+
+def write_text(path: str | os.PathLike, text: str, sync: bool = True) -> None:
+    """Replace a regular file atomically (a symlink is followed; concurrent writers never share a
+    temporary name; the last to finish wins, each file whole); write a non-regular target
+    (device, FIFO) directly. OSError on failure."""
+    data = text.encode()
+    if _is_special(Path(path)):
+        with open(path, "wb") as fh:
+            fh.write(data)
+        return
+    p = Path(os.path.realpath(path))
+    _remove_litter(p.parent)
+    fd, tmp = tempfile.mkstemp(prefix=_temp_name(p.name), suffix=".tmp", dir=p.parent)
+    try:
+        os.chmod(tmp, umask_mode(0o666))
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            if sync:
+                os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _remove_litter(where: Path) -> None:
+    """Delete what killed runs left in ``where``: staging directories and temporary files named
+    ``.tot-<name>.p<pid>.<random>.tmp|old`` whose process is gone."""
     with contextlib.suppress(OSError):
         for e in os.scandir(where):
-            parts = e.name.split(".")  # '', 'tot-<tag>', 'p<pid>', <random>, 'tmp' | 'old'
-            if not (len(parts) == 5 and parts[1].startswith("tot-") and parts[4] in ("tmp", "old")
-                    and re.fullmatch(r"p\d+", parts[2]) and e.is_dir(follow_symlinks=False)):
-                continue
-            pid = int(parts[2][1:])
-            if pid == os.getpid():
+            m = _LITTER.fullmatch(e.name)
+            if not m or int(m.group(1)) == os.getpid():
                 continue
             try:
-                os.kill(pid, 0)
+                os.kill(int(m.group(1)), 0)
+                continue  # alive (or not ours to signal): leave it
             except ProcessLookupError:
-                shutil.rmtree(e.path, ignore_errors=True)
-            except OSError:
                 pass
+            except OSError:
+                continue
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(e.path)
+
+
+# ----------------------------------------------------------------------------- directories
+
+def _inspect(real: Path, flag: str, shown: Path) -> tuple[dict | None, list[str]]:
+    """(owners, nested) of an acceptable target: owners None for a missing or empty directory,
+    else {listed name: owner} of the entries present; nested: marked subdirectories not listed.
+    SpecError for anything that is not tot's to replace."""
+    if not os.path.lexists(real):
+        return None, []
+    if not real.is_dir():
+        raise SpecError(f"{flag}: {shown} exists and is not a directory")
+    try:
+        names = [n for n in os.listdir(real) if n != MARKER and not _LITTER.fullmatch(n)]
+    except OSError as err:
+        raise SpecError(f"{flag}: cannot read {shown} ({_why(err)})") from None
+    listed = read_marker(real)
+    if listed is None:
+        if not names and not (real / MARKER).exists():
+            return None, []
+        raise SpecError(f"{flag}: {shown} is not empty and has no tot marker ({MARKER}), so it is not "
+                        "tot's to replace; give a new or empty directory")
+    owners, nested = {}, []
+    for n in sorted(names):
+        if n in listed or "*" in listed:
+            owners[n] = listed.get(n)
+        elif (real / n).is_dir() and not (real / n).is_symlink() and read_marker(real / n) is not None:
+            nested.append(n)
+        else:
+            raise SpecError(f"{flag}: {shown} holds {n!r}, which tot did not write (it is not in {MARKER}); "
+                            "move it away or give another directory")
+    return owners, nested
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    """dst as a copy of src made of hard links (a real copy where links are not possible)."""
+    if src.is_symlink():
+        os.symlink(os.readlink(src), dst)
+    elif src.is_dir():
+        os.mkdir(dst)
+        for e in os.scandir(src):
+            _link_tree(Path(e.path), dst / e.name)
+    elif src.is_file():
+        try:
+            os.link(src, dst)
+        except OSError:
+            shutil.copy2(src, dst)
+
+
+def _marker_id(d: Path):
+    try:
+        st = os.stat(d / MARKER)
+        return st.st_ino, st.st_mtime_ns, st.st_size
+    except OSError:
+        return None
+
+
+class OutputDir:
+    """A run's output directory: validated at construction, filled through ``staging()``.
+
+    ``owner``: the command writing (its previous entries are replaced, other commands' kept)."""
+
+    def __init__(self, path: str | os.PathLike | None, default: str | os.PathLike | None = None,
+                 flag: str = "--out", owner: str = "tot"):
+        if path is None and default is None:
+            raise ValueError("OutputDir needs a path or a default")
+        self.flag, self.owner = flag, owner
+        self.path = Path(path if path is not None else default)
+        self.real = Path(os.path.realpath(self.path))  # a symlink is followed
+        cwd = Path.cwd().resolve()
+        if self.real == cwd or self.real in cwd.parents:
+            raise SpecError(f"{flag}: {self.path} is the current directory or holds it; tot replaces its "
+                            "output directory, so give a new one (e.g. tot_out/NAME)")
+        _inspect(self.real, flag, self.path)
+        if not os.path.lexists(self.real):
+            parent = self.real.parent
+            try:
+                parent.mkdir(parents=True, exist_ok=True)
+            except OSError as err:
+                raise SpecError(f"{flag}: cannot create {self.path.parent} ({_why(err)})") from None
+            if not parent.is_dir():
+                raise SpecError(f"{flag}: {self.path.parent} is not a directory")
+        elif not os.access(self.real, os.W_OK | os.X_OK):
+            raise SpecError(f"{flag}: {self.path} is not writable")
+        why = _probe_dir(self.real.parent)
+        if why:
+            raise SpecError(f"{flag}: cannot write in {self.path.parent} ({why})")
+
+    def claim(self, names=()) -> Path:
+        """Make the target exist now, marked, with ``names`` (entries this command will write
+        into it directly, e.g. a sweep's table/) listed as its own. Returns the real path."""
+        owners, _ = _inspect(self.real, self.flag, self.path)
+        try:
+            if self._new_parent and read_marker(self.real.parent) is None \
+                    and not os.listdir(self.real.parent):  # a folder tot made for it (tot_out/NAME/sweep)
+                _write_marker(self.real.parent, {})
+            self.real.mkdir(parents=True, exist_ok=True)
+            files = dict(read_marker(self.real) or {}) if owners is not None else {}
+            if any(files.get(n) != self.owner for n in names) or owners is None:
+                files.update({n: self.owner for n in names})
+                _write_marker(self.real, files)
+        except OSError as err:
+            raise TotError(f"{self.flag}: cannot write in {self.path} ({_why(err)})") from None
+        return self.real
+
+    @contextlib.contextmanager
+    def staging(self, keep=()):
+        """Yield a fresh temporary directory beside the target; commit it on normal exit. The
+        previous entries of this owner are replaced, except those named in ``keep``."""
+        where = self.real.parent
+        _remove_litter(where)
+        try:
+            tmp = Path(tempfile.mkdtemp(prefix=_temp_name(self.real.name), suffix=".tmp", dir=where))
+        except OSError as err:
+            raise TotError(f"{self.flag}: cannot write in {self.path.parent} ({_why(err)})") from None
+        try:
+            os.chmod(tmp, umask_mode(0o777))
+            yield tmp
+            self._commit(tmp, set(keep))
+        except OSError as err:
+            raise TotError(f"{self.flag}: cannot write {self.path} ({_why(err)})") from None
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    def _commit(self, tmp: Path, keep: set) -> None:
+        target = self.real
+        written = {n: self.owner for n in os.listdir(tmp) if n != MARKER}
+        for _ in range(50):
+            before = _marker_id(target)
+            owners, nested = _inspect(target, self.flag, self.path)
+            carried = {}
+            for n, who in (owners or {}).items():
+                if n not in written and (n in keep or (who is not None and who != self.owner)):
+                    carried[n] = who
+            for n in [*carried, *nested]:
+                _link_tree(target / n, tmp / n)
+            files = {**carried, **written}
+            _write_marker(tmp, files)
+            if owners is None:  # nothing there, or an empty directory
+                try:
+                    os.rename(tmp, target)
+                    return
+                except OSError as err:
+                    if err.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
+                        raise
+            elif _exchange(tmp, target):  # atomic: target holds ours, tmp the previous files
+                if _marker_id(tmp) == before:
+                    return
+                _exchange(tmp, target)  # someone else committed meanwhile: put theirs back, redo
+            else:
+                old = target.parent / f"{_temp_name(target.name)}{time.monotonic_ns()}.old"
+                with contextlib.suppress(FileNotFoundError):
+                    os.rename(target, old)
+                try:
+                    os.rename(tmp, target)
+                    return
+                except OSError:
+                    with contextlib.suppress(OSError):
+                        os.rename(old, target)
+                finally:
+                    shutil.rmtree(old, ignore_errors=True)
+            for n in [*carried, *nested]:  # retry from scratch with the directory as it now is
+                shutil.rmtree(tmp / n, ignore_errors=True) if (tmp / n).is_dir() and not (tmp / n).is_symlink() \
+                    else os.unlink(tmp / n)
+        raise OSError(errno.EBUSY, "other runs kept replacing it")
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -255,7 +386,8 @@ def _exchange(a: Path, b: Path) -> bool:
 
 
 class JsonTarget:
-    """``--json FILE``: validated at construction; ``-`` writes to stdout."""
+    """``--json FILE``: validated at construction; ``-`` writes to stdout; a device or FIFO is
+    written directly; a write error is a one-line TotError."""
 
     def __init__(self, path: str | None, flag: str = "--json"):
         self.flag = flag
@@ -266,12 +398,16 @@ class JsonTarget:
             return
         if p.is_dir():
             raise SpecError(f"{flag}: {p} is a directory; give a file name")
-        parent = p.parent
+        if _is_special(p):
+            if not os.access(p, os.W_OK):
+                raise SpecError(f"{flag}: {p} is not writable")
+            return
+        parent = Path(os.path.realpath(p)).parent
         if not parent.is_dir():
-            raise SpecError(f"{flag}: directory {parent} does not exist")
+            raise SpecError(f"{flag}: directory {p.parent} does not exist")
         why = _probe_dir(parent)
         if why or not os.access(parent, os.W_OK):
-            raise SpecError(f"{flag}: cannot write in {parent} ({why or 'permission denied'})")
+            raise SpecError(f"{flag}: cannot write in {p.parent} ({why or 'permission denied'})")
         if p.exists() and not os.access(p, os.W_OK):
             raise SpecError(f"{flag}: {p} is not writable")
 
@@ -279,10 +415,12 @@ class JsonTarget:
         return self.stdout or self.path is not None
 
     def write(self, payload: dict) -> None:
-        from .result import write_json
-
-        if self.stdout:
-            sys.stdout.write(json.dumps(payload, indent=2) + "\n")
-            sys.stdout.flush()
-        elif self.path is not None:
-            write_json(self.path, payload)
+        text = json.dumps(payload, indent=2)
+        try:
+            if self.stdout:
+                sys.stdout.write(text + "\n")
+                sys.stdout.flush()
+            elif self.path is not None:
+                write_text(self.path, text)
+        except OSError as err:
+            raise TotError(f"{self.flag}: cannot write {self.path or 'stdout'} ({_why(err)})") from None

@@ -207,26 +207,9 @@ def _num(x):
 
 
 def write_json(path: str | Path, payload: dict) -> None:
-    """Write atomically: a crash leaves no half-written file, and concurrent writers of one path
-    never share a temporary name (the last to finish wins, each file whole)."""
-    import os
-    import tempfile
+    """Write atomically (tot.output.write_text): a crash leaves no half-written file, concurrent
+    writers never share a temporary name, a symlink is followed and a device or FIFO is written
+    directly, never replaced."""
+    from .output import write_text
 
-    path = Path(path)
-    text = json.dumps(payload, indent=2)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name[:60]}.", suffix=".tmp", dir=path.parent)
-    try:
-        from .output import umask_mode
-
-        os.chmod(tmp, umask_mode(0o666))
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    write_text(path, json.dumps(payload, indent=2))

@@ -9,6 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..errors import SpecError, TotError
+from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Status, write_json
 from .common import load
@@ -104,7 +105,10 @@ def run(args) -> int:
     kd = _kd(args.kd)
     if args.reference == "smooth":
         _smoothing()
-    problem = Problem.from_spec(load(args.spec))
+    js = JsonTarget(args.json)  # output locations are checked before any model is built
+    spec = load(args.spec)
+    target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="simulate")
+    problem = Problem.from_spec(spec)
     problem.require_path()
     if args.margin is not None:
         if not (0 < args.margin <= 1):
@@ -112,9 +116,9 @@ def run(args) -> int:
         problem = problem.replace(margin=args.margin)
     T_a = args.tendon_lag if args.tendon_lag is not None else (
         1.0 / (2 * math.pi * args.bandwidth) if args.bandwidth else 0.0)
-    console = Console()
+    console = Console(stderr=js.stdout)
     if not console.is_terminal:
-        console = Console(width=160)
+        console = Console(width=160, stderr=js.stdout)
     with console.status(f"{args.reference} reference for {problem.name}"):
         ref = reference_for(problem, args.reference, args.solver, args.grid, args.tension_rate)
     kinds = ("open-loop", "nominal", "robust") if args.controller == "all" else (args.controller,)
@@ -128,25 +132,25 @@ def run(args) -> int:
                                  lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor))
     console.print(table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
                               f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))
-    out = Path(args.out) if args.out else Path("tot_out") / problem.name
-    out.mkdir(parents=True, exist_ok=True)
     if len(sims) == 1:
         payload = sims[0].summary()
     else:
         payload = {"problem": problem.name, "reference": args.reference, "runs": [s.summary() for s in sims]}
-    write_json(out / "simulate.json", payload)
-    for s in sims:
-        np.savez_compressed(out / f"sim_{s.controller}.npz", time=s.time, q=s.q, q_d=s.q_d, z=s.z, r=s.r, V1=s.V1,
-                            t_cmd=s.t_cmd, t_applied=s.t_applied, t_plan=s.t_plan, S=s.S, gamma=s.gamma)
-    if not args.no_plots:
-        from .. import plotting_control as pc
-
+    with target.staging() as out:
+        write_json(out / "simulate.json", payload)
         for s in sims:
-            pc.all_plots(s, problem.model, out, prefix=f"sim_{s.controller}_")
-        if len(sims) > 1:
-            pc.comparison(sims, out / "sim_comparison.png", f"{problem.name}: tracking error")
-            pc.saturation(sims, out / "sim_saturation.png", f"{problem.name}: percent saturation")
-    if args.json:
-        write_json(args.json, payload)
-    console.print(f"results in {out}/")
+            np.savez_compressed(out / f"sim_{s.controller}.npz", time=s.time, q=s.q, q_d=s.q_d, z=s.z, r=s.r,
+                                V1=s.V1, t_cmd=s.t_cmd, t_applied=s.t_applied, t_plan=s.t_plan, S=s.S,
+                                gamma=s.gamma)
+        if not args.no_plots:
+            from .. import plotting_control as pc
+
+            for s in sims:
+                pc.all_plots(s, problem.model, out, prefix=f"sim_{s.controller}_")
+            if len(sims) > 1:
+                pc.comparison(sims, out / "sim_comparison.png", f"{problem.name}: tracking error")
+                pc.saturation(sims, out / "sim_saturation.png", f"{problem.name}: percent saturation")
+    if js:
+        js.write(payload)
+    console.print(f"results in {target.path}/")
     return 0

@@ -9,6 +9,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Result, Status, write_json
 from ..solvers.base import get_solver
@@ -69,17 +70,17 @@ def run(args) -> int:
     rates = _rates(args.rate)
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    js = JsonTarget(args.json)  # output locations are checked before any model is built
     path = spec_path(args.spec)
     spec = load(args.spec)
     if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
         raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="smooth")
     problem = Problem.from_spec(spec)
     problem.require_path()
-    console = Console()
+    console = Console(stderr=js.stdout)
     if not console.is_terminal:
-        console = Console(width=150)
-    out = Path(args.out) if args.out else Path("tot_out") / problem.name
-    out.mkdir(parents=True, exist_ok=True)
+        console = Console(width=150, stderr=js.stdout)
     with console.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
         bang = _bang_bang(problem)
     if bang.status != Status.OPTIMAL:
@@ -102,9 +103,28 @@ def run(args) -> int:
             console.print(f"[yellow]{_fail_line(r)}[/yellow]")
     console.print(_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
     info = _info(problem, path)
+    with target.staging() as out:
+        _write(args, problem, info, results, bang, bang_ref, sweep, out)
+    payload = _payload(info, results, bang, sweep)
+    if js:
+        js.write(payload)
+    console.print(f"results in {target.path}/")
+    return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
+
+
+def _payload(info, results, bang, sweep) -> dict:
     if sweep is None:
         R, r = results[0]
-        payload = {"problem": info, "rate": R, **r.summary(), "bang_bang": bang.summary()}
+        return {"problem": info, "rate": R, **r.summary(), "bang_bang": bang.summary()}
+    return {"problem": info, "bang_bang": bang.summary(),
+            "tradeoff": [dict(r.summary(), rate=R) for R, r in results]}
+
+
+def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> None:
+    """Every file of the run into ``out`` (the staging directory)."""
+    payload = _payload(info, results, bang, sweep)
+    if sweep is None:
+        R, r = results[0]
         write_json(out / "smooth.json", payload)
         if r.status == Status.OPTIMAL:
             _save_samples(r, out / f"samples_{r.solver}.npz")
@@ -125,7 +145,6 @@ def run(args) -> int:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-        payload = {"problem": info, "bang_bang": bang.summary(), "tradeoff": [dict(r.summary(), rate=R) for R, r in results]}
         write_json(out / "smooth_tradeoff.json", payload)
         if not args.no_plots:
             from .. import plotting_smooth as ps
@@ -134,10 +153,6 @@ def run(args) -> int:
                         np.array([row["duration"] if row["certified"] else np.nan for row in rows], float),
                         bang.duration if bang.status == Status.OPTIMAL else math.nan,
                         out / "smooth_tradeoff.png", f"{problem.name}: minimum time against the tension-rate bound")
-    if args.json:
-        write_json(args.json, payload)
-    console.print(f"results in {out}/")
-    return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
 
 
 def _row(R, r: Result) -> dict:

@@ -23,6 +23,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..animation import animate
+    from ..output import OutputDir, safe_name
     from ..trajectory import load_result
 
     if args.frames < 2:
@@ -32,8 +33,8 @@ def run(args) -> int:
     t0 = time.perf_counter()
     src = Path(args.source) if args.source else None
     if src is not None and src.is_dir():
+        out = OutputDir(args.out, default=src, owner="animate")  # checked before any work
         result = load_result(src, args.solver)
-        out = Path(args.out) if args.out else src
     else:
         from ..api import solve
         from ..problem import Problem
@@ -41,11 +42,14 @@ def run(args) -> int:
 
         if args.grid < 2:
             raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
-        problem = Problem.from_file(spec_path(args.source))
+        from ..spec import load_spec
+
+        spec = load_spec(spec_path(args.source))
+        out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="animate")
+        problem = Problem.from_spec(spec)
         result = solve(problem, solver=args.solver or "collocation", grid=args.grid)
         if result.status.value != "optimal":
             raise TotError(f"{problem.name}: {result.solver} {result.status.value}: {result.message}")
-        out = Path(args.out) if args.out else Path("tot_out") / problem.name
     written = animate(result, out=out, frames=args.frames, fps=args.fps)
     for fmt, path in written.items():
         print(f"wrote {path}")

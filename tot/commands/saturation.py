@@ -255,7 +255,7 @@ def run(args) -> int:
     with ui.status("reading the specs"):
         specs = [load_spec(p) for p in args.spec]
     default = Path("tot_out") / (safe_name(specs[0].name) if len(specs) == 1 else "saturation")
-    target = OutputDir(args.out, default=default)
+    target = OutputDir(args.out, default=default, owner="saturation")
     subdirs = [safe_name(s.name) for s in specs]
     if len(specs) > 1 and len(set(subdirs)) < len(subdirs):
         subdirs = [f"{k}_{n}" for k, n in enumerate(subdirs)]

@@ -38,8 +38,8 @@ def register(sub) -> None:
                    help="a back-end (%(choices)s; default all)")
     p.add_argument("--allocation", choices=ALLOCATION_CHOICES, help="override the spec's allocation mode")
     p.add_argument("--grid", type=int, default=1000, help="number of grid segments N (default 1000)")
-    p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>); "
-                   "replaced as a whole by each run")
+    p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>): "
+                   "new, empty or tot's own (marked .tot-output); the previous solve's files are replaced")
     p.add_argument("--json", help="write {problem, results} summaries to FILE ('-': to stdout)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--format", choices=("png", "svg", "pdf"), default="png",
@@ -113,7 +113,7 @@ def run(args) -> int:
         ui.configure(data_on_stdout=True)
     path = spec_path(args.spec)
     spec = load(args.spec)
-    out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name))
+    out = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="solve")
     with ui.status(f"building the model of {spec.name}"):
         from ..problem import Problem
         from ..result import Result, Status

@@ -43,8 +43,10 @@ def run(args) -> int:
             raise SpecError("--study: give the study file alone (its sweeps name their specs and parameters)")
         from ..sweep.study import load_study, run_study
 
+        from ..output import safe_name
+
         name = load_study(args.study).name
-        out = Path(args.out) if args.out else Path("tot_out") / "studies" / name
+        out = Path(args.out) if args.out else Path("tot_out") / "studies" / safe_name(name)
         run_study(args.study, out, workers=args.workers, scheduler=args.scheduler, progress=console.is_terminal,
                   plots=not args.no_plots)
         console.print(f"study {name}: results in {out}/ (study.md)")
@@ -58,7 +60,10 @@ def run(args) -> int:
     params = [parse_param(x) for x in args.param]
     path = spec_path(args.spec)
     base = base_spec(path)
-    out = Path(args.out) if args.out else Path("tot_out") / base["name"] / "sweep"
+    from ..output import OutputDir, safe_name
+
+    target = OutputDir(args.out, default=Path("tot_out") / safe_name(base["name"]) / "sweep", owner="sweep")
+    out = target.claim(["table"])  # marked before the first part file lands in OUT/table/
     outcome = run_sweep(base, params, out, solver=args.solver, grid=args.grid, samples=args.samples,
                         seed=args.seed, workers=args.workers, scheduler=args.scheduler, progress=console.is_terminal)
     meta = {"name": base["name"], "spec": str(path), "solver": args.solver, "grid": args.grid,
@@ -70,9 +75,9 @@ def run(args) -> int:
     best = summary["best"]
     if best:
         console.print(f"best: T = {best['duration']:.7g} s at "
-                      + ", ".join(f"{k} = {v:.6g}" for k, v in best["params"].items()) + f" -> {out / 'best.yaml'}",
+                      + ", ".join(f"{k} = {v:.6g}" for k, v in best["params"].items()) + f" -> {target.path / 'best.yaml'}",
                       soft_wrap=True)
     else:
         console.print("[yellow]no candidate was solved and certified[/yellow]")
-    console.print(f"results in {out}/ (results.parquet, results.csv, sweep.json)", soft_wrap=True)
+    console.print(f"results in {target.path}/ (results.parquet, results.csv, sweep.json)", soft_wrap=True)
     return 0 if best else 1

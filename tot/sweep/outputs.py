@@ -34,20 +34,25 @@ def best_key(outcome: Outcome) -> str | None:
 
 
 def _csv(table, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(table.column_names)
         for row in table.to_pylist():
             w.writerow(["" if isinstance(v, float) and math.isnan(v) else
                         (f"{v:.10g}" if isinstance(v, float) else v) for v in row.values()])
-    tmp.replace(path)
 
 
 def write_outputs(outcome: Outcome, out: str | Path, meta: dict, plots: bool = True) -> dict:
-    """Write the final table, best.yaml, sweep.json and (``plots``) pareto.png; return sweep.json."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write the final table, best.yaml, sweep.json and (``plots``) pareto.png; return sweep.json.
+    All through tot.output: staged beside OUT and exchanged with it in one step (OUT/table/
+    kept), so a killed run leaves the previous summary files or the new ones, never a mix."""
+    from ..output import OutputDir
+
+    with OutputDir(out, owner="sweep").staging(keep=("table",)) as d:
+        return _write(outcome, d, meta, plots)
+
+
+def _write(outcome: Outcome, out: Path, meta: dict, plots: bool) -> dict:
     write_table_atomic(outcome.table, out / "results.parquet")
     _csv(outcome.table, out / "results.csv")
     key = best_key(outcome)
@@ -59,9 +64,7 @@ def write_outputs(outcome: Outcome, out: str | Path, meta: dict, plots: bool = T
         header = (f"# best candidate of a tot sweep: key {key}, duration {row['duration']:.9g} s "
                   f"({meta.get('solver')}, N = {meta.get('grid')})\n"
                   + "".join(f"# {p.name} = {v:.9g}\n" for p, v in zip(outcome.params, cand.values)))
-        tmp = out / "best.yaml.tmp"
-        tmp.write_text(header + text)
-        tmp.replace(out / "best.yaml")
+        (out / "best.yaml").write_text(header + text)
         best = {"key": key, "duration": row["duration"], "params": dict(zip([p.name for p in outcome.params], cand.values))}
     summary = {**meta, "params": [{"name": p.name, "lo": p.lo, "hi": p.hi, "n": p.n} for p in outcome.params],
                "candidates": len(outcome.candidates), "rows": len(outcome.table), "complete": outcome.complete,

@@ -35,8 +35,11 @@ class Store:
     """OUT/table/: append batches of rows, list the finished keys, read the rows back."""
 
     def __init__(self, directory: str | Path):
-        self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        from ..output import OutputDir
+
+        d = Path(directory)  # OUT/table: OUT is claimed (tot's marker, table/ listed) first
+        self.dir = OutputDir(d.parent, owner="sweep").claim([d.name]) / d.name
+        self.dir.mkdir(exist_ok=True)
 
     def parts(self) -> list[Path]:
         return sorted(self.dir.glob("part-*.parquet"))

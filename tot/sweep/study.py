@@ -72,8 +72,14 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
     """Run every sweep of the study (resumable like ``tot sweep``), then the combined outputs."""
     from . import base_spec
 
-    path, out = Path(path), Path(out)
+    from ..output import OutputDir, safe_name
+
+    path = Path(path)
     study = load_study(path)
+    target = OutputDir(out, owner="study")
+    out = target.claim()  # marked before the sweeps' folders appear in it
+    for sw in study.sweeps:  # every sweep's folder checked before any work
+        OutputDir(out / safe_name(sw.name), owner="sweep")
     series, marks, lines = [], [], []
     client_owned = None
     if client is None and workers != 0:
@@ -92,11 +98,11 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
             base = base_spec(spec_path)
             params = [parse_param(p) for p in sw.params]
             solver, n = sw.solver or study.solver, grid or sw.grid or study.grid
-            o = run_sweep(base, params, out / sw.name, solver=solver, grid=n, samples=sw.samples, seed=sw.seed,
+            o = run_sweep(base, params, out / safe_name(sw.name), solver=solver, grid=n, samples=sw.samples, seed=sw.seed,
                           workers=workers, client=client, progress=progress)
             meta = {"name": f"{study.name}/{sw.name}", "spec": os.path.relpath(spec_path), "solver": solver, "grid": n,
                     "samples": sw.samples, "seed": sw.seed}
-            summary = write_outputs(o, out / sw.name, meta, plots=plots)
+            summary = write_outputs(o, out / safe_name(sw.name), meta, plots=plots)
             ref = evaluate(candidate_key(base, solver, n), base, solver, n)  # the spec as shipped
             label = sw.label or sw.name
             if len(params) == 1:
@@ -112,17 +118,18 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
             client_owned.close()
             if cluster is not None:
                 cluster.close()
-    if plots and series:
-        from .. import plotting_sweep
-
-        plotting_sweep.curves(series, out / "curve.png", f"{study.name}: minimum time", study.xlabel, marks)
     md = [f"# Study {study.name}", "", " ".join(study.description.split()), "",
           f"Solver {study.solver}, N = {grid or study.grid} (unless a sweep says otherwise). "
           "Every sweep's full table is in its folder (results.csv).", "",
           "| sweep | spec | candidates | optimal | infeasible | failed | invalid | T as shipped [s] | best T [s] | best parameters |",
           "|---|---|---|---|---|---|---|---|---|---|", *lines, ""]
-    (out / "study.md").write_text("\n".join(md))
-    return {"name": study.name, "out": str(out)}
+    with target.staging() as d:
+        (d / "study.md").write_text("\n".join(md))
+        if plots and series:
+            from .. import plotting_sweep
+
+            plotting_sweep.curves(series, d / "curve.png", f"{study.name}: minimum time", study.xlabel, marks)
+    return {"name": study.name, "out": str(target.path)}
 
 
 def _md_row(name: str, spec: str, summary: dict, ref: dict) -> str:

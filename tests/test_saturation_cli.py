@@ -56,11 +56,11 @@ def test_multi_dof_without_path(tmp_path, capsys):
     data.pop("path")
     spec = tmp_path / "plant1_no_path.yaml"
     spec.write_text(yaml.safe_dump(data))
-    rc = main(["saturation", str(spec), "--out", str(tmp_path), "--points", "15"])
-    assert rc == 0
-    header, _ = read_csv_text(tmp_path / "saturation_q0.csv")
+    rc = main(["saturation", str(spec), "--out", str(tmp_path / "o"), "--points", "15"])
+    assert rc == 0  # (--out: not tmp_path itself, which holds the user's spec: tot refuses it, issue 30)
+    header, _ = read_csv_text(tmp_path / "o" / "saturation_q0.csv")
     assert header == ["direction", "tau", "S_inf", "S_2"]
-    assert (tmp_path / "saturation_q0.png").exists()
+    assert (tmp_path / "o" / "saturation_q0.png").exists()
     assert "no path" in capsys.readouterr().out
 
 

@@ -275,6 +275,7 @@ class OutputDir:
             raise SpecError(f"{flag}: {self.path} is the current directory or holds it; tot replaces its "
                             "output directory, so give a new one (e.g. tot_out/NAME)")
         _inspect(self.real, flag, self.path)
+        self._new_parent = not os.path.lexists(self.real.parent)
         if not os.path.lexists(self.real):
             parent = self.real.parent
             try:
@@ -385,6 +386,14 @@ def _exchange(a: Path, b: Path) -> bool:
     return rc == 0
 
 
+def _adopt(f: Path) -> None:
+    """A file written into a tot directory (``--json OUT/s.json``) is listed in its marker, so
+    the next run accepts the directory (and keeps the file: it belongs to no command's files)."""
+    listed = read_marker(f.parent)
+    if listed is not None and "*" not in listed and f.name not in listed and f.name != MARKER:
+        _write_marker(f.parent, {**listed, f.name: "json"})
+
+
 class JsonTarget:
     """``--json FILE``: validated at construction; ``-`` writes to stdout; a device or FIFO is
     written directly; a write error is a one-line TotError."""
@@ -422,5 +431,7 @@ class JsonTarget:
                 sys.stdout.flush()
             elif self.path is not None:
                 write_text(self.path, text)
+                if not _is_special(self.path):
+                    _adopt(Path(os.path.realpath(self.path)))
         except OSError as err:
             raise TotError(f"{self.flag}: cannot write {self.path or 'stdout'} ({_why(err)})") from None

@@ -365,3 +365,38 @@ def test_stale_litter_removed_live_kept(tmp_path):
     other.mkdir()
     _run(OutputDir(tmp_path / "o"), {"summary.json": "1"})
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other.name, "o"])
+
+
+def test_killed_at_random_moments_of_commits_leaves_one_whole_run(tmp_path):
+    """A child commits runs of 30 files (and keeps another command's file) as fast as it can;
+    SIGKILL by PID at 12 random moments: every time the directory is one whole run, listed in
+    its marker, the other command's file kept; the next run removes the killed staging. ~2 s."""
+    import random
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    target = tmp_path / "o"
+    _run(OutputDir(target, owner="smooth"), {"smooth.json": "s"})
+    code = ("import sys; from tot.output import OutputDir\n"
+            "k = 0\n"
+            "while True:\n"
+            "    k += 1\n"
+            f"    with OutputDir({str(target)!r}, owner='solve').staging() as d:\n"
+            "        for i in range(30):\n"
+            "            (d / f'f{i}.txt').write_text(str(k) * 1000)\n")
+    rng = random.Random(30)
+    for trial in range(12):
+        proc = subprocess.Popen([sys.executable, "-c", code])
+        time.sleep(0.15 + rng.uniform(0.0, 0.3))
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        listed = read_marker(target)
+        names = {p.name for p in target.iterdir()} - {MARKER}
+        assert set(listed) == names and (target / "smooth.json").read_text() == "s"
+        texts = {(target / n).read_text() for n in names if n != "smooth.json"}
+        assert len(texts) <= 1 and (not texts or len(names) == 31), (trial, sorted(names))
+    _run(OutputDir(target, owner="solve"), {"summary.json": "whole"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+    assert sorted(p.name for p in target.iterdir()) == [MARKER, "smooth.json", "summary.json"]

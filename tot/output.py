@@ -276,24 +276,29 @@ class OutputDir:
                             "output directory, so give a new one (e.g. tot_out/NAME)")
         _inspect(self.real, flag, self.path)
         self._new_parent = not os.path.lexists(self.real.parent)
-        if not os.path.lexists(self.real):
-            parent = self.real.parent
-            try:
-                parent.mkdir(parents=True, exist_ok=True)
-            except OSError as err:
-                raise SpecError(f"{flag}: cannot create {self.path.parent} ({_why(err)})") from None
-            if not parent.is_dir():
-                raise SpecError(f"{flag}: {self.path.parent} is not a directory")
-        elif not os.access(self.real, os.W_OK | os.X_OK):
+        if os.path.lexists(self.real) and not os.access(self.real, os.W_OK | os.X_OK):
             raise SpecError(f"{flag}: {self.path} is not writable")
-        why = _probe_dir(self.real.parent)
+        base = self.real.parent  # created only when the results are written: nothing on failure
+        while not os.path.lexists(base):
+            base = base.parent
+        if not base.is_dir():
+            raise SpecError(f"{flag}: cannot create {self.path.parent} ({base} is not a directory)")
+        why = _probe_dir(base)
         if why:
-            raise SpecError(f"{flag}: cannot write in {self.path.parent} ({why})")
+            raise SpecError(f"{flag}: cannot write in {base} ({why})")
+
+    def _parent(self) -> Path:
+        try:
+            self.real.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise TotError(f"{self.flag}: cannot create {self.path.parent} ({_why(err)})") from None
+        return self.real.parent
 
     def claim(self, names=()) -> Path:
         """Make the target exist now, marked, with ``names`` (entries this command will write
         into it directly, e.g. a sweep's table/) listed as its own. Returns the real path."""
         owners, _ = _inspect(self.real, self.flag, self.path)
+        self._parent()
         try:
             if self._new_parent and read_marker(self.real.parent) is None \
                     and not os.listdir(self.real.parent):  # a folder tot made for it (tot_out/NAME/sweep)
@@ -311,7 +316,7 @@ class OutputDir:
     def staging(self, keep=()):
         """Yield a fresh temporary directory beside the target; commit it on normal exit. The
         previous entries of this owner are replaced, except those named in ``keep``."""
-        where = self.real.parent
+        where = self._parent()
         _remove_litter(where)
         try:
             tmp = Path(tempfile.mkdtemp(prefix=_temp_name(self.real.name), suffix=".tmp", dir=where))

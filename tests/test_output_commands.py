@@ -217,3 +217,48 @@ def test_smooth_killed_at_random_moments_leaves_a_whole_result(tmp_path):
     assert report["left"] == ["o"], report  # no .tot-*.tmp of the killed runs remains
     assert len(report["trials"]) == 6 and sum(t["killed"] for t in report["trials"]) >= 2, report
     print(report)
+
+
+def test_study_writes_through_the_output_module(tmp_path, monkeypatch):
+    """A study: its folder and each sweep's folder marked before any work, sweep names made safe
+    (``../escape`` stays inside), a re-run resumes and replaces only the summary files."""
+    from tot.sweep.study import run_study
+
+    study = tmp_path / "st.yaml"
+    study.write_text(yaml.safe_dump({
+        "name": "../tiny", "grid": 40,
+        "sweeps": [{"name": n, "spec": str(SYS1), "params": ["margin=0.8:0.9:2"]} for n in ("one", "../escape")]}))
+    work = tmp_path / "w"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main(["sweep", "--study", str(study), "--workers", "0", "--no-plots", "-q"]) == 0
+    out = work / "tot_out" / "studies" / "tiny"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["st.yaml", "w"]
+    assert read_marker(out) == {"study.md": "study"}
+    for sub in ("one", "escape"):
+        owners = read_marker(out / sub)
+        assert owners["table"] == owners["sweep.json"] == "sweep" and (out / sub / "results.csv").exists()
+    parts = sorted(p.name for p in (out / "one" / "table").iterdir())
+    r = run_study(study, out, workers=0, plots=False)
+    assert r["out"] == str(out) and sorted(p.name for p in (out / "one" / "table").iterdir()) == parts  # resumed
+    assert {p.name for p in out.iterdir()} == {MARKER, "study.md", "one", "escape"}
+    papers = tmp_path / "papers"
+    papers.mkdir()
+    (papers / "thesis.pdf").write_text("mine")
+    assert main(["sweep", "--study", str(study), "--workers", "0", "--out", str(papers), "-q"]) == 2
+    assert [p.name for p in papers.iterdir()] == ["thesis.pdf"]
+
+
+def test_sweep_store_removes_part_files_of_killed_runs(tmp_path):
+    from tot.sweep.store import Store
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    table = tmp_path / "sw" / "table"
+    Store(table)
+    stale = table / f"_part-1.parquet.p{int(dead.stdout)}.0123abcd.tmp"
+    live = table / f"_part-2.parquet.p{os.getppid()}.0123abcd.tmp"
+    stale.write_text("half")
+    live.write_text("being written")
+    Store(table)
+    assert sorted(p.name for p in table.iterdir()) == [live.name]
+    assert read_marker(tmp_path / "sw") == {"table": "sweep"}

@@ -8,7 +8,9 @@ the dataset are what a re-run skips.
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import time
 import uuid
 from pathlib import Path
@@ -25,10 +27,29 @@ RESULT_SCHEMA = pa.schema([(c, _TYPES.get(c, pa.float64())) for c in COLUMNS])
 def write_table_atomic(table: pa.Table, path: Path) -> Path:
     """Write a Parquet file under a temporary name, then rename it into place."""
     path = Path(path)
-    tmp = path.with_name(f"_{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    tmp = path.with_name(f"_{path.name}.p{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
     return path
+
+
+def _remove_stale(d: Path) -> None:
+    """Temporary part files of killed runs (``_<name>.p<pid>.<hex>.tmp``, the process gone)."""
+    for p in d.glob("_*.tmp"):
+        m = re.fullmatch(r"_.+\.p(\d+)\.[0-9a-f]+\.tmp", p.name)
+        if m and int(m.group(1)) != os.getpid():
+            try:
+                os.kill(int(m.group(1)), 0)
+            except ProcessLookupError:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+            except OSError:
+                pass
 
 
 class Store:
@@ -40,6 +61,7 @@ class Store:
         d = Path(directory)  # OUT/table: OUT is claimed (tot's marker, table/ listed) first
         self.dir = OutputDir(d.parent, owner="sweep").claim([d.name]) / d.name
         self.dir.mkdir(exist_ok=True)
+        _remove_stale(self.dir)
 
     def parts(self) -> list[Path]:
         return sorted(self.dir.glob("part-*.parquet"))

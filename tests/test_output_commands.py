@@ -262,3 +262,29 @@ def test_sweep_store_removes_part_files_of_killed_runs(tmp_path):
     Store(table)
     assert sorted(p.name for p in table.iterdir()) == [live.name]
     assert read_marker(tmp_path / "sw") == {"table": "sweep"}
+
+
+def test_spec_folder_refused_unless_tots_own(tmp_path, capsys):
+    """A folder holding the user's spec is refused; tot's own output folder, whose spec.yaml is
+    tot's copy, can be re-solved into (the spec is read before anything is replaced)."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    spec = mine / "s.yaml"
+    spec.write_text(SYS1.read_text())
+    assert main(_argv("solve", spec, "--out", str(mine))) == 2
+    assert [p.name for p in mine.iterdir()] == ["s.yaml"]
+    out = tmp_path / "o"
+    assert main(_argv("solve", spec, "--out", str(out))) == 0
+    assert main(_argv("solve", out / "spec.yaml", "--out", str(out))) == 0
+    assert (out / "spec.yaml").read_text() == SYS1.read_text()
+
+
+def test_json_to_stdout_on_a_full_device_is_one_line(tmp_path):
+    """`tot model --json - > /dev/full` (the shell's redirect: the device is only opened)."""
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "tot.cli", "model", "--json", "-"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 1
+    assert proc.stderr.splitlines()[-1] == "tot: --json: cannot write stdout (No space left on device)"
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)

@@ -71,7 +71,7 @@ MARKER_TEXT = (f"{SIGNATURE}\n"
                "# This directory was written by tot (time-optimal path following). The JSON line below\n"
                "# lists every entry tot wrote here and which command wrote it. A later tot run with this\n"
                "# directory as --out replaces its own command's entries and keeps the others; it refuses\n"
-               "# the directory if it holds anything else. Without this file tot never writes here.\n")
+               "# the directory if it holds anything else. Without this file tot never replaces it.\n")
 _NAME_MAX = 80
 _LITTER = re.compile(r"\.tot-[A-Za-z0-9_-]*\.p(\d+)\.[A-Za-z0-9_]+\.(tmp|old)")
 

@@ -1,16 +1,10 @@
 """Shared fixtures: the problem library and a seeded random generator."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-# The suite runs tot's kernels on numba JIT (as before tot.kernels), including the CLI subprocesses
-# (they inherit this); tests/test_kernels.py builds and tests the ahead-of-time extensions.
-# TOT_KERNELS=aot python -m pytest runs everything on them.
-os.environ.setdefault("TOT_KERNELS", "jit")
 
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels import kernel
+from numba import njit
 
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_V, GL_WV = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
@@ -163,7 +163,7 @@ def quadratic_integral(b0, b1, m0, m1) -> tuple[np.ndarray, np.ndarray]:
     return out, ok
 
 
-@kernel("float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], boolean[::1]")
+@njit(cache=True)
 def _quadratic(b0, b1, m0, m1, out, ok):
     """:func:`quadratic_integral` segment by segment (no division by zero is formed)."""
     for k in range(b0.shape[0]):

@@ -4,7 +4,7 @@ solved by the dual simplex (Stiefel's exchange method). Used by :class:`tot.allo
 from __future__ import annotations
 
 import numpy as np
-from ..kernels import kernel
+from numba import njit
 
 ## In scaled deviations u = D (t - t_d) the allocation LP is  min ||u||_inf  s.t.  (G D^-1) u = r,
 # r = tau - G t_d. With u = u_p + Z eta (Z a basis of null(G D^-1), rho columns) it is the discrete
@@ -28,7 +28,7 @@ _EPS = float(np.finfo(float).eps)
 _NO_BASIS = (np.empty(0, dtype=np.int64), np.empty(0))
 
 
-@kernel()
+@njit(cache=True)
 def _pivot(A, c) -> int:
     """Partial pivoting: the row r >= c with the largest |A[r, c]| (the first of equals)."""
     piv = c
@@ -40,7 +40,7 @@ def _pivot(A, c) -> int:
     return piv
 
 
-@kernel()
+@njit(cache=True)
 def _gj_inverse(M, Minv) -> bool:
     """Minv = M^-1 by Gauss-Jordan with partial pivoting; False if a pivot is tiny."""
     p = M.shape[0]
@@ -75,7 +75,7 @@ def _gj_inverse(M, Minv) -> bool:
     return True
 
 
-@kernel()
+@njit(cache=True)
 def _dual_feasible(M) -> bool:
     """Is M nonsingular with y = M^-T e >= -_DUAL_TOL?  (LU of M^T, partial pivoting: p^3 / 3.)"""
     p = M.shape[0]
@@ -110,7 +110,7 @@ def _dual_feasible(M) -> bool:
     return True
 
 
-@kernel()
+@njit(cache=True)
 def _basis_matrix(Z, bk, bs, M):
     p = bk.size
     rho = p - 1
@@ -120,7 +120,7 @@ def _basis_matrix(Z, bk, bs, M):
         M[j, rho] = 1.0
 
 
-@kernel()
+@njit(cache=True)
 def _cold_basis(Z, up, bk, bs, M, Minv) -> bool:
     """A dual-feasible starting basis on the largest |u_p,k| (u_p is the least-squares deviation
     when Z is orthonormal): rho rows z_k taken greedily if linearly independent (Gram-Schmidt,
@@ -209,7 +209,7 @@ def _cold_basis(Z, up, bk, bs, M, Minv) -> bool:
     return _gj_inverse(M, Minv)
 
 
-@kernel()  # per-point: numba JIT (its ahead-of-time build measured 1.9x slower in MinMaxAllocator)
+@njit(cache=True)
 def _cheb(Z, up, ks0, sg0, max_iter):
     """Dual simplex for min_eta max_k |up_k + Z_k eta|: (code, u, bk, bs, pivots, warm).
 
@@ -338,7 +338,7 @@ def _cheb(Z, up, ks0, sg0, max_iter):
     return _FAST_FAIL, u, bk, bs, pivots, warm
 
 
-@kernel()
+@njit(cache=True)
 def _null_qr(G, tau, d, t_d, cond_max):
     """Householder QR of (G D^-1)^T = Q R: (ok, Z, u_p) with Z = Q[:, n:] (orthonormal basis of
     null(G D^-1)) and u_p = Q[:, :n] R^-T (tau - G t_d) (the least-squares deviation).
@@ -352,7 +352,7 @@ def _null_qr(G, tau, d, t_d, cond_max):
     return ok, Z, up
 
 
-@kernel(inline="always")  # inlined: no call (and array refcounts) per point
+@njit(cache=True, inline="always")  # inlined: no call (and array refcounts) per point
 def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y):
     """:func:`_null_qr` into work arrays (A, V (m, n), r, beta (n,), dots (max(n, rho+1),),
     Rinv (n, n), Y (m, rho+1)) and the outputs Z (m, rho), up (m,): the same operations, no
@@ -452,7 +452,7 @@ def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y)
     return True
 
 
-@kernel()  # per-point: numba JIT (its ahead-of-time build measured 1.9x slower in MinMaxAllocator)
+@njit(cache=True)
 def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     """QR null space + dual simplex: (code, t, S, bk, bs, pivots, warm), t = t_d + u / d,
     S = max_k |d_k (t_k - t_d,k)| (as :func:`saturation`). code is _FAST_FAIL also when the
@@ -483,7 +483,7 @@ def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     return code, t, S, bk, bs, pivots, warm
 
 
-@kernel("float64[:, :, ::1], float64[:, ::1], float64[::1], float64")
+@njit(cache=True)
 def _least_squares_batch(G, tau, t_d, cond_max):
     """Least-squares allocation t = t_d + G_pinv (tau - G t_d) at every point of G (K, n, m),
     tau (K, n), m >= n: Householder QR G^T = Q R, t = t_d + Q R^-T r with r = tau - G t_d.
@@ -546,7 +546,7 @@ def _least_squares_batch(G, tau, t_d, cond_max):
     return t, ok
 
 
-@kernel()
+@njit(cache=True)
 def _householder(G, k, A, beta, w):
     """Householder QR of G[k]^T = Q R (m, n) in place: reflector v_j in A[j:, j] (v_j[0] =
     a_jj - alpha_j), beta_j = 2 / |v_j|^2, R's diagonal in w, its strict upper part in A.
@@ -580,7 +580,7 @@ def _householder(G, k, A, beta, w):
     return True
 
 
-@kernel()
+@njit(cache=True)
 def _cond1(A, w, Rinv):
     """cond_1(R) of :func:`_householder`'s R (diagonal w, strict upper part in A), R^-1 into Rinv."""
     n = w.shape[0]
@@ -605,7 +605,7 @@ def _cond1(A, w, Rinv):
     return n1 * n1i
 
 
-@kernel("float64[:, :, ::1]")
+@njit(cache=True)
 def _cond1_R(G):
     """cond_1(R) of the Householder QR G^T = Q R at every point of G (K, n, m), m >= n (inf
     where a column vanishes): n cond_1(R) bounds cond_2(G) from above."""
@@ -620,7 +620,7 @@ def _cond1_R(G):
     return out
 
 
-@kernel()
+@njit(cache=True)
 def _minmax_1d_batch(A, B):
     """argmin_x max_k |A_k x + B_k| over the k with A_k != 0, at every row of A, B (K, m): the
     crossing x = -(c_i + c_j) / (p_i + p_j) of an increasing line p_i x + c_i and a decreasing
@@ -633,7 +633,7 @@ def _minmax_1d_batch(A, B):
     return out
 
 
-@kernel(inline="always")  # inlined: no call (and array refcounts) per point
+@njit(cache=True, inline="always")  # inlined: no call (and array refcounts) per point
 def _minmax_1d_row(a, b):
     """One row of :func:`_minmax_1d_batch`: argmin_x max_k |a_k x + b_k| over a_k != 0."""
     m = a.shape[0]
@@ -660,7 +660,7 @@ def _minmax_1d_row(a, b):
     return xb
 
 
-@kernel("float64[:, :, ::1], float64[:, ::1], float64[::1], float64[::1], float64")
+@njit(cache=True)
 def _minmax_rho1_batch(G, tau, d, t_d, cond_max):
     """Min-max tensions for a null space of dimension 1 at every point of G (K, n, m = n + 1),
     tau (K, n): the QR null space of :func:`_null_qr` (u = u_p + z x in scaled deviations) and

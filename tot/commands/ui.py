@@ -7,8 +7,7 @@
 - ``warn(msg)``: solver messages and warnings on stderr (shown even with ``-q``).
 - ``status(text)``: (plain text) a rich spinner on stderr for anything that may take over a second (only
   on a terminal, never with ``-q``); with ``-v`` the elapsed time is printed afterwards.
-- ``numba_notice()``: one note when one of tot's numba kernels is compiled (a cache miss), or
-  when their ahead-of-time extensions are built (tot.kernels).
+- ``numba_notice()``: one note when one of tot's numba kernels is compiled (a cache miss).
 """
 from __future__ import annotations
 
@@ -91,9 +90,6 @@ def status(text: str):
 
 
 NUMBA_NOTE = "compiling tot's numba kernels (first run after install; 10-30 s, cached afterwards)"
-AOT_NOTE = "compiling tot's numba kernels ahead of time (once after install; 20-60 s per solver family)"
-BACKGROUND_NOTE = ("compiling tot's numba kernels ahead of time in the background (once after install, "
-                   "a few minutes of one core): later runs start faster")
 
 
 def numba_notice() -> None:
@@ -103,22 +99,10 @@ def numba_notice() -> None:
     if _state.get("numba_listening"):
         return
     _state["numba_listening"] = True
-    from .. import kernels
-
-    kernels.build_listeners.append(_on_build)
     if "numba" in sys.modules:
         _listen()
     else:
         sys.meta_path.insert(0, _OnImport())
-
-
-def _on_build(kind: str, module) -> None:
-    """tot.kernels is about to build an extension ("now") or has started the background build."""
-    if kind == "background":
-        note(BACKGROUND_NOTE)
-    elif not _state.get("aot_said"):
-        _state["aot_said"] = True  # once per process
-        note(AOT_NOTE)
 
 
 def _listen() -> None:

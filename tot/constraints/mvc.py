@@ -4,7 +4,7 @@ maximum-velocity curve b_MVC(s) (Sec. 5, eq. after Theorem 1; exact, vectorized 
 from __future__ import annotations
 
 import numpy as np
-from ..kernels import kernel
+from numba import njit
 
 from ..errors import InfeasibleError
 from .rows import Canonical
@@ -58,7 +58,7 @@ def mvc_rows(A: np.ndarray, B: np.ndarray, C: np.ndarray, cap: np.ndarray) -> np
     return _mvc_points(A.reshape(K, -1), B.reshape(K, -1), C.reshape(K, -1), cap)
 
 
-@kernel()
+@njit(cache=True)
 def _first_min(x, keep, tie):
     """Index of the smallest x[i] among keep[i] (NaN counts as smallest, first wins; ties of x:
     the smallest tie[i] if tie is given, first wins), -1 if none."""
@@ -77,7 +77,7 @@ def _first_min(x, keep, tie):
     return best
 
 
-@kernel("float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1]")
+@njit(cache=True)
 def _mvc_points(A, B, C, cap):
     K, r = A.shape
     out = np.empty(K)

@@ -33,7 +33,7 @@ from bisect import bisect_right
 from math import acos
 
 import numpy as np
-from ..kernels import kernel
+from numba import njit
 
 from .discretization import three_point
 from .mvc import mvc_rows
@@ -364,7 +364,7 @@ class ExactTable(PhaseTable):
         return _mvc_batch(can.A, can.B, can.C, can.b_max)
 
 
-@kernel("float64[:, :, ::1], int64[::1], float64[::1]")
+@njit(cache=True)
 def _cheb_on(coef, j, x):
     """out[i] = sum_k T_k(x_i) coef[j_i, k] (coef (P, d+1, cols))."""
     n, d1, cols = len(x), coef.shape[1], coef.shape[2]
@@ -384,7 +384,7 @@ def _cheb_on(coef, j, x):
     return out
 
 
-@kernel()
+@njit(cache=True)
 def _fg1(A, B, C, b):
     """(f, g) at one point (tot.constraints.mvc.bounds for one s)."""
     f, g = -np.inf, np.inf
@@ -396,7 +396,7 @@ def _fg1(A, B, C, b):
     return f, g
 
 
-@kernel("float64[::1], float64[::1], float64[::1], float64")
+@njit(cache=True)
 def _mvc1(A, B, C, cap):
     """tot.constraints.mvc.mvc_rows for one point: the largest b in [0, cap] with f(b) <= g(b)."""
     r = A.shape[0]
@@ -462,7 +462,7 @@ def _mvc1(A, B, C, cap):
     return b
 
 
-@kernel("float64[:, :], float64[:, :], float64[:, :], float64[::1]")
+@njit(cache=True)
 def _mvc_batch(A, B, C, cap):
     out = np.empty(A.shape[0])
     for i in range(A.shape[0]):
@@ -470,7 +470,7 @@ def _mvc_batch(A, B, C, cap):
     return out
 
 
-@kernel("float64[:, ::1], float64, float64, float64, int64, float64")
+@njit(cache=True)
 def _fg_cheb(coef, a, b_, s, r, b):
     """(f, g) at (s, b) from one panel's Chebyshev coefficients (d+1, cols): the rows by the
     three-term recurrence, then the 1-D LP in a of every row (the ODE right-hand side)."""

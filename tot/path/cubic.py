@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import kernel
+from numba import njit
 
 
 def _gtsv(dl: np.ndarray, d: np.ndarray, du: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -186,7 +186,7 @@ class CubicSpline:
         return outs
 
 
-@kernel("float64[::1], int64[::1], float64[::1], float64[:, :, ::1], float64[:, :, ::1]")
+@njit(cache=True)
 def _evaluate(xs, i, x, cp, out):
     """Orders 0 .. len(out) - 1 of the cubic at xs (interval i, coefficients cp (4, intervals,
     cols), highest power first) into out (orders, len(xs), cols): scipy's evaluate_poly1 term by

@@ -12,14 +12,14 @@ direction). A warm basis (a previous stage's) is used when it is dual feasible h
 from __future__ import annotations
 
 import numpy as np
-from ..kernels import kernel
+from numba import njit
 
 OPTIMAL, INFEASIBLE, NO_CONVERGENCE = 0, 1, 2
 BIG = 1e15
 MAX_ITER = 60  # after half of them: Bland's rule (smallest index), which cannot cycle
 
 
-@kernel()
+@njit(cache=True)
 def _normal(G, h, lo, hi, n, i, out):
     """Normal and right-hand side of constraint i (rows of G; then v_j <= hi_j, -v_j <= -lo_j)."""
     if i < n:
@@ -34,7 +34,7 @@ def _normal(G, h, lo, hi, n, i, out):
     return -lo[j]
 
 
-@kernel()
+@njit(cache=True)
 def _inv3(M, Minv) -> bool:
     """Minv = M^-1 by cofactors; False if M is (numerically) singular."""
     c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
@@ -60,7 +60,7 @@ def _inv3(M, Minv) -> bool:
     return True
 
 
-@kernel()
+@njit(cache=True)
 def lp3(G, h, n, c, lo, hi, basis, v, tol):
     """Solve the LP (see the module docstring) on rows G[:n], h[:n] (rows scaled to unit size).
     ``basis`` (3,) int64: in, a warm basis to try (entries < 0: none); out, the final basis.

@@ -32,7 +32,7 @@ whole grid are built in one vectorized (constant) or compiled (linear) call.
 from __future__ import annotations
 
 import numpy as np
-from ..kernels import kernel
+from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
 from ..constraints.discretization import ORDER, check_scheme, error_estimate
@@ -70,7 +70,7 @@ def stage_rows(problem: Problem, s: np.ndarray):
             (can.A[node], can.B[node], can.C[node], can.b_max[node]))
 
 
-@kernel()
+@njit(cache=True)
 def _interval(al, be, ga, lo_next, hi_next, two_ds):
     """[b_lo, b_hi] of {b >= 0: exists a, rows al a + be b + ga <= 0, lo_next <= b + two_ds a <= hi_next}
     (empty: b_lo > b_hi): the stage rows and the two rows of the next set, projected by :func:`_project`."""
@@ -84,7 +84,7 @@ def _interval(al, be, ga, lo_next, hi_next, two_ds):
     return _project(A, B, C)
 
 
-@kernel("float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64")
+@njit(cache=True)
 def _backward(alpha, beta, gamma, ds, b_end):
     N = alpha.shape[0]
     lo = np.empty(N + 1)
@@ -98,7 +98,7 @@ def _backward(alpha, beta, gamma, ds, b_end):
     return lo, hi, -1
 
 
-@kernel("float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], float64")
+@njit(cache=True)
 def _forward(alpha, beta, gamma, ds, lo, hi, b0):
     N = alpha.shape[0]
     b = np.empty(N + 1)
@@ -125,7 +125,7 @@ def _forward(alpha, beta, gamma, ds, lo, hi, b0):
     return b, a
 
 
-@kernel()
+@njit(cache=True)
 def _project(A, B, C):
     """[x_lo, x_hi] of {x >= 0: exists y with A y + B x + C <= 0} (Fourier-Motzkin over y;
     empty: x_lo > x_hi)."""
@@ -166,7 +166,7 @@ def _project(A, B, C):
     return x_lo, x_hi
 
 
-@kernel("float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64")
+@njit(cache=True)
 def _forward_sets(alpha, beta, gamma, ds, b0):
     """The reachable sets [lo_k, hi_k] of b_k from b_0 (the end ignored), and the first stage k
     from which no admissible motion reaches s_k+1 (-1 if none)."""
@@ -222,7 +222,7 @@ def stage_rows_linear(problem: Problem, s: np.ndarray, can=None):
     return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
 
 
-@kernel("float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[::1]")
+@njit(cache=True)
 def _linear_rows(A, B, C, b_max, ds):
     """The stage rows from the canonical rows at the 2N+1 points (nodes and midpoints): for every
     segment its rows at w = 0, 1/2, 1, then b(w) <= b_max there (inert where unlimited), then
@@ -264,12 +264,12 @@ def _linear_rows(A, B, C, b_max, ds):
 _TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
 
 
-@kernel()
+@njit(cache=True)
 def _fin(x):
     return x if x < 0.5 * BIG else np.inf
 
 
-@kernel()
+@njit(cache=True)
 def _rest_ok(h, R):
     """v = (0, 0, 0) satisfies the stage rows G v <= h (the LP's own tolerance: a row is violated
     where -h_i > tol (1 + |h_i|))."""
@@ -279,7 +279,7 @@ def _rest_ok(h, R):
     return True
 
 
-@kernel("float64[:, :, ::1], float64[:, ::1], float64[::1], float64")
+@njit(cache=True)
 def _backward_linear(G, h, x_cap, b_end):
     """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
     (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
@@ -312,7 +312,7 @@ def _backward_linear(G, h, x_cap, b_end):
     return lo, hi, -1, OPTIMAL
 
 
-@kernel("float64[:, :, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], float64")
+@njit(cache=True)
 def _forward_linear(G, h, ds, lo, hi, b0):
     """From b_0: b (N + 1,), a+ and a- (N,) of the greedy profile, and the stage at which the LP
     failed (-1 if none)."""

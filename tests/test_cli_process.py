@@ -1,5 +1,5 @@
-"""The ``tot`` process as a whole (issue 14: whole-process time): how it ends (tot.cli.process)
-and which modules a kinematic-limits reachability solve loads."""
+"""The ``tot`` process as a whole: its exit code and output (tot.cli.process) and which modules a
+kinematic-limits reachability solve loads."""
 from __future__ import annotations
 
 import json
@@ -10,50 +10,35 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT6 = ROOT / "problems" / "robot6_vel_acc.yaml"
 
-# an object whose finalizer prints: Python's interpreter teardown runs it, tot's process exit not
-_PROBE = ("import atexit, os, sys\n"
-          "class Probe:\n"
-          "    def __del__(self, write=os.write):\n"
-          "        write(1, b'TEARDOWN\\n')\n"
-          "probe = Probe()\n"
-          "atexit.register(lambda: print('ATEXIT', flush=True))\n")
-
-
 def _run(code: str, cwd) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=cwd)
 
 
-def test_process_exit_skips_teardown_runs_atexit_keeps_code_and_output(tmp_path):
+def test_process_exit_code_and_output(tmp_path):
+    """The console script's entry: main()'s exit code, the JSON on stdout, the files written; a
+    bad spec exits 2 with one line."""
     out = tmp_path / "o"
-    code = _PROBE + (f"sys.argv = ['tot', 'solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', "
-                     f"'--no-plots', '--out', {str(out)!r}, '--json', '-']\n"
-                     "from tot.cli import process\nprocess()\nprint('NOT REACHED')\n")
+    code = (f"import sys\nsys.argv = ['tot', 'solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', "
+            f"'--no-plots', '--out', {str(out)!r}, '--json', '-']\n"
+            "from tot.cli import process\nprocess()\nprint('NOT REACHED')\n")
     res = _run(code, tmp_path)
     assert res.returncode == 0, res.stderr
-    # stdout: the JSON (flushed before the exit), then what the atexit handler printed; no teardown
-    text, tail = res.stdout.rsplit("}", 1)
-    assert tail.split() == ["ATEXIT"], res.stdout
-    assert json.loads(text + "}")["results"][0]["status"] == "optimal"
+    assert json.loads(res.stdout)["results"][0]["status"] == "optimal"
     assert (out / "summary.json").exists() and (out / "samples_reachability.npz").exists()
-
-
-def test_process_exit_code_of_a_bad_spec(tmp_path):
-    code = _PROBE + ("sys.argv = ['tot', 'solve', 'missing.yaml', '--no-plots']\n"
-                     "from tot.cli import process\nprocess()\n")
+    code = "import sys\nsys.argv = ['tot', 'solve', 'missing.yaml', '--no-plots']\nfrom tot.cli import process\nprocess()\n"
     res = _run(code, tmp_path)
-    assert res.returncode == 2 and res.stdout.split() == ["ATEXIT"], res.stdout + res.stderr
+    assert res.returncode == 2 and res.stdout == "", res.stdout + res.stderr
     assert res.stderr.startswith("tot: error: missing.yaml: cannot read")
 
 
-def test_process_exits_normally_under_a_profiler(tmp_path):
-    """Under a profiler or tracer (python -m cProfile -m tot.cli ...), or with another thread
-    running, the interpreter's usual exit: the profile is written, teardown runs."""
-    for setup in ("sys.setprofile(lambda *a: None)\n",
-                  "import threading\nthreading.Thread(target=threading.Event().wait, daemon=True).start()\n"):
-        code = _PROBE + setup + ("sys.argv = ['tot', 'solve', 'missing.yaml', '--no-plots']\n"
-                                 "from tot.cli import process\nprocess()\n")
-        res = _run(code, tmp_path)
-        assert res.returncode == 2 and res.stdout.split() == ["ATEXIT", "TEARDOWN"], res.stdout + res.stderr
+def test_process_leaves_gc_and_environment_alone(tmp_path):
+    """A tot process keeps Python's garbage-collector thresholds and the user's environment."""
+    code = ("import gc, os, sys\nsys.argv = ['tot', '--version']\nbefore = (gc.get_threshold(), dict(os.environ))\n"
+            "from tot import cli\ncli.main = lambda: 0\n"
+            "try:\n    cli.process()\nexcept SystemExit as e:\n"
+            "    print('SAME', e.code, before == (gc.get_threshold(), dict(os.environ)))\n")
+    res = _run(code, tmp_path)
+    assert "SAME 0 True" in res.stdout, res.stdout + res.stderr
 
 
 def test_process_broken_stdout_pipe_is_reported_as_python_does(tmp_path):
@@ -128,11 +113,3 @@ def test_samples_file_round_trip(tmp_path):
         for k in f.files:
             assert np.array_equal(f[k], getattr(r, k), equal_nan=True) and f[k].dtype == getattr(r, k).dtype, k
         assert f["tensions"].shape == r.tensions.shape and r.tensions.size > 0
-
-
-def test_process_gc_threshold(tmp_path):
-    """A tot process collects its young generation every 50 000 allocations (start-up), not 700."""
-    code = ("import gc, sys\nsys.argv = ['tot', '--version']\nfrom tot import cli\n"
-            "cli.main = lambda: print('THRESHOLD', gc.get_threshold()[0]) or 0\ncli.process()\n")
-    res = _run(code, tmp_path)
-    assert res.returncode == 0 and "THRESHOLD 50000" in res.stdout, res.stdout + res.stderr

@@ -4,7 +4,7 @@ Exit codes: 0 success, 1 infeasible / failed solve, 2 bad input (spec or argumen
 
 Start-up is kept light: the parser is built from the command modules, which import nothing
 heavy at module level (numpy, CasADi, scipy, numba, matplotlib, toppra, pydantic are imported
-inside ``run``), so ``tot --help`` and ``tot --version`` answer at once. tests/test_cli_startup.py
+inside ``run``), so ``tot --help`` and ``tot --version`` answer at once. tests/test_cli_robust.py
 checks this for every name in COMMANDS.
 """
 from __future__ import annotations
@@ -66,71 +66,7 @@ def _run(args) -> int:
         return int(args.func(args) or 0)
 
 
-class _LightBlas:
-    """sys.meta_path entry of a ``tot`` process: numba's start-up imports scipy.linalg.cython_blas
-    (its BLAS check), which runs scipy/linalg/__init__ (a third of a second of imports tot's
-    commands mostly do not need). When numba is first imported, the extension module is loaded
-    from its file instead, without its package; a later ``import scipy.linalg`` runs the package
-    as usual and gets the same module as its attribute. Anything unexpected: numba imports it
-    the usual way."""
-
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname == "numba" and "scipy.linalg" not in sys.modules:
-            _preload_cython_blas()
-        elif fullname == "scipy.linalg":
-            sys.meta_path.remove(self)
-            mod = sys.modules.get("scipy.linalg.cython_blas")
-            if mod is None:
-                return None
-            import importlib.util
-
-            spec = importlib.util.find_spec(fullname)
-            if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-                return spec
-            run = spec.loader.exec_module
-
-            def exec_module(module):
-                module.cython_blas = mod
-                run(module)
-
-            spec.loader.exec_module = exec_module
-            return spec
-        return None
-
-
-def _preload_cython_blas() -> None:
-    name = "scipy.linalg.cython_blas"
-    if name in sys.modules:
-        return
-    try:
-        import importlib.machinery
-        import importlib.util
-        import os
-
-        import scipy
-
-        folder = os.path.join(os.path.dirname(scipy.__file__), "linalg")
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            file = os.path.join(folder, "cython_blas" + suffix)
-            if os.path.exists(file):
-                break
-        else:
-            return
-        spec = importlib.util.spec_from_file_location(name, file)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        try:
-            spec.loader.exec_module(mod)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    except Exception:  # noqa: BLE001 - numba then imports it the usual way
-        pass
-
-
 def main(argv: list[str] | None = None) -> int:
-    if argv is None and not any(isinstance(f, _LightBlas) for f in sys.meta_path):
-        sys.meta_path.insert(0, _LightBlas())  # a tot process only (not main() called by a library)
     words = sys.argv[1:] if argv is None else list(argv)
     first = next((w for w in words if not w.startswith("-")), None)
     parser = build_parser(first if first in COMMANDS else None)
@@ -164,55 +100,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def process() -> None:
-    """The ``tot`` process (the console script, ``python -m tot``, ``python -m tot.cli``): main(),
-    then exit without Python's interpreter teardown. Finalizing the modules of a solve (numpy,
-    CasADi, numba's LLVM, HiGHS, ...) costs a few tenths of a second of every ``tot`` command and
-    does nothing a finished command needs: the output streams are flushed and the atexit
-    handlers run (weakref finalizers, logging, multiprocessing, coverage) as at a normal exit.
-    A normal exit instead when other threads still run, under a profiler or tracer
-    (``python -m cProfile``), or when flushing fails (a closed pipe: Python reports it as usual).
-
-    pydantic plugins (observability hooks found through package entry points) are off in a tot
-    process unless PYDANTIC_DISABLE_PLUGINS is set: tot's spec models need none, and looking
-    for them reads the metadata of every installed distribution (15 ms of each command).
-
-    The cyclic garbage collector's young generation collects every 50 000 net allocations instead
-    of 700: start-up (importing numpy, pydantic and building the spec models, numba) allocates
-    millions of objects that are no garbage, and collecting after every 700 of them cost ~0.2 s
-    CPU of a robot6 `tot solve` (median of 9 interleaved runs, load 2); cycles are still freed."""
-    import gc
-    import os
-
-    os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
-    gc.set_threshold(50_000, *gc.get_threshold()[1:])
-    rc = main()
-    _exit(rc)
-
-
-def _exit(rc) -> None:
-    import threading
-
-    if sys.getprofile() is not None or sys.gettrace() is not None or threading.active_count() > 1:
-        sys.exit(rc)
-    try:
-        for stream in (sys.stdout, sys.stderr):
-            if stream is not None:
-                stream.flush()
-    except Exception:  # noqa: BLE001 - the interpreter's own exit reports it
-        sys.exit(rc)
-    import atexit
-    import os
-
-    atexit._run_exitfuncs()
-    if threading.active_count() > 1:  # an atexit handler started one
-        sys.exit(rc)
-    try:
-        for stream in (sys.stdout, sys.stderr):  # what the handlers printed
-            if stream is not None:
-                stream.flush()
-    except Exception:  # noqa: BLE001
-        sys.exit(rc)
-    os._exit(rc if isinstance(rc, int) else 1)
+    """The ``tot`` process (the console script, ``python -m tot``, ``python -m tot.cli``): exits
+    with main()'s code."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":

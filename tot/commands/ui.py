@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import contextlib
-import sys
 import time
 
 _state = {"quiet": False, "verbose": 0, "data_on_stdout": False}
@@ -95,17 +94,10 @@ NUMBA_NOTE = "compiling tot's numba kernels (first run after install; 10-30 s, c
 def numba_notice() -> None:
     """Say so (once) when one of tot's numba kernels is really being compiled: numba's
     "numba:compile" event, which fires on a cache miss only (a kernel loaded from the on-disk
-    cache says nothing). Listens from now on; if numba is not imported yet, from its import."""
+    cache says nothing). Imports numba (the solve that follows needs it anyway)."""
     if _state.get("numba_listening"):
         return
     _state["numba_listening"] = True
-    if "numba" in sys.modules:
-        _listen()
-    else:
-        sys.meta_path.insert(0, _OnImport())
-
-
-def _listen() -> None:
     from numba.core import event
 
     class _Note(event.Listener):
@@ -120,25 +112,3 @@ def _listen() -> None:
             pass
 
     event.register("numba:compile", _Note())
-
-
-class _OnImport:
-    """sys.meta_path entry that installs the listener right after numba's own import."""
-
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname != "numba":
-            return None
-        import importlib.util
-
-        sys.meta_path.remove(self)
-        spec = importlib.util.find_spec(fullname)
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec
-        run = spec.loader.exec_module
-
-        def exec_module(module):
-            run(module)
-            _listen()
-
-        spec.loader.exec_module = exec_module
-        return spec

@@ -20,7 +20,6 @@ from ..certify import finish
 from ..constraints import FacetLimitError
 from ..errors import InfeasibleError, TotError
 from ..feasibility import precheck
-from ..heap import keep_freed_memory
 from ..problem import Problem
 from ..result import Profile, Result, Status
 from ..spec import ALLOCATIONS
@@ -48,7 +47,6 @@ class Solver(ABC):
         from ..api import check_options
 
         check_options(self, options)
-        keep_freed_memory()  # the C heap keeps what a solve frees for the next one (tot.heap)
         if problem.allocation not in self.allocations:
             return Result(self.name, problem.allocation, grid, Status.FAILED, extra={"unsupported": True},
                           message=f"{self.name} does not support allocation {problem.allocation!r}")

@@ -62,7 +62,7 @@ def test_robot6_reachability_process_imports_no_casadi_no_highs(tmp_path):
             "from tot.cli import main\n"
             f"rc = main(['solve', {str(ROBOT6)!r}, '--solver', 'reachability', '--grid', '50', '--no-plots', "
             f"'--out', {str(tmp_path / 'o')!r}])\n"
-            "late = [m for m in ('casadi', 'highspy', 'rich._emoji_codes', 'tot.model.bodies', 'scipy.optimize') "
+            "late = [m for m in ('casadi', 'highspy', 'rich._emoji_codes', 'tot.model.bodies') "
             "if m in sys.modules]\n"
             "print('RESULT', rc, early, late)\n")
     res = _run(code, tmp_path)

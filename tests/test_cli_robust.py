@@ -241,16 +241,3 @@ def test_numba_note_only_when_compiling(tmp_path):
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     assert "compiling tot's numba kernels" in first.stderr
     assert "compiling tot's numba kernels" not in second.stderr, second.stderr
-
-
-def test_solve_process_imports_no_heavy_scipy(tmp_path):
-    """`tot solve` of a spline path with reachability (the start-up the speed issue measures)
-    runs without scipy.interpolate and scipy.optimize (scipy.linalg comes with numba's import)."""
-    spec = ROOT / "problems" / "robot6_vel_acc.yaml"
-    code = ("import sys; from tot.cli import main; "
-            f"sys.argv = ['tot', 'solve', {str(spec)!r}, '--solver', 'reachability', '--grid', '50', '--no-plots', "
-            f"'--out', {str(tmp_path / 'o')!r}]; rc = main(); "
-            "heavy = [m for m in ('scipy.interpolate', 'scipy.optimize') if m in sys.modules]; "
-            "print('RESULT', rc, heavy)")
-    res = _py(code, cwd=tmp_path)
-    assert "RESULT 0 []" in res.stdout, res.stdout + res.stderr

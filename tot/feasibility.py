@@ -133,11 +133,11 @@ def check_rank_refined(problem: Problem, s: np.ndarray, G: np.ndarray) -> None:
     for i in cand:
         x, v = float(s[i]), float(lo[i])
         if v > RANK_TOL * scale:
-            from .bounded import minimize_bounded  # scipy's method="bounded", without scipy.optimize
+            from scipy.optimize import minimize_scalar
 
             # in u = x - s_i: Brent's relative x tolerance is then ~1e-12 of the table step
-            r = minimize_bounded(lambda u: smin(s[i] + u), bounds=(s[max(i - 1, 0)] - s[i], s[min(i + 1, len(s) - 1)] - s[i]),
-                                 xatol=1e-15)
+            r = minimize_scalar(lambda u: smin(s[i] + u), bounds=(s[max(i - 1, 0)] - s[i], s[min(i + 1, len(s) - 1)] - s[i]),
+                                method="bounded", options={"xatol": 1e-15})
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= RANK_TOL * scale:

@@ -96,7 +96,7 @@ class Path:
 
 
 class SplinePath(Path):
-    """Joint-space cubic spline through waypoints (scipy CubicSpline's arithmetic: tot.path.cubic)."""
+    """Joint-space cubic spline through waypoints (scipy.interpolate.CubicSpline)."""
 
     def __init__(self, q: np.ndarray, s: np.ndarray | None = None, bc: str = "not-a-knot"):
         q = np.asarray(q, dtype=float)
@@ -109,9 +109,9 @@ class SplinePath(Path):
         bc_type = "clamped" if bc == "clamped" else ("natural" if bc == "natural" else "not-a-knot")
         if len(q) == 2 and bc_type == "not-a-knot":
             bc_type = "natural"  # two points: a straight line
-        from .cubic import CubicSpline
+        from scipy.interpolate import CubicSpline
 
-        self._cs = CubicSpline(s, q, bc_type=bc_type)  # C2: q'' continuous at knots
+        self._cs = CubicSpline(s, q, axis=0, bc_type=bc_type)  # C2: q'' continuous at knots
         self.knots = s[1:-1]
 
     def _eval(self, s, order):
@@ -316,10 +316,10 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
         lo, hi = s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)]
         x, v = float(s[i]), float(speed[i])
         if v > STALL_RTOL * scale:
-            from ..bounded import minimize_bounded  # scipy's method="bounded", without scipy.optimize
+            from scipy.optimize import minimize_scalar
 
-            r = minimize_bounded(lambda u: float(np.max(np.abs(path(np.array([s[i] + u]), 1)))),
-                                 bounds=(lo - s[i], hi - s[i]), xatol=1e-15)
+            r = minimize_scalar(lambda u: float(np.max(np.abs(path(np.array([s[i] + u]), 1)))),
+                                bounds=(lo - s[i], hi - s[i]), method="bounded", options={"xatol": 1e-15})
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= STALL_RTOL * scale:

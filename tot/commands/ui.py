@@ -7,13 +7,11 @@
 - ``warn(msg)``: solver messages and warnings on stderr (shown even with ``-q``).
 - ``status(text)``: (plain text) a rich spinner on stderr for anything that may take over a second (only
   on a terminal, never with ``-q``); with ``-v`` the elapsed time is printed afterwards.
-- ``numba_notice()``: one note when one of tot's numba kernels is compiled (a cache miss), or
-  when their ahead-of-time extensions are built (tot.kernels).
+- ``numba_notice()``: one note when one of tot's numba kernels is compiled (a cache miss).
 """
 from __future__ import annotations
 
 import contextlib
-import sys
 import time
 
 _state = {"quiet": False, "verbose": 0, "data_on_stdout": False}
@@ -91,37 +89,15 @@ def status(text: str):
 
 
 NUMBA_NOTE = "compiling tot's numba kernels (first run after install; 10-30 s, cached afterwards)"
-AOT_NOTE = "compiling tot's numba kernels ahead of time (once after install; 20-60 s per solver family)"
-BACKGROUND_NOTE = ("compiling tot's numba kernels ahead of time in the background (once after install, "
-                   "a few minutes of one core): later runs start faster")
 
 
 def numba_notice() -> None:
     """Say so (once) when one of tot's numba kernels is really being compiled: numba's
     "numba:compile" event, which fires on a cache miss only (a kernel loaded from the on-disk
-    cache says nothing). Listens from now on; if numba is not imported yet, from its import."""
+    cache says nothing). Imports numba (the solve that follows needs it anyway)."""
     if _state.get("numba_listening"):
         return
     _state["numba_listening"] = True
-    from .. import kernels
-
-    kernels.build_listeners.append(_on_build)
-    if "numba" in sys.modules:
-        _listen()
-    else:
-        sys.meta_path.insert(0, _OnImport())
-
-
-def _on_build(kind: str, module) -> None:
-    """tot.kernels is about to build an extension ("now") or has started the background build."""
-    if kind == "background":
-        note(BACKGROUND_NOTE)
-    elif not _state.get("aot_said"):
-        _state["aot_said"] = True  # once per process
-        note(AOT_NOTE)
-
-
-def _listen() -> None:
     from numba.core import event
 
     class _Note(event.Listener):
@@ -136,25 +112,3 @@ def _listen() -> None:
             pass
 
     event.register("numba:compile", _Note())
-
-
-class _OnImport:
-    """sys.meta_path entry that installs the listener right after numba's own import."""
-
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname != "numba":
-            return None
-        import importlib.util
-
-        sys.meta_path.remove(self)
-        spec = importlib.util.find_spec(fullname)
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec
-        run = spec.loader.exec_module
-
-        def exec_module(module):
-            run(module)
-            _listen()
-
-        spec.loader.exec_module = exec_module
-        return spec

@@ -3,9 +3,12 @@
 It tests conditions every admissible motion needs, each exactly (no discretization of the
 motion), and names the first s where one fails, the tendon and the number:
 
-    rank      G(q(s)) has full row rank on the whole path: a fine table, local minima of the
-              smallest singular value refined between its points (a link passing through a
-              configuration where G vanishes between two grid points is found);
+    rank      where G(q(s)) drops row rank (a fine table, local minima of the smallest singular
+              value refined between its points: a link passing through a configuration where G
+              vanishes between two grid points is found), the path must not need a generalized
+              force the tendons cannot produce there: some a and b >= 0 with tau = m_s a +
+              c_s b + g_s in the range of G (coasting through with a = 0, say); else the error
+              names s and the direction u in the left null space of G;
     motion    at every table point some b = sdot^2 >= 0 is admissible (the MVC exists);
     start     (s = 0, sdot_start) is admissible; from rest the largest path acceleration is
               positive (else the path cannot start: gravity wins, or the tendons only push back);
@@ -83,7 +86,7 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     c = problem.coeffs(s)
     diag = Diagnosis(problem)
     if problem.has_tendons:
-        check_rank_refined(problem, c.s, c.G)
+        check_rank_refined(problem, c)
 
     def holding(k: int) -> str:
         if not problem.has_tendons:
@@ -114,9 +117,14 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     return diag
 
 
-def check_rank_refined(problem: Problem, s: np.ndarray, G: np.ndarray) -> None:
-    """InfeasibleError at the first s where sigma_min(G) <= RANK_TOL * (largest sigma_max on the
-    path), with the local minima of sigma_min between the table points refined."""
+def check_rank_refined(problem: Problem, c) -> None:
+    """Find the points where sigma_min(G) <= RANK_TOL * (largest sigma_max on the path), the local
+    minima of sigma_min between the table points c.s refined, and judge each by what the path
+    needs there (tot.constraints.rows.need_outside_range): InfeasibleError at the first where
+    tau cannot lie in the range of G for any a and b >= 0."""
+    from .constraints.rows import need_outside_range, path_scale
+
+    s, G = c.s, c.G
     sv = np.linalg.svd(G, compute_uv=False)
     scale = float(np.max(sv[:, 0]))
     if not np.isfinite(scale) or scale <= 0:
@@ -141,12 +149,14 @@ def check_rank_refined(problem: Problem, s: np.ndarray, G: np.ndarray) -> None:
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= RANK_TOL * scale:
-            hits.append((x, v))
-    if hits:
-        x, v = min(hits)
-        raise InfeasibleError(f"G drops rank at s = {x:.6g} (smallest singular value {v:.3g}, largest on the "
-                              f"path {scale:.3g}): the tendons cannot produce every generalized force there",
-                              s=x)
+            hits.append(x)
+    if not hits:
+        return
+    scales = path_scale(c)
+    for x in sorted(hits):
+        msg = need_outside_range(problem.coeffs(np.array([x])), scales)
+        if msg:
+            raise InfeasibleError(msg, s=x)
 
 
 def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):

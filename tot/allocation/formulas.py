@@ -24,7 +24,9 @@ Solutions of G t = tau (Sec. 3), from the SVD G = U Sigma V^T with rank r:
 Tolerances (stated once, used everywhere):
   * rank: singular values sigma_i <= tol count as zero, tol = max(n, m) * eps * sigma_1
     (the numpy.linalg.matrix_rank convention) unless given.
-  * existence: ||G_L tau||_2 <= EXIST_RTOL * max(||tau||_2, TINY)   with EXIST_RTOL = 1e-9.
+  * existence: ||G_L tau||_2 <= EXIST_RTOL * ||tau||_2 + EXIST_ATOL   with EXIST_RTOL = 1e-9 and
+    EXIST_ATOL = 1e-12 N m (where G drops rank, G = 0 say, the part of tau outside its range that
+    a solver's rounding leaves, ~1e-14 N m, is no generalized force to produce).
   * admissibility: S <= delta + FEAS_TOL with FEAS_TOL = 1e-9 (the closed set; the paper's
     Definition 1 is the open set, S < 1).
 
@@ -43,8 +45,8 @@ import numpy as np
 from .box import TensionBox, bounds
 
 EXIST_RTOL = 1e-9
+EXIST_ATOL = 1e-12  # N m
 FEAS_TOL = 1e-9
-_TINY = 1e-300
 
 __all__ = [
     "EXIST_RTOL", "FEAS_TOL", "Status", "Allocation", "decompose", "rank", "rho", "exists",
@@ -119,7 +121,7 @@ def rho(G, tol: float | None = None) -> int:
 
 
 def exists(G, tau, tol: float | None = None, rank_tol: float | None = None) -> bool:
-    """Is G t = tau solvable?  ||G_L tau||_2 <= tol * ||tau||_2 with G_L = U[:, rank:]^T.
+    """Is G t = tau solvable?  ||G_L tau||_2 <= tol * ||tau||_2 + EXIST_ATOL with G_L = U[:, rank:]^T.
 
     tol defaults to EXIST_RTOL = 1e-9 (relative to ||tau||_2); rank_tol as in :func:`decompose`.
     tau = 0 always has a solution.
@@ -137,7 +139,7 @@ def _exists_from_u(U, r, tau, tol) -> bool:
     if r == U.shape[0]:
         return True
     res = np.linalg.norm(U[:, r:].T @ tau)
-    return bool(res <= tol * max(np.linalg.norm(tau), _TINY))
+    return bool(res <= tol * np.linalg.norm(tau) + EXIST_ATOL)
 
 
 # ----------------------------------------------------------------------------- eta
@@ -276,7 +278,7 @@ def _least_squares_svd(G, tau, t_d, tol):
     drop = np.ones((N, n), dtype=bool)
     drop[:, :k] = ~keep
     res = np.sqrt(np.sum(np.where(drop, Ut_tau, 0.0) ** 2, axis=1))
-    ok = res <= EXIST_RTOL * np.maximum(np.linalg.norm(tau, axis=1), _TINY)
+    ok = res <= EXIST_RTOL * np.linalg.norm(tau, axis=1) + EXIST_ATOL
     t[~ok] = np.nan
     return t
 

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..allocation.formulas import rank
 from ..errors import InfeasibleError, TotError
 from ..problem import PathCoeffs, Problem
 from .facets import facet_count, facet_normals, support
@@ -48,48 +47,163 @@ class Canonical:
         return Canonical(self.s[idx], self.A[idx], self.B[idx], self.C[idx], self.b_max[idx], self.labels)
 
 
-def check_rank(c: PathCoeffs, who: str = "") -> None:
-    """Raise InfeasibleError at the first s where G(q(s)) drops row rank."""
-    check_rank_G(c.G, c.s, who)
-
-
-def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "") -> None:
-    """The same for G (N, n, m) given at the points s (N,)."""
-    if G.shape[2] == 0:
-        return
+def deficient(G: np.ndarray, scale: float | None = None) -> np.ndarray:
+    """Mask (N,) of the points where G (N, n, m) has row rank < n: sigma_min <= RANK_TOL sigma,
+    sigma the largest singular value there or ``scale`` (the path's largest), whichever is larger."""
     N, n, m = G.shape
-    if 0 < n <= m and N:  # compiled QR: rank n is certain where n cond_1(R) < 1 / RANK_TOL
+    bad = np.zeros(N, dtype=bool)
+    if m == 0 or n == 0 or not N:
+        return bad
+    unsure = np.ones(N, dtype=bool)
+    if n <= m:  # compiled QR: rank n is certain where n cond_1(R) < 1 / RANK_TOL
         from ..allocation._simplex import _cond1_R
 
         unsure = ~(n * _cond1_R(np.ascontiguousarray(G)) < 0.01 / RANK_TOL)
-        if not np.any(unsure):
-            return
-        G, s = G[unsure], np.asarray(s)[unsure]
-    sv = np.linalg.svd(G, compute_uv=False)
-    bad = sv[:, -1] <= RANK_TOL * np.maximum(sv[:, 0], 1e-300)  # rank(G, rtol=RANK_TOL) < n, vectorized
-    if np.any(bad):
+    if scale is not None:
+        unsure |= np.abs(G).max(axis=(1, 2)) <= RANK_TOL * scale * 10
+    if np.any(unsure):
+        sv = np.linalg.svd(G[unsure], compute_uv=False)
+        ref = np.maximum(sv[:, 0], 1e-300 if scale is None else scale)
+        bad[unsure] = sv[:, -1] <= RANK_TOL * ref
+    return bad
+
+
+def split_range(G: np.ndarray, scale: float | None = None):
+    """For one G (n, m): (U_r (n, r), U_0 (n, n - r)), orthonormal bases of the range of G and of
+    its left null space, the rank r by RANK_TOL (relative to ``scale`` if larger than sigma_1)."""
+    U, sv, _ = np.linalg.svd(G)
+    ref = max(float(sv[0]) if sv.size else 0.0, scale or 0.0, 1e-300)
+    r = int(np.sum(sv > RANK_TOL * ref))
+    return U[:, :r], U[:, r:]
+
+
+NEED_RTOL = 1e-9  # a coefficient of the need u . tau below this (of its largest on the path) is 0
+
+
+def check_rank(c: PathCoeffs, who: str = "", scale=None) -> None:
+    """Judge every point where G(q(s)) drops row rank by what the path needs there (Sec. 3:
+    G t = tau is solvable iff U_0^T tau = 0, U_0 the left null space of G): raise InfeasibleError
+    (s, direction) where no b >= 0 and a give U_0^T (m_s a + c_s b + g_s) = 0. Where some (a, b)
+    does (coasting through with a = 0, say), the point is kept: the tendon rows there are the
+    flat zonotope's (equality rows along U_0, facets in the range). ``scale``: the path's largest
+    (sigma_1 of G, |m_s|, |c_s|, |g_s|); by default from the points of ``c``."""
+    if c.G.shape[2] == 0 or not len(c.s):
+        return
+    if scale is None:
+        scale = path_scale(c)
+    bad = np.nonzero(deficient(c.G, scale[0]))[0]
+    for k in bad:
+        msg = need_outside_range(c.take(np.array([k])), scale)
+        if msg:
+            raise InfeasibleError(f"{who}{msg}", s=float(c.s[k]))
+
+
+def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "", coeffs=None) -> None:
+    """check_rank for G (N, n, m) given at the points s (N,); ``coeffs(idx)`` gives the
+    PathCoeffs at the rank-deficient points (without it such a point is an error)."""
+    bad = deficient(G)
+    if not np.any(bad):
+        return
+    if coeffs is None:
         k = int(np.argmax(bad))
-        r = rank(sv=sv[k], shape=G.shape[1:], rtol=RANK_TOL)
-        raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g} (rank {r} "
-                              f"< n = {G.shape[1]}): the tendons cannot produce every torque there", s=float(s[k]))
+        raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g}: the tendons cannot produce every torque "
+                              f"there", s=float(s[k]))
+    check_rank(coeffs(np.nonzero(bad)[0]), who, scale=(float(np.max(np.linalg.svd(G, compute_uv=False)[:, 0])),
+                                                        None, None, None))
+
+
+def path_scale(c: PathCoeffs):
+    """(sigma_1 of G, |m_s|, |c_s|, |g_s|): the largest of each over the points of c."""
+    sv = float(np.max(np.linalg.norm(c.G, ord=2, axis=(1, 2)))) if len(c.s) else 0.0
+    return (sv,) + tuple(float(np.max(np.linalg.norm(x, axis=1))) for x in (c.m_s, c.c_s, c.g_s))
+
+
+def need_outside_range(c: PathCoeffs, scale) -> str:
+    """At one point (c of length 1) where G drops rank: "" if some a and b >= 0 give
+    U_0^T tau = 0 (tau = m_s a + c_s b + g_s), else the message naming s and the direction u
+    (the vector of U_0 along which tau would need a component). Coefficients below NEED_RTOL of
+    their path scale count as 0 (the point s is known to ~1e-13 only)."""
+    from ..feasibility import linprog_highs
+
+    _, U0 = split_range(c.G[0], scale[0])
+    if U0.shape[1] == 0:
+        return ""
+    cols = []
+    for x, sc in zip((c.m_s[0], c.c_s[0], c.g_s[0]), scale[1:]):
+        y = U0.T @ x
+        sc = np.linalg.norm(x) if sc is None else sc
+        cols.append(np.where(np.abs(y) <= NEED_RTOL * max(sc, 1e-300), 0.0, y))
+    al, be, ga = cols
+    r = linprog_highs(np.zeros(2), A_eq=np.stack([al, be], axis=1), b_eq=-ga, bounds=[(None, None), (0.0, None)])
+    if r.status == 0:
+        return ""
+    # the direction: the part of U_0 in which tau cannot vanish (least-squares residual at b = 0,
+    # or along the b-column when a cannot help)
+    if np.any(al):
+        proj = np.eye(len(al)) - np.outer(al, al) / (al @ al)
+        w = proj @ (be if np.linalg.norm(proj @ be) > 0 else ga)
+    else:
+        w = be if np.any(be) else ga
+    u = U0 @ (w / max(np.linalg.norm(w), 1e-300))
+    if float(u @ c.g_s[0]) < 0 or (not np.any(u @ c.g_s[0]) and float(u @ c.c_s[0]) < 0):
+        u = -u
+    return (f"G drops rank at s = {c.s[0]:.6g} (rank {c.G.shape[1] - U0.shape[1]} < n = {c.G.shape[1]}) and the "
+            f"path needs a generalized force along u = [{', '.join(f'{x:.4g}' for x in u)}] there (the left null "
+            f"space of G, which the tendons cannot produce): u . tau = {u @ c.m_s[0]:.4g} a + "
+            f"{u @ c.c_s[0]:.4g} b + {u @ c.g_s[0]:.4g} is not 0 for any a and b = sdot^2 >= 0")
+
+
+def _flat_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool):
+    """Rows nu . tau <= h for one rank-deficient G (n, m): +-u for u in U_0 (tau in the range:
+    an equality pair, h the support, ~0), and with ``facets`` the facets of the flat zonotope
+    within the range (normals U_r w, w orthogonal to r-1 columns of U_r^T G)."""
+    Ur, U0 = split_range(G)
+    nu = [U0.T, -U0.T]
+    if facets and Ur.shape[1]:
+        w = facet_normals((Ur.T @ G)[None])[0]  # (C(m, r-1), r)
+        nu += [w @ Ur.T, -(w @ Ur.T)]
+    nu = np.concatenate(nu, axis=0)
+    return nu, support(nu[None], G[None], lo, hi)[0]
+
+
+def _with_flat_rows(G, F, h, lo, hi, facets: bool):
+    """F, h with the rows of :func:`_flat_rows` appended at the rank-deficient points of G (zero
+    rows, always satisfied, elsewhere); F, h unchanged if G keeps full row rank."""
+    bad = np.nonzero(deficient(G))[0]
+    if not len(bad):
+        return F, h
+    extra = [_flat_rows(G[k], lo, hi, facets) for k in bad]
+    width = max(len(e[1]) for e in extra)
+    F2 = np.zeros(F.shape[:1] + (width,) + F.shape[2:])
+    h2 = np.zeros(h.shape[:1] + (width,))
+    for k, (nu, hk) in zip(bad, extra):
+        F2[k, :len(hk)], h2[k, :len(hk)] = nu, hk
+    return np.concatenate([F, F2], axis=1), np.concatenate([h, h2], axis=1)
 
 
 def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     """Corollary 2 as rows F tau <= h: t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d,
-    lo <= t <= hi. F (N, 2m, n), h (N, 2m). G has full row rank here (check_rank), so
-    G_pinv = G^T (G G^T)^-1."""
+    lo <= t <= hi. F (N, 2m, n), h (N, 2m). Where G has full row rank G_pinv = G^T (G G^T)^-1.
+    Where G drops rank G_pinv is the pseudo-inverse truncated at RANK_TOL, so t is the
+    tension nearest t_d with G t = tau (tau in the reduced range, by the rows appended there:
+    see :func:`_with_flat_rows`); t may jump at such a point, by a vector G maps to 0."""
     t_d = 0.5 * (lo + hi)
+    bad = deficient(G)
     try:
         P = np.swapaxes(np.linalg.solve(G @ np.swapaxes(G, 1, 2), G), 1, 2)  # (N, m, n)
-    except np.linalg.LinAlgError:  # rank-deficient somewhere (callers off the checked path)
+    except np.linalg.LinAlgError:  # rank-deficient somewhere
         P = np.linalg.pinv(G)
+    if np.any(bad):
+        P[bad] = np.linalg.pinv(G[bad], rcond=RANK_TOL)
     t0 = t_d - (P @ (G @ t_d)[:, :, None])[:, :, 0]  # (I - G_pinv G) t_d
-    return np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1)
+    return _with_flat_rows(G, np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1),
+                           lo, hi, facets=False)
 
 
 def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     """tau = G t with lo <= t <= hi as facet rows nu . tau <= h(nu) = nu . G t_c + |nu . G| r.
-    F (N, 2 C(m, n-1), n), h (N, 2 C(m, n-1)); rows of degenerate subsets are zero."""
+    F (N, 2 C(m, n-1), n), h (N, 2 C(m, n-1)); rows of degenerate subsets are zero. Where G drops
+    rank, the flat zonotope's rows are appended (:func:`_with_flat_rows`)."""
     N, n, m = G.shape
     F = facet_count(m, n)
     if F > FACET_LIMIT:
@@ -97,7 +211,7 @@ def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
                               f"(2 C({m}, {n - 1})), more than the explicit limit {FACET_LIMIT}")
     nu = facet_normals(G)  # (N, F/2, n)
     nu = np.concatenate([nu, -nu], axis=1)
-    return nu, support(nu, G, lo, hi)
+    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True)
 
 
 def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str):
@@ -116,17 +230,20 @@ CHUNK = 4096  # points per block of tendon rows (bounded memory: F is (points, 2
 
 
 def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
-    """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon."""
+    """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon (then, where G
+    drops rank somewhere, the equality rows along its left null space)."""
     m = len(lo)
     labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
     N = len(c.s)
-    if N <= CHUNK:
-        return (*_ab_rows(c, *least_squares_tau_rows(c.G, lo, hi)), labels)
-    A, B, C = (np.empty((N, 2 * m)) for _ in range(3))
-    for i in range(0, N, CHUNK):
-        part = c.take(slice(i, i + CHUNK))
-        A[i:i + CHUNK], B[i:i + CHUNK], C[i:i + CHUNK] = _ab_rows(part, *least_squares_tau_rows(part.G, lo, hi))
-    return A, B, C, labels
+    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi))
+             for i in range(0, max(N, 1), CHUNK)]
+    width = max(p[0].shape[1] for p in parts)
+    if width > 2 * m:
+        parts = [tuple(np.pad(x, ((0, 0), (0, width - x.shape[1]))) for x in p) for p in parts]
+        labels += tuple(f"rank-drop row {j}" for j in range(width - 2 * m))
+    if len(parts) == 1:
+        return (*parts[0], labels)
+    return (*(np.concatenate([p[i] for p in parts]) for i in range(3)), labels)
 
 
 def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
@@ -134,7 +251,8 @@ def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
     nu, h = zonotope_tau_rows(c.G, lo, hi)
     A, B, C = _ab_rows(c, nu, h)
     keep = np.any(np.abs(nu) > 0, axis=(0, 2))
-    labels = tuple(f"facet {f}" for f in range(nu.shape[1]))
+    F = facet_count(c.G.shape[2], c.G.shape[1])
+    labels = tuple(f"facet {f}" if f < F else f"rank-drop row {f - F}" for f in range(nu.shape[1]))
     return A[:, keep], B[:, keep], C[:, keep], tuple(l for l, k in zip(labels, keep) if k)
 
 

@@ -53,7 +53,7 @@ def test_default_problem_all_solvers_and_plots(tmp_path):
     assert (out / "summary.json").exists()
 
 
-@pytest.mark.parametrize("spec", ["infeasible_gravity.yaml", "rank_drop.yaml"])
+@pytest.mark.parametrize("spec", ["infeasible_gravity.yaml", "rank_drop_needed.yaml"])
 def test_infeasible_exit_1_no_traceback(spec, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "tot.cli", "solve", str(ROOT / "tests" / "data" / spec),
                            "--grid", "100", "--out", str(tmp_path), "--no-plots", "--json", str(tmp_path / "s.json")],

@@ -67,7 +67,7 @@ def test_gap_shrinks_with_grid():
     assert abs(T[1] - T[2]) < abs(T[0] - T[2])
 
 
-@pytest.mark.parametrize("spec,where", [("infeasible_gravity.yaml", 0.0), ("rank_drop.yaml", 0.5)])
+@pytest.mark.parametrize("spec,where", [("infeasible_gravity.yaml", 0.0), ("rank_drop_needed.yaml", 0.5)])
 def test_infeasible_reported_with_s(spec, where):
     p = Problem.from_file(DATA / spec)
     r = get_solver("collocation").solve(p, grid=200)

@@ -66,7 +66,7 @@ def test_bang_bang_exact():
         assert r.ok and abs(r.duration - T) <= 1e-9 * T
 
 
-@pytest.mark.parametrize("spec,where", [("infeasible_gravity.yaml", 0.0), ("rank_drop.yaml", 0.5)])
+@pytest.mark.parametrize("spec,where", [("infeasible_gravity.yaml", 0.0), ("rank_drop_needed.yaml", 0.5)])
 def test_infeasible(spec, where):
     r = get_solver("reachability").solve(Problem.from_file(ROOT / "tests" / "data" / spec), grid=200)
     assert r.status == Status.INFEASIBLE and abs(r.fail_s - where) <= 0.01 and "s =" in r.message

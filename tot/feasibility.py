@@ -124,7 +124,33 @@ def check_rank_refined(problem: Problem, c) -> None:
     tau cannot lie in the range of G for any a and b >= 0."""
     from .constraints.rows import need_outside_range, path_scale
 
-    s, G = c.s, c.G
+    hits = _drops(problem, c.s, c.G)
+    object.__setattr__(problem, "_rank_drops", (len(c.s), hits))
+    if not hits:
+        return
+    scales = path_scale(c)
+    for x in sorted(hits):
+        msg = need_outside_range(problem.coeffs(np.array([x])), scales)
+        if msg:
+            raise InfeasibleError(msg, s=x)
+
+
+def rank_drops(problem: Problem) -> list:
+    """The s where G drops rank on the path (the precheck's, or the same scan of a TABLE table:
+    cached on the problem); [] without tendons."""
+    if not problem.has_tendons or problem.path is None:
+        return []
+    cached = problem.__dict__.get("_rank_drops")
+    if cached is None:
+        s = np.linspace(0.0, 1.0, TABLE + 1)
+        c = problem.coeffs(s)
+        cached = (len(s), _drops(problem, s, c.G))
+        object.__setattr__(problem, "_rank_drops", cached)
+    return cached[1]
+
+
+def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> list:
+    """The table points and refined local minima where sigma_min(G) <= RANK_TOL * sigma_max."""
     sv = np.linalg.svd(G, compute_uv=False)
     scale = float(np.max(sv[:, 0]))
     if not np.isfinite(scale) or scale <= 0:
@@ -150,13 +176,7 @@ def check_rank_refined(problem: Problem, c) -> None:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= RANK_TOL * scale:
             hits.append(x)
-    if not hits:
-        return
-    scales = path_scale(c)
-    for x in sorted(hits):
-        msg = need_outside_range(problem.coeffs(np.array([x])), scales)
-        if msg:
-            raise InfeasibleError(msg, s=x)
+    return hits
 
 
 def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):

@@ -16,6 +16,7 @@ qddot_max, |m_s a + c_s b + g_s| <= tau_max, and b <= (qdot_max / |q'|)^2 into b
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 
@@ -147,10 +148,14 @@ def need_outside_range(c: PathCoeffs, scale) -> str:
     u = U0 @ (w / max(np.linalg.norm(w), 1e-300))
     if float(u @ c.g_s[0]) < 0 or (not np.any(u @ c.g_s[0]) and float(u @ c.c_s[0]) < 0):
         u = -u
+    k = [float(u @ x[0]) for x in (c.m_s, c.c_s, c.g_s)]
+    k = [0.0 if abs(v) <= NEED_RTOL * max(np.linalg.norm(x[0]) if sc is None else sc, 1e-300) else v
+         for v, x, sc in zip(k, (c.m_s, c.c_s, c.g_s), scale[1:])]
+    u = np.where(np.abs(u) <= 1e-12, 0.0, u)
     return (f"G drops rank at s = {c.s[0]:.6g} (rank {c.G.shape[1] - U0.shape[1]} < n = {c.G.shape[1]}) and the "
             f"path needs a generalized force along u = [{', '.join(f'{x:.4g}' for x in u)}] there (the left null "
-            f"space of G, which the tendons cannot produce): u . tau = {u @ c.m_s[0]:.4g} a + "
-            f"{u @ c.c_s[0]:.4g} b + {u @ c.g_s[0]:.4g} is not 0 for any a and b = sdot^2 >= 0")
+            f"space of G, which the tendons cannot produce): u . tau = {k[0]:.4g} a + {k[1]:.4g} b + {k[2]:.4g} "
+            f"is not 0 for any a and b = sdot^2 >= 0")
 
 
 def _flat_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool):
@@ -166,14 +171,28 @@ def _flat_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool):
     return nu, support(nu[None], G[None], lo, hi)[0]
 
 
-def _with_flat_rows(G, F, h, lo, hi, facets: bool):
+def flat_width(n: int, m: int, facets: bool) -> int:
+    """Rows :func:`_flat_rows` can give at a rank-deficient point (rank r < n): 2 (n - r) along
+    U_0, with ``facets`` 2 C(m, r - 1) in the range; n = 1 zonotopes need none (their two rows
+    +-tau <= h are exact at G = 0 too)."""
+    if facets:
+        return 0 if n == 1 else max(2 * (n - r) + 2 * comb(m, r - 1) for r in range(1, n))
+    return 2 * n
+
+
+def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None):
     """F, h with the rows of :func:`_flat_rows` appended at the rank-deficient points of G (zero
-    rows, always satisfied, elsewhere); F, h unchanged if G keeps full row rank."""
+    rows, always satisfied, elsewhere). ``width``: that many rows appended at every point (a
+    problem whose path drops rank: the same row count on every set of points); None: as many as
+    the points of G need (none if G keeps full row rank)."""
+    N, n, m = G.shape
+    if width == 0 or (facets and n == 1):
+        return F, h
     bad = np.nonzero(deficient(G))[0]
-    if not len(bad):
+    if not len(bad) and width is None:
         return F, h
     extra = [_flat_rows(G[k], lo, hi, facets) for k in bad]
-    width = max(len(e[1]) for e in extra)
+    width = max(len(e[1]) for e in extra) if width is None else width
     F2 = np.zeros(F.shape[:1] + (width,) + F.shape[2:])
     h2 = np.zeros(h.shape[:1] + (width,))
     for k, (nu, hk) in zip(bad, extra):
@@ -181,7 +200,7 @@ def _with_flat_rows(G, F, h, lo, hi, facets: bool):
     return np.concatenate([F, F2], axis=1), np.concatenate([h, h2], axis=1)
 
 
-def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
     """Corollary 2 as rows F tau <= h: t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d,
     lo <= t <= hi. F (N, 2m, n), h (N, 2m). Where G has full row rank G_pinv = G^T (G G^T)^-1.
     Where G drops rank G_pinv is the pseudo-inverse truncated at RANK_TOL, so t is the
@@ -197,10 +216,10 @@ def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
         P[bad] = np.linalg.pinv(G[bad], rcond=RANK_TOL)
     t0 = t_d - (P @ (G @ t_d)[:, :, None])[:, :, 0]  # (I - G_pinv G) t_d
     return _with_flat_rows(G, np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1),
-                           lo, hi, facets=False)
+                           lo, hi, facets=False, width=width)
 
 
-def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
     """tau = G t with lo <= t <= hi as facet rows nu . tau <= h(nu) = nu . G t_c + |nu . G| r.
     F (N, 2 C(m, n-1), n), h (N, 2 C(m, n-1)); rows of degenerate subsets are zero. Where G drops
     rank, the flat zonotope's rows are appended (:func:`_with_flat_rows`)."""
@@ -211,7 +230,7 @@ def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray):
                               f"(2 C({m}, {n - 1})), more than the explicit limit {FACET_LIMIT}")
     nu = facet_normals(G)  # (N, F/2, n)
     nu = np.concatenate([nu, -nu], axis=1)
-    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True)
+    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True, width=width)
 
 
 def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str):
@@ -229,13 +248,13 @@ def _ab_rows(c: PathCoeffs, F: np.ndarray, h: np.ndarray):
 CHUNK = 4096  # points per block of tendon rows (bounded memory: F is (points, 2m, n))
 
 
-def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
+def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
     """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon (then, where G
     drops rank somewhere, the equality rows along its left null space)."""
     m = len(lo)
     labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
     N = len(c.s)
-    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi))
+    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi, width))
              for i in range(0, max(N, 1), CHUNK)]
     width = max(p[0].shape[1] for p in parts)
     if width > 2 * m:
@@ -246,9 +265,9 @@ def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
     return (*(np.concatenate([p[i] for p in parts]) for i in range(3)), labels)
 
 
-def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray):
+def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
     """Free / minmax rows in (a, b): the zonotope facets, degenerate subsets dropped."""
-    nu, h = zonotope_tau_rows(c.G, lo, hi)
+    nu, h = zonotope_tau_rows(c.G, lo, hi, width)
     A, B, C = _ab_rows(c, nu, h)
     keep = np.any(np.abs(nu) > 0, axis=(0, 2))
     F = facet_count(c.G.shape[2], c.G.shape[1])
@@ -264,10 +283,13 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     N, n = c.q.shape
     rows: list[tuple] = []
     if problem.has_tendons and tendons:
+        from ..feasibility import rank_drops
+
         check_rank(c)
         box = problem.box
-        rows.append(least_squares_rows(c, box.lo, box.hi) if mode == "least_squares"
-                    else zonotope_rows(c, box.lo, box.hi))
+        width = flat_width(n, problem.model.m, mode != "least_squares") if rank_drops(problem) else 0
+        rows.append(least_squares_rows(c, box.lo, box.hi, width) if mode == "least_squares"
+                    else zonotope_rows(c, box.lo, box.hi, width))
     b_max = np.full(N, np.inf)
     for limit in LIMITS:
         r = limit.rows(problem, c)

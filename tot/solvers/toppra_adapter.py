@@ -100,6 +100,7 @@ class _RowTable:
         self.lo, self.hi = problem.tension_box()
         self.n, self.m = problem.model.n, problem.model.m
         self.keep = None
+        self.width = 0
         F, h = self._rows(q_grid, first=True)
         self._table = {q.tobytes(): (Fk, hk) for q, Fk, hk in zip(q_grid, F, h)}
 
@@ -116,6 +117,12 @@ class _RowTable:
 
     def _finite_rows(self, G: np.ndarray, first: bool):
         F, h = tension_rows(G, self.lo, self.hi, self.mode)
+        if first:
+            self.width = F.shape[1]  # with the rank-drop rows of the path's rank-deficient points
+        elif F.shape[1] != self.width:  # (off the table: inert zero rows, or only the path's width)
+            w = min(F.shape[1], self.width)
+            F = np.pad(F[:, :w], ((0, 0), (0, self.width - w), (0, 0)))
+            h = np.pad(h[:, :w], ((0, 0), (0, self.width - w)))
         if self.mode == "least_squares":
             return F, h
         if first:  # drop the facets of subsets degenerate all along the path
@@ -198,7 +205,8 @@ class ToppraSolver(Solver):
         if problem.has_tendons:
             mode = problem.allocation
             q_grid = path(gridpoints, 0)
-            check_rank_G(problem.model.G_batch(q_grid), gridpoints, who="toppra: ")
+            check_rank_G(problem.model.G_batch(q_grid), gridpoints, who="toppra: ",
+                         coeffs=lambda idx: problem.coeffs(gridpoints[idx]))
             if mode in ("free", "minmax"):
                 F = facet_count(m, n)
                 mem = 2 * len(gridpoints) * F * n * 8

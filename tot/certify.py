@@ -71,16 +71,20 @@ class _Tensions:
     whole stream (as one call of :func:`tensions_for` over all of it)."""
 
     def __init__(self, problem: Problem, mode: str | None = None):
+        from .feasibility import RANK_TOL, rank_scale
+
         self.mode = mode or problem.allocation
         self.box = problem.box
         self.allocator = None
+        scale = rank_scale(problem) if problem.has_tendons and problem.path is not None else None
+        self.rank_tol = None if scale is None else RANK_TOL * scale  # where G drops rank on the path
 
     def __call__(self, G, tau) -> np.ndarray:
         box = self.box
         if self.mode == "least_squares":
-            return alloc.least_squares_batch(G, tau, box.t_min, box.t_max)
-        if self.allocator is None:
-            self.allocator = alloc.MinMaxAllocator(box.t_min, box.t_max, box=box)  # warm-started along the path
+            return alloc.least_squares_batch(G, tau, box.t_min, box.t_max, tol=self.rank_tol)
+        if self.allocator is None:  # warm-started along the path
+            self.allocator = alloc.MinMaxAllocator(box.t_min, box.t_max, box=box, rank_tol=self.rank_tol)
         return _minmax_stream(self.allocator, G, tau)
 
 

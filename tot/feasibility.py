@@ -124,8 +124,8 @@ def check_rank_refined(problem: Problem, c) -> None:
     tau cannot lie in the range of G for any a and b >= 0."""
     from .constraints.rows import need_outside_range, path_scale
 
-    hits = _drops(problem, c.s, c.G)
-    object.__setattr__(problem, "_rank_drops", (len(c.s), hits))
+    hits, sigma = _drops(problem, c.s, c.G)
+    object.__setattr__(problem, "_rank_drops", (hits, sigma))
     if not hits:
         return
     scales = path_scale(c)
@@ -140,17 +140,28 @@ def rank_drops(problem: Problem) -> list:
     cached on the problem); [] without tendons."""
     if not problem.has_tendons or problem.path is None:
         return []
+    return _rank_cache(problem)[0]
+
+
+def rank_scale(problem: Problem) -> float | None:
+    """The largest singular value of G on the path where G drops rank somewhere, else None. A
+    rank test against it (RANK_TOL times it: an absolute threshold, so G = 1e-17 at theta = 0 is
+    0) replaces each point's own relative one there."""
+    return _rank_cache(problem)[1] if rank_drops(problem) else None
+
+
+def _rank_cache(problem: Problem):
     cached = problem.__dict__.get("_rank_drops")
     if cached is None:
         s = np.linspace(0.0, 1.0, TABLE + 1)
-        c = problem.coeffs(s)
-        cached = (len(s), _drops(problem, s, c.G))
+        cached = _drops(problem, s, problem.coeffs(s).G)
         object.__setattr__(problem, "_rank_drops", cached)
-    return cached[1]
+    return cached
 
 
 def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> list:
-    """The table points and refined local minima where sigma_min(G) <= RANK_TOL * sigma_max."""
+    """(the table points and refined local minima where sigma_min(G) <= RANK_TOL * sigma_max,
+    sigma_max: the largest singular value of G on the table)."""
     sv = np.linalg.svd(G, compute_uv=False)
     scale = float(np.max(sv[:, 0]))
     if not np.isfinite(scale) or scale <= 0:
@@ -176,7 +187,7 @@ def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> list:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= RANK_TOL * scale:
             hits.append(x)
-    return hits
+    return hits, scale
 
 
 def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):

@@ -25,8 +25,9 @@ Tolerances (stated once, used everywhere):
   * rank: singular values sigma_i <= tol count as zero, tol = max(n, m) * eps * sigma_1
     (the numpy.linalg.matrix_rank convention) unless given.
   * existence: ||G_L tau||_2 <= EXIST_RTOL * ||tau||_2 + EXIST_ATOL   with EXIST_RTOL = 1e-9 and
-    EXIST_ATOL = 1e-12 N m (where G drops rank, G = 0 say, the part of tau outside its range that
-    a solver's rounding leaves, ~1e-14 N m, is no generalized force to produce).
+    EXIST_ATOL = 1e-9 N m (where G drops rank, G = 0 say, the part of tau outside its range that
+    a solver leaves, 1e-14 (reachability) .. 2e-12 N m (IPOPT), is no force to produce; the
+    certificate bounds the residual |G t - tau| itself, by 1e-6 max(1, |tau|)).
   * admissibility: S <= delta + FEAS_TOL with FEAS_TOL = 1e-9 (the closed set; the paper's
     Definition 1 is the open set, S < 1).
 
@@ -45,7 +46,7 @@ import numpy as np
 from .box import TensionBox, bounds
 
 EXIST_RTOL = 1e-9
-EXIST_ATOL = 1e-12  # N m
+EXIST_ATOL = 1e-9  # N m
 FEAS_TOL = 1e-9
 
 __all__ = [

@@ -130,8 +130,12 @@ class MinMaxAllocator:
     "highs" (HiGHS solves), "fallback" (dual simplex gave up, HiGHS used), "pivots" (total).
     """
 
-    def __init__(self, t_min, t_max, delta: float = 1.0, warm_start: bool = True, box: TensionBox | None = None):
+    def __init__(self, t_min, t_max, delta: float = 1.0, warm_start: bool = True, box: TensionBox | None = None,
+                 rank_tol: float | None = None):
         # box: a TensionBox with these bounds (validated already: its t_min, t_max are taken as they are)
+        # rank_tol: singular values of G at or below it are 0 (an absolute threshold: a path where G
+        # drops rank, tot.feasibility.rank_scale); None: the relative test of decompose()
+        self.rank_tol = rank_tol
         self.box = TensionBox(t_min, t_max) if box is None else _unshrunk(box)
         self.t_min, self.t_max = self.box.t_min, self.box.t_max
         self.m = self.box.m
@@ -153,6 +157,10 @@ class MinMaxAllocator:
             raise ValueError(f"MinMaxAllocator: G has {m} columns, bounds are for {self.m} tendons")
         if tau.shape != (n,):
             raise ValueError(f"MinMaxAllocator: tau has shape {tau.shape}, G is {n} x {m}")
+        if self.rank_tol is not None:
+            U, sv, Vt = np.linalg.svd(G)
+            if sv.size and sv[-1] <= self.rank_tol:  # rank-deficient: the reduced range (Sec. 3)
+                return self._solve_svd(G, tau, U, sv, Vt)
         if m - n == 1:
             U, sv, Vt = np.linalg.svd(G)
             r = _rank(sv, n, m, None)
@@ -196,6 +204,8 @@ class MinMaxAllocator:
         cond_max = 1.0 / (100.0 * m * _EPS * n * self._d_ratio)
         t, ok = _minmax_rho1_batch(np.ascontiguousarray(G), np.ascontiguousarray(tau), self.d, self.t_d, cond_max)
         self.stats["1d"] += int(np.sum(ok))
+        if self.rank_tol is not None:
+            ok &= np.linalg.svd(G, compute_uv=False)[:, -1] > self.rank_tol
         for k in np.flatnonzero(~ok):
             t[k] = self(G[k], tau[k]).t
         return t
@@ -212,7 +222,7 @@ class MinMaxAllocator:
         """Rank and existence as in :func:`allocate`, then the dual simplex on Z = D G_perp."""
         self.stats["svd"] += 1
         n, m = G.shape
-        r = _rank(sv, n, m, None)
+        r = _rank(sv, n, m, self.rank_tol)
         if not _exists_from_u(U, r, tau, None):
             self._active = None
             return _no_solution(m)

@@ -158,17 +158,27 @@ def need_outside_range(c: PathCoeffs, scale) -> str:
             f"is not 0 for any a and b = sdot^2 >= 0")
 
 
-def _flat_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool):
-    """Rows nu . tau <= h for one rank-deficient G (n, m): +-u for u in U_0 (tau in the range:
-    an equality pair, h the support, ~0), and with ``facets`` the facets of the flat zonotope
-    within the range (normals U_r w, w orthogonal to r-1 columns of U_r^T G)."""
-    Ur, U0 = split_range(G)
-    nu = [U0.T, -U0.T]
+def flat_zonotope(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool = True, scale: float | None = None):
+    """The flat zonotope G [lo, hi] at one rank-deficient G (n, m) as (U_0^T (n-r, n), e (n-r,),
+    W (f, n), h (f,)): U_0^T tau = e (tau in the range, e = U_0^T G t_c ~ 0) and W tau <= h, the
+    facets within the range (with ``facets``; normals U_r w, w orthogonal to r-1 columns of
+    U_r^T G, both orientations, h the support)."""
+    Ur, U0 = split_range(G, scale)
+    e = U0.T @ (G @ (0.5 * (lo + hi)))
+    W = np.zeros((0, G.shape[0]))
     if facets and Ur.shape[1]:
         w = facet_normals((Ur.T @ G)[None])[0]  # (C(m, r-1), r)
-        nu += [w @ Ur.T, -(w @ Ur.T)]
-    nu = np.concatenate(nu, axis=0)
-    return nu, support(nu[None], G[None], lo, hi)[0]
+        w = w[np.any(w != 0, axis=1)]
+        W = np.concatenate([w @ Ur.T, -(w @ Ur.T)])
+    return U0.T, e, W, support(W[None], G[None], lo, hi)[0]
+
+
+def _flat_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, facets: bool, scale: float | None = None):
+    """:func:`flat_zonotope` as rows nu . tau <= h only (the equalities as pairs +-u, h the
+    support of +-u: ~0)."""
+    U0t, _, W, hw = flat_zonotope(G, lo, hi, facets, scale)
+    nu = np.concatenate([U0t, -U0t])
+    return np.concatenate([nu, W]), np.concatenate([support(nu[None], G[None], lo, hi)[0], hw])
 
 
 def flat_width(n: int, m: int, facets: bool) -> int:
@@ -180,7 +190,7 @@ def flat_width(n: int, m: int, facets: bool) -> int:
     return 2 * n
 
 
-def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None):
+def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None, scale: float | None = None):
     """F, h with the rows of :func:`_flat_rows` appended at the rank-deficient points of G (zero
     rows, always satisfied, elsewhere). ``width``: that many rows appended at every point (a
     problem whose path drops rank: the same row count on every set of points); None: as many as
@@ -188,10 +198,10 @@ def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None):
     N, n, m = G.shape
     if width == 0 or (facets and n == 1):
         return F, h
-    bad = np.nonzero(deficient(G))[0]
+    bad = np.nonzero(deficient(G, scale))[0]
     if not len(bad) and width is None:
         return F, h
-    extra = [_flat_rows(G[k], lo, hi, facets) for k in bad]
+    extra = [_flat_rows(G[k], lo, hi, facets, scale) for k in bad]
     width = max(len(e[1]) for e in extra) if width is None else width
     F2 = np.zeros(F.shape[:1] + (width,) + F.shape[2:])
     h2 = np.zeros(h.shape[:1] + (width,))
@@ -200,26 +210,31 @@ def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None):
     return np.concatenate([F, F2], axis=1), np.concatenate([h, h2], axis=1)
 
 
-def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
+def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
+                           scale: float | None = None):
     """Corollary 2 as rows F tau <= h: t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d,
     lo <= t <= hi. F (N, 2m, n), h (N, 2m). Where G has full row rank G_pinv = G^T (G G^T)^-1.
     Where G drops rank G_pinv is the pseudo-inverse truncated at RANK_TOL, so t is the
     tension nearest t_d with G t = tau (tau in the reduced range, by the rows appended there:
     see :func:`_with_flat_rows`); t may jump at such a point, by a vector G maps to 0."""
     t_d = 0.5 * (lo + hi)
-    bad = deficient(G)
+    bad = deficient(G, scale)
     try:
         P = np.swapaxes(np.linalg.solve(G @ np.swapaxes(G, 1, 2), G), 1, 2)  # (N, m, n)
     except np.linalg.LinAlgError:  # rank-deficient somewhere
         P = np.linalg.pinv(G)
     if np.any(bad):
-        P[bad] = np.linalg.pinv(G[bad], rcond=RANK_TOL)
+        U, sv, Vt = np.linalg.svd(G[bad], full_matrices=False)
+        keep = sv > RANK_TOL * np.maximum(scale or 0.0, sv[:, :1])
+        inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+        P[bad] = np.einsum("kji,kj,klj->kil", Vt, inv, U)  # V diag(1/sigma, truncated) U^T
     t0 = t_d - (P @ (G @ t_d)[:, :, None])[:, :, 0]  # (I - G_pinv G) t_d
     return _with_flat_rows(G, np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1),
-                           lo, hi, facets=False, width=width)
+                           lo, hi, facets=False, width=width, scale=scale)
 
 
-def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
+def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
+                      scale: float | None = None):
     """tau = G t with lo <= t <= hi as facet rows nu . tau <= h(nu) = nu . G t_c + |nu . G| r.
     F (N, 2 C(m, n-1), n), h (N, 2 C(m, n-1)); rows of degenerate subsets are zero. Where G drops
     rank, the flat zonotope's rows are appended (:func:`_with_flat_rows`)."""
@@ -230,7 +245,7 @@ def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int 
                               f"(2 C({m}, {n - 1})), more than the explicit limit {FACET_LIMIT}")
     nu = facet_normals(G)  # (N, F/2, n)
     nu = np.concatenate([nu, -nu], axis=1)
-    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True, width=width)
+    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True, width=width, scale=scale)
 
 
 def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str):
@@ -248,13 +263,14 @@ def _ab_rows(c: PathCoeffs, F: np.ndarray, h: np.ndarray):
 CHUNK = 4096  # points per block of tendon rows (bounded memory: F is (points, 2m, n))
 
 
-def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
+def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
+                       scale: float | None = None):
     """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon (then, where G
     drops rank somewhere, the equality rows along its left null space)."""
     m = len(lo)
     labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
     N = len(c.s)
-    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi, width))
+    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi, width, scale))
              for i in range(0, max(N, 1), CHUNK)]
     width = max(p[0].shape[1] for p in parts)
     if width > 2 * m:
@@ -265,9 +281,10 @@ def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int
     return (*(np.concatenate([p[i] for p in parts]) for i in range(3)), labels)
 
 
-def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None):
+def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
+                  scale: float | None = None):
     """Free / minmax rows in (a, b): the zonotope facets, degenerate subsets dropped."""
-    nu, h = zonotope_tau_rows(c.G, lo, hi, width)
+    nu, h = zonotope_tau_rows(c.G, lo, hi, width, scale)
     A, B, C = _ab_rows(c, nu, h)
     keep = np.any(np.abs(nu) > 0, axis=(0, 2))
     F = facet_count(c.G.shape[2], c.G.shape[1])
@@ -283,13 +300,14 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     N, n = c.q.shape
     rows: list[tuple] = []
     if problem.has_tendons and tendons:
-        from ..feasibility import rank_drops
+        from ..feasibility import rank_scale
 
         check_rank(c)
         box = problem.box
-        width = flat_width(n, problem.model.m, mode != "least_squares") if rank_drops(problem) else 0
-        rows.append(least_squares_rows(c, box.lo, box.hi, width) if mode == "least_squares"
-                    else zonotope_rows(c, box.lo, box.hi, width))
+        scale = rank_scale(problem)  # None: G keeps full row rank on the whole path
+        width = 0 if scale is None else flat_width(n, problem.model.m, mode != "least_squares")
+        rows.append(least_squares_rows(c, box.lo, box.hi, width, scale) if mode == "least_squares"
+                    else zonotope_rows(c, box.lo, box.hi, width, scale))
     b_max = np.full(N, np.inf)
     for limit in LIMITS:
         r = limit.rows(problem, c)

@@ -35,6 +35,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..constraints import canonical, check_rank, check_rest, mvc, segment_points, three_point
+from ..constraints.rows import deficient, flat_zonotope
+from ..feasibility import rank_scale
 from ..constraints.discretization import ORDER, check_scheme, linear_point, time_nodes
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
@@ -117,6 +119,7 @@ class CollocationSolver(Solver):
         mode = problem.allocation
         n, m = problem.model.n, problem.model.m
         tendon_vars = problem.has_tendons and mode in ("free", "minmax")
+        flat = np.zeros(0, dtype=int)  # minmax: evaluation points where G drops rank
         # evaluation points: start, midpoint and end of every segment, all with the segment's a;
         # b there is w0 b_k + w1 b_{k+1} (exact: b is linear in s when a is constant)
         K, E = N + 1, 3 * N
@@ -144,6 +147,12 @@ class CollocationSolver(Solver):
                 _, _, Vt = np.linalg.svd(ce.G)  # null-space basis: rows n.. of Vt
                 G_perp = np.transpose(Vt[:, n:, :], (0, 2, 1))  # (E, m, m-n)
                 p = m - n
+                # where G drops rank (null space wider than m - n) these rows are inert and the
+                # flat zonotope's rows (tot.constraints.rows) bound tau instead
+                rank_sc = rank_scale(problem)  # None: full row rank on the whole path
+                if rank_sc is not None:
+                    flat = np.flatnonzero(deficient(ce.G, rank_sc))
+                    P[flat], G_perp[flat] = 0.0, 0.0
         else:
             p = 0
         nx = it + E * p
@@ -192,7 +201,19 @@ class CollocationSolver(Solver):
                 ecols = it + e[:, None] * p + np.arange(p)[None, :]
                 terms.append((np.broadcast_to(rr[:, :, None], (E, m, p)),
                               np.broadcast_to(ecols[:, None, :], (E, m, p)), G_perp))
-            rows.add(terms, E * m, (lo - Pg).ravel(), (hi - Pg).ravel())
+            lb, ub = lo - Pg, hi - Pg
+            lb[flat], ub[flat] = -np.inf, np.inf
+            rows.add(terms, E * m, lb.ravel(), ub.ravel())
+            if len(flat):  # the flat zonotope: U_0^T tau = e as equality rows, W tau <= h
+                box = problem.box
+                for k in flat:
+                    U0t, ev, W, hw = flat_zonotope(ce.G[k], box.lo, box.hi, scale=rank_sc)
+                    X = np.concatenate([U0t, W]) @ np.stack([ce.m_s[k], ce.c_s[k], ce.g_s[k]], axis=1)  # (R, 3)
+                    R, q = len(X), len(ev)
+                    sk = np.full(1, seg[k])
+                    rows.add([_ab_term(np.arange(R)[None, :], ia + sk, ib + sk, ib + sk + 1, w1[[k]],
+                                       X[None, :, 0], X[None, :, 1], ds[sk] if linear else None)], R,
+                             np.r_[ev - X[:q, 2], np.full(R - q, -np.inf)], np.r_[ev, hw] - X[:, 2])
 
         Alin, lbg_lin, ubg_lin = rows.stack()
 
@@ -210,6 +231,9 @@ class CollocationSolver(Solver):
         if tendon_vars and mode == "free":
             lbx[it:] = np.tile(lo, E)
             ubx[it:] = np.tile(hi, E)
+        elif tendon_vars and p and len(flat):  # eta of the points with flat rows: in no row, fixed
+            cols = (it + flat[:, None] * p + np.arange(p)[None, :]).ravel()
+            lbx[cols], ubx[cols] = 0.0, 0.0
 
         if warm_start == "auto":
             warm_start = _fast_start(problem, N, scheme)
@@ -238,6 +262,8 @@ class CollocationSolver(Solver):
         # that satisfies every row is the optimum of the full NLP).
         lazy = lbg_lin < ubg_lin
         active = ~lazy | _near_active(Alin, lbg_lin, ubg_lin, x0, by_value=linear) if warm_start is not None else np.ones_like(lazy)
+        if len(flat):  # minmax through a rank drop: the relaxed NLP ran off (T -> 0) in tests; all rows
+            active[:] = True
         interior = same_grid and linear and not (tendon_vars and mode == "minmax")
         if interior:  # strictly inside: see WARM_SHRINK (fixed end values kept)
             x0[:it] *= 1.0 - WARM_SHRINK

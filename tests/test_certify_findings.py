@@ -142,13 +142,22 @@ def test_sdot_end_unreachable_infeasible_at_the_end():
 
 
 @pytest.mark.parametrize("expr, cross", [("pi/2 + pi * s", 0.5), ("pi/2 + 1.0003 * pi * s", 0.5 / 1.0003)])
-def test_G_vanishing_on_the_path_infeasible_for_every_solver(expr, cross):
+def test_G_vanishing_on_the_path_coasted_through(expr, cross):
     """The link passes theta = pi between the anchors (both tendons along the bar: G = 0), on a
-    grid point and between grid points."""
-    res = solve_all(problem(spec(ANCHORED, path={"type": "expression", "q": [expr]})))
-    for name, r in res.items():
-        assert r.status == Status.INFEASIBLE and "G drops rank" in r.message, (name, r.message)
-        assert abs(r.fail_s - cross) < 1e-6, (name, r.fail_s)
+    grid point and between grid points. No gravity: the path needs no force there (a = 0), so it
+    is feasible (issue 30, tests/test_rank_drop.py): the grid solvers solve it and agree; the
+    integrator (not yet through G = 0) never returns an uncertified optimum."""
+    from tot.feasibility import rank_drops
+
+    p = problem(spec(ANCHORED, path={"type": "expression", "q": [expr]}))
+    assert len(rank_drops(p)) == 1 and abs(rank_drops(p)[0] - cross) < 1e-6  # found between grid points too
+    res = solve_all(p)
+    assert_never_uncertified_optimal(res)
+    for name in ("reachability", "collocation", "toppra"):
+        assert res[name].status == Status.OPTIMAL and res[name].certificate.ok, (name, res[name].message)
+    T = res["reachability"].duration
+    assert abs(res["collocation"].duration - T) <= 1e-6 * T
+    assert abs(res["toppra"].duration - T) <= 1e-2 * T  # first order at N = 50: 4.8e-3 measured
 
 
 # -- diagnosis that names the cause -------------------------------------------------------------------

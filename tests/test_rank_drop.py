@@ -21,22 +21,37 @@ from tot.solvers.base import get_solver
 DATA = Path(__file__).resolve().parent / "data"
 
 
-def topp_ra_highs(p: Problem, N: int) -> float:
+def topp_ra_highs(p: Problem, N: int, mode: str = "free") -> float:
     """Minimum time on N segments: a_k constant on segment k, b_k+1 = b_k + 2 ds a_k, and at
-    every node (a_k, b_k) admissible: some t in the box with G t = m_s a + c_s b + g_s (an LP in
-    (a, b, t), so a rank-deficient G needs no special case). Backward controllable sets, then
-    the greedy forward pass (Pham & Pham 2018)."""
+    every node (a_k, b_k) admissible (Pham & Pham 2018: backward controllable sets, then the
+    greedy forward pass), each step an LP in x = (a, b, t) (HiGHS):
+      free           G t = m_s a + c_s b + g_s, lo <= t <= hi (so a rank-deficient G needs no
+                     special case: the LP is the definition);
+      least_squares  t = t_d + G^+ (tau - G t_d) in [lo, hi] with numpy's pinv (singular values
+                     below 1e-9 of the path's largest dropped) and U_0^T tau = 0 (tau in the range)."""
     s = np.linspace(0.0, 1.0, N + 1)
     ds = np.diff(s)
     c = p.coeffs(s)
     lo, hi = p.tension_box()
-    m = p.model.m
+    n, m = p.model.n, p.model.m
+    tol = 1e-9 * max(np.linalg.norm(Gk, 2) for Gk in c.G)
+
+    def equalities(k):
+        Mab = np.stack([c.m_s[k], c.c_s[k]], axis=1)  # tau = Mab (a, b) + g_s
+        if mode == "free":
+            return np.hstack([-Mab, c.G[k]]), c.g_s[k]
+        U, sv, _ = np.linalg.svd(c.G[k])
+        P = np.linalg.pinv(c.G[k], rcond=tol / max(sv[0], 1e-300))
+        t_d = 0.5 * (lo + hi)
+        U0 = U[:, int(np.sum(sv > tol)):]
+        A = np.vstack([np.hstack([-P @ Mab, np.eye(m)]), np.hstack([U0.T @ Mab, np.zeros((U0.shape[1], m))])])
+        return A, np.concatenate([t_d + P @ (c.g_s[k] - c.G[k] @ t_d), -U0.T @ c.g_s[k]])
 
     def lp(k, cost, nxt, b_fix=None):
         row = np.zeros(2 + m)
         row[:2] = 2 * ds[min(k, N - 1)], 1.0
-        r = linprog(cost, A_ub=np.vstack([row, -row]), b_ub=[nxt[1], -nxt[0]],
-                    A_eq=np.hstack([-c.m_s[k][:, None], -c.c_s[k][:, None], c.G[k]]), b_eq=c.g_s[k],
+        A_eq, b_eq = equalities(k)
+        r = linprog(cost, A_ub=np.vstack([row, -row]), b_ub=[nxt[1], -nxt[0]], A_eq=A_eq, b_eq=b_eq,
                     bounds=[(None, None), (0, None) if b_fix is None else (b_fix, b_fix)] + list(zip(lo, hi)),
                     method="highs")
         assert r.status == 0, (s[k], r.message)
@@ -64,8 +79,10 @@ def coast():
 
 @pytest.fixture(scope="module")
 def oracle(coast):
-    """N = 200 and 400: 0.1645188 and 0.1644883 s (N = 1000: 0.1644764 s, 39 s of LPs)."""
-    return {N: topp_ra_highs(coast, N) for N in (200, 400)}
+    """{(mode, N): T}. free 0.1645188 (N = 200), 0.1644886 (400), 0.1644764 s (1000, 39 s of
+    LPs); least_squares 0.1746514 (200), 0.1746197 s (400)."""
+    return {(mode, N): topp_ra_highs(coast.replace(allocation=mode), N, mode)
+            for mode in ("free", "least_squares") for N in (200, 400)}
 
 
 def test_g_vanishes_at_half(coast):
@@ -73,26 +90,38 @@ def test_g_vanishes_at_half(coast):
     assert np.abs(c.G).max() <= 1e-15 and abs(c.m_s[0, 0]) > 0.1  # G = 0, a free to be 0
 
 
-@pytest.mark.parametrize("solver,opts,rel", [
-    # second-order schemes: the oracle's first-order error at N = 200 is 2.8e-4 (measured
-    # 0.164473 vs 0.164519; the N = 400 oracle is 1.0e-4 above, halving as 1/N)
-    ("reachability", {}, 6e-4),
-    ("collocation", {}, 6e-4),
-    # toppra (constant a, collocation-interpolated rows): 0.1648215 at N = 200, 1.8e-3 above
-    # the oracle (first order, its own discretization)
-    ("toppra", {}, 4e-3),
+@pytest.mark.parametrize("mode", ["free", "least_squares", "minmax"])
+@pytest.mark.parametrize("solver,rel", [
+    # second-order schemes at N = 200 against the oracle at N = 400 (its first-order error
+    # there: free 0.1644730 vs 0.1644886, -9.5e-5; least squares 0.1746033 vs 0.1746197, -9.4e-5)
+    ("reachability", 3e-4),
+    ("collocation", 3e-4),
+    # toppra (constant a, collocation-interpolated rows, first order): free 0.1648215 (+2.0e-3),
+    # least squares 0.1749609 (+1.9e-3)
+    ("toppra", 4e-3),
 ])
-def test_coasting_through_g_zero_is_solved(coast, oracle, solver, opts, rel):
-    r = get_solver(solver).solve(coast, grid=200, **opts)
+def test_coasting_through_g_zero_is_solved(coast, oracle, solver, rel, mode):
+    """Every allocation mode (minmax: the free oracle, its feasible set is free's)."""
+    r = get_solver(solver).solve(coast.replace(allocation=mode), grid=200)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
-    assert abs(r.duration - oracle[200]) <= rel * oracle[200], (r.duration, oracle)
+    T = oracle["least_squares" if mode == "least_squares" else "free", 400]
+    assert abs(r.duration - T) <= rel * T, (r.duration, T)
     k = int(np.argmin(np.abs(r.s - 0.5)))
     assert abs(r.s[k] - 0.5) < 1e-12 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0
 
 
+@pytest.mark.xfail(strict=True, reason="the integrator's fitted rows (RowFit) make the strip a = 0 at G = 0 "
+                   "empty by rounding (C = 2.8e-16, 1.1e-16 at s = 0.5): 'no admissible path acceleration'")
+def test_integrator_coasts_through_g_zero(coast, oracle):
+    r = get_solver("integrator").solve(coast, grid=200)
+    assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
+
+
 def test_oracle_converges(oracle):
-    """The oracle's own grid error shrinks as 1/N (so the bands above are its error, not a bias)."""
-    assert oracle[400] < oracle[200] and oracle[200] - oracle[400] <= 5e-4 * oracle[400]
+    """The oracle's own grid error shrinks with N (first order: the bands above are its error)."""
+    for mode in ("free", "least_squares"):
+        assert oracle[mode, 400] < oracle[mode, 200] <= oracle[mode, 400] * (1 + 5e-4)
+    assert oracle["least_squares", 400] > oracle["free", 400] * 1.05  # least squares is slower here
 
 
 def test_rows_at_g_zero(coast):

@@ -81,20 +81,21 @@ def split_range(G: np.ndarray, scale: float | None = None):
 NEED_RTOL = 1e-9  # a coefficient of the need u . tau below this (of its largest on the path) is 0
 
 
-def check_rank(c: PathCoeffs, who: str = "", scale=None) -> None:
+def check_rank(c: PathCoeffs, who: str = "", scale: float | None = None) -> None:
     """Judge every point where G(q(s)) drops row rank by what the path needs there (Sec. 3:
     G t = tau is solvable iff U_0^T tau = 0, U_0 the left null space of G): raise InfeasibleError
     (s, direction) where no b >= 0 and a give U_0^T (m_s a + c_s b + g_s) = 0. Where some (a, b)
     does (coasting through with a = 0, say), the point is kept: the tendon rows there are the
     flat zonotope's (equality rows along U_0, facets in the range). ``scale``: the path's largest
-    (sigma_1 of G, |m_s|, |c_s|, |g_s|); by default from the points of ``c``."""
+    singular value of G (tot.feasibility.rank_scale), if known."""
     if c.G.shape[2] == 0 or not len(c.s):
         return
-    if scale is None:
-        scale = path_scale(c)
-    bad = np.nonzero(deficient(c.G, scale[0]))[0]
+    bad = np.nonzero(deficient(c.G, scale))[0]
+    if not len(bad):
+        return
+    scales = path_scale(c, scale)
     for k in bad:
-        msg = need_outside_range(c.take(np.array([k])), scale)
+        msg = need_outside_range(c.take(np.array([k])), scales)
         if msg:
             raise InfeasibleError(f"{who}{msg}", s=float(c.s[k]))
 
@@ -109,14 +110,15 @@ def check_rank_G(G: np.ndarray, s: np.ndarray, who: str = "", coeffs=None) -> No
         k = int(np.argmax(bad))
         raise InfeasibleError(f"{who}G drops rank at s = {s[k]:.6g}: the tendons cannot produce every torque "
                               f"there", s=float(s[k]))
-    check_rank(coeffs(np.nonzero(bad)[0]), who, scale=(float(np.max(np.linalg.svd(G, compute_uv=False)[:, 0])),
-                                                        None, None, None))
+    check_rank(coeffs(np.nonzero(bad)[0]), who, scale=float(np.max(np.linalg.norm(G, ord=2, axis=(1, 2)))))
 
 
-def path_scale(c: PathCoeffs):
-    """(sigma_1 of G, |m_s|, |c_s|, |g_s|): the largest of each over the points of c."""
-    sv = float(np.max(np.linalg.norm(c.G, ord=2, axis=(1, 2)))) if len(c.s) else 0.0
-    return (sv,) + tuple(float(np.max(np.linalg.norm(x, axis=1))) for x in (c.m_s, c.c_s, c.g_s))
+def path_scale(c: PathCoeffs, sigma: float | None = None):
+    """(sigma_1 of G, |m_s|, |c_s|, |g_s|): the largest of each over the points of c (sigma: if
+    given, the first)."""
+    if sigma is None:
+        sigma = float(np.max(np.linalg.norm(c.G, ord=2, axis=(1, 2)))) if len(c.s) else 0.0
+    return (sigma,) + tuple(float(np.max(np.linalg.norm(x, axis=1))) for x in (c.m_s, c.c_s, c.g_s))
 
 
 def need_outside_range(c: PathCoeffs, scale) -> str:
@@ -218,7 +220,7 @@ def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width:
     tension nearest t_d with G t = tau (tau in the reduced range, by the rows appended there:
     see :func:`_with_flat_rows`); t may jump at such a point, by a vector G maps to 0."""
     t_d = 0.5 * (lo + hi)
-    bad = deficient(G, scale)
+    bad = deficient(G, scale) if width != 0 else np.zeros(len(G), dtype=bool)  # 0: full rank on the path
     try:
         P = np.swapaxes(np.linalg.solve(G @ np.swapaxes(G, 1, 2), G), 1, 2)  # (N, m, n)
     except np.linalg.LinAlgError:  # rank-deficient somewhere
@@ -248,10 +250,14 @@ def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int 
     return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True, width=width, scale=scale)
 
 
-def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str):
+def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str, width: int | None = None,
+                 scale: float | None = None):
     """Rows F tau <= h of the tension constraint for an allocation mode (free and minmax share
-    the zonotope: minmax is feasible exactly where free is)."""
-    return least_squares_tau_rows(G, lo, hi) if mode == "least_squares" else zonotope_tau_rows(G, lo, hi)
+    the zonotope: minmax is feasible exactly where free is); width, scale: of the rank-drop rows
+    (:func:`_with_flat_rows`)."""
+    if mode == "least_squares":
+        return least_squares_tau_rows(G, lo, hi, width, scale)
+    return zonotope_tau_rows(G, lo, hi, width, scale)
 
 
 def _ab_rows(c: PathCoeffs, F: np.ndarray, h: np.ndarray):
@@ -286,8 +292,8 @@ def zonotope_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | No
     """Free / minmax rows in (a, b): the zonotope facets, degenerate subsets dropped."""
     nu, h = zonotope_tau_rows(c.G, lo, hi, width, scale)
     A, B, C = _ab_rows(c, nu, h)
-    keep = np.any(np.abs(nu) > 0, axis=(0, 2))
     F = facet_count(c.G.shape[2], c.G.shape[1])
+    keep = np.any(np.abs(nu) > 0, axis=(0, 2)) | (np.arange(nu.shape[1]) >= F)  # rank-drop rows: always
     labels = tuple(f"facet {f}" if f < F else f"rank-drop row {f - F}" for f in range(nu.shape[1]))
     return A[:, keep], B[:, keep], C[:, keep], tuple(l for l, k in zip(labels, keep) if k)
 
@@ -302,9 +308,9 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     if problem.has_tendons and tendons:
         from ..feasibility import rank_scale
 
-        check_rank(c)
-        box = problem.box
         scale = rank_scale(problem)  # None: G keeps full row rank on the whole path
+        check_rank(c, scale=scale)
+        box = problem.box
         width = 0 if scale is None else flat_width(n, problem.model.m, mode != "least_squares")
         rows.append(least_squares_rows(c, box.lo, box.hi, width, scale) if mode == "least_squares"
                     else zonotope_rows(c, box.lo, box.hi, width, scale))

@@ -31,6 +31,8 @@ import time
 import numpy as np
 
 from ..constraints import FACET_LIMIT, FacetLimitError, check_rank_G, facet_count, tension_rows
+from ..constraints.rows import flat_width
+from ..feasibility import rank_scale
 from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
@@ -100,7 +102,8 @@ class _RowTable:
         self.lo, self.hi = problem.tension_box()
         self.n, self.m = problem.model.n, problem.model.m
         self.keep = None
-        self.width = 0
+        scale = rank_scale(problem)  # the rank-drop rows as tot.constraints.canonical's (one width)
+        self.flat = (0, None) if scale is None else (flat_width(self.n, self.m, self.mode != "least_squares"), scale)
         F, h = self._rows(q_grid, first=True)
         self._table = {q.tobytes(): (Fk, hk) for q, Fk, hk in zip(q_grid, F, h)}
 
@@ -116,13 +119,7 @@ class _RowTable:
         return F, h
 
     def _finite_rows(self, G: np.ndarray, first: bool):
-        F, h = tension_rows(G, self.lo, self.hi, self.mode)
-        if first:
-            self.width = F.shape[1]  # with the rank-drop rows of the path's rank-deficient points
-        elif F.shape[1] != self.width:  # (off the table: inert zero rows, or only the path's width)
-            w = min(F.shape[1], self.width)
-            F = np.pad(F[:, :w], ((0, 0), (0, self.width - w), (0, 0)))
-            h = np.pad(h[:, :w], ((0, 0), (0, self.width - w)))
+        F, h = tension_rows(G, self.lo, self.hi, self.mode, *self.flat)
         if self.mode == "least_squares":
             return F, h
         if first:  # drop the facets of subsets degenerate all along the path

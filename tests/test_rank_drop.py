@@ -161,3 +161,37 @@ def test_needed_force_along_lost_direction_is_infeasible():
         res = get_solver(name).solve(p, grid=100)
         assert res.status == Status.INFEASIBLE and abs(res.fail_s - 0.5) <= 1e-9, (name, res.message)
         assert "s = 0.5" in res.message and "u = [0, 1]" in res.message, res.message
+
+
+@pytest.mark.parametrize("n,m,r", [(2, 3, 1), (3, 4, 2), (3, 5, 1), (2, 2, 1)])
+@pytest.mark.parametrize("mode", ["free", "least_squares"])
+def test_flat_rows_are_the_flat_zonotope(n, m, r, mode):
+    """At a G of rank r < n the tendon rows (tot.constraints.rows) hold exactly where HiGHS finds
+    an admissible t: free, t in the box with G t = tau; least squares, t = t_d + G^+ (tau - G t_d)
+    in the box with tau in the range. Random torques in the range (inside and outside the
+    zonotope) and just off it (1e-6 along U_0)."""
+    from tot.constraints import tension_rows
+
+    rng = np.random.default_rng(7 * n + m + r)
+    G = rng.normal(size=(n, r)) @ rng.normal(size=(r, m))
+    lo, hi = rng.uniform(0, 5, m), rng.uniform(10, 20, m)
+    F, h = tension_rows(G[None], lo, hi, mode)
+    U0 = np.linalg.svd(G)[0][:, r:]
+    P = np.linalg.pinv(G, rcond=1e-9)
+    t_d = 0.5 * (lo + hi)
+    for _ in range(200):
+        tau = G @ rng.uniform(lo - 0.4 * (hi - lo), hi + 0.4 * (hi - lo))
+        off = rng.random() < 0.3
+        if off:
+            tau = tau + 1e-6 * np.linalg.norm(tau) * U0 @ rng.normal(size=n - r)
+        if mode == "free":
+            lp = linprog(np.zeros(m), A_eq=G, b_eq=tau, bounds=list(zip(lo, hi)), method="highs")
+            ok = lp.status == 0
+        else:
+            t = t_d + P @ (tau - G @ t_d)
+            ok = not off and np.all(t >= lo - 1e-9) and np.all(t <= hi + 1e-9)
+        slack = np.max(F[0] @ tau - h[0])
+        if ok:
+            assert slack <= 1e-9 * (1 + np.abs(h[0]).max()), (tau, slack)
+        else:
+            assert slack > 1e-12, (tau, slack)

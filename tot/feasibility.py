@@ -159,7 +159,7 @@ def _rank_cache(problem: Problem):
     return cached
 
 
-def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> list:
+def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> tuple[list, float]:
     """(the table points and refined local minima where sigma_min(G) <= RANK_TOL * sigma_max,
     sigma_max: the largest singular value of G on the table)."""
     sv = np.linalg.svd(G, compute_uv=False)

@@ -18,7 +18,9 @@ scheme "constant" (first order): variables b_k, a_k, v_k = sdot_k and the tensio
     duration = sum_k 2 ds_k / (v_k + v_{k+1}),       v_k^2 <= b_k, v_k >= 0   (convex)
     at the start, midpoint and end of every segment k (b there is linear in b_k, b_k+1):
       free           G_j t = m_j a_k + c_j b_j + g_j,     lo <= t <= hi        (t variables)
-      minmax         lo <= G_pinv_j tau + G_perp_j eta <= hi                 (eta variables)
+      minmax         lo <= G_pinv_j tau + G_perp_j eta <= hi                 (eta variables;
+                     where G_j drops rank: U_0^T tau = U_0^T G t_c and the facets of the flat
+                     zonotope in the range instead, tot.constraints.rows.flat_zonotope)
       least_squares  A_j a_k + B_j b_j + C_j <= 0                           (Corollary 2 rows)
     joint limits as canonical rows, b_j <= b_max(s_j).
 

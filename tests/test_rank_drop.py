@@ -111,10 +111,16 @@ def test_coasting_through_g_zero_is_solved(coast, oracle, solver, rel, mode):
 
 
 @pytest.mark.xfail(strict=True, reason="the integrator's fitted rows (RowFit) make the strip a = 0 at G = 0 "
-                   "empty by rounding (C = 2.8e-16, 1.1e-16 at s = 0.5): 'no admissible path acceleration'")
+                   "empty by rounding (C = 2.8e-16, 1.1e-16 at s = 0.5)")
 def test_integrator_coasts_through_g_zero(coast, oracle):
     r = get_solver("integrator").solve(coast, grid=200)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
+
+
+def test_integrator_does_not_call_it_infeasible(coast):
+    """Until then it fails (says where and what to use), never 'infeasible'."""
+    r = get_solver("integrator").solve(coast, grid=200)
+    assert r.status == Status.FAILED and abs(r.fail_s - 0.5) < 1e-12 and "reachability" in r.message, r.message
 
 
 def test_oracle_converges(oracle):

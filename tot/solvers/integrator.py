@@ -261,6 +261,11 @@ class IntegratorSolver(Solver):
         bad = tab.mvc < 0
         if np.any(bad):
             k = int(np.argmax(bad))
+            ex = PhaseTable.exact(tab, tab.s[[k]])  # the rows from the path dynamics, not the fit
+            if mvc_rows(ex.A, ex.B, ex.C, ex.b_max)[0] >= 0:  # e.g. the strip a = 0 where G = 0
+                raise TotError(f"the integrator cannot pass s = {tab.s[k]:.6g}: its fitted rows admit no path "
+                               f"acceleration there, the exact rows do (a rank drop of G?); use the "
+                               f"reachability solver", s=float(tab.s[k]))
             raise InfeasibleError(f"no admissible path acceleration even at rest at s = {tab.s[k]:.6g} "
                                   f"(the MVC does not exist there)", s=float(tab.s[k]))
         interior = tab.mvc[1:-1] <= 0

@@ -5,13 +5,12 @@ import math
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
 from ..errors import SpecError, TotError
 from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Status, write_json
+from . import ui
 from .common import load
 
 CONTROLLER_CHOICES = ("open-loop", "nominal", "robust", "all")
@@ -77,25 +76,30 @@ def _kd(text):
     return v
 
 
-TABLE_KEYS = (("max |z|", "max_tracking_error", ".3g"), ("final |z|", "final_tracking_error", ".3g"),
-              ("clipped", "clipped_steps", "d"), ("min gamma [N]", "min_margin", ".3g"),
-              ("max S", "max_saturation", ".3f"), ("|k_d|", "kd", ".3g"), ("(5) ratio", "gain_condition", ".3g"),
-              ("V1 incr.", "lyapunov_increase", ".2g"), ("max dt/dt [N/s]", "max_tension_rate", ".3g"))
+# (name, unit, stats key, format, drop order when the terminal is narrow; 0: never)
+TABLE_KEYS = (("max |z|", "rad|m", "max_tracking_error", ".3g", 0),
+              ("final |z|", "rad|m", "final_tracking_error", ".3g", 0),
+              ("clipped", "samples", "clipped_steps", "d", 2), ("min gamma", "N", "min_margin", ".3g", 1),
+              ("max S", "-", "max_saturation", ".3f", 0), ("|k_d|", "N|N m", "kd", ".3g", 3),
+              ("(5) ratio", "-", "gain_condition", ".3g", 3), ("V1 incr.", "J", "lyapunov_increase", ".2g", 4),
+              ("max dt/dt", "N/s", "max_tension_rate", ".3g", 2))
 
 
-def table(sims, title: str) -> Table:
-    t = Table(title=title)
-    t.add_column("controller")
-    t.add_column("allocator")
-    for head, _, _ in TABLE_KEYS:
-        t.add_column(head, justify="right")
+def table(sims, title: str):
+    """(title, columns, rows) for ui.print_table: every column with its unit (|z| in the units
+    of the coordinates: rad, or m for free bars; gamma the smallest tension margin)."""
+    from .ui import Col
+
+    cols = [Col("controller", right=False), Col("allocator", right=False),
+            *(Col(name, unit, drop=d) for name, unit, _, _, d in TABLE_KEYS)]
+    rows = []
     for s in sims:
-        row = []
-        for _, key, fmt in TABLE_KEYS:
+        row = [s.controller, s.allocator]
+        for _, _, key, fmt, _ in TABLE_KEYS:
             v = s.stats[key]
             row.append("-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt))
-        t.add_row(s.controller, s.allocator, *row)
-    return t
+        rows.append(row)
+    return title, cols, rows
 
 
 def run(args) -> int:
@@ -116,22 +120,21 @@ def run(args) -> int:
         problem = problem.replace(margin=args.margin)
     T_a = args.tendon_lag if args.tendon_lag is not None else (
         1.0 / (2 * math.pi * args.bandwidth) if args.bandwidth else 0.0)
-    console = Console(stderr=js.stdout)
-    if not console.is_terminal:
-        console = Console(width=160, stderr=js.stdout)
-    with console.status(f"{args.reference} reference for {problem.name}"):
+    if js.stdout:
+        ui.configure(data_on_stdout=True)
+    with ui.status(f"{args.reference} reference for {problem.name}"):
         ref = reference_for(problem, args.reference, args.solver, args.grid, args.tension_rate)
     kinds = ("open-loop", "nominal", "robust") if args.controller == "all" else (args.controller,)
     sims = []
     for kind in kinds:
-        with console.status(f"simulating {kind} on {problem.name}"):
+        with ui.status(f"simulating {kind} on {problem.name}"):
             sims.append(simulate(problem, ref, controller=kind, allocator=args.allocator,
                                  uncertainty=args.uncertainty, disturbance=args.disturbance,
                                  disturbance_kind=args.disturbance_kind, disturbance_freq=args.disturbance_freq,
                                  T_a=T_a, seed=args.seed, rate=args.rate or None, t_end=args.t_end,
                                  lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor))
-    console.print(table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
-                              f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))
+    ui.print_table(*table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
+                                f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))
     if len(sims) == 1:
         payload = sims[0].summary()
     else:
@@ -152,5 +155,5 @@ def run(args) -> int:
                 pc.saturation(sims, out / "sim_saturation.png", f"{problem.name}: percent saturation")
     if js:
         js.write(payload)
-    console.print(f"results in {target.path}/")
+    ui.say(f"results in {target.path}/")
     return 0

@@ -6,15 +6,14 @@ import math
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
 from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Result, Status, write_json
 from ..solvers.base import get_solver
 from ..spec import SpecError
-from .common import load, spec_path
+from . import ui
+from .common import certified, has_duration, load, problem_line, solver_status, spec_path, status_keys
 
 BANG_GRID = 1000
 
@@ -59,8 +58,7 @@ def _info(problem: Problem, path: Path) -> dict:
 
 
 def _fail_line(r: Result) -> str:
-    where = f" (at s = {r.fail_s:.4g})" if r.fail_s is not None and "s =" not in r.message else ""
-    return f"{r.solver}: {r.status.value}: {r.message}{where}"
+    return f"{r.solver}: {problem_line(r)}"
 
 
 def run(args) -> int:
@@ -78,13 +76,12 @@ def run(args) -> int:
     target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="smooth")
     problem = Problem.from_spec(spec)
     problem.require_path()
-    console = Console(stderr=js.stdout)
-    if not console.is_terminal:
-        console = Console(width=150, stderr=js.stdout)
-    with console.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
+    if js.stdout:
+        ui.configure(data_on_stdout=True)
+    with ui.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
         bang = _bang_bang(problem)
     if bang.status != Status.OPTIMAL:
-        console.print(f"[yellow]{_fail_line(bang)}[/yellow]")
+        ui.warn(_fail_line(bang))
         bang_ref = None
     else:
         bang_ref = bang
@@ -93,31 +90,32 @@ def run(args) -> int:
     results = []
     prev = None  # a sweep starts each bound from the previous (smaller) bound's solution
     for R in bounds:
-        with console.status(f"[bold]smooth-{args.method}[/bold] on {problem.name}, R = {R if R else 'spec'}"):
+        with ui.status(f"smooth-{args.method} on {problem.name}, R = {R if R else 'spec'}"):
             r = smooth(problem, rate=R, knots=args.knots, method=args.method, free_ends=args.free_ends,
                        reference=bang_ref, warm_start=prev)
         if r.status == Status.OPTIMAL and r.certificate.ok:
             prev = r
         results.append((R, r))
         if r.status != Status.OPTIMAL or not r.certificate.ok:
-            console.print(f"[yellow]{_fail_line(r)}[/yellow]")
-    console.print(_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
+            ui.warn(_fail_line(r))
+    ui.print_table(*_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
     info = _info(problem, path)
     with target.staging() as out:
         _write(args, problem, info, results, bang, bang_ref, sweep, out)
     payload = _payload(info, results, bang, sweep)
     if js:
         js.write(payload)
-    console.print(f"results in {target.path}/")
+    ui.say(f"results in {target.path}/")
     return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
 
 
 def _payload(info, results, bang, sweep) -> dict:
     if sweep is None:
         R, r = results[0]
-        return {"problem": info, "rate": R, **r.summary(), "bang_bang": bang.summary()}
-    return {"problem": info, "bang_bang": bang.summary(),
-            "tradeoff": [dict(r.summary(), rate=R) for R, r in results]}
+        return {"problem": info, "rate": R, **r.summary(), **status_keys(r),
+                "bang_bang": {**bang.summary(), **status_keys(bang)}}
+    return {"problem": info, "bang_bang": {**bang.summary(), **status_keys(bang)},
+            "tradeoff": [dict(r.summary(), rate=R, **status_keys(r)) for R, r in results]}
 
 
 def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> None:
@@ -163,17 +161,20 @@ def _row(R, r: Result) -> dict:
             "knots": r.grid, "solve_time_s": r.solve_time_s}
 
 
-def _table(results, bang: Result, title: str) -> Table:
-    t = Table(title=title)
-    for col in ("rate R [N/s]", "status", "duration [s]", "vs bang-bang", "max rate / R", "violation [N]",
-                "certified", "solve [s]"):
-        t.add_column(col, justify="left" if col == "status" else "right")
+def _table(results, bang: Result, title: str):
+    """(title, columns, rows) for ui.print_table: the solver's verdict beside its certificate."""
+    from .ui import Col
+
+    cols = [Col("rate R", "N/s"), Col("status", right=False), Col("duration", "s"), Col("certified", right=False),
+            Col("vs bang-bang", "%", drop=1), Col("max rate / R", "-", drop=2), Col("violation", "N", drop=3),
+            Col("solve", "s", drop=2)]
+    rows = []
     for R, r in results:
-        ok = r.status == Status.OPTIMAL
+        ok = has_duration(r)
         rel = (r.duration / bang.duration - 1) if ok and bang.status == Status.OPTIMAL else math.nan
-        t.add_row(f"{R:g}" if R else "spec", r.status.value, f"{r.duration:.6g}" if ok else "-",
-                  f"{rel:+.2%}" if math.isfinite(rel) else "-",
-                  f"{r.extra.get('max_rate', math.nan):.7f}" if ok else "-",
-                  f"{r.certificate.max_violation:.2e}" if ok else "-", ("yes" if r.certificate.ok else "NO") if ok else "-",
-                  f"{r.solve_time_s:.2f}")
-    return t
+        rows.append([f"{R:g}" if R else "spec", solver_status(r), f"{r.duration:.7g}" if ok else "-",
+                     ("yes" if certified(r) else "uncertified") if ok else "-",
+                     f"{100 * rel:+.2f}" if math.isfinite(rel) else "-",
+                     f"{r.extra.get('max_rate', math.nan):.7f}" if ok else "-",
+                     f"{r.certificate.max_violation:.2e}" if ok else "-", f"{r.solve_time_s:.2f}"])
+    return title, cols, rows

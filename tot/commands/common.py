@@ -42,3 +42,70 @@ def parse_vector(text: str | None, n: int, flag: str):
     if not all(math.isfinite(v) for v in vals):
         raise SpecError(f"{flag}: values must be finite")
     return np.array(vals)
+
+
+# ----------------------------------------------------------------------------- statuses
+# A Result's status is optimal only when its certificate passes (tot.certify.finish); the
+# commands show the solver's own verdict and the certificate side by side.
+
+def solver_status(r) -> str:
+    """The solver's own verdict: optimal / infeasible / failed (a profile the solver returned
+    whose certificate then failed is "optimal" here)."""
+    return "optimal" if r.extra.get("certificate_failed") else r.status.value
+
+
+def certified(r) -> bool:
+    return r.status.value == "optimal" and bool(r.certificate.ok)
+
+
+def verdict(r) -> str:
+    """certified / uncertified (the solver returned a profile, its certificate fails) / infeasible / failed."""
+    own = solver_status(r)
+    if own != "optimal":
+        return own
+    return "certified" if certified(r) else "uncertified"
+
+
+def has_duration(r) -> bool:
+    return solver_status(r) == "optimal" and math.isfinite(r.duration)
+
+
+def status_keys(r) -> dict:
+    """Keys added to a result's JSON summary (its own keys stay as they are)."""
+    return {"solver_status": solver_status(r), "certified": certified(r), "verdict": verdict(r)}
+
+
+def certificate_failures(r) -> list[str]:
+    """Which checks of the certificate failed, each with its excess (never a zero or s = None)."""
+    c = r.certificate
+    tol = c.tolerance if math.isfinite(c.tolerance) else 1e-6
+    out = []
+
+    def pos(x) -> bool:
+        return x is not None and math.isfinite(x) and x > 0
+
+    if pos(c.max_violation) and pos(c.max_violation_rel) and c.max_violation_rel > tol:
+        where = f" at s = {c.worst_s:.4g}" if c.worst_s is not None else ""
+        tendon = f", tendon {c.worst_tendon}" if c.worst_tendon is not None else ""
+        out.append(f"tension box exceeded by {c.max_violation:.3g} N ({c.max_violation_rel:.2g} f_y){where}{tendon}")
+    if pos(c.limit_violation) and c.limit_violation > tol:
+        out.append(f"a joint speed / acceleration / torque limit exceeded by {c.limit_violation:.3g} of the limit")
+    if pos(c.boundary_error) and c.boundary_error > 1e-6:
+        out.append(f"boundary speed sdot off by {c.boundary_error:.3g}")
+    if not out and pos(c.max_violation):  # a tolerance other than the one above: still say what
+        where = f" at s = {c.worst_s:.4g}" if c.worst_s is not None else ""
+        out.append(f"tension box exceeded by {c.max_violation:.3g} N{where}")
+    if not out and pos(c.max_residual):
+        out.append(f"G t = tau residual {c.max_residual:.3g} N m")
+    return out or ["the checks in its certificate (summary.json)"]
+
+
+def problem_line(r, external_note: str = "") -> str:
+    """One line for a result that is not certified: the verdict and why, where."""
+    v = verdict(r)
+    if v == "uncertified":
+        return (f"uncertified: T = {r.duration:.7g} s, but its certificate fails: "
+                + "; ".join(certificate_failures(r)) + external_note)
+    msg = r.message or "no message"
+    where = f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in msg else ""
+    return f"{v}: {msg}{where}"

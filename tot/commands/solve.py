@@ -61,29 +61,66 @@ def _problem_info(problem, path: Path) -> dict:
             "tension_bounds": [lo.tolist(), hi.tolist()], "tendons": list(problem.model.tendon_names)}
 
 
-def _table(results, title: str):
-    from rich.table import Table
-    from rich.text import Text
+def _table(results, title: str, tendons: bool = True):
+    """The comparison table: the solver's own verdict and, beside it, its certificate (worst
+    tension violation relative to f_y); N and the allocation go to the title when shared."""
+    from .common import certified, has_duration, solver_status
+    from .ui import Col
 
-    from ..result import Status
+    ref = next((r for r in results if certified(r)), None)
+    cols = [Col("solver", right=False), Col("status", right=False), Col("duration", "s"),
+            Col("certified", right=False), Col("violation", "f_y", drop=1), Col("rel. diff", "-", drop=3),
+            Col("solve", "s", drop=2), Col("violation", "N", drop=4), Col("switch points", "s", right=False, drop=5)]
+    shared = len({(r.allocation, r.grid) for r in results}) <= 1
+    if shared and results:
+        title = f"{title} (N = {results[0].grid}, {results[0].allocation})"
+    else:
+        cols[1:1] = [Col("allocation", right=False, drop=6), Col("N", "-", drop=6)]
 
-    ref = next((r for r in results if r.status == Status.OPTIMAL), None)
-    t = Table(title=Text(title))
-    for col in ("solver", "allocation", "N", "status", "duration [s]", "rel. diff", "solve [s]",
-                "violation [N]", "certified", "switch points"):
-        # Text, not markup: rich would take "[s]" for a style tag and print "duration", "solve"
-        t.add_column(Text(col), justify="right" if col not in ("solver", "status", "allocation") else "left")
+    def num(x, fmt):
+        return format(x, fmt) if x is not None and math.isfinite(x) else "-"
+
+    rows = []
     for r in results:
-        rel = (r.duration - ref.duration) / ref.duration if ref is not None and r.status == Status.OPTIMAL else math.nan
-        c = r.certificate
-        t.add_row(r.solver, r.allocation, str(r.grid), r.status.value,
-                  f"{r.duration:.7g}" if r.status == Status.OPTIMAL else "-",
-                  f"{rel:+.2e}" if math.isfinite(rel) else "-",
-                  f"{r.solve_time_s:.3f}",
-                  f"{c.max_violation:.2e}" if math.isfinite(c.max_violation) else "-",
-                  ("yes" if c.ok else "NO") if r.status == Status.OPTIMAL else "-",
-                  ", ".join(f"{sp.s:.3f} ({sp.kind})" for sp in r.switch_points) or "-")
-    return t
+        c, timed = r.certificate, has_duration(r)
+        rel = (r.duration - ref.duration) / ref.duration if ref is not None and timed else math.nan
+        row = [r.solver, solver_status(r), f"{r.duration:.7g}" if timed else "-",
+               ("yes" if certified(r) else "uncertified") if timed else "-",
+               num(c.max_violation_rel, ".2e") if timed and tendons else "-", num(rel, "+.2e"),
+               f"{r.solve_time_s:.3f}", num(c.max_violation, ".2e") if timed and tendons else "-",
+               "\n".join(f"{sp.s:.3f} {sp.kind}" for sp in r.switch_points) or "-"]
+        if not shared:
+            row[1:1] = [r.allocation, str(r.grid)]
+        rows.append(row)
+    return title, cols, rows
+
+
+def _report(problem, results, solvers) -> None:
+    """One line per result that is not certified; the same message (an infeasibility the
+    pre-check found: every solver says it) once, naming the solvers."""
+    from ..errors import InfeasibleError
+    from ..feasibility import precheck
+    from .common import problem_line, verdict
+
+    pre = None
+    try:
+        precheck(problem)  # cached on the problem: the solvers ran the same check
+    except InfeasibleError as err:
+        pre = str(err)
+    external = {s.name for s in solvers if s.external}
+    lines: dict[str, list[str]] = {}
+    for r in results:
+        if verdict(r) == "certified":
+            continue
+        if pre is not None and r.status.value == "infeasible" and r.message.startswith(pre):
+            continue
+        note = (" (an external reference: toppra enforces its constraints at its grid points only; "
+                "reported, not fatal)" if r.solver in external else "")
+        lines.setdefault(problem_line(r, note), []).append(r.solver)
+    if pre is not None:
+        ui.warn(f"{problem.name}: infeasible (pre-check, before any solver): {pre}")
+    for text, names in lines.items():
+        ui.warn(f"{', '.join(names)}: {text}")
 
 
 def add_duration_gaps(results: list[Result]) -> None:
@@ -126,22 +163,20 @@ def run(args) -> int:
         names = solver_names() if args.solver == "all" else [args.solver]
         solvers = [get_solver(name) for name in names]
     ui.numba_notice()
-    console = ui.console()
     results: list[Result] = []
     for solver in solvers:
         name = solver.name
         with ui.status(f"{name} on {problem.name} (N = {args.grid}, {problem.allocation})"):
             r = solver.solve(problem, grid=args.grid)
         results.append(r)
-        if r.status != Status.OPTIMAL or not r.certificate.ok:
-            note = (" (toppra enforces its constraints at the gridpoints only; reported, not fatal)"
-                    if solver.external and r.extra.get("certificate_failed") else "")
-            where = f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in r.message else ""
-            ui.warn(f"{name}: {r.status.value}: {r.message}{note}{where}")
+    _report(problem, results, solvers)
     add_duration_gaps(results)
-    console.print(_table(results, f"{problem.name}: minimum time along the path"))
+    ui.print_table(*_table(results, f"{problem.name}: minimum time along the path", problem.has_tendons))
 
-    payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
+    from .common import status_keys
+
+    payload = {"problem": _problem_info(problem, path),
+               "results": [{**r.summary(), **status_keys(r)} for r in results]}
     ok = [r for r in results if r.status == Status.OPTIMAL]
     with ui.status("writing results"), out.staging() as d:
         from ..result import write_json

@@ -183,9 +183,11 @@ def test_read_only_install_runs(tmp_path):
     assert res.returncode == 0 and "tot-numba-" in res.stdout, res.stderr
 
 
-def test_table_units_and_markup_in_names(tmp_path, capsys):
+def test_table_units_and_markup_in_names(tmp_path, capsys, monkeypatch):
     """Column units survive rich (it took "[s]" for a style tag); a spec name that looks like
-    rich markup is printed as text, not parsed (a "[/x]" raised MarkupError)."""
+    rich markup is printed as text, not parsed (a "[/x]" raised MarkupError). (COLUMNS=200: at
+    80 the headers stack "duration" over "[s]", tests/test_cli_tables.py.)"""
+    monkeypatch.setenv("COLUMNS", "200")
     d = yaml.safe_load(SYS2.read_text())
     d["name"] = "[/x] [bold]odd"
     f = tmp_path / "odd.yaml"

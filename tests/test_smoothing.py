@@ -253,7 +253,8 @@ def test_margin_that_leaves_no_room_names_tendon_and_s(problems_dir_module, tmp_
     assert "tendon t" in r.message and "s = " in r.message
     rc = main(["smooth", str(path), "--rate", "100", "--out", str(tmp_path / "o"), "--no-plots"])
     assert rc == 1
-    assert "tendon t" in capsys.readouterr().out
+    cap = capsys.readouterr()
+    assert "tendon t" in cap.err  # a failure line goes to stderr (as tot solve's), the table to stdout
 
 
 def test_rate_too_small_to_stop_from_a_moving_start_names_tendon_and_s(problems_dir_module, tmp_path, capsys):
@@ -263,8 +264,9 @@ def test_rate_too_small_to_stop_from_a_moving_start_names_tendon_and_s(problems_
     path = _spec_file(problems_dir_module, tmp_path, "fig2_system1", sdot_start=3.0)
     rc = main(["smooth", str(path), "--rate", "1", "--knots", "12", "--out", str(tmp_path / "o"), "--no-plots"])
     assert rc == 1
-    out = capsys.readouterr().out
-    assert "infeasible" in out and "tension rate of t" in out and "s = " in out
+    cap = capsys.readouterr()
+    out = cap.err  # the failure line on stderr (as tot solve's); the table (status infeasible) on stdout
+    assert "infeasible" in out and "tension rate of t" in out and "s = " in out and "infeasible" in cap.out
 
 
 def test_cli_smooth_writes_json_samples_plots_and_tradeoff(problems_dir_module, tmp_path):

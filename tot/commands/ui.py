@@ -175,5 +175,5 @@ def print_table(title: str, cols: list[Col], rows: list[list[str]]) -> None:
     t, dropped = fit_table(title, cols, rows)
     console().print(t)
     if dropped:
-        say(f"(left out at {console().width} columns: {', '.join(dropped)}; in the JSON output, or with a "
-            "wider terminal / COLUMNS)")
+        console().print(f"(left out at {console().width} columns: {', '.join(dropped)}; in the JSON "
+                        "output, or with a wider terminal / COLUMNS)", markup=False, highlight=False)

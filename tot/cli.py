@@ -18,6 +18,9 @@ from .errors import SpecError, TotError
 
 COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "smooth", "simulate")
 
+DESCRIPTION = ("Minimum-time motion along a path for tendon-driven robots: solve it with several solvers, "
+               "each answer certified, then smooth, simulate, sweep or animate it. Start with 'tot solve' "
+               "(the built-in two-link arm) or 'tot solve my_arm.yaml'.")
 MAX_MESSAGE = 2000  # characters of an error message printed (never the whole input)
 
 
@@ -32,7 +35,7 @@ def _add_verbosity(p: argparse.ArgumentParser, default) -> None:
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The full parser, or with ``only`` just that subcommand's (so ``tot model`` never imports
     another command's module)."""
-    parser = argparse.ArgumentParser(prog="tot", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="tot", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"tot {__version__}")
     _add_verbosity(parser, None)
     sub = parser.add_subparsers(dest="command", required=True)

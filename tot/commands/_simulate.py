@@ -33,6 +33,7 @@ def reference_for(problem: Problem, kind: str, solver: str = "reachability", gri
                   tension_rate: float | None = None):
     """The bang-bang (minimum-time) or smooth reference Result; TotError if it cannot be had."""
     if kind == "smooth":
+        tension_rate = default_tension_rate(problem, tension_rate)
         try:
             ref = _smoothing()(problem, rate=tension_rate)
         except SpecError as err:
@@ -49,9 +50,24 @@ def reference_for(problem: Problem, kind: str, solver: str = "reachability", gri
     return ref
 
 
+def default_tension_rate(problem: Problem, given: float | None) -> float | None:
+    """``given``, else None when the spec bounds the rates, else the documented default
+    DEFAULT_RATE_PER_FY max(f_y) [N/s] (printed)."""
+    from .simulate import DEFAULT_RATE_PER_FY
+
+    if given is not None or problem.tension_rate is not None or problem.tau_rate is not None:
+        return given
+    if not problem.has_tendons:
+        return None  # no tendons: the spec's tau_rate is needed (the error below says so)
+    R = DEFAULT_RATE_PER_FY * float(np.max(problem.model.t_max))
+    ui.note(f"--reference smooth: tension rates |dt/dt| <= {R:.4g} N/s (the default {DEFAULT_RATE_PER_FY:g} "
+            "f_y per second; --tension-rate R or limits.tension_rate to choose)")
+    return R
+
+
 def _check(args) -> None:
     for flag, v, lo in (("--uncertainty", args.uncertainty, 0), ("--disturbance", args.disturbance, 0),
-                        ("--rate", args.rate, 0)):
+                        ("--control-rate", args.control_rate, 0)):
         if not math.isfinite(v) or v < lo:
             raise SpecError(f"{flag}: must be a finite number >= {lo}, got {v}")
     if args.uncertainty >= 1:
@@ -131,7 +147,7 @@ def run(args) -> int:
             sims.append(simulate(problem, ref, controller=kind, allocator=args.allocator,
                                  uncertainty=args.uncertainty, disturbance=args.disturbance,
                                  disturbance_kind=args.disturbance_kind, disturbance_freq=args.disturbance_freq,
-                                 T_a=T_a, seed=args.seed, rate=args.rate or None, t_end=args.t_end,
+                                 T_a=T_a, seed=args.seed, rate=args.control_rate or None, t_end=args.t_end,
                                  lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor))
     ui.print_table(*table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
                                 f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))

@@ -26,9 +26,9 @@ def _rates(text: str | None) -> list[float] | None:
     try:
         vals = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise SpecError(f"--rate: expected positive numbers separated by commas, got {text!r}") from None
+        raise SpecError(f"--tension-rate: expected positive numbers separated by commas, got {text!r}") from None
     if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
-        raise SpecError(f"--rate: rate bounds must be positive and finite, got {text!r}")
+        raise SpecError(f"--tension-rate: rate bounds must be positive and finite, got {text!r}")
     return vals
 
 
@@ -65,14 +65,14 @@ def run(args) -> int:
     from ..smoothing import smooth
 
     # argument and spec checks before any model is built (a missing rate fails in well under a second)
-    rates = _rates(args.rate)
+    rates = _rates(args.tension_rate)
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
     js = JsonTarget(args.json)  # output locations are checked before any model is built
     path = spec_path(args.spec)
     spec = load(args.spec)
     if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
     target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="smooth")
     problem = Problem.from_spec(spec)
     problem.require_path()

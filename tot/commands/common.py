@@ -109,3 +109,19 @@ def problem_line(r, external_note: str = "") -> str:
     msg = r.message or "no message"
     where = f" (at s = {r.fail_s:.6g})" if r.fail_s is not None and "s =" not in msg else ""
     return f"{v}: {msg}{where}"
+
+
+# ----------------------------------------------------------------------------- flags
+
+def deprecated_alias(p, old: str, new: str, **kwargs) -> None:
+    """``old`` as a hidden alias of ``new`` (the same dest; flags are contracts, so an old flag
+    keeps working), with a one-line note on stderr when it is used."""
+    import argparse
+    import sys
+
+    class _Alias(argparse.Action):
+        def __call__(self, parser, namespace, values, option_string=None):
+            print(f"tot {parser.prog.split()[-1]}: {old} is deprecated, use {new} (same meaning)", file=sys.stderr)
+            setattr(namespace, self.dest, values)
+
+    p.add_argument(old, dest=new.lstrip("-").replace("-", "_"), action=_Alias, help=argparse.SUPPRESS, **kwargs)

@@ -1,7 +1,13 @@
-"""``tot simulate``: track a minimum-time (or smooth) reference on a perturbed plant (Sec. 6)."""
+"""``tot simulate``: track a minimum-time (or smooth) reference on a perturbed plant (Sec. 6).
+
+``--reference smooth`` bounds the tension rates by ``--tension-rate R``, else the spec's
+limits.tension_rate / tau_rate, else the default R = DEFAULT_RATE_PER_FY f_y per second (a tendon
+may swing over its whole range 0..f_y in a tenth of a second; printed when used).
+``--control-rate`` is the control loop's rate (``--rate``, its former name, still works)."""
 from __future__ import annotations
 
 CONTROLLER_CHOICES = ("open-loop", "nominal", "robust", "all")
+DEFAULT_RATE_PER_FY = 10.0  # default tension-rate bound of --reference smooth: R = 10 max(f_y) per second
 
 
 def register(sub) -> None:
@@ -12,7 +18,9 @@ def register(sub) -> None:
     p.add_argument("--solver", default="reachability", help="solver of the bang-bang reference (default reachability)")
     p.add_argument("--grid", type=int, default=1000, help="grid segments of the reference (default 1000)")
     p.add_argument("--margin", type=float, help="override the spec's margin delta for the reference")
-    p.add_argument("--tension-rate", type=float, help="smooth reference: bound on |dt/dt| [N/s]")
+    p.add_argument("--tension-rate", type=float, metavar="R",
+                   help="smooth reference: |dt/dt| <= R [N/s] (default: the spec's limits, else "
+                        f"{DEFAULT_RATE_PER_FY:g} f_y per second)")
     p.add_argument("--controller", choices=CONTROLLER_CHOICES, default="robust",
                    help="open-loop (the plan), nominal (k_d = 0), robust (Sec. 6), all (a comparison table)")
     p.add_argument("--allocator", choices=("least_squares", "minmax"),
@@ -25,7 +33,11 @@ def register(sub) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bandwidth", type=float, help="tendon bandwidth [Hz]: T_a = 1 / (2 pi HZ) (default ideal)")
     g.add_argument("--tendon-lag", type=float, help="tendon time constant T_a [s] (0: ideal)")
-    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz], zero-order hold; 0: continuous")
+    p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ",
+                   help="control loop rate [Hz], zero-order hold (default 1000); 0: continuous")
+    from .common import deprecated_alias
+
+    deprecated_alias(p, "--rate", "--control-rate", type=float)
     p.add_argument("--kd", help="|k_d| [N or N m], or 'auto': --kd-factor times the bound of (5) (default)")
     p.add_argument("--kd-factor", type=float, default=1.5)
     p.add_argument("--lam", type=float, help="Lambda = LAM I [1/s] (default max(10, 5/T))")

@@ -1,16 +1,20 @@
 """``tot smooth``: smooth minimum-time trajectories with bounded tension rates (Sec. 8, eq. 9).
 
 One rate bound: the smooth result, the bang-bang one it is warm started from, samples and three
-plots. Several bounds (``--rate R1,R2,...``): the trade-off curve of minimum time against the
-bound, as CSV and plot.
+plots. Several bounds (``--tension-rate R1,R2,...``): the trade-off curve of minimum time against
+the bound, as CSV and plot. (``--rate`` is the former name of ``--tension-rate``: still accepted,
+with a deprecation note.)
 """
 from __future__ import annotations
 
 def register(sub) -> None:
     p = sub.add_parser("smooth", help="smooth minimum-time trajectory with bounded tension rates")
     p.add_argument("spec", nargs="?", help="YAML problem spec (default: built-in two-link manipulator, Sec. 8)")
-    p.add_argument("--rate", help="tension-rate bound R [N/s] (overrides limits.tension_rate); "
-                                  "R1,R2,... computes the trade-off curve")
+    p.add_argument("--tension-rate", metavar="R", help="tension-rate bound |dt/dt| <= R [N/s] (overrides "
+                   "limits.tension_rate); R1,R2,... computes the trade-off curve")
+    from .common import deprecated_alias
+
+    deprecated_alias(p, "--rate", "--tension-rate")
     p.add_argument("--knots", type=int, help="spline knots K (spline) or time intervals (time); "
                                              "default 80 / 100")
     p.add_argument("--method", choices=("spline", "time"), default="spline",
@@ -58,8 +62,8 @@ def run(args) -> int:
 
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
-    if args.rate is None and _no_rate_in_spec(args.spec):
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    if args.tension_rate is None and _no_rate_in_spec(args.spec):
+        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
     from ._smooth import run as _run
 
     return _run(args)

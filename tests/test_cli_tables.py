@@ -42,6 +42,10 @@ def check_solve_table(text: str, summary: dict, width: int) -> None:
     assert max(len(ln) for ln in table) <= width, text
     rows = rows_of(text)
     for r in summary["results"]:
+        # keys added beside the existing ones (never renamed or dropped)
+        assert {"status", "duration", "certificate", "message", "fail_s"} <= set(r)
+        assert r["verdict"] in ("certified", "uncertified", "infeasible", "failed")
+        assert r["certified"] == (r["verdict"] == "certified") and r["certificate"]["ok"] >= r["certified"]
         cells = rows[r["solver"]]  # the whole solver name is a cell
         if r["duration"] is not None and math.isfinite(r["duration"]):
             # the whole duration (7 significant digits) of summary.json, as one cell

@@ -196,7 +196,7 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
         b_ok = np.array([b[:np.argmin(col) if not col.all() else n][-1] if col[0] else -1.0
                          for col in ok.T])
         k = int(np.argmin(b_ok))
-        msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b <= {b_ok[k]:.4g}"
+        msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b = sdot^2 <= {b_ok[k]:.4g} 1/s^2"
         ui.say(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
 
 
@@ -214,6 +214,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
     scale = np.linspace(0.0, tau_max, n)
     alloc = al.MinMaxAllocator(model.t_min, model.t_max)
     curves, rows, worst = {}, [], []
+    from ..trajectory import coord_units
     for j, cname in enumerate(model.coords):
         for sign in (+1, -1):
             label = f"{'+' if sign > 0 else '-'}{cname}"
@@ -227,7 +228,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
             rows += [(label, float(x), float(a), float(c)) for x, a, c in zip(scale, si, s2)]
             okk = si <= 1 + al.FEAS_TOL
             worst.append((float(scale[:np.argmin(okk)][-1]) if not okk.all() and okk[0] else
-                          (float(scale[-1]) if okk.all() else -1.0), label))
+                          (float(scale[-1]) if okk.all() else -1.0), label, coord_units(cname)[3]))
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "saturation_q0.csv", ["direction", "tau", "S_inf", "S_2"], rows)
     ps.directions(scale, curves, out / f"saturation_q0.{ext}", name)
@@ -235,8 +236,8 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
           f"{list(np.round(q0, 4))} versus load along each coordinate (along-path map needs a path)")
     S_rest = al.allocate(G, np.zeros(model.n), model.t_min, model.t_max).S
     ui.say(f"  at tau = 0: S(eta_inf) = {S_rest:.4f}")
-    for lim, label in sorted(worst)[:4]:
-        ui.say(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g}" if lim >= 0 else
+    for lim, label, unit in sorted(worst)[:4]:
+        ui.say(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g} {unit}" if lim >= 0 else
               f"  worst direction {label:>14s}: inadmissible at zero load")
 
 

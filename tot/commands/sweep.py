@@ -31,11 +31,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from rich.console import Console
-
     from ..sweep import base_spec, parse_param, run_sweep, write_outputs
+    from . import ui
 
-    console = Console()
+    console = ui.console()  # the width of the terminal or COLUMNS (80 when piped); quiet with -q
     if args.workers is not None and args.workers < 0:
         raise SpecError(f"--workers: need 0 or more, got {args.workers}")
     if args.study:

@@ -27,7 +27,7 @@ COMMANDS = {
     "solve": ["solve", "S", "--solver", "reachability", "--grid", "40", "--no-plots"],
     "saturation": ["saturation", "S", "--points", "5", "--theta", "0,0.5"],
     "model": ["model", "S", "--json", "m.json"],
-    "smooth": ["smooth", "S", "--rate", "2000", "--knots", "8", "--no-plots"],
+    "smooth": ["smooth", "S", "--tension-rate", "2000", "--knots", "8", "--no-plots"],
     "simulate": ["simulate", "S", "--grid", "40", "--t-end", "0.05", "--controller", "open-loop", "--no-plots"],
     "sweep": ["sweep", "S", "--param", "margin=0.8:0.9:2", "--grid", "40", "--workers", "0", "--no-plots"],
     "animate": ["animate", "S", "--solver", "reachability", "--grid", "30", "--frames", "2"],
@@ -156,7 +156,7 @@ from tot.cli import main
 
 spec, out, trials, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 RATES = (2000, 2500, 3000)
-args = lambda rate: ["smooth", spec, "--rate", str(rate), "--knots", "8", "--no-plots", "--out", out, "-q"]
+args = lambda rate: ["smooth", spec, "--tension-rate", str(rate), "--knots", "8", "--no-plots", "--out", out, "-q"]
 
 def state():
     """The directory is one whole run: every entry listed in the marker and present, smooth.json

@@ -251,7 +251,7 @@ def test_margin_that_leaves_no_room_names_tendon_and_s(problems_dir_module, tmp_
     r = smooth(Problem.from_file(path), rate=100.0)
     assert r.status == Status.INFEASIBLE and r.fail_s is not None
     assert "tendon t" in r.message and "s = " in r.message
-    rc = main(["smooth", str(path), "--rate", "100", "--out", str(tmp_path / "o"), "--no-plots"])
+    rc = main(["smooth", str(path), "--tension-rate", "100", "--out", str(tmp_path / "o"), "--no-plots"])
     assert rc == 1
     cap = capsys.readouterr()
     assert "tendon t" in cap.err  # a failure line goes to stderr (as tot solve's), the table to stdout
@@ -262,7 +262,7 @@ def test_rate_too_small_to_stop_from_a_moving_start_names_tendon_and_s(problems_
     R = 1 N/s the torque cannot build up in time (IPOPT's local infeasibility verdict): exit 1,
     the message names the tendon whose rate bound fails and s."""
     path = _spec_file(problems_dir_module, tmp_path, "fig2_system1", sdot_start=3.0)
-    rc = main(["smooth", str(path), "--rate", "1", "--knots", "12", "--out", str(tmp_path / "o"), "--no-plots"])
+    rc = main(["smooth", str(path), "--tension-rate", "1", "--knots", "12", "--out", str(tmp_path / "o"), "--no-plots"])
     assert rc == 1
     cap = capsys.readouterr()
     out = cap.err  # the failure line on stderr (as tot solve's); the table (status infeasible) on stdout
@@ -272,7 +272,7 @@ def test_rate_too_small_to_stop_from_a_moving_start_names_tendon_and_s(problems_
 def test_cli_smooth_writes_json_samples_plots_and_tradeoff(problems_dir_module, tmp_path):
     spec = str(problems_dir_module / "fig2_system1.yaml")
     out = tmp_path / "one"
-    rc = main(["smooth", spec, "--rate", "1000", "--knots", "10", "--out", str(out), "--json", str(tmp_path / "s.json")])
+    rc = main(["smooth", spec, "--tension-rate", "1000", "--knots", "10", "--out", str(out), "--json", str(tmp_path / "s.json")])
     assert rc == 0
     d = json.loads((tmp_path / "s.json").read_text())
     for key in ("duration", "bang_bang_duration", "max_rate", "max_violation", "method", "knots", "certificate"):
@@ -282,8 +282,8 @@ def test_cli_smooth_writes_json_samples_plots_and_tradeoff(problems_dir_module, 
     assert {"s", "time", "tensions", "tension_rates", "qdot"} <= set(z.files)
     for png in ("smooth_tensions.png", "smooth_phase_plane.png", "tension_rates.png"):
         assert (out / png).stat().st_size > 1000
-    rc = main(["smooth", spec, "--rate", "500,4000", "--knots", "8", "--out", str(tmp_path / "two"), "--no-plots"])
+    rc = main(["smooth", spec, "--tension-rate", "500,4000", "--knots", "8", "--out", str(tmp_path / "two"), "--no-plots"])
     assert rc == 0
     lines = (tmp_path / "two" / "smooth_tradeoff.csv").read_text().splitlines()
     assert lines[0].startswith("rate,duration") and len(lines) == 3
-    assert main(["smooth", spec, "--rate", "-3"]) == 2
+    assert main(["smooth", spec, "--tension-rate", "-3"]) == 2

@@ -75,7 +75,7 @@ def _table(results, title: str, tendons: bool = True):
     if shared and results:
         title = f"{title} (N = {results[0].grid}, {results[0].allocation})"
     else:
-        cols[1:1] = [Col("allocation", right=False, drop=6), Col("N", "-", drop=6)]
+        cols[1:1] = [Col("allocation", right=False), Col("N", "-", drop=6)]
 
     def num(x, fmt):
         return format(x, fmt) if x is not None and math.isfinite(x) else "-"
@@ -98,7 +98,7 @@ def _table(results, title: str, tendons: bool = True):
 def _report(problem, results, solvers) -> None:
     """One line per result that is not certified; the same message (an infeasibility the
     pre-check found: every solver says it) once, naming the solvers."""
-    from ..errors import InfeasibleError
+    from ..errors import InfeasibleError, TotError
     from ..feasibility import precheck
     from .common import problem_line, verdict
 
@@ -107,6 +107,8 @@ def _report(problem, results, solvers) -> None:
         precheck(problem)  # cached on the problem: the solvers ran the same check
     except InfeasibleError as err:
         pre = str(err)
+    except TotError:  # another problem: the solvers' own messages say it
+        pass
     external = {s.name for s in solvers if s.external}
     lines: dict[str, list[str]] = {}
     for r in results:
@@ -114,8 +116,9 @@ def _report(problem, results, solvers) -> None:
             continue
         if pre is not None and r.status.value == "infeasible" and r.message.startswith(pre):
             continue
-        note = (" (an external reference: toppra enforces its constraints at its grid points only; "
-                "reported, not fatal)" if r.solver in external else "")
+        note = ("" if r.solver not in external else " (an external reference: toppra enforces its constraints at "
+                "its grid points only; reported, not fatal)" if r.solver == "toppra" else
+                " (an external reference: reported, not fatal)")
         lines.setdefault(problem_line(r, note), []).append(r.solver)
     if pre is not None:
         ui.warn(f"{problem.name}: infeasible (pre-check, before any solver): {pre}")

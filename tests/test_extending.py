@@ -92,3 +92,38 @@ def test_registered_limit_reaches_rows_solvers_and_certificate(toy_limit):
     LIMITS.append(toy_limit)
     cert = certify(p, fast.s, fast.sddot, fast.sdot**2)
     assert not cert.ok and cert.limit_violation == pytest.approx(40.0 / 10.0 - 1, rel=1e-6)
+
+
+def _triple_integrator_time(D: float, A: float, Jk: float) -> float:
+    """Rest-to-rest minimum time with |theta''| <= A, |theta'''| <= Jk, zero acceleration at
+    both ends (A reached: D >= 2 A^3 / Jk^2): T = Tj + sqrt(Tj^2 + 4 D / A), Tj = A / Jk."""
+    assert D >= 2 * A ** 3 / Jk ** 2
+    Tj = A / Jk
+    return Tj + math.sqrt(Tj ** 2 + 4 * D / A)
+
+
+@pytest.mark.parametrize("method", ["spline", "time"])
+def test_registered_limit_reaches_smoothing(toy_limit, method):
+    """``tot smooth`` (tot.smoothing.smooth) iterates the registry. fig2_system1 with
+    |tdot_j| <= R = 200 N/s: |theta'''| <= Jk = 2 r R / J = 160 rad/s^3 (tests/test_smoothing.py),
+    and the toy |qddot| <= 10 rad/s^2 binds before the tendons' 40 rad/s^2, so the optimum is the
+    triple integrator's with A = 10: T = 0.8576 s (without the limit the tendons' A = 40 is not
+    reached: T = 4 (D / (2 Jk))^(1/3) = 0.6800 s, |qddot| up to (D Jk^2 / 2)^(1/3) = 27.2)."""
+    from tot.smoothing import smooth
+
+    p = Problem.from_file(SYSTEM1)
+    T = _triple_integrator_time(math.pi / 2, 10.0, 160.0)
+    r = smooth(p, rate=200.0, method=method)
+    assert r.ok and r.certificate.ok, r.message
+    # feasible, so never below the minimum; measured T (1 + 6e-5) spline, T (1 + 2.6e-3) time grid
+    assert T * (1 - 1e-6) <= r.duration <= T * (1 + 5e-3)
+    assert np.max(np.abs(r.qddot)) <= 10.0 * (1 + 1e-6)  # measured 10 (1 + 1e-8) spline
+    assert np.max(np.abs(r.qddot)) >= 10.0 * 0.99  # the limit is active
+    # without the registration the limit is not seen: faster, and violating it
+    LIMITS.remove(toy_limit)
+    try:
+        fast = smooth(p, rate=200.0, method=method)
+    finally:
+        LIMITS.append(toy_limit)
+    assert fast.ok and fast.duration < 0.9 * T
+    assert np.max(np.abs(fast.qddot)) > 20.0

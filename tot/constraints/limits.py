@@ -7,10 +7,12 @@ A limit bounds some quantity along the path; each Limit says, for a Problem,
 - ``b_max(problem, c)``: a cap on b = sdot^2 (velocity-type limits), or None;
 - ``excess(problem, x)``: the certificate's check, the worst relative excess (<= 0 inside) on
   recomputed samples x (tot.certify.Samples: q, qdot, qddot, tau);
-- ``toppra(problem, tc, inv_dyn, interp)``: the toppra constraint object, or None if toppra has none.
+- ``toppra(problem, tc, inv_dyn, interp)``: the toppra constraint object, or None if toppra has none;
+- ``scaled(problem, c)``: the limit as rows lo <= P a + Q b + R <= hi of order one, for the
+  formulations whose a and b are nonlinear decision variables (tot.smoothing), or None.
 
-``LIMITS`` is the list that ``canonical`` (the rows), the certificate and the toppra adapter
-iterate. A new limit is one Limit subclass appended with :func:`register_limit` (plus, if users
+``LIMITS`` is the list that ``canonical`` (the rows), the certificate, the toppra adapter and
+the smoothing NLPs iterate. A new limit is one Limit subclass appended with :func:`register_limit` (plus, if users
 set it in YAML, a key in tot.spec.LimitsSpec read by Problem.from_spec); see docs/extending.md.
 The tendon rows (the tension box, by allocation mode) are not a Limit: they live in
 tot.constraints.rows and are certified by the tension check of tot.certify.
@@ -39,6 +41,24 @@ class Limit:
 
     def toppra(self, problem, tc, inv_dyn, interp):
         return None
+
+    def scaled(self, problem, c):
+        """(P, Q, R, lo, hi): lo_k <= P_k a + Q_k b + R_k <= hi_k, P, Q, R (N, k) on the path
+        coefficients c (any object with PathCoeffs' fields q, qs, qss, m_s, c_s, g_s), lo, hi (k,);
+        None if absent. Default: ``rows`` (<= 0) and ``b_max`` (b / b_max <= 1), unscaled rows."""
+        parts = []
+        rows = self.rows(problem, c)
+        if rows is not None:
+            A, B, C = rows[:3]
+            parts.append((A, B, C, np.full(A.shape[1], -np.inf), np.zeros(A.shape[1])))
+        bm = self.b_max(problem, c)
+        if bm is not None:
+            Q = np.where(np.isfinite(bm), 1.0 / bm, 0.0)[:, None]
+            parts.append((np.zeros_like(Q), Q, np.zeros_like(Q), np.array([-np.inf]), np.array([1.0])))
+        if not parts:
+            return None
+        return tuple(np.hstack([p[i] for p in parts]) for i in range(3)) + \
+            tuple(np.concatenate([p[i] for p in parts]) for i in (3, 4))
 
 
 class SymmetricLimit(Limit):
@@ -70,6 +90,15 @@ class SymmetricLimit(Limit):
         if cap is None:
             return 0.0
         return float(np.max(np.abs(getattr(x, self.quantity)) / cap - 1.0))
+
+    def scaled(self, problem, c):
+        """-1 <= x_i / cap_i <= 1."""
+        cap = self.cap(problem)
+        if cap is None:
+            return None
+        P, Q, R = self.affine(c)
+        one = np.ones(P.shape[1])
+        return P / cap, Q / cap, R / cap, -one, one
 
 
 class QddotLimit(SymmetricLimit):
@@ -116,6 +145,13 @@ class QdotLimit(Limit):
             return 0.0
         return float(np.max(np.abs(x.qdot) / problem.qdot_max - 1.0))
 
+    def scaled(self, problem, c):
+        """b q'_i^2 / qdot_max,i^2 <= 1."""
+        if problem.qdot_max is None:
+            return None
+        Q = c.qs ** 2 / problem.qdot_max ** 2
+        return np.zeros_like(Q), Q, np.zeros_like(Q), np.full(Q.shape[1], -np.inf), np.ones(Q.shape[1])
+
     def toppra(self, problem, tc, inv_dyn, interp):
         return tc.JointVelocityConstraint(problem.qdot_max)
 
@@ -124,7 +160,7 @@ LIMITS: list[Limit] = [QdotLimit(), QddotLimit(), TauLimit()]
 
 
 def register_limit(limit: Limit) -> Limit:
-    """Add a limit to every consumer (rows, certificate, toppra adapter)."""
+    """Add a limit to every consumer (rows, certificate, toppra adapter, smoothing)."""
     LIMITS.append(limit)
     return limit
 

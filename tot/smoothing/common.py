@@ -13,6 +13,8 @@ import casadi as ca
 import numpy as np
 
 from .. import allocation as alloc
+from ..certify import Samples
+from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, SpecError, TotError
 from ..problem import Problem
 from ..result import Certificate, Result, Status
@@ -141,6 +143,46 @@ class ConstraintList:
         return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**IPOPT_OPTIONS, **(options or {})})
 
 
+def limit_rows(problem: Problem, c) -> tuple[np.ndarray, ...]:
+    """Every active limit of the registry (tot.constraints.limits.LIMITS) as rows
+    lo <= P a + Q b + R <= hi (``Limit.scaled``) on the path coefficients c at N points:
+    P, Q, R (N, k), lo, hi (k,), stacked over the limits (k = 0 without any)."""
+    parts = [r for r in (lim.scaled(problem, c) for lim in active_limits(problem)) if r is not None]
+    if not parts:
+        N = len(c.qs)
+        return np.zeros((N, 0)), np.zeros((N, 0)), np.zeros((N, 0)), np.zeros(0), np.zeros(0)
+    return tuple(np.hstack([p[i] for p in parts]) for i in range(3)) + \
+        tuple(np.concatenate([p[i] for p in parts]) for i in (3, 4))
+
+
+def limit_excess(rows, a, b) -> np.ndarray:
+    """How far each row of ``limit_rows`` lies outside [lo, hi] at numeric a, b (N,): (N, k)."""
+    P, Q, R, lo, hi = rows
+    x = P * a[:, None] + Q * b[:, None] + R
+    return np.maximum(x - hi, lo - x)
+
+
+def add_limit_rows(g: ConstraintList, rows, a, b, margin, coeffs=None) -> None:
+    """Add the rows of ``limit_rows`` for symbolic a, b (N, 1), each tightened by margin(k) >= 0
+    (symbolic, in the row's units: hi - margin, lo + margin). ``coeffs``: P, Q, R as they enter
+    the NLP (e.g. interpolated at symbolic s; default: the numeric rows); all-zero coefficients
+    are left out (no structural zeros in the Jacobian)."""
+    P, Q, R, lo, hi = rows
+    coeffs = coeffs or tuple(ca.DM(X) for X in (P, Q, R))
+    for k in range(len(lo)):
+        terms = [Xs[:, k] * v for X, Xs, v in zip((P, Q, R), coeffs, (a, b, 1)) if np.any(X[:, k])]
+        if not terms:
+            continue
+        expr = sum(terms[1:], terms[0])
+        if np.isfinite(lo[k]) and np.isfinite(hi[k]):
+            mid, half = 0.5 * (hi[k] + lo[k]), 0.5 * (hi[k] - lo[k])
+            g.add((expr - mid if mid else expr) / (half - margin(k)), -1, 1)
+        elif np.isfinite(hi[k]):
+            g.add(expr + margin(k), -np.inf, hi[k])
+        else:
+            g.add(expr - margin(k), lo[k], np.inf)
+
+
 @dataclass
 class Trajectory:
     """Samples in increasing time: s, sdot, a, j (N,), z, zdot = dz/dt (N, m) (z = t_d, zdot = 0
@@ -243,11 +285,8 @@ def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
     cert.max_rate = float(allr[k, j])
     cert.worst_rate_s, cert.worst_rate_tendon = float(traj.s[k]), where[j]
     ok &= cert.max_rate <= 1 + TOL_REL
-    lim = 0.0
-    for val, cap in ((ev["qdot"], problem.qdot_max), (ev["qddot"], problem.qddot_max), (tau_id, problem.tau_max)):
-        if cap is not None:
-            lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
-    cert.limit_violation = max(lim, 0.0)
+    x = Samples(ev["q"], ev["qdot"], ev["qddot"], tau_id, G)
+    cert.limit_violation = max([0.0] + [lim.excess(problem, x) for lim in active_limits(problem)])
     cert.sdot_start, cert.sdot_end = float(traj.sdot[0]), float(traj.sdot[-1])
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end),
                               abs(traj.s[0]), abs(traj.s[-1] - 1.0))

@@ -58,7 +58,8 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..result import Result, Status
-from .common import IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import (IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result,
+                     evaluate, failed, limit_excess, limit_rows, worst_point)
 from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
@@ -382,6 +383,7 @@ class _NLP:
         self.Bz = basis(K, s)  # z(s) (free allocation): a plain cubic spline in s
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
+        self.limits = limit_rows(problem, self.rc)  # the registry's limits at the constraint points
         self.nb = len(knots(K)) + 2
         self.beta_scale = 1.0
         self._solver = None
@@ -420,6 +422,7 @@ class _NLP:
         self.n_rates = n_rates
         col_r = iter(range(n_rates))
         shrink = SYM.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
+        margin = SYM.sym("margin", Nc, max(len(self.limits[3]), 1))  # per point and limit row: the same
         B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
         w, w1, w2 = (ca.DM(X) for X in self.w)
         coef = beta_scale * c
@@ -485,13 +488,8 @@ class _NLP:
                 taudot = col(rc.m_s) * j + sdot * (col(rc.dm_s) * a + col(rc.dc_s) * b + col(rc.dg_s)) \
                     + 2 * sdot * a * col(rc.c_s)
                 g.add(taudot / (rate_factor[:, next(col_r)] * setup.tau_rate[i]), -1, 1)
-            if problem.tau_max is not None:
-                g.add((col(rc.m_s) * a + col(rc.c_s) * b + col(rc.g_s)) / problem.tau_max[i], -1, 1)
-            if problem.qdot_max is not None:
-                g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
-            if problem.qddot_max is not None:
-                g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
+        add_limit_rows(g, self.limits, a, b, lambda k: margin[:, k])
+        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink), ca.vec(margin))
         self._solver = g.solver("smooth_spline", x, pars, f,
                                 MUMPS_UNSCALED if mu_init is None else {**MUMPS_UNSCALED, "ipopt.mu_init": mu_init})
         self._solver_warm = None
@@ -499,13 +497,14 @@ class _NLP:
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
-    def solve(self, c0, zc0, rate_factor: float, shrink, lam=None):
+    def solve(self, c0, zc0, rate_factor: float, shrink, margin, lam=None):
         """One IPOPT solve; ``lam`` (lam_x, lam_g) of a previous solve warm starts the duals."""
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
         lbx = np.full(len(x0), -np.inf)
         lbx[:self.nb] = 1e-9
         args = dict(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
-                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
+                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F"),
+                            np.asarray(margin).ravel(order="F")],
                     lbg=self._lbg, ubg=self._ubg)
         solver = self._solver
         if lam is not None:
@@ -578,6 +577,15 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
     return ok
 
 
+def _per_point(excess: np.ndarray, N: int) -> np.ndarray:
+    """Dense excess (ends first and last, RESAMPLE per cell between) -> per constraint point
+    (the N cell midpoints, then s = 0, 1): the worst in its cell and its neighbours'."""
+    ex_ends, excess = excess[[0, -1]], excess[1:-1]
+    ex_cell = excess.reshape(N, RESAMPLE, -1).max(axis=1)
+    ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
+    return np.vstack([ex_cell, np.maximum(ex_cell[0], ex_ends[0]), np.maximum(ex_cell[-1], ex_ends[1])])
+
+
 def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS,
                  warm: Result | None = None, polish: bool = True) -> Result:
     """``reference``: the bang-bang result (reported, and the warm start unless ``warm``, a
@@ -619,8 +627,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     nlp.build(beta_scale, WARM_MU if (reference is not None and "jerk" in reference.extra) else None)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     shrink = np.zeros((len(nlp.s) + 2, setup.m))
+    margin = np.zeros((len(nlp.s) + 2, max(len(nlp.limits[3]), 1)))
     for attempt in range(6 if polish else 1):
-        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, lam=nlp.lam if attempt else None)
+        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, margin, lam=nlp.lam if attempt else None)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
             tr = SplineProfile(kn, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
@@ -648,7 +657,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         excess = np.zeros((len(dense.s), setup.m))
         if setup.m:
             excess = np.maximum(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), 0.0)
-        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
+        lim_excess = limit_excess(limit_rows(problem, ev["rc"]), dense.a, dense.sdot ** 2)
+        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)) \
+                and np.all(lim_excess <= 1e-7):
             break
         # tighten the bound at each evaluation point by the worst ratio in its cell (local)
         # (and its neighbours), over-correcting by half the excess so that few re-solves suffice
@@ -662,12 +673,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             o = cell > 1 + 1e-7
             rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
         if setup.m:  # the box likewise: shrink it at the points whose cell exceeds it
-            ex_ends, excess = excess[[0, -1]], excess[1:-1]
-            ex_cell = excess.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
-            ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
-            shrink[:-2] += 1.5 * ex_cell
-            shrink[-2] += 1.5 * np.maximum(ex_cell[0], ex_ends[0])
-            shrink[-1] += 1.5 * np.maximum(ex_cell[-1], ex_ends[1])
+            shrink += 1.5 * _per_point(excess, len(nlp.s))
+        if lim_excess.size:  # and the limits
+            margin += 1.5 * _per_point(np.maximum(lim_excess, 0.0), len(nlp.s))
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)

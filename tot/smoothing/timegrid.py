@@ -28,7 +28,8 @@ import casadi as ca
 import numpy as np
 
 from ..result import Result, Status
-from .common import RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import (RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result, evaluate, failed,
+                     limit_excess, limit_rows, worst_point)
 from .rates import rate_coeffs
 
 DEFAULT_INTERVALS = 100
@@ -60,6 +61,8 @@ def _table(setup: Setup):
         else:
             data["Pz"] = np.einsum("kij,j->ki", rc.P, setup.t_d)
             data["dPz"] = np.einsum("kij,j->ki", rc.dP, setup.t_d)
+    limits = limit_rows(setup.problem, rc)  # the registry's limits: their P, Q, R interpolated
+    data.update(zip(("limit_P", "limit_Q", "limit_R"), limits[:3]))
     i = 0
     for k, v in data.items():
         names[k] = slice(i, i + v.shape[1])
@@ -67,13 +70,13 @@ def _table(setup: Setup):
         i += v.shape[1]
     D = np.hstack(cols)  # (TABLE, n_out)
     interp = ca.interpolant("coeffs", "bspline", [np.linspace(0.0, 1.0, TABLE)], D.T.ravel(order="F"))
-    return interp, names
+    return interp, names, limits
 
 
 class _NLP:
     def __init__(self, setup: Setup, N: int):
         self.setup, self.N = setup, N
-        self.interp, self.names = _table(setup)
+        self.interp, self.names, self.limits = _table(setup)
         self._build()
 
     def _build(self):
@@ -83,6 +86,7 @@ class _NLP:
         T_scale = MX.sym("T_scale")  # parameter: the nominal duration, for scaling
         rate_factor = MX.sym("rate_factor")
         shrink = MX.sym("shrink", m)
+        margin = MX.sym("margin", max(len(self.limits[3]), 1))  # tightening of the limit rows
         Tn = MX.sym("Tn")  # T / T_scale
         s = MX.sym("s", N + 1)
         vn, an, jn = MX.sym("vn", N + 1), MX.sym("an", N + 1), MX.sym("jn", N + 1)  # scaled by T_scale powers
@@ -155,17 +159,13 @@ class _NLP:
                 taudot = col("m_s", i) * J + V * (col("dm_s", i) * A + col("dc_s", i) * B + col("dg_s", i)) \
                     + 2 * V * A * col("c_s", i)
                 g.add(taudot / (rate_factor * setup.tau_rate[i]), -1, 1)
-            if problem.tau_max is not None:
-                g.add((col("m_s", i) * A + col("c_s", i) * B + col("g_s", i)) / problem.tau_max[i], -1, 1)
-            if problem.qdot_max is not None:
-                g.add(B * col("qs", i) ** 2 / problem.qdot_max[i] ** 2, -np.inf, 1)
-            if problem.qddot_max is not None:
-                g.add((col("qs", i) * A + col("qss", i) * B) / problem.qddot_max[i], -1, 1)
+        add_limit_rows(g, self.limits, A, B, lambda k: margin[k],
+                       tuple(C[:, nm[key]] for key in ("limit_P", "limit_Q", "limit_R")))
         g.add(Tn, 1e-3, np.inf)
         x = ca.vertcat(*xs)
         self.free = free
         self.zscale = zscale if free else 1.0
-        self._solver = g.solver("smooth_time", x, ca.vertcat(T_scale, rate_factor, shrink), Tn)
+        self._solver = g.solver("smooth_time", x, ca.vertcat(T_scale, rate_factor, shrink, margin), Tn)
         self._lbg, self._ubg = g.bounds()
 
     def pack(self, T, s, v, a, j, z=None, zd=None, T_scale=1.0):
@@ -186,8 +186,8 @@ class _NLP:
             zd = x[o + (N + 1) * m:].reshape(N + 1, m, order="F") * self.zscale / T_scale
         return T, s, v, a, j, z, zd
 
-    def solve(self, x0, T_scale, rate_factor, shrink):
-        out = self._solver(x0=x0, p=np.r_[T_scale, rate_factor, shrink], lbg=self._lbg, ubg=self._ubg)
+    def solve(self, x0, T_scale, rate_factor, shrink, margin):
+        out = self._solver(x0=x0, p=np.r_[T_scale, rate_factor, shrink, margin], lbg=self._lbg, ubg=self._ubg)
         return np.asarray(out["x"]).ravel(), self._solver.stats()
 
 
@@ -260,8 +260,9 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None, wa
     nlp = _NLP(setup, N)
     x = nlp.pack(*warm, T_scale=T_scale)
     rate_factor, shrink, iters, note = 1.0, np.zeros(setup.m), 0, ""
+    margin = np.zeros(max(len(nlp.limits[3]), 1))
     for attempt in range(4):
-        x_new, stats = nlp.solve(x, T_scale, rate_factor, shrink)
+        x_new, stats = nlp.solve(x, T_scale, rate_factor, shrink, margin)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
             tr = _samples(setup, *nlp.unpack(x_new, T_scale), per_interval=2)
@@ -282,11 +283,16 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None, wa
         excess = np.zeros(setup.m)
         if setup.m:
             excess = np.maximum(np.max(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), axis=0), 0.0)
-        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
+        lim_excess = np.max(limit_excess(limit_rows(problem, ev["rc"]), dense.a, dense.sdot ** 2), axis=0,
+                            initial=0.0)
+        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)) \
+                and np.all(lim_excess <= 1e-7):
             break
         if worst_rate > 1 + 1e-7:
             rate_factor /= worst_rate * (1 + 1e-7)
         shrink = shrink + 1.05 * excess
+        if lim_excess.size:
+            margin = margin + 1.05 * np.maximum(lim_excess, 0.0)
         note = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     out = _samples(setup, *sol, per_interval=RESAMPLE)

@@ -99,7 +99,7 @@ def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
     pinv = G.T @ ca.solve(G @ G.T, ca.SX.eye(n))  # G^+ for full row rank (checked; SVD otherwise)
     w = -gains.kd * ca.fmin(1, ca.fmax(-1, r / gains.eps)) if kind == "robust" and gains.kd > 0 else ca.SX.zeros(n)
     tau_c = tau + w
-    t_d = ca.DM(0.5 * (model.t_min + model.t_max))
+    t_d = ca.DM(alloc.TensionBox(model.t_min, model.t_max).t_d)
     t_ls = t_d + pinv @ (tau_c - G @ t_d)
     out = ca.vertcat(t_ls, tau_c, tau, r, pinv @ w, ca.vec(G), ca.vec(pinv))
     return ca.Function("law", [v], [out])
@@ -121,7 +121,7 @@ class Controller:
         self.model, self.kind, self.gains, self.allocator = model, kind, gains, allocator
         self.n, self.m = model.n, model.m
         self._fn = _law(model, kind, gains)
-        self._t_d = 0.5 * (model.t_min + model.t_max)
+        self._t_d = alloc.TensionBox(model.t_min, model.t_max).t_d
         self._minmax = alloc.MinMaxAllocator(model.t_min, model.t_max) if allocator == "minmax" else None
         n, m = self.n, self.m
         self._cuts = np.cumsum([m, n, n, n, m, n * m])

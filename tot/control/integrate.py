@@ -16,6 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..allocation.box import TensionBox
 from ..model import Model
 from .plant import Plant
 
@@ -100,7 +101,7 @@ def closed_integrator(plant: Plant, nominal: Model, kind: str, reltol: float = R
     if kind == "robust":
         tau_c = tau_c - kd * ca.fmin(1, ca.fmax(-1, r / eps))
     Gh = nominal.G(qc)
-    t_d = ca.DM(0.5 * (nominal.t_min + nominal.t_max))
+    t_d = ca.DM(TensionBox(nominal.t_min, nominal.t_max).t_d)
     t_hat = t_d + Gh.T @ ca.solve(Gh @ Gh.T, tau_c - Gh @ t_d)
     u = ca.fmin(ca.DM(plant.tendons.f_y), ca.fmax(ca.DM(plant.tendons.t_min), t_hat))
     f = x[2 * n:] if lag else u

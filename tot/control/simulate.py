@@ -270,8 +270,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         dt_norm = np.max(np.abs(d_t), axis=1)
     else:
         dt_norm = np.full(N, np.nan)
-    gam = np.min(np.minimum(cmds - tend.t_min, tend.f_y - cmds), axis=1)
-    S = np.max(np.abs(2 * (cmds - 0.5 * (tend.t_min + tend.f_y)) / (tend.f_y - tend.t_min)), axis=1)
+    box = alloc.TensionBox(tend.t_min, tend.f_y)  # the plant's actuators
+    gam, S = box.gamma(cmds), box.saturation(cmds)
     clip_count = int(np.sum(np.clip(cmds, tend.t_min, tend.f_y) != cmds))
     plan = planned_tensions(problem, ref, times, allocator)
     during = times <= ref.t_end + 1e-12

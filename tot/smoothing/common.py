@@ -78,7 +78,7 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     if R is not None and m == 0:
         raise SpecError("rate: the problem has no tendons; bound limits.tau_rate instead")
     lo, hi = problem.tension_box() if m else (np.zeros(0), np.zeros(0))
-    t_d = 0.5 * (problem.model.t_min + problem.model.t_max)
+    t_d = problem.box.t_d
     fixed_start = not free_ends and problem.sdot_start == 0.0
     fixed_end = not free_ends and problem.sdot_end == 0.0
     t_start = t_end = np.zeros(m)
@@ -309,8 +309,7 @@ def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: T
         res.mvc = np.interp(out.s, reference.s, reference.mvc)
     if setup.m:
         res.tensions = ev["t"]
-        d = 2.0 / (problem.model.t_max - problem.model.t_min)
-        res.saturation = np.max(np.abs(d * (ev["t"] - setup.t_d)), axis=1)
+        res.saturation = problem.box.saturation(ev["t"])
     cert = certify(setup, dense)
     res.certificate = cert
     res.extra = {"method": extra.pop("method"), "max_rate": cert.max_rate, "max_violation": cert.max_violation,

@@ -189,7 +189,7 @@ def static_tensions(problem: Problem, s) -> np.ndarray:
     problem's allocation: least squares t = G_pinv g_s + P t_d; free / minmax the min-max
     (eta_inf) choice."""
     rc = rate_coeffs(problem, s)
-    t_d = 0.5 * (problem.model.t_min + problem.model.t_max)
+    t_d = problem.box.t_d
     if problem.allocation == "least_squares":
         return rc.Tg + np.einsum("kij,j->ki", rc.P, t_d)
     allocator = alloc.MinMaxAllocator(problem.model.t_min, problem.model.t_max)

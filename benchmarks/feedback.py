@@ -60,7 +60,7 @@ def main() -> None:
         path.write_text(text)
         print(text)
         return
-    from tot import plotting_control as pc
+    from tot.plots import control as pc
 
     out = ROOT / "benchmarks"
     lines = ["# Feedback (issue 12): measured comparisons", "",
@@ -114,7 +114,7 @@ def bandwidth(seed: int) -> list[str]:
         from tot.smoothing import smooth
     except ImportError:
         return lines + ["Not measured: tot.smoothing (issue 11, branch smooth) is not in this tree.", ""]
-    from tot import plotting_control as pc
+    from tot.plots import control as pc
 
     lines += header("problem, reference, plant, controller")
     for fname in ("two_link_pulley", "plant1"):

@@ -33,7 +33,7 @@ from IPython.display import Image, display
 
 import tot
 from tot import allocation as alloc
-from tot.animation import animate, draw
+from tot.plots.animation import animate, draw
 
 PROBLEMS = Path("../problems") if Path("../problems").exists() else Path("problems")
 plant1 = tot.Problem.from_file(PROBLEMS / "plant1.yaml")

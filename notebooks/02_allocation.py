@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 
 import tot
 from tot import allocation as alloc
-from tot import plotting_saturation as ps
+from tot.plots import saturation as ps
 from tot.commands.saturation import one_dof_grid
 
 PROBLEMS = Path("../problems") if Path("../problems").exists() else Path("problems")

@@ -32,7 +32,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullLocator
 
 import tot
-from tot import plotting
+from tot.plots import solve as plotting
 
 PROBLEMS = Path("../problems") if Path("../problems").exists() else Path("problems")
 problem = tot.Problem.from_file(PROBLEMS / "two_link_pulley.yaml")

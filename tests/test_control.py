@@ -200,7 +200,7 @@ def test_smooth_reference_tracks_better_under_finite_bandwidth(two_link):
 def test_plots_leave_the_backend_alone(two_link, tmp_path):
     from matplotlib.figure import Figure
 
-    from tot import plotting_control as pc
+    from tot.plots import control as pc
 
     r = _ref(two_link, grid=50)
     sim = simulate(two_link, r, controller="nominal", uncertainty=0.05, t_end=0.1)

@@ -17,7 +17,8 @@ def test_backend_untouched_and_no_pyplot():
     code = """
 import os, sys, matplotlib
 import numpy as np
-from tot import plotting, plotting_saturation, animation
+from tot import plotting, plotting_saturation  # the documented names
+from tot.plots import animation, control, saturation, smooth, solve, sweep
 from tot.result import Result, Status
 r = Result('integrator', 'free', 3, Status.OPTIMAL, duration=1.0, s=np.linspace(0, 1, 4),
            sdot=np.array([0, 1, 1, 0.]), sddot=np.zeros(3), mvc=np.array([5, 50, 50, 5.]), time=np.arange(4.))
@@ -43,7 +44,7 @@ def solved():
 def test_ax_and_figure_returned(solved, tmp_path):
     from matplotlib.figure import Figure
 
-    from tot import plotting
+    from tot.plots import solve as plotting
 
     p, res = solved
     fig = Figure()
@@ -94,7 +95,7 @@ def test_animate_default_problem_gif(tmp_path, capsys):
 
 def test_animate_result_dir_3d(tmp_path):
     """From a 'tot solve' directory, a non-planar plant (3D axes), and from Python."""
-    from tot.animation import Scene, draw
+    from tot.plots.animation import Scene, draw
 
     rc = main(["solve", str(PROBLEMS / "plant1.yaml"), "--solver", "reachability", "--grid", "30",
                "--out", str(tmp_path), "--no-plots"])
@@ -106,3 +107,13 @@ def test_animate_result_dir_3d(tmp_path):
     assert not sc.planar(sc.nodes(p2.q0[None])) and len(sc.bars) == 6 and len(sc.lines) == 30
     fig = draw(p2, tensions=np.full(30, 50.0))
     assert any(ax.name == "3d" for ax in fig.axes)
+
+
+def test_documented_names_are_the_plots_package():
+    """tot.plotting, tot.plotting_saturation and tot.animate (README) are tot.plots' functions."""
+    from tot import plotting, plotting_saturation
+    from tot.plots import animation, saturation, solve
+
+    assert plotting.phase_plane is solve.phase_plane and plotting.tendon_groups is solve.tendon_groups
+    assert plotting_saturation.one_dof is saturation.one_dof and plotting_saturation.fig3 is saturation.fig3
+    assert tot.animate is animation.animate

@@ -36,7 +36,7 @@ _LAZY = {
     "solver_names": "tot.solvers.base",
     "solve": "tot.api",
     "solve_options": "tot.api",
-    "animate": "tot.animation",
+    "animate": "tot.plots.animation",
     "load_spec": "tot.spec",
     "TotError": "tot.errors",
     "InfeasibleError": "tot.errors",

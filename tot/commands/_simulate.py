@@ -143,7 +143,7 @@ def run(args) -> int:
                                 V1=s.V1, t_cmd=s.t_cmd, t_applied=s.t_applied, t_plan=s.t_plan, S=s.S,
                                 gamma=s.gamma)
         if not args.no_plots:
-            from .. import plotting_control as pc
+            from ..plots import control as pc
 
             for s in sims:
                 pc.all_plots(s, problem.model, out, prefix=f"sim_{s.controller}_")

@@ -131,7 +131,7 @@ def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> No
         if bang.status == Status.OPTIMAL:
             bang.save_samples(out / f"samples_{bang.solver}.npz")
         if not args.no_plots and r.status == Status.OPTIMAL:
-            from .. import plotting_smooth as ps
+            from ..plots import smooth as ps
 
             ps.phase_plane(r, bang_ref, out / "smooth_phase_plane.png", f"{problem.name}: phase plane")
             if problem.has_tendons:
@@ -147,7 +147,7 @@ def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> No
             w.writerows(rows)
         write_json(out / "smooth_tradeoff.json", payload)
         if not args.no_plots:
-            from .. import plotting_smooth as ps
+            from ..plots import smooth as ps
 
             ps.tradeoff(np.array([row["rate"] for row in rows], float),
                         np.array([row["duration"] if row["certified"] else np.nan for row in rows], float),

@@ -22,7 +22,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..animation import animate
+    from ..plots.animation import animate
     from ..output import OutputDir, safe_name
     from ..trajectory import load_result
 

@@ -131,7 +131,7 @@ def _one_dof(model, args, out: Path, name: str):
 
     from .. import allocation as al
 
-    from .. import plotting_saturation as ps
+    from ..plots import saturation as ps
 
     tau, th, S_inf, S_2 = one_dof_grid(model, args.tau_max, _theta_range(args.theta), args.points)
     out.mkdir(parents=True, exist_ok=True)
@@ -150,7 +150,7 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
 
     from .. import allocation as al
 
-    from .. import plotting_saturation as ps
+    from ..plots import saturation as ps
 
     s = np.linspace(0.0, 1.0, n)
     q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
@@ -205,7 +205,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
 
     from .. import allocation as al
 
-    from .. import plotting_saturation as ps
+    from ..plots import saturation as ps
 
     G = model.eval("G", q0)
     f_y = float(np.max(model.t_max))
@@ -285,7 +285,7 @@ def run(args) -> int:
                 else:
                     raise SpecError(f"{spec.name}: a multi-DOF spec needs a path or q0 for a saturation map")
         if len(grids) >= 2:
-            from .. import plotting_saturation as ps
+            from ..plots import saturation as ps
 
             (n1, (tau1, th1, Si1, _)), (n2, (tau2, th2, Si2, S22)) = grids[:2]
             ps.fig3([(tau1, th1, Si1, f"{n1}, p = inf"), (tau2, th2, Si2, f"{n2}, p = inf"),

@@ -159,7 +159,7 @@ def run(args) -> int:
                 ui.say(f"{r.solver}: {len(samples)} samples, dt = {samples.meta['dt']:.4g} s -> "
                        f"{out.path / f.name}")
         if not args.no_plots and ok:
-            from .. import plotting
+            from ..plots import solve as plotting
 
             ext = args.format
             plotting.phase_plane(ok, d / f"phase_plane.{ext}", f"{problem.name}: phase plane")

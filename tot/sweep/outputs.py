@@ -1,6 +1,6 @@
 """What a finished sweep leaves in OUT/: results.parquet and results.csv (the final table),
 best.yaml (the fastest certified candidate's spec, accepted by ``tot solve`` unchanged),
-sweep.json (the design and the counts) and the plots (through tot/plotting_sweep.py): pareto.png,
+sweep.json (the design and the counts) and the plots (through tot/plots/sweep.py): pareto.png,
 and curve.png (one parameter) or map.png (two parameters)."""
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ def _write(outcome: Outcome, out: Path, meta: dict, plots: bool) -> dict:
                "wall_s": outcome.wall_s, "best": best}
     write_json(out / "sweep.json", summary)
     if plots and len(outcome.table):
-        from .. import plotting_sweep
+        from ..plots import sweep as plotting_sweep
 
         plotting_sweep.pareto(outcome.table.to_pylist(), out / "pareto.png", f"{meta.get('name', '')}: sweep",
                               best=key)

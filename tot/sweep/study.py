@@ -126,7 +126,7 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
     with target.staging() as d:
         (d / "study.md").write_text("\n".join(md))
         if plots and series:
-            from .. import plotting_sweep
+            from ..plots import sweep as plotting_sweep
 
             plotting_sweep.curves(series, d / "curve.png", f"{study.name}: minimum time", study.xlabel, marks)
     return {"name": study.name, "out": str(target.path)}

@@ -1,4 +1,4 @@
-"""Plots of design sweeps (matplotlib only here and in the other plotting modules).
+"""Plots of design sweeps (matplotlib Figures without pyplot, as the rest of tot.plots).
 
 pareto: minimum time against peak saturation S (eq. 3) and against the total tendon yield, every
 solved candidate a dot, the non-dominated ones (less time and less S, or less time and less
@@ -8,10 +8,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+
+def _figure(*args, **kw):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=kw.pop("figsize"))
+    return fig, fig.subplots(*args, **kw)
 
 
 def front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -26,7 +29,7 @@ def front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 def pareto(rows: list[dict], path: Path, title: str = "", best: str | None = None) -> Path:
     ok = [r for r in rows if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"])]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axes = _figure(1, 2, figsize=(10, 4))
     for ax, col, xlabel, scale in ((axes[0], "peak_saturation", "peak saturation S [%]", 100.0),
                                    (axes[1], "total_yield", "total tendon yield [N]", 1.0)):
         pts = [(scale * r[col], r["duration"]) for r in ok if math.isfinite(r[col])]
@@ -45,7 +48,6 @@ def pareto(rows: list[dict], path: Path, title: str = "", best: str | None = Non
     fig.suptitle(f"{title} ({len(rows)} candidates, {n_bad} not solved or not certified)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
@@ -53,7 +55,7 @@ def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: 
            xlabel: str = "", marks: list[tuple[str, float, float]] = ()) -> Path:
     """Minimum time against a parameter: ``series`` of (label, rows, column, x scale); the x
     value plotted is row[column] / scale. ``marks``: labelled points (label, x, T)."""
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = _figure(figsize=(7, 4.2))
     for i, (label, rows, col, scale) in enumerate(series):
         pts = sorted((r[col] / scale, r["duration"]) for r in rows
                      if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"]))
@@ -72,14 +74,13 @@ def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: 
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
 def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = "") -> Path:
     """Two parameters: minimum time as colour at every candidate; x where it is not solved or not
     certified (the reason is in the table)."""
-    fig, ax = plt.subplots(figsize=(6.4, 5))
+    fig, ax = _figure(figsize=(6.4, 5))
     ok = [r for r in rows if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"])]
     bad = [r for r in rows if r not in ok]
     if ok:
@@ -97,5 +98,4 @@ def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = ""
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

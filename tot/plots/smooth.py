@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .plotting import new_figure, save
-from .result import Result
+from ..result import Result
+from .figure import new_figure, save
 
 
 def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plotting import _legend_outside, new_figure, save
+from .figure import legend_outside, new_figure, save
 
 
 def _label(sim) -> str:
@@ -21,7 +21,7 @@ def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    _legend_outside(ax)
+    legend_outside(ax)
     save(fig, path)
     return fig
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import TotError
+from ..errors import TotError
 
 
 class Scene:
@@ -204,7 +204,7 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from .trajectory import load_result
+    from ..trajectory import load_result
 
     src_dir = None
     if isinstance(result, (str, Path)):
@@ -215,7 +215,7 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
         raise TotError("animate: the result carries no problem; pass animate(result, problem)")
     if frames < 2:
         raise ValueError(f"frames: need at least 2, got {frames}")
-    from .output import OutputDir, safe_name
+    from ..output import OutputDir, safe_name
 
     if not isinstance(out, OutputDir):
         out = OutputDir(out, default=src_dir if src_dir is not None else Path("tot_out") / safe_name(problem.name),

@@ -39,13 +39,9 @@ from ..problem import Problem
 _FUNCS: dict[int, tuple] = {}  # id(model) -> (model, ca.Function, batch evaluator); the model is kept alive
 
 
-def _rate_function(model) -> ca.Function:
-    """(q, qs, qss, qsss) -> Ta, Tb, Tg, P (vec), m_s, c_s, g_s, G (vec) and their d/ds."""
-    return _rate_batch(model)[0]
-
-
 def _rate_batch(model):
-    """(ca.Function, its batch evaluator ``tot.model.compiled.batch_function``: compiled C where
+    """(ca.Function (q, qs, qss, qsss) -> Ta, Tb, Tg, P (vec), m_s, c_s, g_s, G (vec) and their
+    d/ds, its batch evaluator ``tot.model.compiled.batch_function``: compiled C where
     cached or worth compiling, else CasADi's VM on numpy buffers, no DM conversion)."""
     hit = _FUNCS.get(id(model))
     if hit is not None and hit[0] is model:

@@ -63,11 +63,8 @@ from .common import (IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup
 from .rates import rate_coeffs
 
 POINTS = 8  # evaluation points per knot interval
-SYM = ca.MX
 DEFAULT_KNOTS = 80
 COARSE_KNOTS = 20  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
-MONITOR = True
-SLOW_SMOOTH_REF = False
 WARM_MU = 1e-3  # IPOPT's mu_init when warm started from a smooth (coarser) solution
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
@@ -156,7 +153,6 @@ def basis(K, s, nu: int = 0) -> np.ndarray:
     return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
 
 
-SIGMA_MAP = True
 _SIGMA_CACHE: list = []
 
 
@@ -172,7 +168,7 @@ class EndMap:
         from scipy.special import beta as _beta
 
         self.q0, self.q1 = round(2.0 / (2.0 - p0), 12), round(2.0 / (2.0 - p1), 12)  # 3, 2 or 1
-        self.identity = (self.q0 == 1.0 and self.q1 == 1.0) or not SIGMA_MAP
+        self.identity = self.q0 == 1.0 and self.q1 == 1.0
         self._B = _beta(self.q0, self.q1)
 
     def sigma(self, s):
@@ -364,7 +360,7 @@ def _mirrored_tendons(setup: Setup, rc) -> dict[int, int]:
 
 
 class _NLP:
-    """min duration over the spline coefficients, built once in CasADi SX (sparse B-spline
+    """min duration over the spline coefficients, built once in CasADi MX (sparse B-spline
     basis) with the tightening factors as parameters; bounds scaled to O(1).
 
     Constraint points: the cell midpoints of the evaluation grid and both end points, whose
@@ -413,16 +409,16 @@ class _NLP:
         setup, rc, problem = self.setup, self.rc, self.setup.problem
         m, n, nb = setup.m, problem.model.n, self.nb
         self.beta_scale = beta_scale
-        c = SYM.sym("c", nb)
-        zc = SYM.sym("zc", nb, m) if (m and setup.free_allocation) else None
+        c = ca.MX.sym("c", nb)
+        zc = ca.MX.sym("zc", nb, m) if (m and setup.free_allocation) else None
         x = c if zc is None else ca.vertcat(c, ca.vec(zc))
         Nc = len(self.s) + 2
         n_rates = (m if setup.rate is not None else 0) + (n if setup.tau_rate is not None else 0)
-        rate_factor = SYM.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
+        rate_factor = ca.MX.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
         self.n_rates = n_rates
         col_r = iter(range(n_rates))
-        shrink = SYM.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
-        margin = SYM.sym("margin", Nc, max(len(self.limits[3]), 1))  # per point and limit row: the same
+        shrink = ca.MX.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
+        margin = ca.MX.sym("margin", Nc, max(len(self.limits[3]), 1))  # per point and limit row: the same
         B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
         w, w1, w2 = (ca.DM(X) for X in self.w)
         coef = beta_scale * c
@@ -553,7 +549,7 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
             zc[0] = setup.t_start
         if setup.fixed_end:
             zc[-1] = setup.t_end
-    for _ in range(0 if (smooth_ref and not SLOW_SMOOTH_REF) else 80):
+    for _ in range(0 if smooth_ref else 80):
         # slow down (b -> 0.85 b) until the rates are inside and the box nearly (a smooth
         # reference is nearly feasible already: IPOPT starts from it as it is)
         prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
@@ -610,7 +606,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points, polish=False)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
-    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra and MONITOR:
+    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra:
         kn = monitor_knots(K, reference)
     elif reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
         kn = time_knots(K, reference.time, reference.s)

@@ -36,7 +36,7 @@ from matplotlib.figure import Figure
 import tot
 from tot import allocation as alloc
 from tot.plots import saturation as ps
-from tot.commands.saturation import one_dof_grid
+from tot.allocation.maps import one_dof_grid
 
 PROBLEMS = Path("../problems") if Path("../problems").exists() else Path("problems")
 sys1 = tot.Problem.from_file(PROBLEMS / "fig2_system1.yaml")  # pulley: G_1 = r [1, -1]

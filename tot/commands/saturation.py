@@ -57,32 +57,6 @@ def _theta_range(text: str) -> tuple[float, float]:
 
 # ----------------------------------------------------------------------------- one DOF
 
-def one_dof_grid(model, tau_max: float, theta_deg: tuple[float, float], n_tau: int, n_theta: int | None = None):
-    """S_inf, S_2 of shape (n_theta, n_tau) over tau/f_y in [-tau_max, tau_max] and theta [deg]."""
-    import numpy as np
-
-    from .. import allocation as al
-
-    f_y = float(np.max(model.t_max))
-    tau = np.linspace(-tau_max, tau_max, n_tau)
-    if n_theta is None:
-        n_theta = max(int(round(theta_deg[1] - theta_deg[0])) + 1, 2)
-    th = np.linspace(theta_deg[0], theta_deg[1], n_theta)
-    alloc = al.MinMaxAllocator(model.t_min, model.t_max)
-    S_inf = np.empty((th.size, tau.size))
-    Gs = np.empty((th.size, 1, model.m))
-    for i, thd in enumerate(th):
-        G = model.eval("G", [math.radians(thd)])
-        Gs[i] = G
-        for j, tj in enumerate(tau):
-            S_inf[i, j] = alloc(G, np.array([tj * f_y])).S
-    Gb = np.repeat(Gs, tau.size, axis=0)
-    taub = np.tile(tau * f_y, th.size)[:, None]
-    t2 = al.least_squares_batch(Gb, taub, model.t_min, model.t_max)
-    S_2 = al.TensionBox(model.t_min, model.t_max).saturation(t2).reshape(th.size, tau.size)
-    return tau, th, S_inf, S_2
-
-
 def _write_csv(path: Path, header, rows) -> None:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -127,10 +101,7 @@ def _report_one_dof(name, tau, th, S_inf, S_2) -> None:
 
 
 def _one_dof(model, args, out: Path, name: str):
-    import numpy as np
-
-    from .. import allocation as al
-
+    from ..allocation.maps import one_dof_grid
     from ..plots import saturation as ps
 
     tau, th, S_inf, S_2 = one_dof_grid(model, args.tau_max, _theta_range(args.theta), args.points)

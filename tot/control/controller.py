@@ -79,7 +79,7 @@ def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
     """One call per control step: in = [q, qdot, s, c (6 n)] with the reference piece
     q_d = sum_j c_j s^j; out = [t_ls (m), tau_c (n), tau_hat (n), r (n), u_r (m), G_hat (n m, column-major),
     G_pinv_hat (m n, column-major)]; t_ls is the least-squares allocation of tau_c = tau_hat + k_d sat(r/eps)."""
-    n, m = model.n, model.m
+    n = model.n
     v = ca.SX.sym("in", 2 * n + 1 + 6 * n)
     q, qd, s = v[:n], v[n:2 * n], v[2 * n]
     C = [v[2 * n + 1 + j * n:2 * n + 1 + (j + 1) * n] for j in range(6)]

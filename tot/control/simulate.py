@@ -18,7 +18,7 @@ import numpy as np
 from .. import allocation as alloc
 from ..errors import TotError
 from ..problem import Problem
-from .controller import Controller, Gains, default_gains
+from .controller import Controller, default_gains
 from .integrate import ABSTOL, RELTOL, closed_integrator, closed_params, zoh_integrator
 from .plant import Plant, make_plant
 from .reference import Reference

@@ -70,7 +70,7 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     """Resolve the bounds (``rate`` overrides ``limits.tension_rate``) and check that the robot
     can be held still along the whole path inside the box (else no rate bound can be met)."""
     problem.require_path()
-    m, n = problem.model.m, problem.model.n
+    m = problem.model.m
     R = _rate_vector(rate if rate is not None else problem.tension_rate, m, "rate")
     tau_rate = problem.tau_rate
     if R is None and tau_rate is None:

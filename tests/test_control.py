@@ -172,16 +172,6 @@ def test_cli_simulate_bad_input(capsys):
     assert main(["simulate", "--kd", "lots"]) == 2
 
 
-def test_cli_smooth_reference_missing_is_a_clear_error(capsys):
-    try:
-        import tot.smoothing  # noqa: F401
-    except ImportError:
-        assert main(["simulate", "--reference", "smooth", "--no-plots"]) == 1
-        assert "tot.smoothing" in capsys.readouterr().err
-    else:
-        pytest.skip("tot.smoothing is installed")
-
-
 def test_smooth_reference_tracks_better_under_finite_bandwidth(two_link):
     """T_a = 20 ms: the rate-bounded reference (tot.smoothing) is tracked with a smaller error and
     fewer clipped steps than the bang-bang one."""

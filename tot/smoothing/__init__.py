@@ -11,9 +11,11 @@ minimum-time trajectory, with tensions continuous and continuously differentiabl
     spline.py    the paper's method (Constantinescu & Croft 2000): b = sdot^2 as a C2 cubic
                  spline in s on K knots, b = w(s) beta(s) with an end weight that handles
                  sdot ~ t^2 at rest ends (see its docstring), IPOPT
+    profile.py   the spline's curve b = w(s) beta(sigma(s)): end weight, knots, basis, evaluation
     timegrid.py  the cross-check: direct transcription in time with free final time
                  (states s, sdot, sddot; control sdddot, first-order hold), IPOPT
-    common.py    bounds, end conditions, certificate (rates on a 10x resampling), Result
+    common.py    bounds, end conditions, the rows of every registered limit
+                 (tot.constraints.limits.LIMITS), certificate (rates on a 10x resampling), Result
 
 Boundary conditions: by default the tensions start and end at the static allocation of q(0)
 and q(1) (continuous with the robot held still before and after), which forces sddot = 0 at

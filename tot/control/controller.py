@@ -79,7 +79,7 @@ def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
     """One call per control step: in = [q, qdot, s, c (6 n)] with the reference piece
     q_d = sum_j c_j s^j; out = [t_ls (m), tau_c (n), tau_hat (n), r (n), u_r (m), G_hat (n m, column-major),
     G_pinv_hat (m n, column-major)]; t_ls is the least-squares allocation of tau_c = tau_hat + k_d sat(r/eps)."""
-    n, m = model.n, model.m
+    n = model.n
     v = ca.SX.sym("in", 2 * n + 1 + 6 * n)
     q, qd, s = v[:n], v[n:2 * n], v[2 * n]
     C = [v[2 * n + 1 + j * n:2 * n + 1 + (j + 1) * n] for j in range(6)]
@@ -99,7 +99,7 @@ def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
     pinv = G.T @ ca.solve(G @ G.T, ca.SX.eye(n))  # G^+ for full row rank (checked; SVD otherwise)
     w = -gains.kd * ca.fmin(1, ca.fmax(-1, r / gains.eps)) if kind == "robust" and gains.kd > 0 else ca.SX.zeros(n)
     tau_c = tau + w
-    t_d = ca.DM(0.5 * (model.t_min + model.t_max))
+    t_d = ca.DM(alloc.TensionBox(model.t_min, model.t_max).t_d)
     t_ls = t_d + pinv @ (tau_c - G @ t_d)
     out = ca.vertcat(t_ls, tau_c, tau, r, pinv @ w, ca.vec(G), ca.vec(pinv))
     return ca.Function("law", [v], [out])
@@ -121,7 +121,7 @@ class Controller:
         self.model, self.kind, self.gains, self.allocator = model, kind, gains, allocator
         self.n, self.m = model.n, model.m
         self._fn = _law(model, kind, gains)
-        self._t_d = 0.5 * (model.t_min + model.t_max)
+        self._t_d = alloc.TensionBox(model.t_min, model.t_max).t_d
         self._minmax = alloc.MinMaxAllocator(model.t_min, model.t_max) if allocator == "minmax" else None
         n, m = self.n, self.m
         self._cuts = np.cumsum([m, n, n, n, m, n * m])

@@ -18,7 +18,7 @@ import numpy as np
 from .. import allocation as alloc
 from ..errors import TotError
 from ..problem import Problem
-from .controller import Controller, Gains, default_gains
+from .controller import Controller, default_gains
 from .integrate import ABSTOL, RELTOL, closed_integrator, closed_params, zoh_integrator
 from .plant import Plant, make_plant
 from .reference import Reference
@@ -270,8 +270,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         dt_norm = np.max(np.abs(d_t), axis=1)
     else:
         dt_norm = np.full(N, np.nan)
-    gam = np.min(np.minimum(cmds - tend.t_min, tend.f_y - cmds), axis=1)
-    S = np.max(np.abs(2 * (cmds - 0.5 * (tend.t_min + tend.f_y)) / (tend.f_y - tend.t_min)), axis=1)
+    box = alloc.TensionBox(tend.t_min, tend.f_y)  # the plant's actuators
+    gam, S = box.gamma(cmds), box.saturation(cmds)
     clip_count = int(np.sum(np.clip(cmds, tend.t_min, tend.f_y) != cmds))
     plan = planned_tensions(problem, ref, times, allocator)
     during = times <= ref.t_end + 1e-12

@@ -34,20 +34,7 @@ at the switches; the fine solve starts from the coarse solution. Where the certi
 resampling exceeds a rate bound (or the box) between evaluation points, the bounds there are
 tightened and the NLP re-solved from the previous primal-dual point (``IPOPT_WARM``).
 
-Ends (sdot ~ t^2 at a rest end with tensions held at the static allocation). If the tensions
-start at the static allocation of q(0), a(0) = 0 (t = Ta a + Tb b + Tg + P z with b = 0), and
-with the jerk j0 > 0 that the rate bound allows, s = j0 t^3/6, sdot = j0 t^2/2, so
-b = (j0/2)^(2/3) (6 s)^(4/3) / ... ~ s^(4/3): not a polynomial in s. A spline b with b(0) = 0
-and b'(0) = 0 behaves like s^2 instead, and int ds / sqrt(b) then diverges (the robot never
-leaves s = 0). The weight exponent p0 = 4/3 builds the right behaviour into (*): beta(0) > 0
-is free, a = b'/2 ~ s^(1/3) -> 0, and j(0) = (2/9) beta(0)^(3/2) is finite and nonzero. The
-jerk then varies (j = j0 + j1 t + ...), so b / w = beta0 + beta1 s^(1/3) + ...: smooth in
-sigma ~ s^(1/3) (q0 = 3), not in s; hence the spline in sigma.
-With ``free_ends`` (tensions chosen by the optimizer, as in the bang-bang answer) p0 = 1:
-b ~ beta(0) s, a(0) = beta(0)/2 free, j(0) = 0. A moving start (sdot_start > 0) has p0 = 0
-and beta(0) = sdot_start^2. The same holds at s = 1 with p1. The exact end points s = 0, 1
-(where 0 * inf forms appear in eq. 9) are not grid points: the grid points are cell midpoints,
-and the tensions at the ends are exactly the static ones by construction.
+The curve (*), its end weight and the spline variable sigma: tot.smoothing.profile.
 """
 from __future__ import annotations
 
@@ -55,284 +42,17 @@ import time as _time
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import BSpline
 
 from ..result import Result, Status
-from .common import IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, build_result, evaluate, failed, worst_point
+from .common import (IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result,
+                     evaluate, failed, limit_excess, limit_rows, worst_point)
+from .profile import (POINTS, EndMap, SplineProfile, basis, beta_basis, cell_edges, cell_weights, end_exponents, eval_grid,
+                      knots, monitor_knots, time_knots, weight)
 from .rates import rate_coeffs
 
-POINTS = 8  # evaluation points per knot interval
-SYM = ca.MX
 DEFAULT_KNOTS = 80
 COARSE_KNOTS = 20  # K > 2 COARSE_KNOTS: continued from the solution at K // 2
-MONITOR = True
-SLOW_SMOOTH_REF = False
 WARM_MU = 1e-3  # IPOPT's mu_init when warm started from a smooth (coarser) solution
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
-
-
-# ----------------------------------------------------------------------------- weight and basis
-
-def end_exponents(setup: Setup) -> tuple[float, float]:
-    p = setup.problem
-
-    def one(sdot_end: float, fixed: bool) -> float:
-        if sdot_end > 0:
-            return 0.0
-        return 4.0 / 3.0 if fixed else 1.0
-
-    return one(p.sdot_start, setup.fixed_start), one(p.sdot_end, setup.fixed_end)
-
-
-def weight(s, p0: float, p1: float):
-    """w, w', w'' of w(s) = s^p0 (1 - s)^p1 on 0 < s < 1."""
-    s = np.asarray(s, dtype=float)
-    w = s ** p0 * (1 - s) ** p1
-    u = p0 / s - p1 / (1 - s)
-    return w, w * u, w * (u * u - p0 / s ** 2 - p1 / (1 - s) ** 2)
-
-
-KNOT_MIX = 0.3  # time-uniform knots (from the coarse solution) blended with 30 % graded ones
-GRADING = 0.8  # knots s_k = (1 - GRADING) u_k + GRADING h(u_k), u uniform, h the quintic smoothstep
-
-
-def knots(K) -> np.ndarray:
-    """K knot positions in [0, 1], graded towards the ends (where s ~ t^3 at rest ends); an
-    array of positions is returned as it is."""
-    if np.ndim(K) == 1:
-        return np.asarray(K, dtype=float)
-    u = np.linspace(0.0, 1.0, K)
-    h = u ** 3 * (10 - 15 * u + 6 * u ** 2)
-    return (1 - GRADING) * u + GRADING * h
-
-
-def time_knots(K: int, ref_time: np.ndarray, ref_s: np.ndarray, mix: float = KNOT_MIX) -> np.ndarray:
-    """K knots uniform in the time of a reference trajectory, blended with the graded ones:
-    s_k = (1 - mix) s_ref(k T / (K - 1)) + mix knots(K). Uniform in time puts knots where the
-    trajectory spends its time: densely near rest ends (s ~ t^3) and at slow passages."""
-    tk = np.linspace(0.0, ref_time[-1], K)
-    kn = (1 - mix) * np.interp(tk, ref_time, ref_s) + mix * knots(K)
-    kn[0], kn[-1] = 0.0, 1.0
-    return np.maximum.accumulate(kn)
-
-
-MONITOR_MIX = 0.5  # monitor knots: this fraction uniform in time, the rest by the variation of the rates
-
-
-def monitor_knots(K: int, ref: Result, mix: float = MONITOR_MIX) -> np.ndarray:
-    """K knots equidistributing a monitor over the time of a coarse smooth solution ``ref``:
-    F(t) = mix t / T + (1 - mix) V(t) / V(T), V the total variation of the normalized rates
-    tdot_j / R_j (and taudot_i / tau_rate_i) up to t. The optimum switches between rate arcs
-    (|tdot_j| = R_j) and box arcs (tdot_j = 0), where b'' jumps; a C2 spline resolves each
-    switch only over a knot interval, so the knots gather where the rates change."""
-    time, s = ref.time, ref.s
-    rates = []
-    if ref.extra.get("rate_bound") is not None and ref.extra["tension_rates"].size:
-        rates.append(ref.extra["tension_rates"] / np.asarray(ref.extra["rate_bound"]))
-    if ref.extra.get("tau_rate_bound") is not None:
-        rates.append(ref.extra["tau_rates"] / np.asarray(ref.extra["tau_rate_bound"]))
-    r = np.hstack(rates)
-    dv = np.sum(np.abs(np.diff(r, axis=0)), axis=1)
-    V = np.r_[0.0, np.cumsum(dv)]
-    F = mix * time / time[-1] + (1 - mix) * V / max(V[-1], 1e-300)
-    F = np.maximum.accumulate(F)
-    kn = np.interp(np.linspace(0.0, 1.0, K), F, s)
-    kn[0], kn[-1] = 0.0, 1.0
-    return np.maximum.accumulate(kn)
-
-
-def knot_vector(K, emap: "EndMap | None" = None) -> np.ndarray:
-    kn = knots(K)
-    if emap is not None:
-        kn = emap.sigma(kn)
-    return np.r_[[0.0] * 3, kn, [1.0] * 3]
-
-
-def basis(K, s, nu: int = 0) -> np.ndarray:
-    """Values (nu = 0) or derivatives of the K + 2 clamped cubic B-splines at s: (N, K + 2)."""
-    tk = knot_vector(K)
-    nb = len(tk) - 4
-    return BSpline(tk, np.eye(nb), 3, extrapolate=False)(np.asarray(s, float), nu)
-
-
-SIGMA_MAP = True
-_SIGMA_CACHE: list = []
-
-
-class EndMap:
-    """The spline variable sigma = psi(s) in [0, 1]: s = phi(sigma) = I_sigma(q0, q1), the
-    regularized incomplete beta function, q = 2 / (2 - p) from the end exponent p of w (q = 3
-    at a rest end with static tensions, 2 with free ends, 1 at a moving end). Near s = 0,
-    s ~ sigma^q0, which is how s grows with time there (s ~ t^3, t^2, t), so beta, a smooth
-    function of t, is a smooth function of sigma but not of s (beta = beta0 + beta1 s^(1/3) + ...
-    at a rest end with static tensions). p0 = p1 = 0: sigma = s."""
-
-    def __init__(self, p0: float, p1: float):
-        from scipy.special import beta as _beta
-
-        self.q0, self.q1 = round(2.0 / (2.0 - p0), 12), round(2.0 / (2.0 - p1), 12)  # 3, 2 or 1
-        self.identity = (self.q0 == 1.0 and self.q1 == 1.0) or not SIGMA_MAP
-        self._B = _beta(self.q0, self.q1)
-
-    def sigma(self, s):
-        """psi(s): Newton on I_sigma(q0, q1) = s from the end asymptotics / a table (scipy's
-        betaincinv is 15x slower); the last few grids are cached."""
-        from scipy.special import betainc
-
-        s = np.asarray(s, float)
-        if self.identity:
-            return s.copy()
-        if s.ndim == 0:
-            return self.sigma(s[None])[0]
-        key = (self.q0, self.q1, s.shape, s.tobytes())
-        for k, v in _SIGMA_CACHE:
-            if k == key:
-                return v.copy()
-        q0, q1, B = self.q0, self.q1, self._B
-        tab = np.linspace(0.0, 1.0, 257)
-        sig = np.interp(s, betainc(q0, q1, tab), tab)
-        lo, hi = s < betainc(q0, q1, tab[1]), s > betainc(q0, q1, tab[-2])
-        sig[lo] = (s[lo] * q0 * B) ** (1 / q0)  # I ~ sigma^q0 / (q0 B) near 0
-        sig[hi] = 1 - ((1 - s[hi]) * q1 * B) ** (1 / q1)
-        for _ in range(8):
-            dphi = sig ** (q0 - 1) * (1 - sig) ** (q1 - 1) / B
-            step = (betainc(q0, q1, sig) - s) / np.where(dphi > 0, dphi, np.inf)
-            sig = np.clip(sig - step, 0.5 * sig, 0.5 * (1 + sig))
-            if np.all(np.abs(step) <= 1e-14 * np.minimum(sig, 1 - sig) + 1e-300):
-                break
-        sig[s <= 0], sig[s >= 1] = 0.0, 1.0
-        _SIGMA_CACHE.insert(0, (key, sig))
-        del _SIGMA_CACHE[8:]
-        return sig.copy()
-
-    def phi(self, sig):
-        from scipy.special import betainc
-
-        sig = np.asarray(sig, float)
-        return sig.copy() if self.identity else betainc(self.q0, self.q1, sig)
-
-    def derivs(self, s):
-        """sigma, dsigma/ds, d2sigma/ds2 at 0 < s < 1."""
-        sig = self.sigma(s)
-        if self.identity:
-            return sig, np.ones_like(sig), np.zeros_like(sig)
-        dphi = sig ** (self.q0 - 1) * (1 - sig) ** (self.q1 - 1) / self._B
-        d2phi = dphi * ((self.q0 - 1) / sig - (self.q1 - 1) / (1 - sig))
-        d1 = 1.0 / dphi
-        return sig, d1, -d2phi * d1 ** 3
-
-    def compose(self, values, s):
-        """beta and its s-derivatives from f(sigma) = values(sigma, nu) (a callable)."""
-        sig, d1, d2 = self.derivs(s)
-        f0, f1, f2 = (values(sig, k) for k in range(3))
-        if f0.ndim == 2:
-            d1, d2 = d1[:, None], d2[:, None]
-        return f0, f1 * d1, f2 * d1 ** 2 + f1 * d2
-
-
-def beta_basis(K, emap: EndMap, s) -> list[np.ndarray]:
-    """The basis of beta(s) = sum c_i B_i(psi(s)) and its first two s-derivatives: 3 x (N, K + 2)."""
-    tk = knot_vector(K, emap)
-    nb = len(tk) - 4
-    f = BSpline(tk, np.eye(nb), 3, extrapolate=False)
-    return list(emap.compose(lambda x, nu: np.nan_to_num(f(np.clip(x, 0.0, 1.0), nu)), np.asarray(s, float)))
-
-
-def cell_edges(K, points: int = POINTS) -> np.ndarray:
-    """Every knot interval split into ``points`` equal cells: the (K - 1) points + 1 edges."""
-    kn = knots(K)
-    w = np.arange(points) / points
-    return np.r_[(kn[:-1, None] + w[None, :] * np.diff(kn)[:, None]).ravel(), 1.0]
-
-
-def eval_grid(K, points: int = POINTS) -> np.ndarray:
-    """The cell midpoints: ``points`` per knot interval, never an end point."""
-    e = cell_edges(K, points)
-    return 0.5 * (e[:-1] + e[1:])
-
-
-def _gauss_cells(edges: np.ndarray, p0: float, p1: float):
-    """Gauss points (C, 8) and weights (C, 8) per cell for int w^-1/2 f ds, the weight included:
-    substitution s = v^q (left half) or 1 - s = v^q (right half), q = 2 / (2 - p), which makes
-    w^-1/2 ds smooth at the end."""
-    c0, c1 = edges[:-1], edges[1:]
-    left = 0.5 * (c0 + c1) <= 0.5
-    p = np.where(left, p0, p1)
-    qe = np.where(p > 0, 2.0 / (2.0 - p), 1.0)[:, None]
-    d0 = np.where(left, c0, 1 - c1)[:, None]  # distance from the nearer end
-    d1 = np.where(left, c1, 1 - c0)[:, None]
-    v0, v1 = d0 ** (1 / qe), d1 ** (1 / qe)
-    v = 0.5 * (v0 + v1) + 0.5 * (v1 - v0) * _GL_X[None, :]
-    d = v ** qe
-    jac = qe * v ** (qe - 1) * 0.5 * (v1 - v0)
-    s = np.where(left[:, None], d, 1 - d)
-    w = weight(s, p0, p1)[0]
-    return s, _GL_W[None, :] * jac / np.sqrt(w)
-
-
-def cell_weights(edges, p0, p1) -> np.ndarray:
-    """int over each cell of w(s)^-1/2 ds."""
-    return _gauss_cells(np.asarray(edges, float), p0, p1)[1].sum(axis=1)
-
-
-class SplineProfile:
-    """b(s) = w(s) beta(s) from coefficients c, evaluated with scipy (independent of the NLP)."""
-
-    def __init__(self, K: int, c: np.ndarray, p0: float, p1: float, zc: np.ndarray | None = None):
-        self.K, self.p0, self.p1 = K, p0, p1
-        self.emap = EndMap(p0, p1)
-        self._beta_sigma = BSpline(knot_vector(K, self.emap), np.asarray(c, float), 3)
-        tk = knot_vector(K)
-        self.z = None if zc is None else BSpline(tk, np.asarray(zc, float), 3)  # zc: (K + 2, m)
-
-    def beta(self, s, nu: int = 0):
-        """beta(s) (nu = 0) or its s-derivative of order nu <= 2."""
-        s = np.asarray(s, float)
-        if nu == 0:
-            return self._beta_sigma(self.emap.sigma(s))
-        return self.emap.compose(self._beta_sigma, s)[nu]
-
-    def at(self, s) -> dict:
-        s = np.asarray(s, float)
-        w, w1, w2 = weight(s, self.p0, self.p1)
-        be, be1, be2 = self.emap.compose(self._beta_sigma, s)
-        b = w * be
-        b1 = w1 * be + w * be1
-        b2 = w2 * be + 2 * w1 * be1 + w * be2
-        sdot = np.sqrt(np.maximum(b, 0.0))
-        return {"b": b, "sdot": sdot, "a": 0.5 * b1, "j": 0.5 * sdot * b2}
-
-    def times(self, s_nodes) -> np.ndarray:
-        """t(s) at increasing s_nodes (from s_nodes[0] = 0), Gauss per cell with the weight."""
-        x, wt = _gauss_cells(np.asarray(s_nodes, float), self.p0, self.p1)
-        dt = np.sum(wt / np.sqrt(np.maximum(self.beta(x), 1e-300)), axis=1)
-        return np.concatenate([[0.0], np.cumsum(dt)])
-
-    def trajectory(self, s, setup: Setup) -> Trajectory:
-        """Samples at s (increasing, may include 0 and 1)."""
-        s = np.asarray(s, float)
-        inner = (s > 0) & (s < 1)
-        v = {k: np.zeros(len(s)) for k in ("sdot", "a", "j")}
-        got = self.at(s[inner])
-        for k in v:
-            v[k][inner] = got[k]
-        for idx, sv, p, beta_end in ((s <= 0, 0.0, self.p0, self.beta(0.0)), (s >= 1, 1.0, self.p1, self.beta(1.0))):
-            if not np.any(idx):
-                continue
-            if p == 0:  # moving end: b = beta there
-                e = self.at(np.array([1e-12 if sv == 0 else 1 - 1e-12]))
-                v["sdot"][idx], v["a"][idx], v["j"][idx] = e["sdot"][0], e["a"][0], e["j"][0]
-            elif p == 1:  # free end: b ~ beta(end) d (d: distance from the end), a = +-beta/2, j = 0
-                v["a"][idx] = 0.5 * beta_end * (1 if sv == 0 else -1)
-            else:  # p = 4/3: b ~ beta(end) d^(4/3), a = 0, j = (2/9) beta^(3/2) at either end
-                v["j"][idx] = (2.0 / 9.0) * beta_end ** 1.5
-        m = setup.m
-        if self.z is None:
-            z = np.broadcast_to(setup.t_d, (len(s), m)).copy()
-            zdot = np.zeros((len(s), m))
-        else:
-            z, zdot = self.z(s), self.z(s, 1) * v["sdot"][:, None]
-        return Trajectory(self.times(s) if s[0] == 0 else np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)
 
 
 # ----------------------------------------------------------------------------- the NLP
@@ -363,7 +83,7 @@ def _mirrored_tendons(setup: Setup, rc) -> dict[int, int]:
 
 
 class _NLP:
-    """min duration over the spline coefficients, built once in CasADi SX (sparse B-spline
+    """min duration over the spline coefficients, built once in CasADi MX (sparse B-spline
     basis) with the tightening factors as parameters; bounds scaled to O(1).
 
     Constraint points: the cell midpoints of the evaluation grid and both end points, whose
@@ -375,13 +95,13 @@ class _NLP:
         self.p0, self.p1 = end_exponents(setup)
         s = eval_grid(K, points)
         self.s = s
-        N = len(s)
         self.Wq = cell_weights(cell_edges(K, points), self.p0, self.p1)
         self.emap = EndMap(self.p0, self.p1)
         self.B = beta_basis(K, self.emap, s)
         self.Bz = basis(K, s)  # z(s) (free allocation): a plain cubic spline in s
         self.w = weight(s, self.p0, self.p1)
         self.rc = rate_coeffs(problem, np.r_[s, 0.0, 1.0])
+        self.limits = limit_rows(problem, self.rc)  # the registry's limits at the constraint points
         self.nb = len(knots(K)) + 2
         self.beta_scale = 1.0
         self._solver = None
@@ -411,15 +131,16 @@ class _NLP:
         setup, rc, problem = self.setup, self.rc, self.setup.problem
         m, n, nb = setup.m, problem.model.n, self.nb
         self.beta_scale = beta_scale
-        c = SYM.sym("c", nb)
-        zc = SYM.sym("zc", nb, m) if (m and setup.free_allocation) else None
+        c = ca.MX.sym("c", nb)
+        zc = ca.MX.sym("zc", nb, m) if (m and setup.free_allocation) else None
         x = c if zc is None else ca.vertcat(c, ca.vec(zc))
         Nc = len(self.s) + 2
         n_rates = (m if setup.rate is not None else 0) + (n if setup.tau_rate is not None else 0)
-        rate_factor = SYM.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
+        rate_factor = ca.MX.sym("rate_factor", Nc, max(n_rates, 1))  # per point and bound: local tightening
         self.n_rates = n_rates
         col_r = iter(range(n_rates))
-        shrink = SYM.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
+        shrink = ca.MX.sym("shrink", Nc, m)  # per point and tendon [N]: local tightening of the box
+        margin = ca.MX.sym("margin", Nc, max(len(self.limits[3]), 1))  # per point and limit row: the same
         B0, B1, B2 = (ca.DM(sp.csc_matrix(np.where(np.abs(X) > 1e-300, X, 0.0))) for X in self.B)
         w, w1, w2 = (ca.DM(X) for X in self.w)
         coef = beta_scale * c
@@ -485,13 +206,8 @@ class _NLP:
                 taudot = col(rc.m_s) * j + sdot * (col(rc.dm_s) * a + col(rc.dc_s) * b + col(rc.dg_s)) \
                     + 2 * sdot * a * col(rc.c_s)
                 g.add(taudot / (rate_factor[:, next(col_r)] * setup.tau_rate[i]), -1, 1)
-            if problem.tau_max is not None:
-                g.add((col(rc.m_s) * a + col(rc.c_s) * b + col(rc.g_s)) / problem.tau_max[i], -1, 1)
-            if problem.qdot_max is not None:
-                g.add(b * col(rc.qs ** 2) / problem.qdot_max[i] ** 2, -np.inf, 1)
-            if problem.qddot_max is not None:
-                g.add((col(rc.qs) * a + col(rc.qss) * b) / problem.qddot_max[i], -1, 1)
-        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink))
+        add_limit_rows(g, self.limits, a, b, lambda k: margin[:, k])
+        pars = ca.vertcat(ca.vec(rate_factor), ca.vec(shrink), ca.vec(margin))
         self._solver = g.solver("smooth_spline", x, pars, f,
                                 MUMPS_UNSCALED if mu_init is None else {**MUMPS_UNSCALED, "ipopt.mu_init": mu_init})
         self._solver_warm = None
@@ -499,13 +215,14 @@ class _NLP:
         self._lbg, self._ubg = g.bounds()
         self._has_z = zc is not None
 
-    def solve(self, c0, zc0, rate_factor: float, shrink, lam=None):
+    def solve(self, c0, zc0, rate_factor: float, shrink, margin, lam=None):
         """One IPOPT solve; ``lam`` (lam_x, lam_g) of a previous solve warm starts the duals."""
         x0 = c0 if not self._has_z else np.r_[c0, (zc0 / self.z_scale).ravel(order="F")]
         lbx = np.full(len(x0), -np.inf)
         lbx[:self.nb] = 1e-9
         args = dict(x0=np.maximum(x0, np.where(np.isfinite(lbx), 2e-9, -np.inf)), lbx=lbx,
-                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F")],
+                    p=np.r_[np.asarray(rate_factor).ravel(order="F"), np.asarray(shrink).ravel(order="F"),
+                            np.asarray(margin).ravel(order="F")],
                     lbg=self._lbg, ubg=self._ubg)
         solver = self._solver
         if lam is not None:
@@ -526,7 +243,6 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     """beta from the reference profile (b_ref / w away from the ends, constant near them), then
     scaled down until the warm start's rates and tensions are inside the bounds."""
     s = nlp.s
-    w = nlp.w[0]
     smooth_ref = reference is not None and "jerk" in reference.extra and reference.status == Status.OPTIMAL
     if smooth_ref:  # a coarser smooth solution with the same end weight: b / w is regular
         beta_t = np.interp(s, reference.s[1:-1], reference.sdot[1:-1] ** 2 / weight(reference.s[1:-1], nlp.p0, nlp.p1)[0])
@@ -554,7 +270,7 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
             zc[0] = setup.t_start
         if setup.fixed_end:
             zc[-1] = setup.t_end
-    for _ in range(0 if (smooth_ref and not SLOW_SMOOTH_REF) else 80):
+    for _ in range(0 if smooth_ref else 80):
         # slow down (b -> 0.85 b) until the rates are inside and the box nearly (a smooth
         # reference is nearly feasible already: IPOPT starts from it as it is)
         prof = SplineProfile(nlp.K, c, nlp.p0, nlp.p1, zc)
@@ -576,6 +292,15 @@ def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
     if setup.tau_rate is not None:
         ok &= bool(np.all(np.abs(ev["tau_rate"]) <= frac * setup.tau_rate))
     return ok
+
+
+def _per_point(excess: np.ndarray, N: int) -> np.ndarray:
+    """Dense excess (ends first and last, RESAMPLE per cell between) -> per constraint point
+    (the N cell midpoints, then s = 0, 1): the worst in its cell and its neighbours'."""
+    ex_ends, excess = excess[[0, -1]], excess[1:-1]
+    ex_cell = excess.reshape(N, RESAMPLE, -1).max(axis=1)
+    ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
+    return np.vstack([ex_cell, np.maximum(ex_cell[0], ex_ends[0]), np.maximum(ex_cell[-1], ex_ends[1])])
 
 
 def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, points: int = POINTS,
@@ -602,7 +327,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         coarse = solve_spline(setup, max(COARSE_KNOTS, K // 2), reference, points, polish=False)
         if coarse.status == Status.OPTIMAL:
             reference = coarse
-    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra and MONITOR:
+    if reference is not None and reference.status == Status.OPTIMAL and "jerk" in reference.extra:
         kn = monitor_knots(K, reference)
     elif reference is not None and reference.status == Status.OPTIMAL and reference.time.size > 1:
         kn = time_knots(K, reference.time, reference.s)
@@ -612,15 +337,14 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
     c, zc = _warm_start(nlp, setup, reference)
     beta_scale = float(np.max(np.abs(c))) or 1.0
     c = c / beta_scale
-    z_scale = float(np.max(setup.t_d)) if setup.m else 1.0
-    shrink = None
     iters, status_msg = 0, ""
     dense_s = eval_grid(kn, points * RESAMPLE)
     nlp.build(beta_scale, WARM_MU if (reference is not None and "jerk" in reference.extra) else None)
     rate_factor = np.ones((len(nlp.s) + 2, max(nlp.n_rates, 1)))
     shrink = np.zeros((len(nlp.s) + 2, setup.m))
+    margin = np.zeros((len(nlp.s) + 2, max(len(nlp.limits[3]), 1)))
     for attempt in range(6 if polish else 1):
-        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, lam=nlp.lam if attempt else None)
+        c_new, z_new, stats = nlp.solve(c, zc, rate_factor, shrink, margin, lam=nlp.lam if attempt else None)
         iters += int(stats.get("iter_count", 0))
         if not stats.get("success", False):
             tr = SplineProfile(kn, c_new * beta_scale, nlp.p0, nlp.p1, z_new).trajectory(nlp.s, setup)
@@ -648,7 +372,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
         excess = np.zeros((len(dense.s), setup.m))
         if setup.m:
             excess = np.maximum(np.maximum(ev["t"] - setup.hi, setup.lo - ev["t"]), 0.0)
-        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)):
+        lim_excess = limit_excess(limit_rows(problem, ev["rc"]), dense.a, dense.sdot ** 2)
+        if worst_rate <= 1 + 1e-7 and np.all(excess <= 1e-7 * np.max(problem.model.t_max)) \
+                and np.all(lim_excess <= 1e-7):
             break
         # tighten the bound at each evaluation point by the worst ratio in its cell (local)
         # (and its neighbours), over-correcting by half the excess so that few re-solves suffice
@@ -662,12 +388,9 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             o = cell > 1 + 1e-7
             rate_factor[row][o] /= cell[o] * (1 + 0.5 * (cell[o] - 1)) * (1 + 1e-7)
         if setup.m:  # the box likewise: shrink it at the points whose cell exceeds it
-            ex_ends, excess = excess[[0, -1]], excess[1:-1]
-            ex_cell = excess.reshape(len(nlp.s), RESAMPLE, -1).max(axis=1)
-            ex_cell = np.maximum(ex_cell, np.maximum(np.r_[ex_cell[1:], ex_cell[-1:]], np.r_[ex_cell[:1], ex_cell[:-1]]))
-            shrink[:-2] += 1.5 * ex_cell
-            shrink[-2] += 1.5 * np.maximum(ex_cell[0], ex_ends[0])
-            shrink[-1] += 1.5 * np.maximum(ex_cell[-1], ex_ends[1])
+            shrink += 1.5 * _per_point(excess, len(nlp.s))
+        if lim_excess.size:  # and the limits
+            margin += 1.5 * _per_point(np.maximum(lim_excess, 0.0), len(nlp.s))
         status_msg = f"re-solved {attempt + 1}x with bounds tightened by the dense resampling"
     elapsed = _time.perf_counter() - t0
     s_out = cell_edges(kn, 2 * points)

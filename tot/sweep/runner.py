@@ -2,7 +2,8 @@
 
 The executor is a dask.distributed Client: by default on a LocalCluster of W worker processes
 with one thread each (the solvers are single-threaded and hold the GIL in CasADi and numba
-code), or on an existing scheduler by address. Futures are consumed with ``as_completed``;
+code), private to this process (TLS with temporary certificates, 127.0.0.1, no dashboard:
+:mod:`.cluster`), or on an existing scheduler by address (probed first, bounded in time). Futures are consumed with ``as_completed``;
 finished rows are written as one part file per batch (a batch closes after ``batch`` rows or
 ``flush_s`` seconds), so an interrupted sweep keeps all but the last few seconds of work and a
 re-run solves only the keys missing from OUT/table/. ``workers=0`` evaluates in this process
@@ -20,6 +21,7 @@ from pathlib import Path
 import pyarrow as pa
 
 from ..errors import SpecError
+from .cluster import open_client, probe
 from .evaluate import COLUMNS, STATUSES, _row, evaluate
 from .space import Candidate, Param, candidates
 from .store import RESULT_SCHEMA, Store, write_table_atomic
@@ -59,16 +61,6 @@ def final_table(cands: list[Candidate], params: list[Param], rows: dict[str, dic
     return pa.table(cols)
 
 
-def _client(stack: ExitStack, workers: int, scheduler: str | None):
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler:
-        return stack.enter_context(Client(scheduler, timeout="30s"))
-    cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=":0"))
-    return stack.enter_context(Client(cluster))
-
-
 def _progress(enabled: bool, total: int, done: int):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -94,6 +86,8 @@ def run_sweep(base: dict, params: list[Param], out: str | Path, *, solver: str =
     if grid < 2:
         raise SpecError(f"--grid: need at least 2 segments, got {grid}")
     get_solver(solver)  # unknown or unavailable solver: fail here, not in every worker
+    if scheduler and client is None:
+        probe(scheduler)  # nothing there speaks Dask: a SpecError within seconds, before OUT/ is made
     t0 = time.perf_counter()
     cands = candidates(base, params, solver, grid, samples, seed)
     store = Store(Path(out) / "table")
@@ -136,7 +130,7 @@ def run_sweep(base: dict, params: list[Param], out: str | Path, *, solver: str =
             from dask.distributed import as_completed
 
             if client is None:
-                client = _client(stack, workers or default_workers(), scheduler)
+                client = open_client(stack, workers or default_workers(), scheduler)
             futures = {client.submit(evaluate, c.key, c.spec, solver, grid, key=f"tot-sweep-{c.key}",
                                      pure=False): c for c in todo}
             stack.callback(client.cancel, list(futures))  # nothing left running after we return

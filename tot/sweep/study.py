@@ -20,6 +20,7 @@ parameter) and OUT/study.md, a table of the sweeps' best candidates and base spe
 from __future__ import annotations
 
 import os
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Optional
 
@@ -76,22 +77,23 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
 
     path = Path(path)
     study = load_study(path)
+    if scheduler and client is None and workers != 0:
+        from .cluster import probe
+
+        probe(scheduler)  # nothing there speaks Dask: a SpecError within seconds, before OUT/ is claimed
     target = OutputDir(out, owner="study")
     out = target.claim()  # marked before the sweeps' folders appear in it
     for sw in study.sweeps:  # every sweep's folder checked before any work
         OutputDir(out / safe_name(sw.name), owner="sweep")
     series, marks, lines = [], [], []
-    client_owned = None
+    stack = ExitStack()
     if client is None and workers != 0:
-        from dask.distributed import Client, LocalCluster
-
+        from .cluster import open_client
         from .runner import default_workers
 
-        if scheduler:
-            client = client_owned = Client(scheduler, timeout="30s")
-        else:
-            cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, dashboard_address=":0")
-            client = client_owned = Client(cluster)
+        with ExitStack() as opening:  # a cluster that fails half-way is closed again
+            client = open_client(opening, workers or default_workers(), scheduler)
+            stack = opening.pop_all()
     try:
         for sw in study.sweeps:
             spec_path = (path.parent / sw.spec).resolve()
@@ -113,11 +115,7 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
                     marks.append((f"{sw.name} as shipped", t.sign * node[seg] / sw.x_scale, ref["duration"]))
             lines.append(_md_row(sw.name, spec_path.name, summary, ref))
     finally:
-        if client_owned is not None:
-            cluster = getattr(client_owned, "cluster", None)
-            client_owned.close()
-            if cluster is not None:
-                cluster.close()
+        stack.close()
     md = [f"# Study {study.name}", "", " ".join(study.description.split()), "",
           f"Solver {study.solver}, N = {grid or study.grid} (unless a sweep says otherwise). "
           "Every sweep's full table is in its folder (results.csv).", "",

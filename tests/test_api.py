@@ -51,5 +51,7 @@ def test_replace_validated_like_a_spec(fig2):
         fig2.replace(qdot_max=-1.0)
     p = fig2.replace(margin=0.5, allocation="minmax", qdot_max=3.0)
     assert p.margin == 0.5 and p.allocation == "minmax" and p.qdot_max.tolist() == [3.0]
-    assert p.model is fig2.model and p.path is fig2.path  # same plant and path: nothing rebuilt
+    # same plant and path: nothing rebuilt (the model's compiled functions and caches are shared;
+    # the model carries the new spec)
+    assert p.model._maps is fig2.model._maps and p.model.spec == p.spec and p.path is fig2.path
     assert fig2.margin != 0.5  # the original is untouched

@@ -40,6 +40,19 @@ class PathCoeffs:
                             ("s", "q", "qs", "qss", "m_s", "c_s", "g_s", "G")))
 
 
+def _plain(value):
+    """Spec data from a pydantic object, numpy array or number as plain Python data."""
+    if hasattr(value, "model_dump"):
+        return value.model_dump(mode="python")
+    if isinstance(value, (np.ndarray, np.generic)):
+        return value.tolist()
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_plain(v) for v in value)
+    return value
+
+
 def _vec(value, n: int, key: str) -> np.ndarray | None:
     if value is None:
         return None
@@ -94,35 +107,40 @@ class Problem:
         """Load and validate a YAML spec (docs/spec.md) and build its model."""
         return cls.from_spec(load_spec(path))
 
-    # Problem fields that replace() maps onto spec keys; other spec keys are accepted by name
-    _LIMIT_FIELDS = {"qdot_max": "qdot", "qddot_max": "qddot", "tau_max": "tau"}
-    _MODEL_KEYS = ("gravity", "bodies", "anchors", "tendon_defaults", "tendons")
+    # Problem fields that replace() maps onto limits.<key> of the spec
+    _LIMIT_FIELDS = {"qdot_max": "qdot", "qddot_max": "qddot", "tau_max": "tau",
+                     "tension_rate": "tension_rate", "tau_rate": "tau_rate"}
+    # spec keys that Problem.from_spec reads itself: every other key is the plant (rebuilt)
+    _PROBLEM_KEYS = ("name", "description", "q0", "path", "allocation", "margin", "limits",
+                     "sdot_start", "sdot_end")
 
     def replace(self, **changes) -> "Problem":
         """A copy with some settings changed, validated exactly like a spec (SpecError naming
-        the key). Keys: any top-level spec key (allocation, margin, sdot_start, sdot_end,
-        limits, q0, path, name, ... ; the plant keys rebuild the model) and the Problem fields
-        qdot_max, qddot_max, tau_max (scalar, list or None)."""
+        the key): the Problem that the spec with these changes builds. Keys: any top-level spec
+        key, given whole as in a spec file (``limits={"qdot": 1}`` replaces every limit; the
+        plant keys rebuild the model), and the Problem fields qdot_max, qddot_max, tau_max,
+        tension_rate, tau_rate (scalar, list or None; applied after ``limits``)."""
         from .spec import Spec, parse_spec
 
-        data = self.spec.model_dump(mode="python", exclude_unset=False)
         valid = sorted(set(Spec.model_fields) | set(self._LIMIT_FIELDS))
-        limits = dict(data.get("limits") or {})
+        unknown = [k for k in changes if k not in valid]
+        if unknown:
+            raise SpecError(f"replace: unknown key {unknown[0]!r}; valid keys: {', '.join(valid)}")
+        data = self.spec.model_dump(mode="python")
         for key, value in changes.items():
-            if key in self._LIMIT_FIELDS:
-                if isinstance(value, np.ndarray):
-                    value = value.tolist()
-                limits[self._LIMIT_FIELDS[key]] = value
-            elif key in Spec.model_fields:
-                data[key] = value.model_dump() if hasattr(value, "model_dump") else value
-            else:
-                raise SpecError(f"replace: unknown key {key!r}; valid keys: {', '.join(valid)}")
-        data["limits"] = limits
+            if key in Spec.model_fields:
+                data[key] = _plain(value)
+        for key, value in changes.items():
+            if key in self._LIMIT_FIELDS and isinstance(data["limits"], dict):  # else parse_spec says why
+                data["limits"] = {**data["limits"], self._LIMIT_FIELDS[key]: _plain(value)}
         spec = parse_spec(data, f"{self.name} (replace)")
-        same_plant = not any(k in changes for k in self._MODEL_KEYS)
-        same_path = same_plant and "path" not in changes
-        return Problem.from_spec(spec, model=self.model if same_plant else None,
-                                 _path=self.path if same_path else None)
+        same_plant = all(getattr(spec, k) == getattr(self.spec, k)
+                         for k in Spec.model_fields if k not in self._PROBLEM_KEYS)
+        model = None
+        if same_plant:  # the compiled model, its caches shared, carrying the new spec
+            model = dataclasses.replace(self.model, spec=spec, _maps=self.model._maps)
+        same_path = same_plant and spec.path == self.spec.path
+        return Problem.from_spec(spec, model=model, _path=self.path if same_path else None)
 
     def __repr__(self) -> str:
         m = self.model

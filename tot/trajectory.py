@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import TotError
+from .errors import SpecError, TotError
 
 UNITS_ANGLE = ("rad", "rad/s", "rad/s^2", "N m")
 UNITS_LENGTH = ("m", "m/s", "m/s^2", "N")
@@ -335,33 +335,39 @@ class Trajectory:
 def load_result(directory: str | Path, solver: str | None = None):
     """A Result rebuilt from a ``tot solve`` output directory (summary.json and
     samples_<solver>.npz), with its problem attached (from spec.yaml in the directory, else the
-    spec path recorded in summary.json). ``solver`` defaults to the first optimal one."""
+    spec path recorded in summary.json). ``solver`` defaults to the first optimal one.
+
+    Everything read is checked first (tot.saved: the summary's schema, the spec against the
+    digest stored at solve time, the samples' shapes and values against the spec and the
+    summary): a broken or tampered directory is a SpecError in one line."""
     from .problem import Problem
     from .result import Certificate, Result, Status, SwitchPoint
+    from .saved import check_samples, check_spec, read_samples, read_summary
+    from .spec import load_spec
 
     d = Path(directory)
-    try:
-        summary = json.loads((d / "summary.json").read_text())
-    except (OSError, ValueError) as err:
-        raise TotError(f"{d}: not a tot solve output directory (summary.json: {err})") from None
+    summary = read_summary(d / "summary.json")
     entries = [r for r in summary["results"] if r["status"] == "optimal" and (solver is None or r["solver"] == solver)]
     if not entries:
         raise TotError(f"{d}: no optimal result" + (f" of solver {solver!r}" if solver else ""))
     e = entries[0]
     npz = d / f"samples_{e['solver']}.npz"
-    if not npz.exists():
-        raise TotError(f"{npz}: missing")
+    if not npz.is_file():
+        raise SpecError(f"{npz}: missing")
     spec_file = d / "spec.yaml"
-    problem = Problem.from_file(spec_file if spec_file.exists() else summary["problem"]["spec"])
-    if e.get("allocation") and e["allocation"] != problem.allocation:
+    spec = load_spec(spec_file if spec_file.exists() else summary["problem"]["spec"])
+    problem = Problem.from_spec(spec)
+    check_spec(d, summary, spec, problem)
+    if e["allocation"] != problem.allocation:
         problem = problem.replace(allocation=e["allocation"])
-    z = np.load(npz)
+    z = read_samples(npz, problem.model.n, problem.model.m)
+    check_samples(npz, z, float(e["duration"]), problem)
     cert = Certificate(**{k: (float("nan") if v is None and k not in ("worst_s", "worst_tendon") else v)
                           for k, v in e["certificate"].items() if k in Certificate.__dataclass_fields__})
-    res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL,
-                 duration=e["duration"] if e["duration"] is not None else float("nan"),
-                 solve_time_s=e["solve_time_s"] or float("nan"), message=e.get("message", ""),
-                 switch_points=[SwitchPoint(**sp) for sp in e.get("switch_point_details", [])],
-                 certificate=cert, **{k: z[k] for k in z.files})
+    res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL, duration=float(e["duration"]),
+                 solve_time_s=float("nan") if e["solve_time_s"] is None else float(e["solve_time_s"]),
+                 message=e["message"],
+                 switch_points=[SwitchPoint(sp["s"], sp["sdot"], sp["kind"]) for sp in e["switch_point_details"]],
+                 certificate=cert, **z)
     res.problem = problem
     return res

@@ -141,7 +141,11 @@ def run(args) -> int:
     add_duration_gaps(results)
     console.print(_table(results, f"{problem.name}: minimum time along the path"))
 
-    payload = {"problem": _problem_info(problem, path), "results": [r.summary() for r in results]}
+    from ..saved import spec_digest
+
+    # spec_sha256: of the spec as read (copied to spec.yaml below), checked by tot.load_result
+    payload = {"problem": {**_problem_info(problem, path), "spec_sha256": spec_digest(spec)},
+               "results": [r.summary() for r in results]}
     ok = [r for r in results if r.status == Status.OPTIMAL]
     with ui.status("writing results"), out.staging() as d:
         from ..result import write_json

@@ -27,7 +27,7 @@ from tot.sweep.cluster import CONNECT_S, local_client, probe
 
 ROOT = Path(__file__).resolve().parent.parent
 SYS2 = ROOT / "problems" / "fig2_system2.yaml"
-LIMIT_S = 10.0  # the issue's bound on a failing --scheduler, end to end (measured 2.6-7.9 s at load 6)
+LIMIT_S = 10.0  # the issue's bound on a failing --scheduler, end to end
 
 ATTACK = textwrap.dedent("""
     import sys

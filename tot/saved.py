@@ -109,6 +109,8 @@ def read_summary(path: Path) -> dict:
         e = err.errors(include_url=False)[0]
         where = ".".join(str(x) for x in e["loc"]) or "<top>"
         msg = "required key missing" if e["type"] == "missing" else e["msg"]
+        if where == "problem.spec_sha256" and e["type"] == "missing":
+            msg += " (written before tot stored the spec's digest: solve it again)"
         more = f" (and {err.error_count() - 1} more)" if err.error_count() > 1 else ""
         raise SpecError(f"{path}: {where}: {msg}{more}") from None
     for k, e in enumerate(data["results"]):

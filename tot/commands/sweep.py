@@ -38,6 +38,10 @@ def run(args) -> int:
     console = Console()
     if args.workers is not None and args.workers < 0:
         raise SpecError(f"--workers: need 0 or more, got {args.workers}")
+    if args.scheduler:
+        from ..sweep.cluster import probe
+
+        probe(args.scheduler)  # first: a bad address fails in seconds (tot.sweep.cluster)
     if args.study:
         if args.spec or args.param or args.samples is not None:
             raise SpecError("--study: give the study file alone (its sweeps name their specs and parameters)")

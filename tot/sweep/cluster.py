@@ -19,7 +19,7 @@ from contextlib import ExitStack
 
 from ..errors import SpecError
 
-CONNECT_S = 4.0  # seconds for the whole probe of a --scheduler address (a handshake takes milliseconds)
+CONNECT_S = 3.0  # seconds for the whole probe of a silent --scheduler (a handshake takes milliseconds)
 HOST = "127.0.0.1"
 NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
 

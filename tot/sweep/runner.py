@@ -85,9 +85,9 @@ def run_sweep(base: dict, params: list[Param], out: str | Path, *, solver: str =
 
     if grid < 2:
         raise SpecError(f"--grid: need at least 2 segments, got {grid}")
-    get_solver(solver)  # unknown or unavailable solver: fail here, not in every worker
     if scheduler and client is None:
         probe(scheduler)  # nothing there speaks Dask: a SpecError within seconds, before OUT/ is made
+    get_solver(solver)  # unknown or unavailable solver: fail here, not in every worker
     t0 = time.perf_counter()
     cands = candidates(base, params, solver, grid, samples, seed)
     store = Store(Path(out) / "table")

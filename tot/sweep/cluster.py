@@ -49,7 +49,8 @@ def remote_client(stack: ExitStack, address: str):
 
     probe(address)
     try:
-        return stack.enter_context(Client(address, timeout=f"{CONNECT_S}s"))
+        # a scheduler answered: dask's usual patience for the rest (a busy one may be slow)
+        return stack.enter_context(Client(address, timeout="30s"))
     except Exception as err:  # noqa: BLE001 - gone between the probe and now
         raise SpecError(f"--scheduler {_short(address)}: cannot connect ({_why(err)})") from None
 

@@ -176,9 +176,11 @@ def run(args) -> int:
     add_duration_gaps(results)
     ui.print_table(*_table(results, f"{problem.name}: minimum time along the path", problem.has_tendons))
 
+    from ..saved import spec_digest
     from .common import status_keys
 
-    payload = {"problem": _problem_info(problem, path),
+    # spec_sha256: of the spec as read (copied to spec.yaml below), checked by tot.load_result
+    payload = {"problem": {**_problem_info(problem, path), "spec_sha256": spec_digest(spec)},
                "results": [{**r.summary(), **status_keys(r)} for r in results]}
     ok = [r for r in results if r.status == Status.OPTIMAL]
     with ui.status("writing results"), out.staging() as d:

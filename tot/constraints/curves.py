@@ -31,6 +31,7 @@ class Curve:
     sol: object = None
     lead: tuple | None = None
     b0: float = 0.0
+    kinks: np.ndarray = field(default_factory=lambda: np.zeros(0))  # where the row bounding a changes
 
     def at(self, x: float) -> float:
         """b at one s (inf outside the curve): the ODE's own dense output, no array overhead."""

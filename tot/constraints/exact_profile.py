@@ -47,9 +47,13 @@ GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
 class Envelope:
     """The curves (tot.solvers.integrator.Curve) and the MVC as owners 0 .. n - 1, n."""
 
-    def __init__(self, tab, curves):
+    def __init__(self, tab, curves, rtol: float = 0.0, atol: float = 0.0):
+        """The MVC owner is b_mvc (1 + rtol) + atol: a curve that reaches the MVC only to within
+        that (where its integration does not stop, tot.solvers.integrator.MVC_TOL) keeps owning
+        the envelope, so rounding of the MVC at a touching point cannot leave a sliver of MVC
+        whose a (differences of b over a width of ~1e-12) would be noise."""
         self.tab, self.curves = tab, curves
-        self.fns = list(curves) + [lambda x: tab.mvc_on(x)]
+        self.fns = list(curves) + [lambda x: tab.mvc_on(x) * (1 + rtol) + atol]
         self.kinds = [cv.kind for cv in curves] + ["mvc"]
 
     def owners(self, S: np.ndarray) -> np.ndarray:
@@ -164,10 +168,11 @@ def _bound_rows(A, B, C, b, kind):
 
 def initial_nodes(grid: int, curves, candidates, crossings) -> np.ndarray:
     """The output grid (grid uniform segments) and every curve end (and singular lead-in end),
-    switch-point candidate and crossing; grid points within NEAR of one of those dropped (a
+    kink (where the row bounding a changes), switch-point candidate and crossing; grid points within NEAR of one of those dropped (a
     segment that short has a Hermite a of rounding noise), points closer than 1e-12 merged."""
     ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
     ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
+    ends += [x for cv in curves for x in getattr(cv, "kinks", ())]  # where a curve's active row changes
     special = np.concatenate([ends, candidates, crossings])
     special = np.unique(np.clip(special[np.isfinite(special)], 0.0, 1.0))
     grid_pts = np.linspace(0.0, 1.0, int(grid) + 1)

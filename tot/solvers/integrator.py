@@ -66,6 +66,9 @@ MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mv
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
 LEAD = 1e-8
 SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
+MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
+KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
+KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 
 
 @register
@@ -163,7 +166,7 @@ class IntegratorSolver(Solver):
         S = S[np.isfinite(S)]
         S = S[np.r_[True, np.diff(S) > 1e-12]]  # near-duplicates (a curve end at 1 - 1e-16)
         S[-1] = 1.0
-        fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
+        fns = ExactEnvelope(tab, curves, MVC_TOL, self._atol).fns  # (the MVC with the curves' MVC_TOL)
         S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, b, who = self._sample(S, fns)
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
@@ -176,14 +179,14 @@ class IntegratorSolver(Solver):
                     row_evaluations=tab.fit.evaluations)
         if output == "exact":  # the exact profile itself: Hermite segments with exact one-sided a
             nodes = initial_nodes(grid, curves, [c.s for c in cands], crossings)
-            S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves), nodes, max_nodes=max(max_samples, len(nodes)),
+            S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves, MVC_TOL, self._atol), nodes, max_nodes=max(max_samples, len(nodes)),
                                           refine=max_samples > 0)
             b[0], b[-1] = b0, b1
             info.update(duration_optimum=float(np.sum(dt)), samples=len(S))
             return Profile(S, b, a=a, a_end=a_end, mvc_b=tab.mvc_on(S), switch_points=switch, **info)
         if output not in ("grid", "certified"):
             raise TotError(f"integrator: output must be 'exact' or 'grid', not {output!r}")
-        env_x = ExactEnvelope(tab, curves)
+        env_x = ExactEnvelope(tab, curves, MVC_TOL, self._atol)
         info["duration_optimum"] = float(np.sum(exact_times(env_x, S, b, env_x.owners(S))))
         # the largest admissible constant-a profile on the output grid under the exact one
         s_out = np.linspace(0.0, 1.0, int(grid) + 1)
@@ -452,6 +455,11 @@ class IntegratorSolver(Solver):
 
     def _integrate(self, tab: PhaseTable, s0: float, b0: float, direction: int, kind: str,
                    origin: str = "", env: _Envelope | None = None, lead=None) -> Curve:
+        """One curve b' = 2 g (acc) or 2 f (dec) from (s0, b0) until the MVC, rest, the envelope
+        (``env``) or the end. The ODE is restarted wherever the row that bounds a changes (a kink
+        of a = g or f): a DOP853 step across a kink has a dense output that misses the ODE's own a
+        by ~1e-11 (relative to b) against ~1e-16 elsewhere, which the exact profile's Hermite
+        segments would amplify by 1 / ds."""
         s_end = 1.0 if direction > 0 else 0.0
         if s0 == s_end:
             return Curve(kind, s0, s0, _dense(None, s0, b0, lead), origin, "end" if direction > 0 else "start", s0,
@@ -471,26 +479,72 @@ class IntegratorSolver(Solver):
             return y[0]
 
         zero.terminal, zero.direction = True, -1
-        events = [hit_mvc, zero]
+        events, names = [hit_mvc, zero], ["mvc", "zero"]
         if env is not None:
             def meet(s, y):
                 return y[0] - env.at(s)
 
             meet.terminal, meet.direction = True, 1
             events.append(meet)
-        sol = solve_ivp(rhs, (s0, s_end), [b0], method="DOP853", rtol=self._rtol, atol=self._atol,
-                        max_step=self._max_step, events=events, dense_output=True)
-        s_stop = float(sol.t[-1])
-        if sol.status == 1:
-            hit = [k for k, te in enumerate(sol.t_events) if len(te)]
-            stop = ("mvc", "zero", "meet")[hit[0]]
-        elif sol.status == 0:
+            names.append("meet")
+        sign = 1.0 if kind == "acc" else -1.0  # acc: g = min of upper bounds; dec: f = max of lower
+        active = [_active_row(tab, s0, b0, kind, direction)]
+
+        def kink(s, y):  # > 0 once another row bounds a more tightly than the active one
+            r = _row_bounds(tab, s, y[0], kind)
+            i = active[0]
+            if i < 0 or not np.isfinite(r[i]):
+                return -1.0
+            ri, r[i] = r[i], sign * np.inf
+            rj = np.min(r) if sign > 0 else np.max(r)
+            if not np.isfinite(rj):
+                return -1.0
+            # margin: rows equal up to rounding (duplicates) never take turns
+            return sign * (ri - rj) - KINK_TOL * (abs(ri) + abs(rj)) - self._atol
+
+        kink.terminal, kink.direction = True, 1
+        events.append(kink)
+        names.append("kink")
+        pieces, kinks = [], []
+        s, b = s0, b0
+        for _ in range(MAX_PIECES):
+            sol = solve_ivp(rhs, (s, s_end), [b], method="DOP853", rtol=self._rtol, atol=self._atol,
+                            max_step=self._max_step, events=events, dense_output=True)
+            t_last = float(sol.t[-1])
+            if t_last != s or not pieces:  # (a zero-length first run: the curve ends where it starts)
+                pieces.append(sol)
+            if sol.status != 1:
+                break
+            if _event(sol, names) != "kink":  # the MVC, rest, the envelope: the curve ends
+                break
+            s_k, b_k = t_last, float(sol.y[0, -1])  # a kink: continue with the row that took over
+            r = _row_bounds(tab, s_k, b_k, kind)
+            r[active[0]] = sign * np.inf
+            nxt = int(np.argmin(r) if sign > 0 else np.argmax(r))
+            if s_k == s:  # no progress (rows tied at s): the row active just beyond s
+                nxt = _active_row(tab, s_k, b_k, kind, direction, exclude=active[0])
+                if nxt == active[0] or nxt < 0:
+                    break
+            active[0] = nxt
+            kinks.append(s_k)
+            s, b = s_k, b_k
+        sol = _join(pieces) if pieces else None
+        s_stop = float(pieces[-1].t[-1]) if pieces else s0
+        last = pieces[-1] if pieces else None
+        if last is None:
+            stop = "stuck"
+        elif last.status == 1:
+            stop = _event(last, names)
+            stop = "stuck" if stop == "kink" else stop  # out of pieces
+        elif last.status == 0:
             stop = "end" if direction > 0 else "start"
         else:
             stop = "stuck"
+        nodes = np.concatenate([np.asarray(p.t) for p in pieces]) if pieces else np.array([s0])
         lo, hi = sorted((s0, s_stop))
-        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop, np.asarray(sol.t),
-                     sol.sol, lead, b0)
+        cv = Curve(kind, lo, hi, _dense(sol, s0, b0, lead), origin, stop, s_stop, nodes, sol, lead, b0)
+        cv.kinks = np.asarray(kinks, dtype=float)
+        return cv
 
     # -- output -------------------------------------------------------------------------------
     @staticmethod
@@ -520,3 +574,55 @@ class IntegratorSolver(Solver):
         return kept
 
 
+
+
+def _event(sol, names) -> str:
+    """The terminal event that ended a solve_ivp run (the one at its last time)."""
+    hit = [k for k, te in enumerate(sol.t_events) if len(te) and te[-1] == sol.t[-1]]
+    hit = hit or [k for k, te in enumerate(sol.t_events) if len(te)]
+    return names[hit[0]]
+
+
+def _row_bounds(tab, s: float, b: float, kind: str) -> np.ndarray:
+    """The bound each row puts on a at (s, b): upper rows (A > 0) for acc, lower rows for dec;
+    the others +inf (acc) / -inf (dec)."""
+    A, B, C = tab.rows(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = -(B * b + C) / A
+    if kind == "acc":
+        return np.where(A > 0, r, np.inf)
+    return np.where(A < 0, r, -np.inf)
+
+
+def _active_row(tab, s: float, b: float, kind: str, direction: int, exclude: int = -1) -> int:
+    """The row that bounds a just beyond s (in ``direction``): ties at s broken a step KINK_STEP
+    along the curve's tangent."""
+    r = _row_bounds(tab, s, b, kind)
+    if exclude >= 0:
+        r[exclude] = np.inf if kind == "acc" else -np.inf
+    pick = np.argmin if kind == "acc" else np.argmax
+    best = r[pick(r)]
+    if not np.isfinite(best):
+        return -1
+    tied = np.flatnonzero(np.abs(r - best) <= 1e-12 * (1 + abs(best)))
+    if len(tied) > 1:
+        x = s + direction * KINK_STEP
+        r2 = _row_bounds(tab, x, b + 2 * best * (x - s), kind)[tied]
+        return int(tied[pick(r2)])
+    return int(pick(r))
+
+
+def _join(pieces):
+    """One OdeSolution from consecutive solve_ivp runs (each starting where the last ended)."""
+    if len(pieces) == 1:
+        return pieces[0].sol
+    from scipy.integrate._ivp.common import OdeSolution
+
+    pieces = [p for p in pieces if p.t[-1] != p.t[0]] or pieces[:1]
+    if len(pieces) == 1:
+        return pieces[0].sol
+    ts, ip = [pieces[0].sol.ts], list(pieces[0].sol.interpolants)
+    for p in pieces[1:]:
+        ts.append(p.sol.ts[1:])
+        ip += list(p.sol.interpolants)
+    return OdeSolution(np.concatenate(ts), ip)

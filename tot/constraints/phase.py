@@ -255,9 +255,14 @@ class RowFit:
         self.panels = len(done)
 
     def _columns(self, can) -> np.ndarray:
+        # (Canonical, speeds): speeds (K, n) = q'_i / qdot_max,i with b_max = 1 / max_i speeds_i^2, or None
+        can, speeds = can if isinstance(can, tuple) else (can, None)
         if not hasattr(self, "r"):
             self.r = can.A.shape[1]
             self.labels = can.labels
+            self.per_joint = speeds is not None
+        if self.per_joint:  # smooth columns: the cap's kinks (where the limiting joint changes) stay exact
+            return np.hstack([can.A, can.B, can.C, speeds])
         with np.errstate(divide="ignore"):
             w = np.where(np.isfinite(can.b_max), 1.0 / np.sqrt(np.maximum(can.b_max, 1e-300)), 0.0)
         return np.hstack([can.A, can.B, can.C, w[:, None]])
@@ -266,8 +271,19 @@ class RowFit:
         r = self.r
         mx = np.abs(vals).reshape(-1, vals.shape[-1]).max(axis=0)
         row = np.maximum.reduce([mx[:r], mx[r:2 * r], mx[2 * r:3 * r]])
-        floor = np.concatenate([row, row, row, [0.0]]) * 1e-6
+        tail = mx[3 * r:]
+        tail_floor = np.full(len(tail), np.max(tail) * 1e-6 if self.per_joint and tail.size else 0.0)
+        floor = np.concatenate([row, row, row, tail_floor]) * np.r_[np.full(3 * r, 1e-6), np.ones(len(tail))]
         self.scale = np.maximum(np.maximum(mx, floor), 1e-300)
+
+    def cap(self, tail: np.ndarray) -> np.ndarray:
+        """b_max from the fitted cap columns (the last axis): 1 / max_i speeds_i^2, or 1 / w^2."""
+        if self.per_joint:
+            m = np.max(tail * tail, axis=-1) if tail.shape[-1] else np.zeros(tail.shape[:-1])
+        else:
+            m = tail[..., 0] ** 2
+        with np.errstate(divide="ignore"):
+            return np.where(m > 1e-300, 1.0 / np.maximum(m, 1e-300), np.inf)
 
     # -- evaluation ---------------------------------------------------------------------------
     def _panel(self, s: float) -> int:
@@ -292,10 +308,7 @@ class RowFit:
 
     def split(self, cols: np.ndarray):
         r = self.r
-        w = cols[..., 3 * r]
-        with np.errstate(divide="ignore"):
-            cap = np.where(w > 1e-150, 1.0 / np.maximum(w, 1e-150) ** 2, np.inf)
-        return cols[..., :r], cols[..., r:2 * r], cols[..., 2 * r:3 * r], cap
+        return cols[..., :r], cols[..., r:2 * r], cols[..., 2 * r:3 * r], self.cap(cols[..., 3 * r:])
 
 
 class ExactTable(PhaseTable):
@@ -321,7 +334,7 @@ class ExactTable(PhaseTable):
             # rounding noise in B (e.g. c_s = 2e-17 on a 1-DOF link) would make the MVC a finite
             # 1e17 with spurious switch-point candidates: such B are zero
             B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
-            return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels)
+            return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
         self.fit = RowFit(evaluate, knots, tol=tol)
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
@@ -354,14 +367,27 @@ class ExactTable(PhaseTable):
 
     def mvc_at(self, s: float) -> float:
         v, r = self.fit.at(s), self.n_rows
-        w = v[3 * r]
-        return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], 1.0 / (w * w) if w > 1e-150 else np.inf)
+        return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], float(self.fit.cap(v[3 * r:])))
 
     def mvc_on(self, s: np.ndarray) -> np.ndarray:
         """The MVC at every s: :meth:`mvc_at`'s compiled Newton (tot.constraints.mvc.mvc_rows
         for one point) on the fitted rows, in one loop."""
         can = self.exact(s)
         return _mvc_batch(can.A, can.B, can.C, can.b_max)
+
+
+def _speeds(problem: Problem, c, b_max: np.ndarray):
+    """q'_i / qdot_max,i (K, n), smooth, when the speed limits are the only cap on b (b_max =
+    1 / max_i of their squares, tot.constraints.limits.QdotLimit); else None (the cap is fitted
+    as w = 1 / sqrt(b_max), whose kinks the fit resolves only to its panels' width)."""
+    if problem.qdot_max is None:
+        return None
+    v = c.qs / problem.qdot_max
+    m = np.max(v * v, axis=1)
+    with np.errstate(divide="ignore"):
+        cap = np.where(m > 0, 1.0 / np.where(m > 0, m, 1.0), np.inf)
+    same = (cap == b_max) | (np.abs(cap - b_max) <= 1e-12 * np.abs(b_max))
+    return v if np.all(same) else None
 
 
 @kernel("float64[:, :, ::1], int64[::1], float64[::1]")

@@ -68,7 +68,9 @@ LEAD = 1e-8
 SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
 MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
 KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
-KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
+KINK_STEP = 1e-9
+CAP_STEP = 1e-6  # one-sided differences of the velocity cap for its slope
+SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step  # rows tied at a point: the active one is the tighter this far along the curve
 
 
 @register
@@ -320,15 +322,10 @@ class IntegratorSolver(Solver):
         jump = fin[:-1] & fin[1:] & (db > 20 * nb + 1e-3 * np.maximum(mm[:-1], mm[1:]))
         for j in np.where(jump)[0]:
             out.append(self._discontinuity(tab, s[j], s[j + 1]))
-        # velocity cap: where following it starts or stops being admissible, or dyn/cap switch
-        cap = fin & ~dyn
-        if np.any(cap):
-            slide = cap & (2 * f_m <= slope + 1e-9 * np.abs(slope) + 1e-12) & (slope <= 2 * g_m + 1e-9 * np.abs(slope) + 1e-12)
-            change = np.where((slide[:-1] != slide[1:]) | (dyn[:-1] != dyn[1:]))[0]
-            for j in change:
-                for k in (j, j + 1):
-                    if fin[k]:
-                        out.append(Candidate(float(s[k]), float(m[k]), "discontinuity"))
+        # velocity cap: where following it starts or stops being admissible, where the MVC changes
+        # between the cap and the rows, where the joint that limits the speed changes (a kink)
+        if np.any(fin & ~dyn):
+            out.extend(self._cap_points(tab))
         # dynamic singularities
         out.extend(self._singular(tab))
         out.sort(key=lambda c: c.s)
@@ -342,6 +339,32 @@ class IntegratorSolver(Solver):
                 j += 1
             out[i:j] = sorted(out[i:j], key=lambda c: rank.get(c.kind, 3))
             i = j
+        return out
+
+    def _cap_points(self, tab) -> list[Candidate]:
+        """Switch-point candidates of the velocity cap b_max (first-order limits), located exactly
+        (bisection on the exactly evaluated state, to 1e-15 in s): the state at s is (the MVC is
+        the cap, the cap is followable to the right: 2 f <= b_max' <= 2 g there, the joint whose
+        speed limit is the cap); a candidate wherever it changes between table points."""
+        s = tab.s
+        st = _cap_state(tab, s)
+        out = []
+        change = np.flatnonzero(np.any(st[:, :-1] != st[:, 1:], axis=0))
+        for j in change:
+            lo, hi = float(s[j]), float(s[j + 1])
+            a = st[:, j]
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if not lo < mid < hi:
+                    break
+                if np.array_equal(_cap_state(tab, np.array([mid]))[:, 0], a):
+                    lo = mid
+                else:
+                    hi = mid
+            for x in (lo, hi):
+                m = float(tab.exact_mvc(np.array([x]))[0][0])
+                if np.isfinite(m) and m > 0:
+                    out.append(Candidate(x, m, "discontinuity"))
         return out
 
     def _tangent(self, tab, sa, sb, da, db) -> Candidate:
@@ -541,10 +564,43 @@ class IntegratorSolver(Solver):
         else:
             stop = "stuck"
         nodes = np.concatenate([np.asarray(p.t) for p in pieces]) if pieces else np.array([s0])
+        if sol is not None and s_stop != s0:  # the MVC between the steps (events see only step ends)
+            cross = self._first_above_mvc(tab, sol, nodes, s0, s_stop)
+            if cross is not None:
+                s_stop, stop = cross, "mvc"
+                nodes = nodes[(nodes - s0) * (s_stop - nodes) >= 0]
+                kinks = [x for x in kinks if (x - s0) * (s_stop - x) >= 0]
         lo, hi = sorted((s0, s_stop))
         cv = Curve(kind, lo, hi, _dense(sol, s0, b0, lead), origin, stop, s_stop, nodes, sol, lead, b0)
         cv.kinks = np.asarray(kinks, dtype=float)
         return cv
+
+    def _first_above_mvc(self, tab, sol, nodes, s0, s1):
+        """The first s from s0 toward s1 where the curve is above b_mvc (1 + MVC_TOL) + atol,
+        its dense output checked at SUBSTEPS points per ODE step (a curve that rises above the MVC
+        and back within one step, e.g. from a point just before a tangency, is not an event)."""
+        u = np.linspace(0.0, 1.0, SUBSTEPS + 1)[1:]
+        t = np.sort(np.unique(np.concatenate([nodes, [s0, s1]])))
+        x = (t[:-1, None] + np.diff(t)[:, None] * u[None, :]).ravel()
+        x = x if s1 > s0 else x[::-1]
+        x = x[(x - s0) * (s1 - x) > 0]
+        if not x.size:
+            return None
+
+        def excess(y):
+            y = np.atleast_1d(y)
+            return np.asarray(sol(y)).reshape(-1) - tab.mvc_on(y) * (1 + MVC_TOL) - self._atol
+
+        with np.errstate(invalid="ignore"):
+            up = np.flatnonzero(excess(x) > 0)
+        if not up.size:
+            return None
+        k = int(up[0])
+        prev = s0 if k == 0 else float(x[k - 1])
+        try:
+            return float(brentq(lambda y: float(excess(y)[0]), *sorted((prev, float(x[k]))), xtol=1e-15))
+        except ValueError:
+            return prev
 
     # -- output -------------------------------------------------------------------------------
     @staticmethod
@@ -626,3 +682,28 @@ def _join(pieces):
         ts.append(p.sol.ts[1:])
         ip += list(p.sol.interpolants)
     return OdeSolution(np.concatenate(ts), ip)
+
+
+def _cap_state(tab, x: np.ndarray) -> np.ndarray:
+    """(3, K) integer state of the velocity cap at x: on the cap (the MVC is b_max, not the rows),
+    followable to the right (2 f <= b_max' <= 2 g at b_max, b_max' one-sided of second order with
+    step CAP_STEP, a relative margin of 1e-9), the index of the limiting joint (-1 if unknown)."""
+    x = np.asarray(x, dtype=float)
+    e = np.where(x + 2 * CAP_STEP <= 1.0, CAP_STEP, -CAP_STEP)
+    can = tab.exact(np.concatenate([x, x + e, x + 2 * e]))
+    K = len(x)
+    dyn = mvc_rows(can.A[:K], can.B[:K], can.C[:K], np.full(K, np.inf))
+    cap = can.b_max
+    on = np.isfinite(cap[:K]) & (cap[:K] < dyn)
+    slope = (-3 * cap[:K] + 4 * cap[K:2 * K] - cap[2 * K:]) / (2 * e)
+    with np.errstate(invalid="ignore"):
+        f, g = bounds(can.A[:K], can.B[:K], can.C[:K], np.where(on, cap[:K], 0.0))
+        tol = 1e-9 * np.abs(slope) + 1e-12
+        follow = on & (2 * f <= slope + tol) & (slope <= 2 * g + tol)
+    joint = np.full(K, -1)
+    fit = getattr(tab, "fit", None)
+    if fit is not None and getattr(fit, "per_joint", False):
+        sp = fit.on(x)[:, 3 * fit.r:]
+        if sp.shape[1]:
+            joint = np.argmax(sp * sp, axis=1)
+    return np.vstack([on, follow, np.where(on, joint, -1)]).astype(int)

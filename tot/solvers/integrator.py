@@ -326,6 +326,12 @@ class IntegratorSolver(Solver):
         # between the cap and the rows, where the joint that limits the speed changes (a kink)
         if np.any(fin & ~dyn):
             out.extend(self._cap_points(tab))
+        # the path's knots (a spline's third derivative jumps there: the MVC may have a kink)
+        knots = np.asarray(getattr(tab.problem.path, "knots", []), dtype=float)
+        for x in knots[(knots > 0) & (knots < 1)]:
+            mk = float(tab.exact_mvc(np.array([x]))[0][0])
+            if np.isfinite(mk) and mk > 0:
+                out.append(Candidate(float(x), mk, "discontinuity"))
         # dynamic singularities
         out.extend(self._singular(tab))
         out.sort(key=lambda c: c.s)
@@ -382,10 +388,32 @@ class IntegratorSolver(Solver):
                 x = brentq(lambda x: delta(x)[0], sa, sb, xtol=1e-13, rtol=1e-12)
             else:
                 x = sa + (sb - sa) * da / (da - db)
+            kink = self._pair_change(tab, x - 4 * e, x + 4 * e)
+            if kink is not None:  # Delta jumps at a kink of the MVC (its active pair of rows changes)
+                return kink
             return Candidate(float(x), float(delta(x)[1]), "tangent")
         except (RuntimeError, ValueError):
             x = sa + (sb - sa) * da / (da - db)
             return Candidate(float(x), float(tab.mvc_at(x)), "tangent")
+
+    def _pair_change(self, tab, sa, sb) -> Candidate | None:
+        """Where the pair of rows active on the MVC (upper, lower) changes in [sa, sb], by
+        bisection to 1e-15 (a kink of the MVC), or None if it is the same pair at both ends."""
+        sa, sb = max(sa, 0.0), min(sb, 1.0)
+        pa, pb = _mvc_pair(tab, np.array([sa, sb]))
+        if np.array_equal(pa, pb):
+            return None
+        for _ in range(60):
+            mid = 0.5 * (sa + sb)
+            if not sa < mid < sb:
+                break
+            if np.array_equal(_mvc_pair(tab, np.array([mid]))[0], pa):
+                sa = mid
+            else:
+                sb = mid
+        mv = tab.exact_mvc(np.array([sa, sb]))[0]
+        x = sa if mv[0] <= mv[1] else sb
+        return Candidate(float(x), float(min(mv)), "tangent")
 
     def _discontinuity(self, tab, sa, sb) -> Candidate:
         """Bisect the jump of the MVC between sa and sb; the candidate is the lower side."""
@@ -707,3 +735,16 @@ def _cap_state(tab, x: np.ndarray) -> np.ndarray:
         if sp.shape[1]:
             joint = np.argmax(sp * sp, axis=1)
     return np.vstack([on, follow, np.where(on, joint, -1)]).astype(int)
+
+
+def _mvc_pair(tab, x: np.ndarray) -> np.ndarray:
+    """(K, 2) the upper and lower row active on the MVC at x (-1 where none)."""
+    mv, can = tab.exact_mvc(np.asarray(x, dtype=float))
+    b = np.where(np.isfinite(mv) & (mv > 0), mv, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = -(can.B * b[:, None] + can.C) / can.A
+    up = np.where(can.A > 0, r, np.inf)
+    dn = np.where(can.A < 0, r, -np.inf)
+    iu = np.where(np.isfinite(up).any(axis=1), np.argmin(up, axis=1), -1)
+    il = np.where(np.isfinite(dn).any(axis=1), np.argmax(dn, axis=1), -1)
+    return np.stack([iu, il], axis=1)

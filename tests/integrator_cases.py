@@ -31,7 +31,7 @@ def random_waypoint_spec(seed: int) -> dict:
         "sdot_start": 0.0, "sdot_end": 0.0,
     }
     if kind == "torque":
-        spec["limits"]["tau"] = [float(x) for x in rng.uniform(8.0, 20.0, n)]
+        spec["limits"]["tau"] = [float(x) for x in rng.uniform(1.3, 2.5, n)]  # x the static load (below)
     if kind == "tendons":
         tendons = []
         for k in range(n):
@@ -45,7 +45,15 @@ def random_waypoint_spec(seed: int) -> dict:
 
 
 def random_waypoint_problem(seed: int) -> Problem:
-    return Problem.from_spec(parse_spec(random_waypoint_spec(seed)))
+    """The problem of :func:`random_waypoint_spec`; torque limits are its factors times the
+    largest gravity torque of each joint along the path (plus 1 N m), so rest is admissible."""
+    spec = random_waypoint_spec(seed)
+    p = Problem.from_spec(parse_spec(spec))
+    if p.tau_max is not None:
+        s = np.linspace(0.0, 1.0, 201)
+        hold = np.max(np.abs(p.coeffs(s).g_s), axis=0)  # tau at rest = g(q(s))
+        p = p.replace(tau_max=np.asarray(spec["limits"]["tau"]) * hold + 1.0)
+    return p
 
 
 def straight_tendon_arm() -> Problem:

@@ -219,6 +219,7 @@ class RowFit:
         edges = edges[(edges >= 0) & (edges <= 1)]
         todo = list(zip(edges[:-1], edges[1:]))
         done: list[tuple[float, float, np.ndarray]] = []
+        self.rough: list[tuple[float, float]] = []  # panels left unresolved: a kink or jump of a row inside
         self.evaluations = 0
         self.scale = None
         for _ in range(max_rounds):
@@ -244,8 +245,11 @@ class RowFit:
                     nxt += [(a, m), (m, b)]
                 else:
                     done.append((a, b, coef[k]))
+                    if bad[k]:
+                        self.rough.append((a, b))
             todo = nxt
         for a, b in todo:  # out of rounds: keep what there is
+            self.rough.append((a, b))
             pts = 0.5 * (a + b) + 0.5 * (b - a) * self._x
             done.append((a, b, self._Vinv @ self._columns(evaluate(pts))))
         done.sort(key=lambda p: p[0])
@@ -337,6 +341,11 @@ class ExactTable(PhaseTable):
             return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
         self.fit = RowFit(evaluate, knots, tol=tol)
+        # where the rows are not smooth: the path's knots and the edges of the fit's unresolved
+        # panels (kinks of a row); curves are integrated piecewise between them
+        rough = np.array([x for p in self.fit.rough for x in p], dtype=float)
+        br = np.unique(np.concatenate([knots, rough]))
+        self.breaks = br[(br > 0) & (br < 1)]
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
         self.n_rows = self.fit.r
         self.labels = self.fit.labels

@@ -558,12 +558,20 @@ class IntegratorSolver(Solver):
         names.append("kink")
         pieces, kinks = [], []
         s, b = s0, b0
+        breaks = np.asarray(getattr(tab, "breaks", ()), dtype=float)  # rows not smooth there: no step across
         for _ in range(MAX_PIECES):
-            sol = solve_ivp(rhs, (s, s_end), [b], method="DOP853", rtol=self._rtol, atol=self._atol,
+            ahead = breaks[breaks > s] if direction > 0 else breaks[breaks < s][::-1]
+            stop_at = float(ahead[0]) if ahead.size else s_end
+            sol = solve_ivp(rhs, (s, stop_at), [b], method="DOP853", rtol=self._rtol, atol=self._atol,
                             max_step=self._max_step, events=events, dense_output=True)
             t_last = float(sol.t[-1])
             if t_last != s or not pieces:  # (a zero-length first run: the curve ends where it starts)
                 pieces.append(sol)
+            if sol.status == 0 and stop_at != s_end:  # a break of the rows: continue from there
+                s, b = stop_at, float(sol.y[0, -1])
+                active[0] = _active_row(tab, s, b, kind, direction)
+                kinks.append(s)
+                continue
             if sol.status != 1:
                 break
             if _event(sol, names) != "kink":  # the MVC, rest, the envelope: the curve ends

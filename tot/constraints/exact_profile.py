@@ -39,6 +39,7 @@ ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
 CHECK_W = np.array([0.25, 0.5, 0.75])
 NEAR = 1e-9  # a grid point this close to a switch point or curve end is dropped
 LINEAR_BELOW = 1e-9  # segments narrower than this: constant a (their Hermite a would be noise)
+LEAD_SLACK = 1e-12  # nodes this close to a singular lead-in's ends take its slope
 MIN_WIDTH = 1e-7  # narrower, the Hermite a (differences of b over ds) is rounding noise
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
@@ -151,7 +152,8 @@ class Envelope:
             lead = self.curves[o].lead
             if lead is not None:
                 sa, sb, _, a_lead = lead
-                inside = (s[m] >= min(sa, sb)) & (s[m] <= max(sa, sb))
+                # (a node merged with the singular point to 1e-12 is on the lead: g there is 0 / 0)
+                inside = (s[m] >= min(sa, sb) - LEAD_SLACK) & (s[m] <= max(sa, sb) + LEAD_SLACK)
                 out[m[inside]] = a_lead
         return out
 

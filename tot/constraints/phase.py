@@ -101,6 +101,11 @@ class PhaseTable:
         j, w = self._index(s)
         return (self.A[j] + w * self._dA[j], self.B[j] + w * self._dB[j], self.C[j] + w * self._dC[j])
 
+    def row(self, s: float, i: int) -> tuple[float, float, float]:
+        """(A_i, B_i, C_i) at one s."""
+        A, B, C = self.rows(s)
+        return float(A[i]), float(B[i]), float(C[i])
+
     def g(self, s: float, b: float) -> float:
         A, B, C = self.rows(s)
         up = A > 0
@@ -359,6 +364,15 @@ class ExactTable(PhaseTable):
     def rows(self, s: float):
         v, r = self.fit.at(s), self.n_rows
         return v[:r], v[r:2 * r], v[2 * r:3 * r]
+
+    def row(self, s: float, i: int) -> tuple[float, float, float]:
+        """(A_i, B_i, C_i) at one s from the fit (three dot products)."""
+        fit, r = self.fit, self.n_rows
+        j = fit._panel(s)
+        a, b = fit._el[j], fit._el[j + 1]
+        T = np.cos(fit._k * acos(min(max((2 * s - a - b) / (b - a), -1.0), 1.0)))
+        c = fit.coef[j]
+        return float(T @ c[:, i]), float(T @ c[:, r + i]), float(T @ c[:, 2 * r + i])
 
     def g(self, s: float, b: float) -> float:
         fit = self.fit

@@ -508,17 +508,23 @@ class IntegratorSolver(Solver):
                    origin: str = "", env: _Envelope | None = None, lead=None) -> Curve:
         """One curve b' = 2 g (acc) or 2 f (dec) from (s0, b0) until the MVC, rest, the envelope
         (``env``) or the end. The ODE is restarted wherever the row that bounds a changes (a kink
-        of a = g or f): a DOP853 step across a kink has a dense output that misses the ODE's own a
-        by ~1e-11 (relative to b) against ~1e-16 elsewhere, which the exact profile's Hermite
-        segments would amplify by 1 / ds."""
+        of a = g or f), and between restarts b' = 2 x the active row's bound (smooth; the event
+        fires once another row is tighter by KINK_TOL): a DOP853 step across a kink has a dense
+        output that misses the ODE's own a by ~1e-11 (relative to b) against ~1e-16 elsewhere,
+        which the exact profile's Hermite segments would amplify by 1 / ds."""
         s_end = 1.0 if direction > 0 else 0.0
         if s0 == s_end:
             return Curve(kind, s0, s0, _dense(None, s0, b0, lead), origin, "end" if direction > 0 else "start", s0,
                          lead=lead, b0=b0)
         rhs_ab = tab.g if kind == "acc" else tab.f
+        active = [-1]
 
-        def rhs(s, y):
-            return (2.0 * rhs_ab(s, y[0]),)
+        def rhs(s, y):  # the active row's bound (smooth), not g / f, so no step sees a kink
+            i = active[0]
+            if i < 0:
+                return (2.0 * rhs_ab(s, y[0]),)
+            A, B, C = tab.row(s, i)
+            return (-2.0 * (B * y[0] + C) / A,)
 
         def hit_mvc(s, y):
             m = tab.mvc_at(s)
@@ -539,7 +545,7 @@ class IntegratorSolver(Solver):
             events.append(meet)
             names.append("meet")
         sign = 1.0 if kind == "acc" else -1.0  # acc: g = min of upper bounds; dec: f = max of lower
-        active = [_active_row(tab, s0, b0, kind, direction)]
+        active[0] = _active_row(tab, s0, b0, kind, direction)
 
         def kink(s, y):  # > 0 once another row bounds a more tightly than the active one
             r = _row_bounds(tab, s, y[0], kind)

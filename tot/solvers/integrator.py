@@ -69,6 +69,7 @@ SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
 MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
 KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
 KINK_STEP = 1e-9
+WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
 CAP_STEP = 1e-6  # one-sided differences of the velocity cap for its slope
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step  # rows tied at a point: the active one is the tighter this far along the curve
 
@@ -519,12 +520,16 @@ class IntegratorSolver(Solver):
         rhs_ab = tab.g if kind == "acc" else tab.f
         active = [-1]
 
-        def rhs(s, y):  # the active row's bound (smooth), not g / f, so no step sees a kink
+        a_scale = np.max(np.abs(tab.A), axis=0)
+
+        def rhs(s, y):  # the active row's bound (smooth), not g / f, so no step sees a kink ...
             i = active[0]
-            if i < 0:
-                return (2.0 * rhs_ab(s, y[0]),)
-            A, B, C = tab.row(s, i)
-            return (-2.0 * (B * y[0] + C) / A,)
+            if i >= 0:
+                A, B, C = tab.row(s, i)
+                if abs(A) >= WELL_POSED * a_scale[i]:
+                    return (-2.0 * (B * y[0] + C) / A,)
+            # ... except near a singular point of that row (A_i ~ 0: its bound alone is stiff)
+            return (2.0 * rhs_ab(s, y[0]),)
 
         def hit_mvc(s, y):
             m = tab.mvc_at(s)

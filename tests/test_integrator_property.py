@@ -1,0 +1,52 @@
+"""Issue 22: the switching-point integrator optimal and certified where kinematic limits shape
+the phase plane, with verdicts no CPU's rounding can flip.
+
+50 seeded random waypoint paths (tests/integrator_cases.py: 2-7 DOF planar chains, a not-a-knot
+cubic spline through 5 waypoints, per-joint speed and acceleration limits; every fifth with
+torque limits and gravity, every fifth driven by pulley tendons with free or least-squares
+allocation): the velocity-limit curve kinks where the limiting joint changes, the MVC kinks at
+the spline's knots, acceleration rows have singular points where a q'_i vanishes. On each the
+integrator must be optimal and certified, and within 1e-7 of the continuous optimum estimated
+independently: reachability's Richardson extrapolation from N = 8000 and 16000 (second order;
+measured against N = 4000 / 8000 it moves by up to 2e-7, so a coarser pair is no 1e-7 oracle).
+
+Margins (this AMD EPYC, host and NUMBA_CPU_NAME=generic alike): worst |T / T_ref - 1| 4.0e-8
+(tolerance 1e-7), worst limit excess 2.6e-9 of the limit (asserted <= 1e-7, the certificate
+allows 1e-6), worst tension excess 1e-10 f_y (asserted <= 1e-7). The same bounds hold for the
+2-link arm with 5 straight tendons and free allocation (whose profile failed its certificate by
+1.8e-4 N on the issue's machine)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from integrator_cases import random_waypoint_problem, straight_tendon_arm
+from tot.solvers.base import get_solver
+from tot.solvers.integrator import IntegratorSolver
+
+SEEDS = range(50)
+REF_N = 16000  # reachability's Richardson extrapolation from REF_N / 2 and REF_N
+T_TOL = 1e-7  # |T_integrator / T_ref - 1|; measured worst 4.0e-8
+CERT_MARGIN = 1e-7  # limit and tension excess (relative); measured worst 2.6e-9, certificate 1e-6
+
+
+def _check(p):
+    res = IntegratorSolver().solve(p, grid=1000)
+    assert res.ok, res.message
+    c = res.certificate
+    assert c.limit_violation <= CERT_MARGIN and c.max_violation_rel <= CERT_MARGIN, (c.limit_violation,
+                                                                                      c.max_violation_rel)
+    assert abs(res.time[-1] - res.duration) <= 1e-12 * res.duration
+    ref = get_solver("reachability").profile(p, REF_N).extra["duration_extrapolated"]
+    assert abs(res.duration / ref - 1) < T_TOL, res.duration / ref - 1
+    return res
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_random_waypoint_paths(seed):
+    _check(random_waypoint_problem(seed))
+
+
+def test_straight_tendon_arm_free_allocation():
+    res = _check(straight_tendon_arm())
+    assert np.isfinite(res.certificate.max_violation)

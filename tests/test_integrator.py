@@ -175,6 +175,7 @@ def test_missing_switch_points_are_reported(monkeypatch):
     res = IntegratorSolver().solve(p, grid=500)
     assert res.status.value == "failed"
     assert "no switch point found" in res.message and 0.2 < res.fail_s < 0.8
+    assert "active on the MVC: 'tau" in res.message  # which rows bound the MVC there
 
 
 def test_infeasible_at_rest_names_s():

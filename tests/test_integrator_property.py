@@ -17,15 +17,18 @@ allows 1e-6), worst tension excess 1e-10 f_y (asserted <= 1e-7). The same bounds
 1.8e-4 N on the issue's machine)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from integrator_cases import random_waypoint_problem, straight_tendon_arm
+from tot.problem import Problem
 from tot.solvers.base import get_solver
 from tot.solvers.integrator import IntegratorSolver
 
 SEEDS = range(50)
-REF_N = 16000  # reachability's Richardson extrapolation from REF_N / 2 and REF_N
+REF_N = 32000  # reachability's Richardson extrapolation from REF_N / 2 and REF_N
 T_TOL = 1e-7  # |T_integrator / T_ref - 1|; measured worst 4.0e-8
 CERT_MARGIN = 1e-7  # limit and tension excess (relative); measured worst 2.6e-9, certificate 1e-6
 
@@ -50,3 +53,11 @@ def test_random_waypoint_paths(seed):
 def test_straight_tendon_arm_free_allocation():
     res = _check(straight_tendon_arm())
     assert np.isfinite(res.certificate.max_violation)
+
+
+def test_robot6_vel_acc():
+    """The shipped 6-DOF speed + acceleration problem: 'stuck at a singularity near s = 0.166058'
+    on the issue's machine; the issue's continuous optimum 7.645709 s (rounded to 1e-6 s)."""
+    p = Problem.from_file(Path(__file__).resolve().parent.parent / "problems" / "robot6_vel_acc.yaml")
+    res = _check(p)
+    assert abs(res.duration / 7.645709 - 1) < 2e-7, res.duration

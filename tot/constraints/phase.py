@@ -205,12 +205,15 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
 
 # -- exact rows: piecewise Chebyshev interpolation with an error estimate and refinement --------
 class RowFit:
-    """The rows A, B, C (each (r,)) and w = 1/sqrt(b_max) (0 where unlimited) as functions of s:
+    """The rows A, B, C (each (r,)) and the velocity cap as functions of s (the cap as the smooth
+    per-joint speeds q'_i / qdot_max,i, b_max = 1 / max_i of their squares, when ``evaluate``
+    returns them beside the rows, else as w = 1/sqrt(b_max), 0 where unlimited):
     piecewise Chebyshev interpolants of degree ``degree`` on panels between the path's knots,
     each panel bisected until the interpolant matches the exactly evaluated rows at the
     ``degree`` interleaved check points to ``tol`` (relative to each column's scale), or until
     it is narrower than ``min_width`` (a kink or jump of a row: its effect is confined there).
-    ``evaluate(s) -> Canonical`` is called on whole batches of points (one mapped CasADi call)."""
+    ``evaluate(s) -> Canonical`` (or ``(Canonical, speeds)``) is called on whole batches of points
+    (one mapped CasADi call). Panels still failing at ``min_width`` are kept in ``rough``."""
 
     def __init__(self, evaluate, knots=(), degree: int = 16, tol: float = 1e-11, panels: int = 16,
                  min_width: float = 1e-7, max_rounds: int = 40):

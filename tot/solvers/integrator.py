@@ -11,22 +11,28 @@ Pham's TOPP for dynamic singularities):
        a piecewise-linear table. The MVC at any s is Newton on those rows (exact). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
        polygons P(s) at table points (tot.constraints.polygon), exact in closed form elsewhere.
-    2. Switch-point candidates on the MVC:
-         tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to -
-                        (refined by Brent's method on exactly evaluated rows);
-         discontinuity  the MVC jumps (refined by bisection), or the velocity cap starts or
-                        stops being followable;
-         singular       a row's coefficient A_i(s) of a crosses zero where that row bounds the
-                        MVC: b* = -C_i/B_i; leave along the L'Hopital slope
-                        a* = -(B_i' b* + C_i') / (A_i' + 2 B_i).
+    2. Switch-point candidates on the MVC (tot.constraints.switch_points): tangent points
+       (Delta = 2 a_mvc - b_mvc' changes sign from + to -, or the MVC kinks there),
+       discontinuities (jumps of the MVC, the path's knots, and on the velocity cap of
+       first-order limits: where following it starts or stops being admissible, where the MVC
+       changes between the cap and the rows, where the limiting joint changes), dynamic
+       singularities (A_i = 0 on the MVC, left along the L'Hopital slope a*), all located on
+       exactly evaluated rows.
     3. Curves, each an upper bound on every admissible profile: forward from (0, b_0) with g;
        per candidate (in s order, skipping those already under the envelope) backward with f
        until it rises above the envelope built so far (curves intersect) or meets the MVC, and
        forward with g until it meets the MVC; finally backward from (1, b_1) with f.
        Adaptive DOP853 (scipy.integrate.solve_ivp, rtol 1e-12) in s with terminal events; the
-       envelope the events compare with is the curves' own dense output.
+       envelope the events compare with is the curves' own dense output. A curve follows the
+       bound of its active row alone (smooth) and is restarted where another row takes over
+       (a kink of a, by an event with margin KINK_TOL) and at the rows' own breaks (the path's
+       knots, kinks of a row): no ODE step straddles a kink, whose dense output would miss the
+       ODE's own a by ~1e-11 relative to b. The dense output is also checked against the MVC
+       between the steps (SUBSTEPS per step).
     4. The profile is the lower envelope of all curves and the MVC, sampled at every output
-       point, ODE step, curve end, candidate and crossing (crossings located by Brent's method).
+       point, ODE step, curve end, candidate and crossing (crossings located by Brent's method);
+       the MVC counts as b_mvc (1 + MVC_TOL) + atol there (the curves' own stopping rule), so a
+       curve touching it within rounding is not cut by a sliver of MVC.
        It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
        integration stuck at a singularity, no switch point found).
     5. Output. ``output="exact"`` (default): the exact profile itself
@@ -57,21 +63,20 @@ from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
-from ..constraints import bounds, mvc_rows
+from ..constraints import bounds
 from ..constraints.curves import Candidate, Curve, _dense, _Envelope
 from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
+from ..constraints.switch_points import SAME_S, active_text, candidates
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
 LEAD = 1e-8
-SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
 MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
 KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
-KINK_STEP = 1e-9
+KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
-CAP_STEP = 1e-6  # one-sided differences of the velocity cap for its slope
-SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step  # rows tied at a point: the active one is the tighter this far along the curve
+SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
 
 
 @register
@@ -294,197 +299,17 @@ class IntegratorSolver(Solver):
             sing = [c.s for c in cands if c.kind == "singular" and abs(c.s - sk) < 0.02]
             if sing:
                 raise TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
-                               f"curve leaves the MVC there", s=sing[0])
+                               f"curve leaves the MVC there ({active_text(tab, sing[0])})", s=sing[0])
             raise TotError(f"no switch point found: the profile would have to follow the MVC at "
-                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g})", s=sk)
+                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g}; "
+                           f"{active_text(tab, sk)})", s=sk)
         if np.any(b[1:-1] <= 0):
             k = int(np.argmax(b[1:-1] <= 0)) + 1
             raise TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}", s=float(S[k]))
 
     # -- candidates ---------------------------------------------------------------------------
     def _candidates(self, tab: PhaseTable) -> list[Candidate]:
-        s, m = tab.s, tab.mvc
-        fin = np.isfinite(m) & (m > 0)
-        out: list[Candidate] = []
-        if not np.any(fin):
-            return out
-        mm = np.where(fin, m, 0.0)
-        f_m, g_m = bounds(tab.A, tab.B, tab.C, mm)
-        dyn = fin & (tab.b_dyn <= tab.b_max)
-        slope = np.gradient(mm, s)
-        delta = 2 * np.where(np.isfinite(g_m), g_m, f_m) - slope
-        # tangent: + -> - on dynamic portions
-        sc = np.where(dyn[:-1] & dyn[1:] & (delta[:-1] > 0) & (delta[1:] <= 0))[0]
-        for j in sc:
-            out.append(self._tangent(tab, s[j], s[j + 1], delta[j], delta[j + 1]))
-        # discontinuities: jumps of the MVC
-        db = np.abs(np.diff(mm))
-        nb = np.maximum(np.concatenate([[0], db[:-1]]), np.concatenate([db[1:], [0]]))
-        jump = fin[:-1] & fin[1:] & (db > 20 * nb + 1e-3 * np.maximum(mm[:-1], mm[1:]))
-        for j in np.where(jump)[0]:
-            out.append(self._discontinuity(tab, s[j], s[j + 1]))
-        # velocity cap: where following it starts or stops being admissible, where the MVC changes
-        # between the cap and the rows, where the joint that limits the speed changes (a kink)
-        if np.any(fin & ~dyn):
-            out.extend(self._cap_points(tab))
-        # the path's knots (a spline's third derivative jumps there: the MVC may have a kink)
-        knots = np.asarray(getattr(tab.problem.path, "knots", []), dtype=float)
-        for x in knots[(knots > 0) & (knots < 1)]:
-            mk = float(tab.exact_mvc(np.array([x]))[0][0])
-            if np.isfinite(mk) and mk > 0:
-                out.append(Candidate(float(x), mk, "discontinuity"))
-        # dynamic singularities
-        out.extend(self._singular(tab))
-        out.sort(key=lambda c: c.s)
-        out = [c for c in out if 0.0 <= c.s <= 1.0 and np.isfinite(c.b) and c.b > 0]
-        # candidates at one point (a singular point also shows as a tangent one): singular first
-        rank = {"singular": 0, "discontinuity": 1, "tangent": 2}
-        i = 0
-        while i < len(out):
-            j = i + 1
-            while j < len(out) and out[j].s - out[j - 1].s <= SAME_S:
-                j += 1
-            out[i:j] = sorted(out[i:j], key=lambda c: rank.get(c.kind, 3))
-            i = j
-        return out
-
-    def _cap_points(self, tab) -> list[Candidate]:
-        """Switch-point candidates of the velocity cap b_max (first-order limits), located exactly
-        (bisection on the exactly evaluated state, to 1e-15 in s): the state at s is (the MVC is
-        the cap, the cap is followable to the right: 2 f <= b_max' <= 2 g there, the joint whose
-        speed limit is the cap); a candidate wherever it changes between table points."""
-        s = tab.s
-        st = _cap_state(tab, s)
-        out = []
-        change = np.flatnonzero(np.any(st[:, :-1] != st[:, 1:], axis=0))
-        for j in change:
-            lo, hi = float(s[j]), float(s[j + 1])
-            a = st[:, j]
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if not lo < mid < hi:
-                    break
-                if np.array_equal(_cap_state(tab, np.array([mid]))[:, 0], a):
-                    lo = mid
-                else:
-                    hi = mid
-            for x in (lo, hi):
-                m = float(tab.exact_mvc(np.array([x]))[0][0])
-                if np.isfinite(m) and m > 0:
-                    out.append(Candidate(x, m, "discontinuity"))
-        return out
-
-    def _tangent(self, tab, sa, sb, da, db) -> Candidate:
-        e = 1e-6
-
-        def delta(x):
-            mv, can = tab.exact_mvc(np.array([x - e, x, x + e]))
-            f, g = bounds(can.A[1:2], can.B[1:2], can.C[1:2], mv[1:2])
-            am = g[0] if np.isfinite(g[0]) else f[0]
-            return 2 * am - (mv[2] - mv[0]) / (2 * e), mv[1]
-
-        try:
-            lo, hi = delta(sa)[0], delta(sb)[0]
-            if lo > 0 >= hi:
-                x = brentq(lambda x: delta(x)[0], sa, sb, xtol=1e-13, rtol=1e-12)
-            else:
-                x = sa + (sb - sa) * da / (da - db)
-            kink = self._pair_change(tab, x - 4 * e, x + 4 * e)
-            if kink is not None:  # Delta jumps at a kink of the MVC (its active pair of rows changes)
-                return kink
-            return Candidate(float(x), float(delta(x)[1]), "tangent")
-        except (RuntimeError, ValueError):
-            x = sa + (sb - sa) * da / (da - db)
-            return Candidate(float(x), float(tab.mvc_at(x)), "tangent")
-
-    def _pair_change(self, tab, sa, sb) -> Candidate | None:
-        """Where the pair of rows active on the MVC (upper, lower) changes in [sa, sb], by
-        bisection to 1e-15 (a kink of the MVC), or None if it is the same pair at both ends."""
-        sa, sb = max(sa, 0.0), min(sb, 1.0)
-        pa, pb = _mvc_pair(tab, np.array([sa, sb]))
-        if np.array_equal(pa, pb):
-            return None
-        for _ in range(60):
-            mid = 0.5 * (sa + sb)
-            if not sa < mid < sb:
-                break
-            if np.array_equal(_mvc_pair(tab, np.array([mid]))[0], pa):
-                sa = mid
-            else:
-                sb = mid
-        mv = tab.exact_mvc(np.array([sa, sb]))[0]
-        x = sa if mv[0] <= mv[1] else sb
-        return Candidate(float(x), float(min(mv)), "tangent")
-
-    def _discontinuity(self, tab, sa, sb) -> Candidate:
-        """Bisect the jump of the MVC between sa and sb; the candidate is the lower side."""
-        try:
-            ma, mb = tab.exact_mvc(np.array([sa, sb]))[0]
-            for _ in range(40):
-                mid = 0.5 * (sa + sb)
-                mm = tab.exact_mvc(np.array([mid]))[0][0]
-                if abs(mm - ma) < abs(mm - mb):
-                    sa, ma = mid, mm
-                else:
-                    sb, mb = mid, mm
-            mv = np.array([ma, mb])
-        except RuntimeError:
-            mv = np.array([tab.mvc_at(sa), tab.mvc_at(sb)])
-        x = sa if mv[0] <= mv[1] else sb
-        return Candidate(float(x), float(min(mv)), "discontinuity")
-
-    def _singular(self, tab: PhaseTable) -> list[Candidate]:
-        A = tab.A
-        out = []
-        sgn = np.sign(A)
-        cross = (sgn[:-1] * sgn[1:] < 0) | ((sgn[:-1] == 0) & (sgn[1:] != 0))
-        for j, i in zip(*np.where(cross)):
-            sa, sb = tab.s[j], tab.s[j + 1]
-            x = sa if A[j, i] == 0 else sa + (sb - sa) * A[j, i] / (A[j, i] - A[j + 1, i])
-            # a cheap pre-filter on the table: the row must be near-active on the MVC there
-            Bi = tab.B[j, i] + (x - sa) / (sb - sa) * (tab.B[j + 1, i] - tab.B[j, i])
-            Ci = tab.C[j, i] + (x - sa) / (sb - sa) * (tab.C[j + 1, i] - tab.C[j, i])
-            if Bi <= 0:
-                continue
-            bstar = -Ci / Bi
-            if not (0 < bstar <= tab.mvc_at(x) * (1 + 1e-2) + 1e-12):
-                continue
-            c = self._singular_exact(tab, i, x, sa, sb)
-            if c is not None:
-                out.append(c)
-        return out
-
-    def _singular_exact(self, tab, i, x, sa, sb) -> Candidate | None:
-        e = 1e-6
-        try:
-            for _ in range(3):  # secant refinement of A_i(x) = 0 on exact rows
-                can = tab.exact(np.array([x - e, x + e]))
-                Aa, Ab = can.A[0, i], can.A[1, i]
-                if Ab == Aa:
-                    break
-                x = float(np.clip(x - e - 2 * e * Aa / (Ab - Aa), sa, sb))
-            can = tab.exact(np.array([x - e, x, x + e]))
-            if can.A.shape[1] != tab.n_rows:
-                raise RuntimeError
-        except RuntimeError:
-            return None
-        A, B, C = can.A, can.B, can.C
-        if B[1, i] <= 0:
-            return None
-        bstar = -C[1, i] / B[1, i]
-        others = np.ones(A.shape[1], bool)
-        others[i] = False
-        m_others = mvc_rows(A[1:2, others], B[1:2, others], C[1:2, others], can.b_max[1:2])[0]
-        if not (0 < bstar <= m_others * (1 + 1e-9)):
-            return None
-        dA, dB, dC = ((X[2, i] - X[0, i]) / (2 * e) for X in (A, B, C))
-        den = dA + 2 * B[1, i]
-        if den == 0:
-            return None
-        astar = -(dB * bstar + dC) / den
-        f, g = bounds(A[1:2, others], B[1:2, others], C[1:2, others], np.array([bstar]))
-        astar = float(np.clip(astar, f[0], g[0]))
-        return Candidate(float(x), float(bstar), "singular", astar)
+        return candidates(tab)
 
     # -- integration --------------------------------------------------------------------------
     def _from_candidate(self, tab, c: Candidate, direction: int, env: _Envelope) -> Curve | None:
@@ -729,41 +554,3 @@ def _join(pieces):
         ts.append(p.sol.ts[1:])
         ip += list(p.sol.interpolants)
     return OdeSolution(np.concatenate(ts), ip)
-
-
-def _cap_state(tab, x: np.ndarray) -> np.ndarray:
-    """(3, K) integer state of the velocity cap at x: on the cap (the MVC is b_max, not the rows),
-    followable to the right (2 f <= b_max' <= 2 g at b_max, b_max' one-sided of second order with
-    step CAP_STEP, a relative margin of 1e-9), the index of the limiting joint (-1 if unknown)."""
-    x = np.asarray(x, dtype=float)
-    e = np.where(x + 2 * CAP_STEP <= 1.0, CAP_STEP, -CAP_STEP)
-    can = tab.exact(np.concatenate([x, x + e, x + 2 * e]))
-    K = len(x)
-    dyn = mvc_rows(can.A[:K], can.B[:K], can.C[:K], np.full(K, np.inf))
-    cap = can.b_max
-    on = np.isfinite(cap[:K]) & (cap[:K] < dyn)
-    slope = (-3 * cap[:K] + 4 * cap[K:2 * K] - cap[2 * K:]) / (2 * e)
-    with np.errstate(invalid="ignore"):
-        f, g = bounds(can.A[:K], can.B[:K], can.C[:K], np.where(on, cap[:K], 0.0))
-        tol = 1e-9 * np.abs(slope) + 1e-12
-        follow = on & (2 * f <= slope + tol) & (slope <= 2 * g + tol)
-    joint = np.full(K, -1)
-    fit = getattr(tab, "fit", None)
-    if fit is not None and getattr(fit, "per_joint", False):
-        sp = fit.on(x)[:, 3 * fit.r:]
-        if sp.shape[1]:
-            joint = np.argmax(sp * sp, axis=1)
-    return np.vstack([on, follow, np.where(on, joint, -1)]).astype(int)
-
-
-def _mvc_pair(tab, x: np.ndarray) -> np.ndarray:
-    """(K, 2) the upper and lower row active on the MVC at x (-1 where none)."""
-    mv, can = tab.exact_mvc(np.asarray(x, dtype=float))
-    b = np.where(np.isfinite(mv) & (mv > 0), mv, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = -(can.B * b[:, None] + can.C) / can.A
-    up = np.where(can.A > 0, r, np.inf)
-    dn = np.where(can.A < 0, r, -np.inf)
-    iu = np.where(np.isfinite(up).any(axis=1), np.argmin(up, axis=1), -1)
-    il = np.where(np.isfinite(dn).any(axis=1), np.argmax(dn, axis=1), -1)
-    return np.stack([iu, il], axis=1)

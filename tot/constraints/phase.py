@@ -213,7 +213,9 @@ class RowFit:
     ``degree`` interleaved check points to ``tol`` (relative to each column's scale), or until
     it is narrower than ``min_width`` (a kink or jump of a row: its effect is confined there).
     ``evaluate(s) -> Canonical`` (or ``(Canonical, speeds)``) is called on whole batches of points
-    (one mapped CasADi call). Panels still failing at ``min_width`` are kept in ``rough``."""
+    (one mapped CasADi call). Panels still failing at ``min_width`` are kept in ``rough`` and
+    interpolated by the chord between their end values (a degree-16 interpolant of a jump
+    overshoots: spurious dips of the MVC inside)."""
 
     def __init__(self, evaluate, knots=(), degree: int = 16, tol: float = 1e-11, panels: int = 16,
                  min_width: float = 1e-7, max_rounds: int = 40):
@@ -251,20 +253,29 @@ class RowFit:
                 if bad[k] and b - a > 2 * min_width:
                     m = 0.5 * (a + b)
                     nxt += [(a, m), (m, b)]
+                elif bad[k]:  # unresolved (a kink or jump inside): the chord, which cannot overshoot
+                    done.append((a, b, self._chord(vals[k, :d + 1])))
+                    self.rough.append((a, b))
                 else:
                     done.append((a, b, coef[k]))
-                    if bad[k]:
-                        self.rough.append((a, b))
             todo = nxt
-        for a, b in todo:  # out of rounds: keep what there is
+        for a, b in todo:  # out of rounds: the chord
             self.rough.append((a, b))
             pts = 0.5 * (a + b) + 0.5 * (b - a) * self._x
-            done.append((a, b, self._Vinv @ self._columns(evaluate(pts))))
+            done.append((a, b, self._chord(self._columns(evaluate(pts)))))
         done.sort(key=lambda p: p[0])
         self.edges = np.array([p[0] for p in done] + [done[-1][1]])
         self._el = self.edges.tolist()
         self.coef = np.stack([p[2] for p in done])  # (P, d+1, cols)
         self.panels = len(done)
+
+    def _chord(self, vals: np.ndarray) -> np.ndarray:
+        """Chebyshev coefficients (d+1, cols) of the straight line through a panel's end values
+        (vals at the Lobatto points, whose first and last are the ends)."""
+        out = np.zeros((self.d + 1, vals.shape[-1]))
+        out[0] = 0.5 * (vals[0] + vals[-1])
+        out[1] = 0.5 * (vals[-1] - vals[0])
+        return out
 
     def _columns(self, can) -> np.ndarray:
         # (Canonical, speeds): speeds (K, n) = q'_i / qdot_max,i with b_max = 1 / max_i speeds_i^2, or None

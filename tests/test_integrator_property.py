@@ -7,14 +7,17 @@ torque limits and gravity, every fifth driven by pulley tendons with free or lea
 allocation): the velocity-limit curve kinks where the limiting joint changes, the MVC kinks at
 the spline's knots, acceleration rows have singular points where a q'_i vanishes. On each the
 integrator must be optimal and certified, and within 1e-7 of the continuous optimum estimated
-independently: reachability's Richardson extrapolation from N = 8000 and 16000 (second order;
-measured against N = 4000 / 8000 it moves by up to 2e-7, so a coarser pair is no 1e-7 oracle).
+independently: reachability's Richardson extrapolation from N = 16000 and 32000 (second order;
+the pair 8000 / 16000 is itself off by up to 6e-8 on these paths, whose velocity caps kink).
 
-Margins (this AMD EPYC, host and NUMBA_CPU_NAME=generic alike): worst |T / T_ref - 1| 4.0e-8
-(tolerance 1e-7), worst limit excess 2.6e-9 of the limit (asserted <= 1e-7, the certificate
-allows 1e-6), worst tension excess 1e-10 f_y (asserted <= 1e-7). The same bounds hold for the
-2-link arm with 5 straight tendons and free allocation (whose profile failed its certificate by
-1.8e-4 N on the issue's machine)."""
+Margins measured on this AMD EPYC, host and NUMBA_CPU_NAME=generic alike (every duration equal
+to 10 digits): worst |T / T_ref - 1| 2.8e-8 (seed 49; tolerance 1e-7), worst limit excess
+1.6e-8 of the limit (seed 26; asserted <= 1e-7, the certificate allows 1e-6), tension excess 0
+on the tendon paths. The 2-link arm with 5 straight tendons and free allocation (before
+issue 22's fixes its profile failed its certificate by 2.2e-4 N at s = 0.26 here; the issue's
+own arm by 1.8e-4 N): 2e-11 f_y, 7.8e-11 from T_ref;
+robot6_vel_acc: 5.2e-9 from T_ref = 7.6457086114 s.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,8 +32,8 @@ from tot.solvers.integrator import IntegratorSolver
 
 SEEDS = range(50)
 REF_N = 32000  # reachability's Richardson extrapolation from REF_N / 2 and REF_N
-T_TOL = 1e-7  # |T_integrator / T_ref - 1|; measured worst 4.0e-8
-CERT_MARGIN = 1e-7  # limit and tension excess (relative); measured worst 2.6e-9, certificate 1e-6
+T_TOL = 1e-7  # |T_integrator / T_ref - 1|; measured worst 2.8e-8
+CERT_MARGIN = 1e-7  # limit and tension excess (relative); measured worst 1.6e-8, certificate 1e-6
 
 
 def _check(p):

@@ -98,6 +98,9 @@ def test_integrator_is_the_reference_the_grid_methods_approach(runs, name):
     assert abs(ref.time[-1] - ref.duration) <= 1e-12 * ref.duration
     assert abs(ref.duration / ref.extra["duration_optimum"] - 1) < 1e-10
     assert ref.certificate.max_violation_rel <= 1e-6 and np.any(ref.sddot_end != ref.sddot)
+    # a margin no CPU's rounding crosses (issue 22): measured <= 1.8e-8 tension, <= 8.3e-10 limit
+    # excess (relative) on every shipped problem, host and NUMBA_CPU_NAME=generic
+    assert ref.certificate.max_violation_rel <= 1e-7 and ref.certificate.limit_violation <= 1e-7
     for solver in ("collocation", "toppra"):
         coarse, fine = r[solver, 250], r[solver, 1000]
         # toppra does not enforce its constraints between gridpoints: a certificate failure there

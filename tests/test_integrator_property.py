@@ -15,7 +15,7 @@ to 10 digits): worst |T / T_ref - 1| 2.8e-8 (seed 49; tolerance 1e-7), worst lim
 1.6e-8 of the limit (seed 26; asserted <= 1e-7, the certificate allows 1e-6), tension excess 0
 on the tendon paths. The 2-link arm with 5 straight tendons and free allocation (before
 issue 22's fixes its profile failed its certificate by 2.2e-4 N at s = 0.26 here; the issue's
-own arm by 1.8e-4 N): 2e-11 f_y, 7.8e-11 from T_ref;
+own arm by 1.8e-4 N): 1.9e-9 f_y (3.8e-7 N), 7.8e-11 from T_ref;
 robot6_vel_acc: 5.2e-9 from T_ref = 7.6457086114 s.
 """
 from __future__ import annotations

@@ -39,6 +39,7 @@ ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
 CHECK_W = np.array([0.25, 0.5, 0.75])
 NEAR = 1e-9  # a grid point this close to a switch point or curve end is dropped
 LINEAR_BELOW = 1e-9  # segments narrower than this: constant a (their Hermite a would be noise)
+LEAD_SLACK = 1e-12  # nodes this close to a singular lead-in's ends take its slope
 MIN_WIDTH = 1e-7  # narrower, the Hermite a (differences of b over ds) is rounding noise
 GL_X, GL_W = np.polynomial.legendre.leggauss(16)
 GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
@@ -47,9 +48,13 @@ GL_U, GL_WU = 0.5 * (GL_X + 1), 0.5 * GL_W  # on [0, 1]
 class Envelope:
     """The curves (tot.solvers.integrator.Curve) and the MVC as owners 0 .. n - 1, n."""
 
-    def __init__(self, tab, curves):
+    def __init__(self, tab, curves, rtol: float = 0.0, atol: float = 0.0):
+        """The MVC owner is b_mvc (1 + rtol) + atol: a curve that reaches the MVC only to within
+        that (where its integration does not stop, tot.solvers.integrator.MVC_TOL) keeps owning
+        the envelope, so rounding of the MVC at a touching point cannot leave a sliver of MVC
+        whose a (differences of b over a width of ~1e-12) would be noise."""
         self.tab, self.curves = tab, curves
-        self.fns = list(curves) + [lambda x: tab.mvc_on(x)]
+        self.fns = list(curves) + [lambda x: tab.mvc_on(x) * (1 + rtol) + atol]
         self.kinds = [cv.kind for cv in curves] + ["mvc"]
 
     def owners(self, S: np.ndarray) -> np.ndarray:
@@ -147,7 +152,8 @@ class Envelope:
             lead = self.curves[o].lead
             if lead is not None:
                 sa, sb, _, a_lead = lead
-                inside = (s[m] >= min(sa, sb)) & (s[m] <= max(sa, sb))
+                # (a node merged with the singular point to 1e-12 is on the lead: g there is 0 / 0)
+                inside = (s[m] >= min(sa, sb) - LEAD_SLACK) & (s[m] <= max(sa, sb) + LEAD_SLACK)
                 out[m[inside]] = a_lead
         return out
 
@@ -164,10 +170,11 @@ def _bound_rows(A, B, C, b, kind):
 
 def initial_nodes(grid: int, curves, candidates, crossings) -> np.ndarray:
     """The output grid (grid uniform segments) and every curve end (and singular lead-in end),
-    switch-point candidate and crossing; grid points within NEAR of one of those dropped (a
+    kink (where the row bounding a changes), switch-point candidate and crossing; grid points within NEAR of one of those dropped (a
     segment that short has a Hermite a of rounding noise), points closer than 1e-12 merged."""
     ends = [x for cv in curves for x in (cv.lo, cv.hi, cv.stop_s)]
     ends += [x for cv in curves if cv.lead is not None for x in cv.lead[:2]]
+    ends += [x for cv in curves for x in getattr(cv, "kinks", ())]  # where a curve's active row changes
     special = np.concatenate([ends, candidates, crossings])
     special = np.unique(np.clip(special[np.isfinite(special)], 0.0, 1.0))
     grid_pts = np.linspace(0.0, 1.0, int(grid) + 1)

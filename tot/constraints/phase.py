@@ -101,6 +101,11 @@ class PhaseTable:
         j, w = self._index(s)
         return (self.A[j] + w * self._dA[j], self.B[j] + w * self._dB[j], self.C[j] + w * self._dC[j])
 
+    def row(self, s: float, i: int) -> tuple[float, float, float]:
+        """(A_i, B_i, C_i) at one s."""
+        A, B, C = self.rows(s)
+        return float(A[i]), float(B[i]), float(C[i])
+
     def g(self, s: float, b: float) -> float:
         A, B, C = self.rows(s)
         up = A > 0
@@ -200,12 +205,17 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
 
 # -- exact rows: piecewise Chebyshev interpolation with an error estimate and refinement --------
 class RowFit:
-    """The rows A, B, C (each (r,)) and w = 1/sqrt(b_max) (0 where unlimited) as functions of s:
+    """The rows A, B, C (each (r,)) and the velocity cap as functions of s (the cap as the smooth
+    per-joint speeds q'_i / qdot_max,i, b_max = 1 / max_i of their squares, when ``evaluate``
+    returns them beside the rows, else as w = 1/sqrt(b_max), 0 where unlimited):
     piecewise Chebyshev interpolants of degree ``degree`` on panels between the path's knots,
     each panel bisected until the interpolant matches the exactly evaluated rows at the
     ``degree`` interleaved check points to ``tol`` (relative to each column's scale), or until
     it is narrower than ``min_width`` (a kink or jump of a row: its effect is confined there).
-    ``evaluate(s) -> Canonical`` is called on whole batches of points (one mapped CasADi call)."""
+    ``evaluate(s) -> Canonical`` (or ``(Canonical, speeds)``) is called on whole batches of points
+    (one mapped CasADi call). Panels still failing at ``min_width`` are kept in ``rough`` and
+    interpolated by the chord between their end values (a degree-16 interpolant of a jump
+    overshoots: spurious dips of the MVC inside)."""
 
     def __init__(self, evaluate, knots=(), degree: int = 16, tol: float = 1e-11, panels: int = 16,
                  min_width: float = 1e-7, max_rounds: int = 40):
@@ -219,6 +229,7 @@ class RowFit:
         edges = edges[(edges >= 0) & (edges <= 1)]
         todo = list(zip(edges[:-1], edges[1:]))
         done: list[tuple[float, float, np.ndarray]] = []
+        self.rough: list[tuple[float, float]] = []  # panels left unresolved: a kink or jump of a row inside
         self.evaluations = 0
         self.scale = None
         for _ in range(max_rounds):
@@ -242,22 +253,39 @@ class RowFit:
                 if bad[k] and b - a > 2 * min_width:
                     m = 0.5 * (a + b)
                     nxt += [(a, m), (m, b)]
+                elif bad[k]:  # unresolved (a kink or jump inside): the chord, which cannot overshoot
+                    done.append((a, b, self._chord(vals[k, :d + 1])))
+                    self.rough.append((a, b))
                 else:
                     done.append((a, b, coef[k]))
             todo = nxt
-        for a, b in todo:  # out of rounds: keep what there is
+        for a, b in todo:  # out of rounds: the chord
+            self.rough.append((a, b))
             pts = 0.5 * (a + b) + 0.5 * (b - a) * self._x
-            done.append((a, b, self._Vinv @ self._columns(evaluate(pts))))
+            done.append((a, b, self._chord(self._columns(evaluate(pts)))))
         done.sort(key=lambda p: p[0])
         self.edges = np.array([p[0] for p in done] + [done[-1][1]])
         self._el = self.edges.tolist()
         self.coef = np.stack([p[2] for p in done])  # (P, d+1, cols)
         self.panels = len(done)
 
+    def _chord(self, vals: np.ndarray) -> np.ndarray:
+        """Chebyshev coefficients (d+1, cols) of the straight line through a panel's end values
+        (vals at the Lobatto points, whose first and last are the ends)."""
+        out = np.zeros((self.d + 1, vals.shape[-1]))
+        out[0] = 0.5 * (vals[0] + vals[-1])
+        out[1] = 0.5 * (vals[-1] - vals[0])
+        return out
+
     def _columns(self, can) -> np.ndarray:
+        # (Canonical, speeds): speeds (K, n) = q'_i / qdot_max,i with b_max = 1 / max_i speeds_i^2, or None
+        can, speeds = can if isinstance(can, tuple) else (can, None)
         if not hasattr(self, "r"):
             self.r = can.A.shape[1]
             self.labels = can.labels
+            self.per_joint = speeds is not None
+        if self.per_joint:  # smooth columns: the cap's kinks (where the limiting joint changes) stay exact
+            return np.hstack([can.A, can.B, can.C, speeds])
         with np.errstate(divide="ignore"):
             w = np.where(np.isfinite(can.b_max), 1.0 / np.sqrt(np.maximum(can.b_max, 1e-300)), 0.0)
         return np.hstack([can.A, can.B, can.C, w[:, None]])
@@ -266,8 +294,19 @@ class RowFit:
         r = self.r
         mx = np.abs(vals).reshape(-1, vals.shape[-1]).max(axis=0)
         row = np.maximum.reduce([mx[:r], mx[r:2 * r], mx[2 * r:3 * r]])
-        floor = np.concatenate([row, row, row, [0.0]]) * 1e-6
+        tail = mx[3 * r:]
+        tail_floor = np.full(len(tail), np.max(tail) * 1e-6 if self.per_joint and tail.size else 0.0)
+        floor = np.concatenate([row, row, row, tail_floor]) * np.r_[np.full(3 * r, 1e-6), np.ones(len(tail))]
         self.scale = np.maximum(np.maximum(mx, floor), 1e-300)
+
+    def cap(self, tail: np.ndarray) -> np.ndarray:
+        """b_max from the fitted cap columns (the last axis): 1 / max_i speeds_i^2, or 1 / w^2."""
+        if self.per_joint:
+            m = np.max(tail * tail, axis=-1) if tail.shape[-1] else np.zeros(tail.shape[:-1])
+        else:
+            m = tail[..., 0] ** 2
+        with np.errstate(divide="ignore"):
+            return np.where(m > 1e-300, 1.0 / np.maximum(m, 1e-300), np.inf)
 
     # -- evaluation ---------------------------------------------------------------------------
     def _panel(self, s: float) -> int:
@@ -292,10 +331,7 @@ class RowFit:
 
     def split(self, cols: np.ndarray):
         r = self.r
-        w = cols[..., 3 * r]
-        with np.errstate(divide="ignore"):
-            cap = np.where(w > 1e-150, 1.0 / np.maximum(w, 1e-150) ** 2, np.inf)
-        return cols[..., :r], cols[..., r:2 * r], cols[..., 2 * r:3 * r], cap
+        return cols[..., :r], cols[..., r:2 * r], cols[..., 2 * r:3 * r], self.cap(cols[..., 3 * r:])
 
 
 class ExactTable(PhaseTable):
@@ -321,9 +357,14 @@ class ExactTable(PhaseTable):
             # rounding noise in B (e.g. c_s = 2e-17 on a 1-DOF link) would make the MVC a finite
             # 1e17 with spurious switch-point candidates: such B are zero
             B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
-            return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels)
+            return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
         self.fit = RowFit(evaluate, knots, tol=tol)
+        # where the rows are not smooth: the path's knots and the edges of the fit's unresolved
+        # panels (kinks of a row); curves are integrated piecewise between them
+        rough = np.array([x for p in self.fit.rough for x in p], dtype=float)
+        br = np.unique(np.concatenate([knots, rough]))
+        self.breaks = br[(br > 0) & (br < 1)]
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
         self.n_rows = self.fit.r
         self.labels = self.fit.labels
@@ -337,6 +378,15 @@ class ExactTable(PhaseTable):
     def rows(self, s: float):
         v, r = self.fit.at(s), self.n_rows
         return v[:r], v[r:2 * r], v[2 * r:3 * r]
+
+    def row(self, s: float, i: int) -> tuple[float, float, float]:
+        """(A_i, B_i, C_i) at one s from the fit (three dot products)."""
+        fit, r = self.fit, self.n_rows
+        j = fit._panel(s)
+        a, b = fit._el[j], fit._el[j + 1]
+        T = np.cos(fit._k * acos(min(max((2 * s - a - b) / (b - a), -1.0), 1.0)))
+        c = fit.coef[j]
+        return float(T @ c[:, i]), float(T @ c[:, r + i]), float(T @ c[:, 2 * r + i])
 
     def g(self, s: float, b: float) -> float:
         fit = self.fit
@@ -354,14 +404,27 @@ class ExactTable(PhaseTable):
 
     def mvc_at(self, s: float) -> float:
         v, r = self.fit.at(s), self.n_rows
-        w = v[3 * r]
-        return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], 1.0 / (w * w) if w > 1e-150 else np.inf)
+        return _mvc1(v[:r], v[r:2 * r], v[2 * r:3 * r], float(self.fit.cap(v[3 * r:])))
 
     def mvc_on(self, s: np.ndarray) -> np.ndarray:
         """The MVC at every s: :meth:`mvc_at`'s compiled Newton (tot.constraints.mvc.mvc_rows
         for one point) on the fitted rows, in one loop."""
         can = self.exact(s)
         return _mvc_batch(can.A, can.B, can.C, can.b_max)
+
+
+def _speeds(problem: Problem, c, b_max: np.ndarray):
+    """q'_i / qdot_max,i (K, n), smooth, when the speed limits are the only cap on b (b_max =
+    1 / max_i of their squares, tot.constraints.limits.QdotLimit); else None (the cap is fitted
+    as w = 1 / sqrt(b_max), whose kinks the fit resolves only to its panels' width)."""
+    if problem.qdot_max is None:
+        return None
+    v = c.qs / problem.qdot_max
+    m = np.max(v * v, axis=1)
+    with np.errstate(divide="ignore"):
+        cap = np.where(m > 0, 1.0 / np.where(m > 0, m, 1.0), np.inf)
+    same = (cap == b_max) | (np.abs(cap - b_max) <= 1e-12 * np.abs(b_max))
+    return v if np.all(same) else None
 
 
 @njit(cache=True)

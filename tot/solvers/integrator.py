@@ -11,22 +11,28 @@ Pham's TOPP for dynamic singularities):
        a piecewise-linear table. The MVC at any s is Newton on those rows (exact). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
        polygons P(s) at table points (tot.constraints.polygon), exact in closed form elsewhere.
-    2. Switch-point candidates on the MVC:
-         tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to -
-                        (refined by Brent's method on exactly evaluated rows);
-         discontinuity  the MVC jumps (refined by bisection), or the velocity cap starts or
-                        stops being followable;
-         singular       a row's coefficient A_i(s) of a crosses zero where that row bounds the
-                        MVC: b* = -C_i/B_i; leave along the L'Hopital slope
-                        a* = -(B_i' b* + C_i') / (A_i' + 2 B_i).
+    2. Switch-point candidates on the MVC (tot.constraints.switch_points): tangent points
+       (Delta = 2 a_mvc - b_mvc' changes sign from + to -, or the MVC kinks there),
+       discontinuities (jumps of the MVC, the path's knots, and on the velocity cap of
+       first-order limits: where following it starts or stops being admissible, where the MVC
+       changes between the cap and the rows, where the limiting joint changes), dynamic
+       singularities (A_i = 0 on the MVC, left along the L'Hopital slope a*), all located on
+       exactly evaluated rows.
     3. Curves, each an upper bound on every admissible profile: forward from (0, b_0) with g;
        per candidate (in s order, skipping those already under the envelope) backward with f
        until it rises above the envelope built so far (curves intersect) or meets the MVC, and
        forward with g until it meets the MVC; finally backward from (1, b_1) with f.
        Adaptive DOP853 (scipy.integrate.solve_ivp, rtol 1e-12) in s with terminal events; the
-       envelope the events compare with is the curves' own dense output.
+       envelope the events compare with is the curves' own dense output. A curve follows the
+       bound of its active row alone (smooth) and is restarted where another row takes over
+       (a kink of a, by an event with margin KINK_TOL) and at the rows' own breaks (the path's
+       knots, kinks of a row): no ODE step straddles a kink, whose dense output would miss the
+       ODE's own a by ~1e-11 relative to b. The dense output is also checked against the MVC
+       between the steps (SUBSTEPS per step).
     4. The profile is the lower envelope of all curves and the MVC, sampled at every output
-       point, ODE step, curve end, candidate and crossing (crossings located by Brent's method).
+       point, ODE step, curve end, candidate and crossing (crossings located by Brent's method);
+       the MVC counts as b_mvc (1 + MVC_TOL) + atol there (the curves' own stopping rule), so a
+       curve touching it within rounding is not cut by a sliver of MVC.
        It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
        integration stuck at a singularity, no switch point found).
     5. Output. ``output="exact"`` (default): the exact profile itself
@@ -57,15 +63,20 @@ from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
 from .base import Profile, Solver, register
-from ..constraints import bounds, mvc_rows
+from ..constraints import bounds
 from ..constraints.curves import Candidate, Curve, _dense, _Envelope
 from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
+from ..constraints.switch_points import SAME_S, active_text, candidates
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
 LEAD = 1e-8
-SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
+MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
+KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
+KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
+WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
+SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
 
 
 @register
@@ -163,7 +174,7 @@ class IntegratorSolver(Solver):
         S = S[np.isfinite(S)]
         S = S[np.r_[True, np.diff(S) > 1e-12]]  # near-duplicates (a curve end at 1 - 1e-16)
         S[-1] = 1.0
-        fns = [cv for cv in curves] + [lambda x: tab.mvc_on(x)]
+        fns = ExactEnvelope(tab, curves, MVC_TOL, self._atol).fns  # (the MVC with the curves' MVC_TOL)
         S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, b, who = self._sample(S, fns)
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
@@ -176,14 +187,14 @@ class IntegratorSolver(Solver):
                     row_evaluations=tab.fit.evaluations)
         if output == "exact":  # the exact profile itself: Hermite segments with exact one-sided a
             nodes = initial_nodes(grid, curves, [c.s for c in cands], crossings)
-            S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves), nodes, max_nodes=max(max_samples, len(nodes)),
+            S, b, a, a_end, dt, _ = build(ExactEnvelope(tab, curves, MVC_TOL, self._atol), nodes, max_nodes=max(max_samples, len(nodes)),
                                           refine=max_samples > 0)
             b[0], b[-1] = b0, b1
             info.update(duration_optimum=float(np.sum(dt)), samples=len(S))
             return Profile(S, b, a=a, a_end=a_end, mvc_b=tab.mvc_on(S), switch_points=switch, **info)
         if output not in ("grid", "certified"):
             raise TotError(f"integrator: output must be 'exact' or 'grid', not {output!r}")
-        env_x = ExactEnvelope(tab, curves)
+        env_x = ExactEnvelope(tab, curves, MVC_TOL, self._atol)
         info["duration_optimum"] = float(np.sum(exact_times(env_x, S, b, env_x.owners(S))))
         # the largest admissible constant-a profile on the output grid under the exact one
         s_out = np.linspace(0.0, 1.0, int(grid) + 1)
@@ -293,148 +304,17 @@ class IntegratorSolver(Solver):
             sing = [c.s for c in cands if c.kind == "singular" and abs(c.s - sk) < 0.02]
             if sing:
                 raise TotError(f"integration stuck at a singularity near s = {sing[0]:.6g}: no admissible "
-                               f"curve leaves the MVC there", s=sing[0])
+                               f"curve leaves the MVC there ({active_text(tab, sing[0])})", s=sing[0])
             raise TotError(f"no switch point found: the profile would have to follow the MVC at "
-                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g})", s=sk)
+                           f"s = {sk:.6g}, which is not admissible (relative row excess {v[k]:.2g}; "
+                           f"{active_text(tab, sk)})", s=sk)
         if np.any(b[1:-1] <= 0):
             k = int(np.argmax(b[1:-1] <= 0)) + 1
             raise TotError(f"the profile reaches sdot = 0 at s = {S[k]:.6g}", s=float(S[k]))
 
     # -- candidates ---------------------------------------------------------------------------
     def _candidates(self, tab: PhaseTable) -> list[Candidate]:
-        s, m = tab.s, tab.mvc
-        fin = np.isfinite(m) & (m > 0)
-        out: list[Candidate] = []
-        if not np.any(fin):
-            return out
-        mm = np.where(fin, m, 0.0)
-        f_m, g_m = bounds(tab.A, tab.B, tab.C, mm)
-        dyn = fin & (tab.b_dyn <= tab.b_max)
-        slope = np.gradient(mm, s)
-        delta = 2 * np.where(np.isfinite(g_m), g_m, f_m) - slope
-        # tangent: + -> - on dynamic portions
-        sc = np.where(dyn[:-1] & dyn[1:] & (delta[:-1] > 0) & (delta[1:] <= 0))[0]
-        for j in sc:
-            out.append(self._tangent(tab, s[j], s[j + 1], delta[j], delta[j + 1]))
-        # discontinuities: jumps of the MVC
-        db = np.abs(np.diff(mm))
-        nb = np.maximum(np.concatenate([[0], db[:-1]]), np.concatenate([db[1:], [0]]))
-        jump = fin[:-1] & fin[1:] & (db > 20 * nb + 1e-3 * np.maximum(mm[:-1], mm[1:]))
-        for j in np.where(jump)[0]:
-            out.append(self._discontinuity(tab, s[j], s[j + 1]))
-        # velocity cap: where following it starts or stops being admissible, or dyn/cap switch
-        cap = fin & ~dyn
-        if np.any(cap):
-            slide = cap & (2 * f_m <= slope + 1e-9 * np.abs(slope) + 1e-12) & (slope <= 2 * g_m + 1e-9 * np.abs(slope) + 1e-12)
-            change = np.where((slide[:-1] != slide[1:]) | (dyn[:-1] != dyn[1:]))[0]
-            for j in change:
-                for k in (j, j + 1):
-                    if fin[k]:
-                        out.append(Candidate(float(s[k]), float(m[k]), "discontinuity"))
-        # dynamic singularities
-        out.extend(self._singular(tab))
-        out.sort(key=lambda c: c.s)
-        out = [c for c in out if 0.0 <= c.s <= 1.0 and np.isfinite(c.b) and c.b > 0]
-        # candidates at one point (a singular point also shows as a tangent one): singular first
-        rank = {"singular": 0, "discontinuity": 1, "tangent": 2}
-        i = 0
-        while i < len(out):
-            j = i + 1
-            while j < len(out) and out[j].s - out[j - 1].s <= SAME_S:
-                j += 1
-            out[i:j] = sorted(out[i:j], key=lambda c: rank.get(c.kind, 3))
-            i = j
-        return out
-
-    def _tangent(self, tab, sa, sb, da, db) -> Candidate:
-        e = 1e-6
-
-        def delta(x):
-            mv, can = tab.exact_mvc(np.array([x - e, x, x + e]))
-            f, g = bounds(can.A[1:2], can.B[1:2], can.C[1:2], mv[1:2])
-            am = g[0] if np.isfinite(g[0]) else f[0]
-            return 2 * am - (mv[2] - mv[0]) / (2 * e), mv[1]
-
-        try:
-            lo, hi = delta(sa)[0], delta(sb)[0]
-            if lo > 0 >= hi:
-                x = brentq(lambda x: delta(x)[0], sa, sb, xtol=1e-13, rtol=1e-12)
-            else:
-                x = sa + (sb - sa) * da / (da - db)
-            return Candidate(float(x), float(delta(x)[1]), "tangent")
-        except (RuntimeError, ValueError):
-            x = sa + (sb - sa) * da / (da - db)
-            return Candidate(float(x), float(tab.mvc_at(x)), "tangent")
-
-    def _discontinuity(self, tab, sa, sb) -> Candidate:
-        """Bisect the jump of the MVC between sa and sb; the candidate is the lower side."""
-        try:
-            ma, mb = tab.exact_mvc(np.array([sa, sb]))[0]
-            for _ in range(40):
-                mid = 0.5 * (sa + sb)
-                mm = tab.exact_mvc(np.array([mid]))[0][0]
-                if abs(mm - ma) < abs(mm - mb):
-                    sa, ma = mid, mm
-                else:
-                    sb, mb = mid, mm
-            mv = np.array([ma, mb])
-        except RuntimeError:
-            mv = np.array([tab.mvc_at(sa), tab.mvc_at(sb)])
-        x = sa if mv[0] <= mv[1] else sb
-        return Candidate(float(x), float(min(mv)), "discontinuity")
-
-    def _singular(self, tab: PhaseTable) -> list[Candidate]:
-        A = tab.A
-        out = []
-        sgn = np.sign(A)
-        cross = (sgn[:-1] * sgn[1:] < 0) | ((sgn[:-1] == 0) & (sgn[1:] != 0))
-        for j, i in zip(*np.where(cross)):
-            sa, sb = tab.s[j], tab.s[j + 1]
-            x = sa if A[j, i] == 0 else sa + (sb - sa) * A[j, i] / (A[j, i] - A[j + 1, i])
-            # a cheap pre-filter on the table: the row must be near-active on the MVC there
-            Bi = tab.B[j, i] + (x - sa) / (sb - sa) * (tab.B[j + 1, i] - tab.B[j, i])
-            Ci = tab.C[j, i] + (x - sa) / (sb - sa) * (tab.C[j + 1, i] - tab.C[j, i])
-            if Bi <= 0:
-                continue
-            bstar = -Ci / Bi
-            if not (0 < bstar <= tab.mvc_at(x) * (1 + 1e-2) + 1e-12):
-                continue
-            c = self._singular_exact(tab, i, x, sa, sb)
-            if c is not None:
-                out.append(c)
-        return out
-
-    def _singular_exact(self, tab, i, x, sa, sb) -> Candidate | None:
-        e = 1e-6
-        try:
-            for _ in range(3):  # secant refinement of A_i(x) = 0 on exact rows
-                can = tab.exact(np.array([x - e, x + e]))
-                Aa, Ab = can.A[0, i], can.A[1, i]
-                if Ab == Aa:
-                    break
-                x = float(np.clip(x - e - 2 * e * Aa / (Ab - Aa), sa, sb))
-            can = tab.exact(np.array([x - e, x, x + e]))
-            if can.A.shape[1] != tab.n_rows:
-                raise RuntimeError
-        except RuntimeError:
-            return None
-        A, B, C = can.A, can.B, can.C
-        if B[1, i] <= 0:
-            return None
-        bstar = -C[1, i] / B[1, i]
-        others = np.ones(A.shape[1], bool)
-        others[i] = False
-        m_others = mvc_rows(A[1:2, others], B[1:2, others], C[1:2, others], can.b_max[1:2])[0]
-        if not (0 < bstar <= m_others * (1 + 1e-9)):
-            return None
-        dA, dB, dC = ((X[2, i] - X[0, i]) / (2 * e) for X in (A, B, C))
-        den = dA + 2 * B[1, i]
-        if den == 0:
-            return None
-        astar = -(dB * bstar + dC) / den
-        f, g = bounds(A[1:2, others], B[1:2, others], C[1:2, others], np.array([bstar]))
-        astar = float(np.clip(astar, f[0], g[0]))
-        return Candidate(float(x), float(bstar), "singular", astar)
+        return candidates(tab)
 
     # -- integration --------------------------------------------------------------------------
     def _from_candidate(self, tab, c: Candidate, direction: int, env: _Envelope) -> Curve | None:
@@ -457,13 +337,28 @@ class IntegratorSolver(Solver):
 
     def _integrate(self, tab: PhaseTable, s0: float, b0: float, direction: int, kind: str,
                    origin: str = "", env: _Envelope | None = None, lead=None) -> Curve:
+        """One curve b' = 2 g (acc) or 2 f (dec) from (s0, b0) until the MVC, rest, the envelope
+        (``env``) or the end. The ODE is restarted wherever the row that bounds a changes (a kink
+        of a = g or f), and between restarts b' = 2 x the active row's bound (smooth; the event
+        fires once another row is tighter by KINK_TOL): a DOP853 step across a kink has a dense
+        output that misses the ODE's own a by ~1e-11 (relative to b) against ~1e-16 elsewhere,
+        which the exact profile's Hermite segments would amplify by 1 / ds."""
         s_end = 1.0 if direction > 0 else 0.0
         if s0 == s_end:
             return Curve(kind, s0, s0, _dense(None, s0, b0, lead), origin, "end" if direction > 0 else "start", s0,
                          lead=lead, b0=b0)
         rhs_ab = tab.g if kind == "acc" else tab.f
+        active = [-1]
 
-        def rhs(s, y):
+        a_scale = np.max(np.abs(tab.A), axis=0)
+
+        def rhs(s, y):  # the active row's bound (smooth), not g / f, so no step sees a kink ...
+            i = active[0]
+            if i >= 0:
+                A, B, C = tab.row(s, i)
+                if abs(A) >= WELL_POSED * a_scale[i]:
+                    return (-2.0 * (B * y[0] + C) / A,)
+            # ... except near a singular point of that row (A_i ~ 0: its bound alone is stiff)
             return (2.0 * rhs_ab(s, y[0]),)
 
         def hit_mvc(s, y):
@@ -476,26 +371,113 @@ class IntegratorSolver(Solver):
             return y[0]
 
         zero.terminal, zero.direction = True, -1
-        events = [hit_mvc, zero]
+        events, names = [hit_mvc, zero], ["mvc", "zero"]
         if env is not None:
             def meet(s, y):
                 return y[0] - env.at(s)
 
             meet.terminal, meet.direction = True, 1
             events.append(meet)
-        sol = solve_ivp(rhs, (s0, s_end), [b0], method="DOP853", rtol=self._rtol, atol=self._atol,
-                        max_step=self._max_step, events=events, dense_output=True)
-        s_stop = float(sol.t[-1])
-        if sol.status == 1:
-            hit = [k for k, te in enumerate(sol.t_events) if len(te)]
-            stop = ("mvc", "zero", "meet")[hit[0]]
-        elif sol.status == 0:
+            names.append("meet")
+        sign = 1.0 if kind == "acc" else -1.0  # acc: g = min of upper bounds; dec: f = max of lower
+        active[0] = _active_row(tab, s0, b0, kind, direction)
+
+        def kink(s, y):  # > 0 once another row bounds a more tightly than the active one
+            r = _row_bounds(tab, s, y[0], kind)
+            i = active[0]
+            if i < 0 or not np.isfinite(r[i]):
+                return -1.0
+            ri, r[i] = r[i], sign * np.inf
+            rj = np.min(r) if sign > 0 else np.max(r)
+            if not np.isfinite(rj):
+                return -1.0
+            # margin: rows equal up to rounding (duplicates) never take turns
+            return sign * (ri - rj) - KINK_TOL * (abs(ri) + abs(rj)) - self._atol
+
+        kink.terminal, kink.direction = True, 1
+        events.append(kink)
+        names.append("kink")
+        pieces, kinks = [], []
+        s, b = s0, b0
+        breaks = np.asarray(getattr(tab, "breaks", ()), dtype=float)  # rows not smooth there: no step across
+        for _ in range(MAX_PIECES):
+            ahead = breaks[breaks > s] if direction > 0 else breaks[breaks < s][::-1]
+            stop_at = float(ahead[0]) if ahead.size else s_end
+            sol = solve_ivp(rhs, (s, stop_at), [b], method="DOP853", rtol=self._rtol, atol=self._atol,
+                            max_step=self._max_step, events=events, dense_output=True)
+            t_last = float(sol.t[-1])
+            if t_last != s or not pieces:  # (a zero-length first run: the curve ends where it starts)
+                pieces.append(sol)
+            if sol.status == 0 and stop_at != s_end:  # a break of the rows: continue from there
+                s, b = stop_at, float(sol.y[0, -1])
+                active[0] = _active_row(tab, s, b, kind, direction)
+                kinks.append(s)
+                continue
+            if sol.status != 1:
+                break
+            if _event(sol, names) != "kink":  # the MVC, rest, the envelope: the curve ends
+                break
+            s_k, b_k = t_last, float(sol.y[0, -1])  # a kink: continue with the row that took over
+            r = _row_bounds(tab, s_k, b_k, kind)
+            r[active[0]] = sign * np.inf
+            nxt = int(np.argmin(r) if sign > 0 else np.argmax(r))
+            if s_k == s:  # no progress (rows tied at s): the row active just beyond s
+                nxt = _active_row(tab, s_k, b_k, kind, direction, exclude=active[0])
+                if nxt == active[0] or nxt < 0:
+                    break
+            active[0] = nxt
+            kinks.append(s_k)
+            s, b = s_k, b_k
+        sol = _join(pieces) if pieces else None
+        s_stop = float(pieces[-1].t[-1]) if pieces else s0
+        last = pieces[-1] if pieces else None
+        if last is None:
+            stop = "stuck"
+        elif last.status == 1:
+            stop = _event(last, names)
+            stop = "stuck" if stop == "kink" else stop  # out of pieces
+        elif last.status == 0:
             stop = "end" if direction > 0 else "start"
         else:
             stop = "stuck"
+        nodes = np.concatenate([np.asarray(p.t) for p in pieces]) if pieces else np.array([s0])
+        if sol is not None and s_stop != s0:  # the MVC between the steps (events see only step ends)
+            cross = self._first_above_mvc(tab, sol, nodes, s0, s_stop)
+            if cross is not None:
+                s_stop, stop = cross, "mvc"
+                nodes = nodes[(nodes - s0) * (s_stop - nodes) >= 0]
+                kinks = [x for x in kinks if (x - s0) * (s_stop - x) >= 0]
         lo, hi = sorted((s0, s_stop))
-        return Curve(kind, lo, hi, _dense(sol.sol, s0, b0, lead), origin, stop, s_stop, np.asarray(sol.t),
-                     sol.sol, lead, b0)
+        cv = Curve(kind, lo, hi, _dense(sol, s0, b0, lead), origin, stop, s_stop, nodes, sol, lead, b0)
+        cv.kinks = np.asarray(kinks, dtype=float)
+        return cv
+
+    def _first_above_mvc(self, tab, sol, nodes, s0, s1):
+        """The first s from s0 toward s1 where the curve is above b_mvc (1 + MVC_TOL) + atol,
+        its dense output checked at SUBSTEPS points per ODE step (a curve that rises above the MVC
+        and back within one step, e.g. from a point just before a tangency, is not an event)."""
+        u = np.linspace(0.0, 1.0, SUBSTEPS + 1)[1:]
+        t = np.sort(np.unique(np.concatenate([nodes, [s0, s1]])))
+        x = (t[:-1, None] + np.diff(t)[:, None] * u[None, :]).ravel()
+        x = x if s1 > s0 else x[::-1]
+        x = x[(x - s0) * (s1 - x) > 0]
+        if not x.size:
+            return None
+
+        def excess(y):
+            y = np.atleast_1d(y)
+            return np.asarray(sol(y)).reshape(-1) - tab.mvc_on(y) * (1 + MVC_TOL) - self._atol
+
+        with np.errstate(invalid="ignore"):
+            up = np.flatnonzero(excess(x) > 0)
+        if not up.size:
+            return None
+        k = int(up[0])
+        prev = s0 if k == 0 else float(x[k - 1])
+        try:
+            return float(brentq(lambda y: float(excess(y)[0]), *sorted((prev, float(x[k]))), xtol=1e-15))
+        except ValueError:
+            return prev
 
     # -- output -------------------------------------------------------------------------------
     @staticmethod
@@ -525,3 +507,55 @@ class IntegratorSolver(Solver):
         return kept
 
 
+
+
+def _event(sol, names) -> str:
+    """The terminal event that ended a solve_ivp run (the one at its last time)."""
+    hit = [k for k, te in enumerate(sol.t_events) if len(te) and te[-1] == sol.t[-1]]
+    hit = hit or [k for k, te in enumerate(sol.t_events) if len(te)]
+    return names[hit[0]]
+
+
+def _row_bounds(tab, s: float, b: float, kind: str) -> np.ndarray:
+    """The bound each row puts on a at (s, b): upper rows (A > 0) for acc, lower rows for dec;
+    the others +inf (acc) / -inf (dec)."""
+    A, B, C = tab.rows(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = -(B * b + C) / A
+    if kind == "acc":
+        return np.where(A > 0, r, np.inf)
+    return np.where(A < 0, r, -np.inf)
+
+
+def _active_row(tab, s: float, b: float, kind: str, direction: int, exclude: int = -1) -> int:
+    """The row that bounds a just beyond s (in ``direction``): ties at s broken a step KINK_STEP
+    along the curve's tangent."""
+    r = _row_bounds(tab, s, b, kind)
+    if exclude >= 0:
+        r[exclude] = np.inf if kind == "acc" else -np.inf
+    pick = np.argmin if kind == "acc" else np.argmax
+    best = r[pick(r)]
+    if not np.isfinite(best):
+        return -1
+    tied = np.flatnonzero(np.abs(r - best) <= 1e-12 * (1 + abs(best)))
+    if len(tied) > 1:
+        x = s + direction * KINK_STEP
+        r2 = _row_bounds(tab, x, b + 2 * best * (x - s), kind)[tied]
+        return int(tied[pick(r2)])
+    return int(pick(r))
+
+
+def _join(pieces):
+    """One OdeSolution from consecutive solve_ivp runs (each starting where the last ended)."""
+    if len(pieces) == 1:
+        return pieces[0].sol
+    from scipy.integrate._ivp.common import OdeSolution
+
+    pieces = [p for p in pieces if p.t[-1] != p.t[0]] or pieces[:1]
+    if len(pieces) == 1:
+        return pieces[0].sol
+    ts, ip = [pieces[0].sol.ts], list(pieces[0].sol.interpolants)
+    for p in pieces[1:]:
+        ts.append(p.sol.ts[1:])
+        ip += list(p.sol.interpolants)
+    return OdeSolution(np.concatenate(ts), ip)

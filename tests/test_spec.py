@@ -76,7 +76,8 @@ CASES = [
     ("gravity-4", put(("gravity",), [0, 0, -9.81, 0]), "gravity", False),
     ("base-4", put(("bodies", 0, "base"), [0, 0, 0, 0]), "bodies.0.base", True),
     ("anchor-2", put(("anchors",), [{"name": "A", "position": [0, 0]}]), "anchors.0.position", False),
-    ("tendon-3-nodes", put(("tendons", 0, "nodes"), ["arm1.base", "arm2.base", "arm2.b3.tip"]),
+    # more than two nodes are via points (tests/test_points_via.py); more than MAX_VIA is an error
+    ("tendon-101-nodes", put(("tendons", 0, "nodes"), ["arm1.base", "arm2.b3.tip"] * 50 + ["arm1.base"]),
      "tendons.0.nodes", False),
     ("tendon-1-node", put(("tendons", 0, "nodes"), ["arm1.base"]), "tendons.0.nodes", False),
     ("no-bodies", put(("bodies",), []), "bodies", False),

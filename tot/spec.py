@@ -57,6 +57,21 @@ Expr = Annotated[str, Field(max_length=MAX_EXPR)]
 
 
 Vec3 = tuple[Num, Num, Num]
+MAX_VIA = 100  # nodes of one straight tendon (its ends and via points)
+RESERVED_POINTS = ("tail", "tip", "base")  # node names a body already makes
+
+
+def _point_names(points: dict) -> dict:
+    for k in points:
+        if k in RESERVED_POINTS or not k or "." in k:
+            raise ValueError(f"point name {_short(k)} is reserved or malformed (not empty, no '.', "
+                             f"not one of {', '.join(RESERVED_POINTS)})")
+    return points
+
+
+# named points fixed on a bar, in the bar's frame (x along the bar from its tail, y to its left in
+# the plane of a planar chain, z = x cross y): nodes <chain>.<bar>.<point>, <free_bar>.<point>
+Points = Annotated[dict[str, Vec3], AfterValidator(_point_names)]
 
 
 class BarSpec(_Frozen):
@@ -67,6 +82,7 @@ class BarSpec(_Frozen):
     mass: Num = Field(gt=0, description="m_i [kg]")
     com: Num | None = Field(default=None, ge=0, description="a_ci: proximal node to mass centre [m]; default length/2")
     inertia: Num | None = Field(default=None, gt=0, description="moment of inertia about the mass centre, perpendicular to the bar [kg m^2]; default m a^2/12")
+    points: Points = Field(default={}, description="named points [x, y, z] in the bar's frame [m]")
 
 
 class ChainSpec(_Frozen):
@@ -84,7 +100,8 @@ class ChainSpec(_Frozen):
 
     def node_names(self) -> list[str]:
         """<chain>.base and <chain>.<bar>.tail / .tip for every bar."""
-        return [f"{self.name}.base"] + [f"{self.name}.{x.name}.{end}" for x in self.bars for end in ("tail", "tip")]
+        return [f"{self.name}.base"] + [f"{self.name}.{x.name}.{end}" for x in self.bars
+                                        for end in ("tail", "tip", *x.points)]
 
     def part_names(self) -> list[str]:
         return [x.name for x in self.bars]
@@ -99,13 +116,14 @@ class FreeBarSpec(_Frozen):
     mass: Num = Field(gt=0)
     inertia: Num | None = Field(default=None, gt=0)
     planar: bool = Field(description="planar: q = [x_c, y_c, theta] (3 DOF) instead of 5")
+    points: Points = Field(default={}, description="named points [x, y, z] in the bar's frame [m]")
 
     @property
     def n_coords(self) -> int:
         return 3 if self.planar else 5
 
     def node_names(self) -> list[str]:
-        return [f"{self.name}.tail", f"{self.name}.tip"]
+        return [f"{self.name}.{end}" for end in ("tail", "tip", *self.points)]
 
     def part_names(self) -> list[str]:
         return []
@@ -132,13 +150,16 @@ class PulleySpec(_Frozen):
 
 
 class TendonSpec(_Frozen):
-    """A straight tendon between two nodes, or a pulley-routed tendon.
+    """A straight tendon through two or more nodes (the middle ones frictionless eyelets), or a
+    pulley-routed tendon.
 
     A tendon can only pull: its generalized force is G_j t_j with G_j = -dL_j/dq.
     """
 
     name: str
-    nodes: tuple[str, str] | None = Field(default=None, description="straight tendon between two nodes")
+    nodes: tuple[str, ...] | None = Field(default=None, min_length=2, max_length=MAX_VIA,
+                                          description="straight tendon from the first node to the last, "
+                                          "through the middle ones (via points)")
     pulleys: list[PulleySpec] | None = Field(default=None, description="pulley-routed tendon (Fig. 1a,b)")
     rest_length: Num | None = Field(default=None, gt=0, description="routed tendon length at q = 0 [m]")
     f_y: Num | None = Field(default=None, gt=0, description="yield force, the upper tension bound [N]")
@@ -240,6 +261,9 @@ class Spec(_Frozen):
             key = _first_duplicate(list(zip(where, parts)))
             if key:
                 raise ValueError(f"{key[0]}: {b.type} {_short(b.name)}: duplicate bar name {_short(key[1])}")
+        key = _first_duplicate([(f"bodies.{i}", nm) for i, b in enumerate(self.bodies) for nm in b.node_names()])
+        if key:
+            raise ValueError(f"{key[0]}: node name {_short(key[1])} is made twice (a point or body named alike)")
         generated = {nm for b in self.bodies for nm in b.node_names()}
         for i, a in enumerate(self.anchors):
             if a.name in generated:

@@ -1,6 +1,7 @@
 """Rigid bodies of Sec. 7 as CasADi SX expressions: serial-link chains and free links.
 
-Each body owns a slice of q and contributes nodes (named positions), its kinetic energy K
+Each body owns a slice of q and contributes nodes (named positions: bar ends and the points a
+bar declares in its frame, :func:`frame`), its kinetic energy K
 (translational m/2 |pdot_c|^2 plus rotational J/2 |betadot|^2 of a thin bar, eq. 6) and its
 potential energy U = -m gravity . p_c.
 """
@@ -18,6 +19,22 @@ def beta(theta: ca.SX, phi: ca.SX | float) -> ca.SX:
     return ca.vertcat(ca.cos(theta) * ca.cos(phi), ca.sin(theta) * ca.cos(phi), -ca.sin(phi))
 
 
+def frame(theta: ca.SX, phi: ca.SX | float) -> ca.SX:
+    """A bar's frame R = Rz(theta) Ry(phi), columns x = beta (along the bar), y = [-s theta,
+    c theta, 0] (to its left in the x-y plane) and z = x cross y = [c theta s phi, s theta s phi,
+    c phi] (+z for a planar bar); a point [x, y, z] of the bar is at tail + R [x, y, z]."""
+    y = ca.vertcat(-ca.sin(theta), ca.cos(theta), 0)
+    z = ca.vertcat(ca.cos(theta) * ca.sin(phi), ca.sin(theta) * ca.sin(phi), ca.cos(phi))
+    return ca.horzcat(beta(theta, phi), y, z)
+
+
+def _points(spec_points: dict, tail: ca.SX, theta: ca.SX, phi: ca.SX | float) -> dict[str, ca.SX]:
+    if not spec_points:
+        return {}
+    R = frame(theta, phi)
+    return {k: tail + R @ ca.DM(list(v)) for k, v in spec_points.items()}
+
+
 @dataclass
 class Bar:
     """One bar's geometry as expressions in q: its nodes, mass centre and direction."""
@@ -32,6 +49,7 @@ class Bar:
     beta: ca.SX
     theta: ca.SX  # absolute angles (expressions in q)
     phi: ca.SX
+    points: dict[str, ca.SX] = field(default_factory=dict)  # declared points (name without prefix)
 
 
 @dataclass
@@ -48,6 +66,7 @@ class Body:
         for b in self.bars:
             out[f"{b.name}.tail"] = b.tail
             out[f"{b.name}.tip"] = b.tip
+            out.update({f"{b.name}.{k}": p for k, p in b.points.items()})
         out.update(self.fixed)
         return out
 
@@ -71,7 +90,7 @@ def chain(spec: ChainSpec, q: ca.SX) -> Body:
         a_c = bs.com if bs.com is not None else bs.length / 2
         tip = p + bs.length * b
         body.bars.append(Bar(name, bs.mass, bs.length, _inertia(bs.inertia, bs.mass, bs.length),
-                             p, tip, p + a_c * b, b, theta, phi))
+                             p, tip, p + a_c * b, b, theta, phi, _points(bs.points, p, theta, phi)))
         body.joints[name] = (theta - prev[0], phi - prev[1])
         prev = (theta, phi)
         p = tip
@@ -91,7 +110,7 @@ def free_bar(spec: FreeBarSpec, q: ca.SX) -> Body:
     b = beta(theta, phi)
     half = spec.length / 2
     bar = Bar(spec.name, spec.mass, spec.length, _inertia(spec.inertia, spec.mass, spec.length),
-              p_c - half * b, p_c + half * b, p_c, b, theta, phi)
+              p_c - half * b, p_c + half * b, p_c, b, theta, phi, _points(spec.points, p_c - half * b, theta, phi))
     return Body(spec.name, [f"{spec.name}.{c}" for c in coords], [bar])
 
 

@@ -154,30 +154,18 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     n = q.shape[0]
     joints = {k: v for b in bodies for k, v in b.joints.items()}
     moving = [k for k, p in nodes.items() if ca.depends_on(p, q)]
+    # the rigid part each node is fixed on (a bar, or the world): a segment within one part keeps
+    # its length and takes no generalized force (G from it is exactly 0, not round-off)
+    owner = {k: "" for k in nodes if k not in moving}
+    owner.update({nm: bar.name for b in bodies for bar in b.bars for nm in
+                  (f"{bar.name}.tail", f"{bar.name}.tip", *(f"{bar.name}.{x}" for x in bar.points))})
     idx = {k: i for i, k in enumerate(moving)}
     P = ca.vertcat(*[nodes[k] for k in moving]) if moving else ca.SX(0, 1)
     H = ca.jacobian(P, q).T if moving else ca.SX(n, 0)  # n x 3N, tau = H f
     cols, lengths = [], []
     for t in spec.tendons:
         if t.nodes is not None:
-            a, b = t.nodes
-            for nm in (a, b):
-                if nm not in nodes:
-                    raise SpecError(f"tendons.{t.name}.nodes: unknown node {nm!r}")
-            if a == b:
-                raise SpecError(f"tendons.{t.name}.nodes: both ends are {a!r}")
-            if a not in moving and b not in moving:  # G_j = 0 always; coinciding: L_j = 0, d_j = 0/0
-                raise SpecError(f"tendons.{t.name}.nodes: both ends {a!r} and {b!r} are fixed points "
-                                "(anchors or chain bases); such a tendon cannot act")
-            l = nodes[b] - nodes[a]  # l_j = C_o p_o + C p (row j of C: -1 at a, +1 at b)
-            Lj = ca.sqrt(ca.dot(l, l))
-            d = l / Lj
-            # column j of -H C^T D: force +d t on node a (pulled toward b), -d t on node b
-            col = ca.SX.zeros(n, 1)
-            for nm, sign in ((a, +1.0), (b, -1.0)):
-                if nm in idx:
-                    k = idx[nm]
-                    col += sign * H[:, 3 * k:3 * k + 3] @ d
+            col, Lj = _straight(t, q, nodes, H, idx, owner)
             cols.append(col)
             lengths.append(Lj)
         else:
@@ -192,6 +180,45 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     G = ca.horzcat(*cols) if cols else ca.SX(n, 0)
     L = ca.vertcat(*lengths) if lengths else ca.SX(0, 1)
     return G, L
+
+
+def _straight(t, q, nodes, H, idx, owner):
+    """(G column, L) of a straight tendon through nodes p_0 .. p_K (the middle ones frictionless
+    eyelets): L = sum_k |l_k|, l_k = p_(k+1) - p_k; each segment pulls its two ends together,
+    +d_k t on p_k and -d_k t on p_(k+1), so an eyelet takes (d_k - d_(k-1)) t and G = -dL/dq."""
+    import casadi as ca
+
+    key = f"tendons.{t.name}.nodes"
+    for nm in t.nodes:
+        if nm not in nodes:
+            raise SpecError(f"{key}: unknown node {nm!r}")
+    if len(t.nodes) == 2 and t.nodes[0] == t.nodes[1]:
+        raise SpecError(f"{key}: both ends are {t.nodes[0]!r}")
+    segs = list(zip(t.nodes[:-1], t.nodes[1:]))
+    acting = [(a, b) for a, b in segs if owner.get(a) != owner.get(b) or owner.get(a) is None]
+    if not acting:  # G_j = 0 always; coinciding: L_j = 0, d_j = 0/0
+        what = (f"both ends {t.nodes[0]!r} and {t.nodes[1]!r} are fixed points (anchors or chain bases)"
+                if len(t.nodes) == 2 and owner.get(t.nodes[0]) == "" else
+                "all its nodes are fixed points or on one rigid bar")
+        raise SpecError(f"{key}: {what}; such a tendon cannot act")
+    n = q.shape[0]
+    probe = np.random.default_rng(0).uniform(-1.0, 1.0, n)  # a generic q: a zero length there is identical
+    col, Lj = ca.SX.zeros(n, 1), ca.SX(0)
+    for a, b in segs:
+        l = nodes[b] - nodes[a]  # l_k = C_o p_o + C p (row k of C: -1 at a, +1 at b)
+        Lk = ca.sqrt(ca.dot(l, l))
+        if a == b or float(ca.Function("Lk", [q], [Lk])(probe)) <= 1e-12:
+            raise SpecError(f"{key}: consecutive nodes {a!r} and {b!r} are the same point")
+        Lj = Lj + Lk
+        if (a, b) not in acting:
+            continue
+        d = l / Lk
+        # column j of -H C^T D: force +d t on node a (pulled toward b), -d t on node b
+        for nm, sign in ((a, +1.0), (b, -1.0)):
+            if nm in idx:
+                k = idx[nm]
+                col += sign * H[:, 3 * k:3 * k + 3] @ d
+    return col, Lj
 
 
 def build_model(spec: Spec) -> Model:

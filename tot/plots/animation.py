@@ -32,10 +32,10 @@ class Scene:
         idx = {n: k for k, n in enumerate(names)}
         self.bars = [(idx[n], idx[n[:-5] + ".tip"]) for n in names
                      if n.endswith(".tail") and n[:-5] + ".tip" in idx]
-        self.lines = []  # (tendon index, node a, node b) of the straight tendons
+        self.lines = []  # (tendon index, node a, node b) of the straight tendons' segments
         for j, t in enumerate(model.spec.tendons):
-            if t.nodes is not None:
-                self.lines.append((j, idx[t.nodes[0]], idx[t.nodes[1]]))
+            for a, b in zip(t.nodes or (), (t.nodes or ())[1:]):
+                self.lines.append((j, idx[a], idx[b]))
         # pulley-routed tendons: drawn as rings around the joints they wrap (no line geometry)
         self.rings = []  # (tendon index, node, ring number at that node)
         count: dict[int, int] = {}

@@ -17,8 +17,9 @@ motion), and names the first s where one fails, the tendon and the number:
 
 The static holding saturation S(s) (the least S of tensions that hold the path at rest,
 against the margin delta) is computed along the path: it is reported with a failing start or
-end, and ``Diagnosis.static`` gives the first s where S > delta, which the solvers add to an
-infeasibility they find later. Holding at rest mid-path is not required (a motion may pass
+end (unless a joint's tendons cannot push it both ways there, tot.model.diagnose: then that
+structural cause is named instead of a saturation figure), and ``Diagnosis.static`` gives the
+first s where S > delta, which the solvers add to an infeasibility they find later. Holding at rest mid-path is not required (a motion may pass
 such a point with speed), so that alone is not an error.
 """
 from __future__ import annotations
@@ -55,7 +56,9 @@ class Diagnosis:
                 over = S > p.margin * (1 + 1e-9) + 1e-12
                 if np.any(over):
                     k = int(np.argmax(over))
-                    self._static = (f"the tendons cannot hold the path at rest from s = {s[k]:.6g} (static "
+                    note = structural_note(p, c.G[k])
+                    self._static = (f"the tendons cannot hold the path at rest from s = {s[k]:.6g}: {note}" if note else
+                                    f"the tendons cannot hold the path at rest from s = {s[k]:.6g} (static "
                                     f"saturation S = {S[k]:.4g} > delta = {p.margin:g}, tendon {tendon[k]})")
         return self._static
 
@@ -91,6 +94,9 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     def holding(k: int) -> str:
         if not problem.has_tendons:
             return ""
+        note = structural_note(problem, c.G[k])
+        if note:
+            return f"; {note}"
         S, tendon = static_saturation(problem, c.G[[k]], c.g_s[[k]])
         return (f"; holding it at rest there needs static saturation S = {S[0]:.4g} "
                 f"({'>' if S[0] > problem.margin * (1 + 1e-9) else '<='} delta = {problem.margin:g}, tendon {tendon[0]})")
@@ -115,6 +121,25 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
                                   + holding(-1),
                                   s=1.0)
     return diag
+
+
+def structural_note(problem: Problem, G: np.ndarray) -> str:
+    """'' or why a joint cannot be pushed both ways at G (tot.model.diagnose)."""
+    from .model.diagnose import structural_note as note
+
+    return note(problem.model, G, problem.margin)
+
+
+def structural_error(problem: Problem) -> InfeasibleError | None:
+    """The pre-check's InfeasibleError when it names a structural cause (a joint whose tendons
+    cannot push it both ways where the path fails), else None: ``tot saturation`` reports it
+    instead of a map, with the same s as ``tot solve``."""
+    try:
+        precheck(problem)
+    except InfeasibleError as err:
+        if err.s is not None and structural_note(problem, problem.coeffs(np.array([err.s])).G[0]):
+            return err
+    return None
 
 
 def check_rank_refined(problem: Problem, c) -> None:

@@ -1,4 +1,6 @@
-"""``tot model``: build a plant's model and report n, m, rank(G), null-space dimension."""
+"""``tot model``: build a plant's model and report n, m, rank(G), null-space dimension, and the
+structural diagnosis at q (tot.model.diagnose): the directions the tendons cannot push both
+ways, and whether a prestress exists."""
 from __future__ import annotations
 
 from ..output import JsonTarget
@@ -44,6 +46,19 @@ def run(args) -> int:
     table.add_row("tendons m", str(m))
     table.add_row("rank G at q", str(r0))
     table.add_row("null-space dimension m - rank", str(m - r0))
+    structure = None
+    if m:
+        from ..model.diagnose import diagnose, one_way_sentence
+
+        structure = diagnose(model, G, problem.margin)
+        bad = structure.one_way
+        table.add_row("pushed both ways at q", f"all {n} directions" if not bad else
+                      "\n".join(one_way_sentence(model, d) for d in bad))
+        need = (" (needed: " + ("margin delta < 1" if problem.margin < 1 else "t_min > 0") + ")"
+                if structure.needs_prestress else "")
+        table.add_row("prestress at q (G t = 0)", f"S_0 = {structure.S0:.4g} < 1: exists" if structure.prestress
+                      else f"none (S_0 = {structure.S0:.4g})" + (f": {', '.join(structure.slack)} slack in every "
+                                                                 "G t = 0" if structure.slack else "") + need)
     if problem.path is not None and m:
         ss = np.linspace(0, 1, 201)
         c = problem.coeffs(ss)
@@ -64,6 +79,8 @@ def run(args) -> int:
             "nodes": model.node_positions(q),
             "coords": list(model.coords), "tendons": list(model.tendon_names), "rank_G": r0,
         }
+        if structure is not None:
+            payload["structure"] = structure.to_json()
         js.write(payload)
         if not js.stdout:
             ui.say(f"wrote {args.json}")

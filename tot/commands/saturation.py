@@ -171,6 +171,17 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
         ui.say(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
 
 
+def _structural(spec, model, path) -> None:
+    """A path the pre-check finds infeasible for a structural reason (a joint whose tendons all
+    pull one way, tot.model.diagnose) fails here with the message and s of ``tot solve``."""
+    from ..feasibility import structural_error
+    from ..problem import Problem
+
+    err = structural_error(Problem.from_spec(spec, model=model, _path=path))
+    if err is not None:
+        raise err
+
+
 def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
     import numpy as np
 
@@ -251,6 +262,7 @@ def run(args) -> int:
 
                     path = make_path(spec, model)
                 if path is not None:
+                    _structural(spec, model, path)
                     _path_map(model, path, out, spec.name, args.points, _ext(args))
                 elif spec.q0 is not None:
                     _q0_map(model, np.asarray(spec.q0, dtype=float), out, spec.name, args.points, _ext(args))

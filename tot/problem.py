@@ -68,7 +68,8 @@ def _vec(value, n: int, key: str) -> np.ndarray | None:
 class Problem:
     """A plant (model), a path q(s), limits and an allocation mode: everything a solver needs.
 
-    Build it with ``Problem.from_file(yaml)`` or ``Problem.from_spec(spec)``; change settings
+    Build it with ``Problem.from_file(yaml)``, ``Problem.from_dict(data)`` (the same layout as
+    plain Python data) or ``Problem.from_spec(spec)``; change settings
     with ``replace(...)`` (validated like a spec)."""
 
     spec: Spec
@@ -101,6 +102,15 @@ class Problem:
                    tension_rate=_vec(spec.limits.tension_rate, model.m, "tension_rate"),
                    tau_rate=_vec(spec.limits.tau_rate, n, "tau_rate"),
                    sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "") -> "Problem":
+        """Build from plain Python data laid out as a YAML spec (docs/spec.md), validated exactly
+        like a spec file (``tot.spec.parse_spec``: SpecError naming the key, ``source: key:
+        message`` when a source name is given); no YAML file is needed."""
+        from .spec import parse_spec
+
+        return cls.from_spec(parse_spec(data, source))
 
     @classmethod
     def from_file(cls, path: str | FsPath) -> "Problem":

@@ -147,3 +147,11 @@ def test_build_errors(nodes, words):
     with pytest.raises(SpecError, match=words) as err:
         build_model(_spec(tendons=[{"name": "t", "nodes": nodes}]))
     assert str(err.value).startswith("tendons.t.nodes:")
+
+
+def test_a_spec_without_points_dumps_as_before():
+    """The spec digest (tot.saved.spec_digest: every key written out) of a spec without points
+    is the one it had before points existed, so saved results still load."""
+    d = _spec().model_dump(mode="json")
+    assert "points" not in d["bodies"][0]["bars"][0] and d["bodies"][0]["bars"][1]["points"]
+    assert parse_spec(d) == _spec()

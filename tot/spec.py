@@ -15,7 +15,7 @@ from typing import Annotated, Any, Literal, Union
 from .errors import SpecError
 
 import yaml
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag, StrictFloat, StrictInt, ValidationError, model_serializer, model_validator
 
 
 # the allocation modes (Sec. 3-4): free tensions, min-max eta_inf, least-squares eta_2; the one list
@@ -74,7 +74,19 @@ def _point_names(points: dict) -> dict:
 Points = Annotated[dict[str, Vec3], AfterValidator(_point_names)]
 
 
-class BarSpec(_Frozen):
+class _WithPoints(_Frozen):
+    """A bar that may declare points; without any, it dumps as before points existed (so the
+    spec digest of tot.saved, and every saved result, is unchanged)."""
+
+    @model_serializer(mode="wrap")
+    def _drop_no_points(self, handler):
+        d = handler(self)
+        if isinstance(d, dict) and not d.get("points"):
+            d.pop("points", None)
+        return d
+
+
+class BarSpec(_WithPoints):
     """One rigid bar of a chain (serial-link model, Fig. 4b)."""
 
     name: str
@@ -107,7 +119,7 @@ class ChainSpec(_Frozen):
         return [x.name for x in self.bars]
 
 
-class FreeBarSpec(_Frozen):
+class FreeBarSpec(_WithPoints):
     """An inertially isolated bar (free-link model, Fig. 4a): q = [p_c; theta; phi]."""
 
     type: Literal["free_bar"]

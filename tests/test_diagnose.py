@@ -109,7 +109,8 @@ def test_cli_solve_saturation_model(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "joint arm.l3" in err and "all pull one way" in err and "at s = 1" in err, err
     assert not (tmp_path / "sat").exists()  # nothing half-written
-    main(["solve", str(bad), "--solver", "reachability", "--grid", "50", "--out", str(tmp_path / "sol")])
+    assert main(["solve", str(bad), "--solver", "reachability", "--grid", "50", "--out", str(tmp_path / "sol"),
+                 "--no-plots"]) == 1
     summary = json.loads((tmp_path / "sol" / "summary.json").read_text())
     (r,) = summary["results"]
     assert r["status"] == "infeasible" and "joint arm.l3" in r["message"] and "at s = 1" in r["message"]

@@ -66,6 +66,7 @@ from .base import Profile, Solver, register
 from ..constraints import bounds
 from ..constraints.curves import Candidate, Curve, _dense, _Envelope
 from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
+from ..constraints.mvc import mvc_rows
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
 from ..constraints.switch_points import SAME_S, active_text, candidates
 

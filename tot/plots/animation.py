@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TotError
+from .figure import no_offset
 
 
 class Scene:
@@ -102,9 +103,9 @@ class _Artist:
             ax.set_zlabel(r"$z$ [m]")
             ax.view_init(elev=22, azim=-60)
         self.ax = ax
-        fig.suptitle(title, fontsize=9)
-        ax.set_title("red squares: fixed nodes" + ("; rings: pulley tendons" if scene.rings else ""), fontsize=7)
-        self.time_text = (ax.text2D if self.dims == 3 else ax.text)(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
+        fig.suptitle(title, fontsize=12)
+        ax.set_title("red squares: fixed nodes" + ("; rings: pulley tendons" if scene.rings else ""), fontsize=10)
+        self.time_text = (ax.text2D if self.dims == 3 else ax.text)(0.02, 0.95, "", transform=ax.transAxes, fontsize=12)
         self.dynamic = [self.time_text]
         d = self.dims
         if scene.task_node is not None:  # the task path traced by the node
@@ -126,13 +127,13 @@ class _Artist:
             y = np.arange(m)
             self.bars_chart = axb.barh(y, np.zeros(m), color=self.cmap(0.0), height=0.8)
             self.dynamic += list(self.bars_chart)
-            axb.set_yticks(y, model.tendon_names, fontsize=6 if m > 12 else 8)
+            axb.set_yticks(y, model.tendon_names, fontsize=8 if m > 12 else 10)
             axb.invert_yaxis()
             axb.axvline(float(np.min(lo_b)), color="k", ls="--", lw=0.8)
             axb.axvline(float(np.max(hi_b)), color="k", ls="--", lw=0.8, label="bounds")
             axb.set_xlim(0, float(np.max(model.t_max)) * 1.02)
             axb.set_xlabel(r"tension [N]")
-            axb.set_title("tensions (dashed: bounds)", fontsize=8)
+            axb.set_title("tensions (dashed: bounds)", fontsize=10)
             fig.colorbar(ScalarMappable(self.norm, self.cmap), ax=axb, location="right", fraction=0.12,
                          pad=0.02, label=r"tendon colour: tension [N]")
 
@@ -188,18 +189,20 @@ def draw(problem, q=None, tensions=None, fig=None, title: str = ""):
     fig = fig if fig is not None else Figure(figsize=(8, 4.5), layout="constrained")
     art = _Artist(fig, scene, P, title or problem.name)
     art.update(P[0], None if tensions is None else np.asarray(tensions, dtype=float))
+    no_offset(fig)
     return fig
 
 
 def animate(result, problem=None, out: str | Path | None = None, frames: int = 60, fps: int = 15,
-            formats=("gif", "mp4"), dpi: int = 80, size=(8.0, 4.5)) -> dict[str, Path]:
+            formats=("gif", "mp4"), dpi: int = 120, size=(8.0, 4.5)) -> dict[str, Path]:
     """Write an animation of ``result`` (a Result, or a ``tot solve`` output directory) to
     ``out`` (a directory, default: the result directory or ./tot_out/<problem>) as
     animation.gif (pillow) and animation.mp4 (only where ffmpeg is on PATH). ``frames`` are
     uniform in time, plus a 0.5 s hold at the end. Tensions are the result's samples
     interpolated in time. ``out`` may be a tot.output.OutputDir; the files are written through
     it (checked before any frame is drawn, committed together, the directory's other tot files
-    kept). Returns {format: path}."""
+    kept). At the default ``dpi`` = 120 and ``size`` = 8 x 4.5 in the frames are 960 x 540 px,
+    captions at least 10 pt (17 px). Returns {format: path}."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
@@ -231,6 +234,7 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
     images = []
     ten = smp.tensions if smp.tensions.shape[1] else None
     art.update(P[0], None if ten is None else ten[0], 0.0)
+    no_offset(fig)
     canvas.draw()  # lay out once with the artists in place
     fig.set_layout_engine("none")  # then freeze the layout: no jitter between frames
     art.set_animated(True)  # the static background (axes, ticks, colorbar) is drawn once

@@ -1,5 +1,6 @@
-"""Plots of smooth (rate-bounded) results (matplotlib Figures without pyplot, as tot.plotting): tensions against the bang-bang ones, both curves in
-the phase plane with the MVC, tension rates with their bound, and the trade-off curve."""
+"""Plots of smooth (rate-bounded) results (matplotlib Figures without pyplot, as tot.plots.solve):
+tensions against the bang-bang ones, both curves in the phase plane with the MVC, tension rates
+with their bound, and the trade-off curve. Legends sit outside the axes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Result
-from .figure import new_figure, save
+from .figure import legend_outside, new_figure, save
 
 
 def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
@@ -16,7 +17,7 @@ def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    legend_outside(ax)
     save(fig, path)
     return fig
 
@@ -32,23 +33,34 @@ def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: 
     ax.axhline(float(np.min(lo)), color="k", lw=0.8, ls=":")
     ax.axhline(float(np.max(hi)), color="k", lw=0.8, ls=":")
     if bang is not None:
-        ax.plot([], [], "k--", lw=0.8, label=f"bang-bang ({bang.solver}), T = {bang.duration:.4g} s")
-    return _finish(fig, ax, path, "time [s]", "tension t [N]",
+        ax.plot([], [], "k--", lw=0.8, label=f"bang-bang ({bang.solver}),\nT = {bang.duration:.4g} s")
+    ax.plot([], [], "k:", lw=0.8, label="tension box")
+    return _finish(fig, ax, path, r"time $t$ [s]", r"tension $t_j$ [N]",
                    title or f"tendon forces: smooth T = {smooth.duration:.4g} s")
 
 
 def phase_plane(smooth: Result, bang: Result | None, path: Path, title: str = ""):
-    """sdot(s) of both trajectories and the MVC."""
-    fig, ax = new_figure(figsize=(7, 4.2))
-    top = max(float(np.max(smooth.sdot)), float(np.max(bang.sdot)) if bang is not None else 0.0, 1e-9)
+    """sdot(s) of both trajectories and the MVC. The axis ends at 1.5 x the largest sdot; where
+    the MVC runs above it, it is drawn hatched at the top edge (not as a false plateau) and the
+    legend gives its true maximum."""
+    fig, ax = new_figure(figsize=(7.5, 4.2))
+    top = 1.5 * max(float(np.max(smooth.sdot)), float(np.max(bang.sdot)) if bang is not None else 0.0, 1e-9)
     mvc_src = bang if (bang is not None and bang.mvc.size) else (smooth if smooth.mvc.size else None)
     if mvc_src is not None:
-        ax.plot(mvc_src.s, np.minimum(mvc_src.mvc, 1.5 * top), color="0.6", lw=2.5, label="MVC", zorder=1)
+        mvc = np.where(np.isfinite(mvc_src.mvc), mvc_src.mvc, np.inf)
+        over = mvc > top
+        ax.plot(mvc_src.s, np.where(over, np.nan, mvc), color="0.6", lw=2.5, label=r"MVC $\dot s_{\max}(s)$", zorder=1)
+        if np.any(over):
+            finite = mvc[over & np.isfinite(mvc)]
+            peak = f"{np.max(finite):.3g} 1/s" if finite.size else "unbounded"
+            ax.fill_between(mvc_src.s, top * 0.97, top * 1.02, where=over, facecolor="0.85", edgecolor="0.45",
+                            hatch="///", lw=0.5, zorder=1, label=f"MVC above the axis\n(max {peak})")
     if bang is not None:
-        ax.plot(bang.s, bang.sdot, "--", lw=1.2, label=f"bang-bang ({bang.solver}): T = {bang.duration:.5g} s")
-    ax.plot(smooth.s, smooth.sdot, "-", lw=1.6, label=f"{smooth.solver}: T = {smooth.duration:.5g} s")
-    ax.set_ylim(0, 1.6 * top)
-    return _finish(fig, ax, path, "s", "sdot [1/s]", title or "phase plane")
+        ax.plot(bang.s, bang.sdot, "--", lw=1.2, label=f"bang-bang ({bang.solver}):\nT = {bang.duration:.5g} s")
+    ax.plot(smooth.s, smooth.sdot, "-", lw=1.6, label=f"{smooth.solver}:\nT = {smooth.duration:.5g} s")
+    ax.set_ylim(0, 1.02 * top)
+    ax.set_xlim(0, 1)
+    return _finish(fig, ax, path, r"path parameter $s$", r"path speed $\dot s$ [1/s]", title or "phase plane")
 
 
 def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = ""):
@@ -61,8 +73,8 @@ def rates(smooth: Result, tendon_names, rate_bound, path: Path, title: str = "")
         R = np.broadcast_to(np.asarray(rate_bound, float), (len(tendon_names),))
         for val in (float(np.max(R)), -float(np.max(R))):
             ax.axhline(val, color="k", lw=0.9, ls="--")
-        ax.plot([], [], "k--", lw=0.9, label=f"bound R = {float(np.max(R)):.4g} N/s")
-    return _finish(fig, ax, path, "time [s]", "tension rate [N/s]", title or "tension rates")
+        ax.plot([], [], "k--", lw=0.9, label=f"bound $\\pm R$,\nR = {float(np.max(R)):.4g} N/s")
+    return _finish(fig, ax, path, r"time $t$ [s]", r"tension rate $\dot t_j$ [N/s]", title or "tension rates")
 
 
 def tradeoff(rates_: np.ndarray, durations: np.ndarray, bang_duration: float, path: Path, title: str = ""):
@@ -72,4 +84,4 @@ def tradeoff(rates_: np.ndarray, durations: np.ndarray, bang_duration: float, pa
     ax.semilogx(rates_[ok], durations[ok], "o-", lw=1.5, label="smooth minimum time")
     if np.isfinite(bang_duration):
         ax.axhline(bang_duration, color="C3", lw=1.0, ls="--", label=f"bang-bang T = {bang_duration:.4g} s")
-    return _finish(fig, ax, path, "tension-rate bound R [N/s]", "duration [s]", title or "trade-off")
+    return _finish(fig, ax, path, r"tension-rate bound $R$ [N/s]", r"minimum time $T$ [s]", title or "trade-off")

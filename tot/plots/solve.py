@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Result, Status
-from .figure import legend_outside, new_figure, save
+from .figure import legend_outside, new_figure, percent_axis, save
 
 _STYLES = {"integrator": "-", "reachability": (0, (5, 2)), "collocation": "--", "toppra": ":"}
 _KIND_MARKERS = {"tangent": "o", "discontinuity": "s", "singular": "D", "acc-dec": "^"}
@@ -106,8 +106,9 @@ def _dense(result: Result, problem):
 def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = None, title: str = "",
              ax=None, problem=None):
     """Fig. 7a analogue: tendon forces against time (top; grouped by tendon family when there
-    are many) and the percent saturation S(t) (bottom). ``ax`` is a pair of axes. With
-    ``problem`` both sides of every switch are drawn (see switch_nodes)."""
+    are many) and the percent saturation S(t) (bottom, 0 to 100 %, the margin delta dashed when ``problem``
+    is given). ``ax`` is a pair of axes. With ``problem`` both sides of every switch are drawn
+    (see switch_nodes)."""
     if ax is None:
         fig, (ax1, ax2) = new_figure(2, 1, figsize=(7.5, 5.6), sharex=True)
     else:
@@ -131,6 +132,7 @@ def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = N
     ax1.grid(alpha=0.3)
     legend_outside(ax1, ncol=1 if len(groups) <= 12 else 2)
     ax2.plot(t, 100 * sat, color="C4", label=r"$S(t) = \|D(t - t_d)\|_\infty$")
+    percent_axis(ax2, float(np.max(sat)) if sat.size else 1.0, problem.margin if problem is not None else None)
     ax2.set_ylabel(r"saturation $S$ [%]")
     ax2.set_xlabel(r"time $t$ [s]")
     ax2.grid(alpha=0.3)
@@ -142,14 +144,16 @@ def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = N
 def saturation(results: list[Result], path: str | Path | None = None, title: str = "", margin: float = 1.0,
                ax=None, problem=None):
     """Percent saturation S(t) = ||D (t - t_d)||_inf (eq. 3) of each solver's tensions; the
-    dashed line is the margin delta of Theorem 1 (S <= delta). With ``problem`` S is evaluated
+    dashed line is the margin delta of Theorem 1 (S <= delta); the axis runs from 0 to 100 %. With ``problem`` S is evaluated
     on both sides of every switch (so the jumps at the switches show as jumps)."""
     fig, ax = new_figure(figsize=(7.5, 3.4)) if ax is None else (ax.figure, ax)
+    peak = 1.0
     for r in results:
         if r.status == Status.OPTIMAL and r.saturation.size:
             t, _, sat = _dense(r, problem)
             ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
-    ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=rf"margin $\delta$ = {margin:g}")
+            peak = max(peak, float(np.max(sat)))
+    percent_axis(ax, peak, margin)
     ax.set_xlabel(r"time $t$ [s]")
     ax.set_ylabel(r"saturation $S$ [%]")
     ax.set_title(title or "percent saturation", fontsize=10)

@@ -2,19 +2,25 @@
 
 pareto: minimum time against peak saturation S (eq. 3) and against the total tendon yield, every
 solved candidate a dot, the non-dominated ones (less time and less S, or less time and less
-yield) joined; curves: minimum time against one parameter for one or more sweeps."""
+yield) joined; a quantity that is the same for every candidate (a degenerate axis) gets no
+panel, it is named in the title instead; curves: minimum time against one parameter for one or
+more sweeps; grid_map: minimum time over two parameters. Legends sit outside the data."""
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+from .figure import legend_outside, new_figure, save
+
+CONSTANT = 1e-9  # relative spread below which a quantity counts as the same for every candidate
 
 
 def _figure(*args, **kw):
-    from matplotlib.figure import Figure
+    return new_figure(*args, **kw)
 
-    fig = Figure(figsize=kw.pop("figsize"))
-    return fig, fig.subplots(*args, **kw)
+
+def _constant(values: list[float]) -> bool:
+    return bool(values) and (max(values) - min(values)) <= CONSTANT * max(1.0, max(abs(v) for v in values))
 
 
 def front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -28,10 +34,37 @@ def front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 
 def pareto(rows: list[dict], path: Path, title: str = "", best: str | None = None) -> Path:
+    """Minimum time against peak S and against total yield (the panels whose quantity varies);
+    when neither varies, the sorted minimum times of the candidates, the constants in the title."""
     ok = [r for r in rows if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"])]
-    fig, axes = _figure(1, 2, figsize=(10, 4))
-    for ax, col, xlabel, scale in ((axes[0], "peak_saturation", "peak saturation S [%]", 100.0),
-                                   (axes[1], "total_yield", "total tendon yield [N]", 1.0)):
+    quantities = [("peak_saturation", "peak saturation S [%]", 100.0, "peak S = {:.4g} %"),
+                  ("total_yield", "total tendon yield [N]", 1.0, "total yield = {:.4g} N")]
+    panels, notes = [], []
+    for col, xlabel, scale, note in quantities:
+        vals = [scale * r[col] for r in ok if math.isfinite(r[col])]
+        if _constant(vals):
+            notes.append(note.format(vals[0]))
+        else:
+            panels.append((col, xlabel, scale))
+    n_bad = len(rows) - len(ok)
+    head = f"{title} ({len(rows)} candidates, {n_bad} not solved or not certified)"
+    if notes:
+        head += "\nthe same for every candidate: " + ", ".join(notes)
+    if not panels:  # nothing to trade off: the minimum times, sorted
+        fig, ax = _figure(figsize=(7.5, 4))
+        ts = sorted(r["duration"] for r in ok)
+        ax.plot(range(1, len(ts) + 1), ts, "o", ms=4, color="C0", label=f"certified ({len(ts)})")
+        if ts:
+            ax.plot(1, ts[0], "*", ms=12, color="C2", label=f"best: T = {ts[0]:.4g} s")
+        ax.set_xlabel("candidate, by minimum time")
+        ax.set_ylabel("minimum time T [s]")
+        ax.grid(alpha=0.3)
+        legend_outside(ax)
+        fig.suptitle(head, fontsize=10)
+        save(fig, path)
+        return path
+    fig, axes = _figure(1, len(panels), figsize=(5.2 * len(panels) + 2, 4), squeeze=False)
+    for ax, (col, xlabel, scale) in zip(axes[0], panels):
         pts = [(scale * r[col], r["duration"]) for r in ok if math.isfinite(r[col])]
         if pts:
             ax.plot(*zip(*pts), "o", ms=4, color="C0", alpha=0.6, label=f"certified ({len(pts)})")
@@ -43,11 +76,9 @@ def pareto(rows: list[dict], path: Path, title: str = "", best: str | None = Non
         ax.set_xlabel(xlabel)
         ax.set_ylabel("minimum time T [s]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="best")
-    n_bad = len(rows) - len(ok)
-    fig.suptitle(f"{title} ({len(rows)} candidates, {n_bad} not solved or not certified)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    legend_outside(axes[0][-1])
+    fig.suptitle(head, fontsize=10)
+    save(fig, path)
     return path
 
 
@@ -69,18 +100,17 @@ def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: 
         ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), fontsize=8)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("minimum time T [s]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    legend_outside(ax)
+    save(fig, path)
     return path
 
 
 def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = "") -> Path:
     """Two parameters: minimum time as colour at every candidate; x where it is not solved or not
     certified (the reason is in the table)."""
-    fig, ax = _figure(figsize=(6.4, 5))
+    fig, ax = _figure(figsize=(7.0, 5.4))
     ok = [r for r in rows if r["status"] == "optimal" and r["certified"] and math.isfinite(r["duration"])]
     bad = [r for r in rows if r not in ok]
     if ok:
@@ -94,8 +124,10 @@ def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = ""
                 label=f"infeasible / not certified ({len(bad)})")
     ax.set_xlabel(xcol)
     ax.set_ylabel(ycol)
-    ax.set_title(title)
-    ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    ax.set_title(title, fontsize=10)
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:  # below the axes: the colour bar takes the right-hand side
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.0, -0.12), borderaxespad=0.0,
+                  fontsize=8, frameon=False)
+    save(fig, path)
     return path

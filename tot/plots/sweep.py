@@ -118,7 +118,7 @@ def grid_map(rows: list[dict], xcol: str, ycol: str, path: Path, title: str = ""
                         cmap="viridis_r", s=60, marker="s")
         fig.colorbar(sc, ax=ax, label="minimum time T [s]")
         b = min(ok, key=lambda r: r["duration"])
-        ax.plot(b[xcol], b[ycol], "*", ms=14, color="C3", label=f"best: T = {b['duration']:.5g} s")
+        ax.plot(b[xcol], b[ycol], "*", ms=16, mfc="none", mec="C3", mew=1.6, label=f"best: T = {b['duration']:.5g} s")
     if bad:
         ax.plot([r[xcol] for r in bad], [r[ycol] for r in bad], "x", color="0.5",
                 label=f"infeasible / not certified ({len(bad)})")

@@ -1,0 +1,189 @@
+"""The plots as a reviewer reads them (issue 26), on figures made from real small results:
+no axis uses offset notation (a constant S = 100 % with 1e-13 wiggles once read ``1e-13+1e2``),
+S axes span 0 to 100 % (further only when S exceeds it), log axes end below at a stated floor
+(not 1e-314), legends do not sit on the data, degenerate Pareto panels are dropped, the GIF is
+large enough to read."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tot
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+
+@pytest.fixture(scope="module")
+def solved():
+    """fig2_system2 (two tendons, S = 100 % along the whole optimal motion) at N = 40: ~1 s."""
+    p = tot.Problem.from_file(PROBLEMS / "fig2_system2.yaml")
+    return p, tot.solve(p, solver="integrator", grid=40), tot.solve(p, solver="collocation", grid=40)
+
+
+@pytest.fixture(scope="module")
+def sims(solved):
+    from tot.control import simulate
+
+    p, r, _ = solved
+    return [simulate(p, r, controller=k) for k in ("open-loop", "nominal", "robust")]
+
+
+def _drawn(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    return fig
+
+
+def _no_offset(fig):
+    """Every axis of every axes (colour bars included) reads its ticks without an offset."""
+    _drawn(fig)
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            fmt = axis.get_major_formatter()
+            assert getattr(fmt, "offset", 0) == 0, (ax.get_title(), axis.axis_name, fmt.get_offset())
+            assert fmt.get_offset() == "", (ax.get_title(), axis.axis_name, fmt.get_offset())
+
+
+def _legends_off_data(fig):
+    """No legend box intersects the data area (the axes patch) of any axes of the figure."""
+    _drawn(fig)
+    r = fig.canvas.get_renderer()
+    boxes = [ax.get_window_extent(r) for ax in fig.axes]
+    n = 0
+    for ax in fig.axes:
+        leg = ax.get_legend()
+        if leg is None:
+            continue
+        n += 1
+        lb = leg.get_window_extent(r)
+        for b in boxes:
+            ov_x = min(lb.x1, b.x1) - max(lb.x0, b.x0)
+            ov_y = min(lb.y1, b.y1) - max(lb.y0, b.y0)
+            assert ov_x <= 0.5 or ov_y <= 0.5, f"legend of {ax.get_title()!r} over the data of an axes"
+    return n
+
+
+def _percent(ax, margin=None, peak=1.0):
+    """0 to 100 % (4 % headroom), or to the peak S (a fraction) when it is above 100 %."""
+    lo, hi = ax.get_ylim()
+    assert lo == 0.0 and hi == pytest.approx(104.0 * max(1.0, peak), rel=1e-6), (lo, hi, peak)
+    if margin is not None:  # the margin delta drawn and labelled in percent
+        labels = ax.get_legend_handles_labels()[1]
+        assert any(f"{100 * margin:.0f} %" in lb for lb in labels), labels
+
+
+def test_solve_plots(solved, tmp_path):
+    from tot.plots import solve as ps
+
+    p, r, c = solved
+    assert np.ptp(r.saturation) < 1e-9 and np.ptp(r.saturation) > 0  # the case that produced `1e-13+1e2`
+    fig = ps.tensions(r, p.model.tendon_names, p.tension_box(), tmp_path / "t.png", problem=p)
+    _no_offset(fig)
+    assert _legends_off_data(fig) == 2
+    _percent(fig.axes[1], p.margin)
+    fig = ps.saturation([r, c], tmp_path / "s.png", margin=p.margin, problem=p)
+    _no_offset(fig)
+    _legends_off_data(fig)
+    _percent(fig.axes[0], p.margin)
+    fig = ps.phase_plane([r, c], tmp_path / "p.png")
+    _no_offset(fig)
+    _legends_off_data(fig)
+
+
+def test_smooth_plots(solved, tmp_path):
+    """The smooth plots on two real results (integrator as the 'bang-bang', collocation in the
+    smooth role, with its finite-difference tension rates): the plotting, not the smoother."""
+    from tot.plots import smooth as ps
+
+    p, r, c = solved
+    c.extra["tension_rates"] = np.gradient(c.tensions, c.time, axis=0)
+    R = float(np.max(np.abs(c.extra["tension_rates"])))
+    for fig in (ps.tensions(c, r, p.model.tendon_names, p.tension_box(), tmp_path / "a.png"),
+                ps.phase_plane(c, r, tmp_path / "b.png"),
+                ps.rates(c, p.model.tendon_names, R, tmp_path / "c.png"),
+                ps.tradeoff(np.array([1e2, 1e3, 1e4]), np.array([0.4, 0.3, c.duration]), r.duration,
+                            tmp_path / "d.png")):
+        _no_offset(fig)
+        assert _legends_off_data(fig) == 1
+
+
+def test_control_plots(solved, sims, tmp_path):
+    from tot.plots import control as pc
+
+    p, _, _ = solved
+    assert min(float(np.min(s.V1)) for s in sims) == 0.0  # V1(0) = 0: once drawn at 1e-300
+    for s in sims:
+        fig = pc.lyapunov(s, tmp_path / "v.png")
+        lo, hi = fig.axes[0].get_ylim()
+        assert lo == pytest.approx(float(np.max(s.V1)) * 10.0 ** -pc.DECADES, rel=1e-9)
+        assert f"floor {lo:.1e}" in fig.axes[0].get_ylabel()
+        _no_offset(fig)
+        _legends_off_data(fig)
+        for fig in (pc.tracking_error(s, p.model.coords, tmp_path / "z.png"),
+                    pc.tensions(s, p.model.tendon_names, tmp_path / "t.png")):
+            _no_offset(fig)
+            _legends_off_data(fig)
+    fig = pc.comparison(sims, tmp_path / "c.png")
+    peak = max(float(np.max(np.abs(s.z))) for s in sims)
+    assert fig.axes[0].get_ylim()[0] == pytest.approx(peak * 10.0 ** -pc.DECADES, rel=1e-9)
+    _no_offset(fig)
+    assert _legends_off_data(fig) == 1
+    fig = pc.saturation(sims, tmp_path / "s.png")
+    _percent(fig.axes[0], peak=max(float(np.max(s.S)) for s in sims))
+    assert max(float(np.max(ln.get_ydata())) for ln in fig.axes[0].lines) > 50  # plotted in percent, not 0..1
+    _no_offset(fig)
+    assert _legends_off_data(fig) == 1
+    # coinciding runs (nominal and robust at k_d = 0) keep distinct dashes
+    styles = [ln.get_linestyle() for ln in fig.axes[0].lines if not ln.get_label().startswith("_")]
+    assert len(set(styles)) == len(sims)
+
+
+def _rows(solved):
+    p, r, c = solved
+    fy = float(np.sum(p.tension_box()[1]))
+    return [{"key": k, "status": x.status.value, "certified": bool(x.certificate.ok), "duration": x.duration,
+             "peak_saturation": float(np.max(x.saturation)), "total_yield": fy + dy, "a": a, "b": b}
+            for k, (x, dy, a, b) in enumerate([(r, 0.0, 0.1, 1.0), (c, 0.0, 0.2, 1.0), (r, 50.0, 0.1, 2.0),
+                                               (c, 50.0, 0.2, 2.0)])]
+
+
+def test_sweep_plots(solved, tmp_path, monkeypatch):
+    from tot.plots import sweep as psw
+
+    made = []
+    save = psw.save
+    monkeypatch.setattr(psw, "save", lambda fig, path: (made.append(fig), save(fig, path)))
+    rows = _rows(solved)
+    rows_same = [dict(x, total_yield=rows[0]["total_yield"]) for x in rows]
+    # S is 100 % for every candidate: no S panel, the yield panel stays; with the yield constant
+    # too, the sorted minimum times, both constants named in the title
+    for rr, xlabel in ((rows, "total tendon yield [N]"), (rows_same, "candidate, by minimum time")):
+        made.clear()
+        psw.pareto(rr, tmp_path / "p.png", "t", best=0)
+        psw.grid_map(rr, "a", "b", tmp_path / "m.png", "t")
+        psw.curves([("t", rr, "a", 1.0)], tmp_path / "c.png", "t", "a")
+        pareto = made[0]
+        assert [ax.get_xlabel() for ax in pareto.axes] == [xlabel]
+        assert "peak S = 100 %" in pareto._suptitle.get_text()
+        assert ("total yield" in pareto._suptitle.get_text()) == (rr is rows_same)
+        for fig in made:
+            _no_offset(fig)
+            assert _legends_off_data(fig) == 1
+
+
+def test_gif_readable(solved, tmp_path):
+    """960 x 540 px frames; no caption under 10 pt (17 px at 120 dpi; once 7 pt = 8 px)."""
+    from matplotlib.text import Text
+    from PIL import Image
+
+    from tot.plots.animation import animate, draw
+
+    p, r, _ = solved
+    out = animate(r, p, tmp_path, frames=4, formats=("gif",))
+    with Image.open(out["gif"]) as im:
+        assert im.size == (960, 540)
+    fig = _drawn(draw(p, tensions=r.tensions[0]))
+    sizes = [t.get_fontsize() for t in fig.findobj(Text) if t.get_text().strip() and t.get_visible()]
+    assert sizes and min(sizes) >= 10, sorted(sizes)[:5]
+    _no_offset(fig)

@@ -31,5 +31,7 @@ def __getattr__(name: str):
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value  # cached, so tools that read the module's namespace (pdoc) see it
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

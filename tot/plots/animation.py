@@ -102,6 +102,12 @@ class _Artist:
             ax.set_ylabel(r"$y$ [m]")
             ax.set_zlabel(r"$z$ [m]")
             ax.view_init(elev=22, azim=-60)
+            from matplotlib.ticker import MaxNLocator
+
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # fewer ticks: 7 per axis ran into each other
+                axis.set_major_locator(MaxNLocator(4))
+            ax.set_box_aspect(None, zoom=0.82)  # room for the z label inside the panel (constrained
+            # layout does not see a 3D axes' labels; the label ran into the bar chart's tendon names)
         self.ax = ax
         fig.suptitle(title, fontsize=12)
         ax.set_title("red squares: fixed nodes" + ("; rings: pulley tendons" if scene.rings else ""), fontsize=10)

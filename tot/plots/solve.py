@@ -19,17 +19,28 @@ _KIND_MARKERS = {"tangent": "o", "discontinuity": "s", "singular": "D", "acc-dec
 MVC_CAP = 3.0  # the phase plane shows sdot up to MVC_CAP x the largest sdot of the solutions
 
 
+def _plotted(r: Result) -> bool:
+    """Optimal results, and those whose profile the solver returned but whose certificate then
+    failed (an external reference such as toppra, checked between its grid points): drawn and
+    labelled uncertified."""
+    return (r.status == Status.OPTIMAL or bool(r.extra.get("certificate_failed"))) and r.sdot.size > 0
+
+
+def _name(r: Result) -> str:
+    return r.solver + ("" if r.status == Status.OPTIMAL else " (uncertified)")
+
+
 def _switch_times(result: Result) -> np.ndarray:
     return np.array([float(np.interp(sp.s, result.s, result.time)) for sp in result.switch_points])
 
 
 def phase_plane(results: list[Result], path: str | Path | None = None, title: str = "", ax=None):
-    """Fig. 7b analogue: sdot(s) of every optimal result, the maximum-velocity curve (MVC) and
-    the switch points (marker by kind). The sdot axis ends at MVC_CAP x the largest sdot of the
+    """Fig. 7b analogue: sdot(s) of every optimal result (and of an uncertified external one,
+    labelled so), the maximum-velocity curve (MVC) and the switch points (marker by kind). The sdot axis ends at MVC_CAP x the largest sdot of the
     solutions; where the MVC runs above that it is drawn at the top edge, hatched, and the
     legend gives its true maximum."""
     fig, ax = new_figure() if ax is None else (ax.figure, ax)
-    ok = [r for r in results if r.status == Status.OPTIMAL]
+    ok = [r for r in results if _plotted(r)]
     top = MVC_CAP * max([float(np.max(r.sdot)) for r in ok] + [1e-9])
     ref = next((r for r in ok if r.mvc.size), None)
     if ref is not None:
@@ -45,7 +56,7 @@ def phase_plane(results: list[Result], path: str | Path | None = None, title: st
     seen = set()
     for r in ok:
         ax.plot(r.s, r.sdot, ls=_STYLES.get(r.solver, "-"), lw=1.5,
-                label=f"{r.solver} ({r.allocation}): $T$ = {r.duration:.5g} s")
+                label=f"{_name(r)} ({r.allocation}): $T$ = {r.duration:.5g} s")
         for sp in r.switch_points:
             lab = None if sp.kind in seen else f"switch point: {sp.kind}"
             seen.add(sp.kind)
@@ -149,9 +160,9 @@ def saturation(results: list[Result], path: str | Path | None = None, title: str
     fig, ax = new_figure(figsize=(7.5, 3.4)) if ax is None else (ax.figure, ax)
     peak = 1.0
     for r in results:
-        if r.status == Status.OPTIMAL and r.saturation.size:
+        if _plotted(r) and r.saturation.size:
             t, _, sat = _dense(r, problem)
-            ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
+            ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=_name(r))
             peak = max(peak, float(np.max(sat)))
     percent_axis(ax, peak, margin)
     ax.set_xlabel(r"time $t$ [s]")

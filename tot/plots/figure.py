@@ -59,7 +59,8 @@ def percent_axis(ax, peak: float = 1.0, margin: float | None = None, fraction: b
     if fraction:
         ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{100 * v:.0f}"))
     if margin is not None:
-        ax.axhline(k * margin, color="k", lw=0.8, ls="--", label=rf"margin $\delta$ = {100 * margin:.0f} %")
+        ax.axhline(k * margin, color="0.35", lw=0.9, ls="--", zorder=1.5,  # under S where S = delta
+                   label=rf"margin $\delta$ = {100 * margin:.0f} %")
 
 
 def log_floor(ax, values, floor: float, axis: str = "y") -> float:

@@ -85,7 +85,8 @@ def pareto(rows: list[dict], path: Path, title: str = "", best: str | None = Non
 def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: str = "",
            xlabel: str = "", marks: list[tuple[str, float, float]] = ()) -> Path:
     """Minimum time against a parameter: ``series`` of (label, rows, column, x scale); the x
-    value plotted is row[column] / scale. ``marks``: labelled points (label, x, T)."""
+    value plotted is row[column] / scale; candidates not solved or not certified are x at the foot
+    of the axes. ``marks``: labelled points (label, x, T)."""
     fig, ax = _figure(figsize=(7, 4.2))
     for i, (label, rows, col, scale) in enumerate(series):
         pts = sorted((r[col] / scale, r["duration"]) for r in rows
@@ -94,7 +95,9 @@ def curves(series: list[tuple[str, list[dict], str, float]], path: Path, title: 
             ax.plot(*zip(*pts), "o-", ms=3, lw=1.3, color=f"C{i}", label=label)
         bad = [r[col] / scale for r in rows if not (r["status"] == "optimal" and r["certified"])]
         if bad:
-            ax.plot(bad, [0.0] * len(bad), "x", color=f"C{i}", label=f"{label}: not solved ({len(bad)})")
+            # at the foot of the axes (not at T = 0, which stretched the time axis down to zero)
+            ax.plot(bad, [0.03] * len(bad), "x", color=f"C{i}", transform=ax.get_xaxis_transform(),
+                    label=f"{label}: not solved ({len(bad)})")
     for label, x, y in marks:
         ax.plot(x, y, "*", ms=11, color="k")
         ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), fontsize=8)

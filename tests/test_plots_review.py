@@ -91,6 +91,22 @@ def test_solve_plots(solved, tmp_path):
     _legends_off_data(fig)
 
 
+def test_uncertified_external_drawn(solved):
+    """An external reference whose certificate failed (toppra, between its grid points) is drawn
+    and labelled uncertified, from its node samples (it has no trajectory)."""
+    import copy
+
+    from tot.plots import solve as ps
+    from tot.result import Status
+
+    p, r, c = solved
+    ext = copy.copy(c)
+    ext.solver, ext.status, ext.extra = "toppra", Status.FAILED, {**c.extra, "external": True, "certificate_failed": True}
+    for fig in (ps.phase_plane([r, ext]), ps.saturation([r, ext], margin=p.margin, problem=p)):
+        labels = fig.axes[0].get_legend_handles_labels()[1]
+        assert any(lb.startswith("toppra (uncertified)") for lb in labels), labels
+
+
 def test_smooth_plots(solved, tmp_path):
     """The smooth plots on two real results (integrator as the 'bang-bang', collocation in the
     smooth role, with its finite-difference tension rates): the plotting, not the smoother."""

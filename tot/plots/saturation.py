@@ -76,7 +76,7 @@ def path_map(s, b, S_inf, S_2, png=None, name="", ax=None, log_b: bool | None = 
     if log_b is None:
         log_b = bool(b[0] > 0 and b.size > 2 and np.allclose(np.diff(np.log(b)), np.log(b[1] / b[0])))
     fig, axes = new_figure(1, 2, figsize=(10, 4.2), sharey=True) if ax is None else (ax[0].figure, ax)
-    ylab = r"load scale $b = \dot s^2$ [1/s$^2$]" + (" (log)" if log_b else "")
+    ylab = r"load scale $b = \dot{s}^2$ [1/s$^2$]" + (" (log)" if log_b else "")
     cs = _panel(axes[0], s, b, S_inf, rf"{name}: $p = \infty$", r"path parameter $s$", ylab, log_b)
     _panel(axes[1], s, b, S_2, rf"{name}: $p = 2$", r"path parameter $s$", "", log_b)
     _colorbar(fig, cs, axes)

@@ -101,8 +101,9 @@ def switch_nodes(result: Result) -> np.ndarray:
 def _dense(result: Result, problem):
     """Times, tensions, saturation at the nodes, with the nodes of every switch taken twice
     when the problem is known: left and right of the jump of the path acceleration (so a
-    switch shows as a jump, not as a one-sample spike)."""
-    if problem is not None and result.s.size >= 2:
+    switch shows as a jump, not as a one-sample spike). An uncertified result (no trajectory):
+    its node samples."""
+    if problem is not None and result.s.size >= 2 and result.status == Status.OPTIMAL:
         traj = result.trajectory(problem)
         sw = switch_nodes(result)
         right = traj(result.time)

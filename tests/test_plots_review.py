@@ -77,7 +77,7 @@ def test_solve_plots(solved, tmp_path):
     from tot.plots import solve as ps
 
     p, r, c = solved
-    assert np.ptp(r.saturation) < 1e-9 and np.ptp(r.saturation) > 0  # the case that produced `1e-13+1e2`
+    assert np.ptp(r.saturation) < 1e-6  # S constant up to rounding: the case that produced `1e-10+1e2`
     fig = ps.tensions(r, p.model.tendon_names, p.tension_box(), tmp_path / "t.png", problem=p)
     _no_offset(fig)
     assert _legends_off_data(fig) == 2

@@ -44,7 +44,9 @@ def test_api_reference_builds(tmp_path):
         assert mod.replace(".", "/") + ".html" in pages, mod
     assert not any(p.startswith(("tot/commands", "tot/sweep", "tot/cli")) for p in pages), sorted(pages)
     for p in tmp_path.rglob("*.html"):  # the docstrings' rST roles became code, not raw text
-        assert not re.search(r":(mod|func|class):`", p.read_text()), p
+        text = p.read_text()
+        assert not re.search(r":(mod|func|class):`", text), p
+        assert "::</p>" not in text, p  # an rST literal-block marker left as text
     top = (tmp_path / "tot.html").read_text()
     for name in ("Problem", "solve", "Result", "Certificate"):
         assert re.search(rf'id="{name}"', top) or f">{name}<" in top, name

@@ -5,7 +5,7 @@ Agile Robotic Tensegrity Structures" (ACC 2003). Data flows one way:
 spec -> model -> path dynamics -> constraints -> solver -> result -> plots / CLI.
 
 The public Python API (loaded lazily: ``import tot`` imports none of numpy, CasADi or
-matplotlib until a name is used)::
+matplotlib until a name is used):
 
     import tot
     problem = tot.Problem.from_file("problems/two_link_pulley.yaml")

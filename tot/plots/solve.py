@@ -12,11 +12,22 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Result, Status
-from .figure import legend_outside, new_figure, save
+from .figure import legend_outside, new_figure, percent_axis, save
 
 _STYLES = {"integrator": "-", "reachability": (0, (5, 2)), "collocation": "--", "toppra": ":"}
 _KIND_MARKERS = {"tangent": "o", "discontinuity": "s", "singular": "D", "acc-dec": "^"}
 MVC_CAP = 3.0  # the phase plane shows sdot up to MVC_CAP x the largest sdot of the solutions
+
+
+def _plotted(r: Result) -> bool:
+    """Optimal results, and those whose profile the solver returned but whose certificate then
+    failed (an external reference such as toppra, checked between its grid points): drawn and
+    labelled uncertified."""
+    return (r.status == Status.OPTIMAL or bool(r.extra.get("certificate_failed"))) and r.sdot.size > 0
+
+
+def _name(r: Result) -> str:
+    return r.solver + ("" if r.status == Status.OPTIMAL else " (uncertified)")
 
 
 def _switch_times(result: Result) -> np.ndarray:
@@ -24,12 +35,12 @@ def _switch_times(result: Result) -> np.ndarray:
 
 
 def phase_plane(results: list[Result], path: str | Path | None = None, title: str = "", ax=None):
-    """Fig. 7b analogue: sdot(s) of every optimal result, the maximum-velocity curve (MVC) and
-    the switch points (marker by kind). The sdot axis ends at MVC_CAP x the largest sdot of the
+    """Fig. 7b analogue: sdot(s) of every optimal result (and of an uncertified external one,
+    labelled so), the maximum-velocity curve (MVC) and the switch points (marker by kind). The sdot axis ends at MVC_CAP x the largest sdot of the
     solutions; where the MVC runs above that it is drawn at the top edge, hatched, and the
     legend gives its true maximum."""
     fig, ax = new_figure() if ax is None else (ax.figure, ax)
-    ok = [r for r in results if r.status == Status.OPTIMAL]
+    ok = [r for r in results if _plotted(r)]
     top = MVC_CAP * max([float(np.max(r.sdot)) for r in ok] + [1e-9])
     ref = next((r for r in ok if r.mvc.size), None)
     if ref is not None:
@@ -45,7 +56,7 @@ def phase_plane(results: list[Result], path: str | Path | None = None, title: st
     seen = set()
     for r in ok:
         ax.plot(r.s, r.sdot, ls=_STYLES.get(r.solver, "-"), lw=1.5,
-                label=f"{r.solver} ({r.allocation}): $T$ = {r.duration:.5g} s")
+                label=f"{_name(r)} ({r.allocation}): $T$ = {r.duration:.5g} s")
         for sp in r.switch_points:
             lab = None if sp.kind in seen else f"switch point: {sp.kind}"
             seen.add(sp.kind)
@@ -90,8 +101,9 @@ def switch_nodes(result: Result) -> np.ndarray:
 def _dense(result: Result, problem):
     """Times, tensions, saturation at the nodes, with the nodes of every switch taken twice
     when the problem is known: left and right of the jump of the path acceleration (so a
-    switch shows as a jump, not as a one-sample spike)."""
-    if problem is not None and result.s.size >= 2:
+    switch shows as a jump, not as a one-sample spike). An uncertified result (no trajectory):
+    its node samples."""
+    if problem is not None and result.s.size >= 2 and result.status == Status.OPTIMAL:
         traj = result.trajectory(problem)
         sw = switch_nodes(result)
         right = traj(result.time)
@@ -106,8 +118,9 @@ def _dense(result: Result, problem):
 def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = None, title: str = "",
              ax=None, problem=None):
     """Fig. 7a analogue: tendon forces against time (top; grouped by tendon family when there
-    are many) and the percent saturation S(t) (bottom). ``ax`` is a pair of axes. With
-    ``problem`` both sides of every switch are drawn (see switch_nodes)."""
+    are many) and the percent saturation S(t) (bottom, 0 to 100 %, the margin delta dashed when ``problem``
+    is given). ``ax`` is a pair of axes. With ``problem`` both sides of every switch are drawn
+    (see switch_nodes)."""
     if ax is None:
         fig, (ax1, ax2) = new_figure(2, 1, figsize=(7.5, 5.6), sharex=True)
     else:
@@ -131,6 +144,7 @@ def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = N
     ax1.grid(alpha=0.3)
     legend_outside(ax1, ncol=1 if len(groups) <= 12 else 2)
     ax2.plot(t, 100 * sat, color="C4", label=r"$S(t) = \|D(t - t_d)\|_\infty$")
+    percent_axis(ax2, float(np.max(sat)) if sat.size else 1.0, problem.margin if problem is not None else None)
     ax2.set_ylabel(r"saturation $S$ [%]")
     ax2.set_xlabel(r"time $t$ [s]")
     ax2.grid(alpha=0.3)
@@ -142,14 +156,16 @@ def tensions(result: Result, tendon_names, t_bounds, path: str | Path | None = N
 def saturation(results: list[Result], path: str | Path | None = None, title: str = "", margin: float = 1.0,
                ax=None, problem=None):
     """Percent saturation S(t) = ||D (t - t_d)||_inf (eq. 3) of each solver's tensions; the
-    dashed line is the margin delta of Theorem 1 (S <= delta). With ``problem`` S is evaluated
+    dashed line is the margin delta of Theorem 1 (S <= delta); the axis runs from 0 to 100 %. With ``problem`` S is evaluated
     on both sides of every switch (so the jumps at the switches show as jumps)."""
     fig, ax = new_figure(figsize=(7.5, 3.4)) if ax is None else (ax.figure, ax)
+    peak = 1.0
     for r in results:
-        if r.status == Status.OPTIMAL and r.saturation.size:
+        if _plotted(r) and r.saturation.size:
             t, _, sat = _dense(r, problem)
-            ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=r.solver)
-    ax.axhline(100.0 * margin, color="k", lw=0.8, ls="--", label=rf"margin $\delta$ = {margin:g}")
+            ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=_name(r))
+            peak = max(peak, float(np.max(sat)))
+    percent_axis(ax, peak, margin)
     ax.set_xlabel(r"time $t$ [s]")
     ax.set_ylabel(r"saturation $S$ [%]")
     ax.set_title(title or "percent saturation", fontsize=10)

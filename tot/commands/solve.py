@@ -202,13 +202,13 @@ def run(args) -> int:
             from ..plots import solve as plotting
 
             ext = args.format
-            plotting.phase_plane(ok, d / f"phase_plane.{ext}", f"{problem.name}: phase plane")
+            plotting.phase_plane(results, d / f"phase_plane.{ext}", f"{problem.name}: phase plane")
             if problem.has_tendons:
                 best = ok[0]
                 plotting.tensions(best, problem.model.tendon_names, problem.tension_box(), d / f"tensions.{ext}",
                                   f"{problem.name}: tendon forces ({best.solver}, {best.allocation})",
                                   problem=problem)
-                plotting.saturation(ok, d / f"saturation.{ext}", f"{problem.name}: percent saturation",
+                plotting.saturation(results, d / f"saturation.{ext}", f"{problem.name}: percent saturation",
                                     problem.margin, problem=problem)
     js.write(payload)
     ui.say(f"results in {out.path}/")

@@ -17,13 +17,13 @@ from typing import NamedTuple
 import numpy as np
 
 from . import allocation as alloc
+from .allocation.box import TOL_REL  # per tendon: relative to the width of its box (with a floor)
 from .constraints.discretization import POSITIONS
 from .constraints.limits import LIMITS
 from .hermite import at, segment_times
 from .problem import Problem
 from .result import Certificate, Profile, Result, Status
 
-TOL_REL = 1e-6
 
 
 class Samples(NamedTuple):
@@ -124,7 +124,8 @@ def _tensions_finite(problem: Problem, G: np.ndarray, tau: np.ndarray, good: np.
 
 
 SUBSAMPLES = POSITIONS  # positions within each segment that are checked (and enforced)
-BETWEEN = (0.25, 0.75)  # further positions, reported only: the O(ds^2) interpolation error
+BETWEEN = (0.25, 0.75)  # the quarter points: with SUBSAMPLES the five positions W5
+W5 = (0.0, 0.25, 0.5, 0.75, 1.0)  # equally spaced: the between-sample bound of _bound
 
 
 def _sample(s, a_seg, b, w, a_end=None):
@@ -138,53 +139,152 @@ def _nanmax(x: float, y: float) -> float:
     return x if np.isnan(x) else (y if np.isnan(y) else max(x, y))
 
 
+SAFETY = 2.0  # factor on the second-difference remainder of _bound
+
+
+def _bound(F: np.ndarray) -> np.ndarray:
+    """An upper bound of a one-sided excess f (<= 0 inside) over whole segments, from its values
+    F (nk, 5, r) at the equally spaced positions W5 of every segment (spacing h = ds / 4).
+
+    On the interval [x_j, x_j+1] (u in [0, 1]) f lies below its chord plus the parabola of its
+    concavity, f <= F_j + d u + c u (1 - u) with d = F_j+1 - F_j and 2 c = h^2 max(-f'', 0)
+    there (f - chord vanishes at both ends), whose maximum is taken in closed form (at
+    u* = 1/2 + d / (2 c), clipped to [0, 1]). h^2 f'' is estimated from the two nearest second
+    differences D = F_i-1 - 2 F_i + F_i+1 = h^2 f''(xi_i): 2 c = SAFETY (max(0, -min D) +
+    |D' - D''|), the second term the change of f'' across the interval, SAFETY = 2 for an f''
+    that varies within a stencil or a kink of f (min-max allocation). Exact for a quadratic f
+    (with the factor 2 to spare); the neglected term is O(h^4) in the fourth derivative.
+    Returns (nk, r); NaN anywhere gives inf."""
+    D = F[:, :-2] - 2.0 * F[:, 1:-1] + F[:, 2:]  # centers 1, 2, 3
+    Dp, Dq = D[:, [0, 0, 1, 1]], D[:, [1, 1, 2, 2]]  # the two stencils nearest to interval j = 0 .. 3
+    F0, d = F[:, :-1], np.diff(F, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = 0.5 * SAFETY * (np.maximum(-np.minimum(Dp, Dq), 0.0) + np.abs(Dp - Dq))
+        u = np.where(c > 0, np.clip(0.5 + d / np.where(c > 0, 2.0 * c, 1.0), 0.0, 1.0), (d > 0) * 1.0)
+        g = F0 + d * u + c * u * (1.0 - u)
+        out = np.max(np.maximum(g, np.maximum(F0, F[:, 1:])), axis=1)
+    bad = np.any(np.isnan(F), axis=1) | np.isnan(out)
+    return np.where(bad, np.inf, out)
+
+
+def _by_position(x3: np.ndarray, x2: np.ndarray) -> np.ndarray:
+    """(nk, 5, ...) in the order of W5 from the checked samples x3 (3 per segment: start,
+    midpoint, end) and the quarter points x2 (2 per segment)."""
+    nk = len(x3) // 3
+    a3, a2 = x3.reshape((nk, 3) + x3.shape[1:]), x2.reshape((nk, 2) + x2.shape[1:])
+    out = np.empty((nk, 5) + x3.shape[1:])
+    out[:, 0::2], out[:, 1::2] = a3, a2
+    return out
+
+
+def _finite_or_inf(x: np.ndarray) -> np.ndarray:
+    return np.where(np.isnan(x), np.inf, x)
+
+
 class _Excess:
-    """The certificate's reductions over a stream of sample chunks, in sample order: worst
-    tension excess beyond the box with its (sample, tendon), max |G t - tau|, every limit's
-    worst relative excess, max |tau|. Equal to the reductions over all samples at once."""
+    """The certificate's reductions over a stream of sample chunks, in sample order: at the
+    checked samples (start, midpoint, end of every segment) the worst tension excess beyond the
+    box with its (sample, tendon), max |G t - tau|, every limit's worst relative excess, max
+    |tau|; at the quarter points the same excesses (reported); over whole segments the bound of
+    :func:`_bound` per tendon (against its tolerance, TensionBox.tolerance) and per limit row.
+    Equal to the reductions over all samples at once."""
 
     def __init__(self, problem: Problem):
         self.problem = problem
         self.tensions = _Tensions(problem) if problem.has_tendons else None
-        self.best, self.worst = -np.inf, None
+        self.tensions_b = _Tensions(problem) if problem.has_tendons else None  # quarter points' stream
+        m = problem.model.m
+        self.best, self.worst, self.best_b = -np.inf, None, -np.inf
+        self.ratio, self.ratio_at = -np.inf, None  # worst bound / tolerance and its (s, tendon)
+        self.bound = -np.inf  # worst bound (N)
+        self.up, self.down = np.full(m, -np.inf), np.full(m, -np.inf)  # per tendon: beyond hi, below lo
         self.resid = float("nan") if not problem.has_tendons else -np.inf
         self.limits = [-np.inf] * len(LIMITS)
+        self.limits_b = [-np.inf] * len(LIMITS)
+        self.limits_bound = [-np.inf] * len(LIMITS)
+        self.limit_rows: dict[str, np.ndarray] = {}  # per limit: worst bound per component
         self.tau_max = 0.0
         self.any = False
 
-    def add(self, ss, x: Samples):
-        """Reduce one chunk. Returns (t, allocated): the chunk's tensions and where they were
-        allocated (None without tendons)."""
-        problem, tau, G = self.problem, x.tau, x.G
-        # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
-        bad = np.zeros(len(ss), dtype=bool)
-        out = None
+    @staticmethod
+    def _bad(n, x: Samples) -> np.ndarray:
+        bad = np.zeros(n, dtype=bool)
         for arr in x:
             if not np.isfinite(arr).all():  # (the per-sample test only where something is not finite)
-                bad |= ~np.all(np.isfinite(arr.reshape(len(ss), -1)), axis=1)
+                bad |= ~np.all(np.isfinite(arr.reshape(n, -1)), axis=1)
+        return bad
+
+    def add(self, ss, x: Samples, sb, xb: Samples):
+        """Reduce one chunk: checked samples (ss, x), quarter points (sb, xb). Returns (t,
+        allocated): the checked samples' tensions and where they were allocated (None without
+        tendons)."""
+        problem = self.problem
+        # NaN anywhere (profile, path, dynamics) fails: it is never read as a zero violation
+        bad, bad_b = self._bad(len(ss), x), self._bad(len(sb), xb)
+        out = None
         if self.tensions is not None:
-            todo = ~bad
-            t, _ = _tensions_finite(problem, G, tau, todo, self.tensions, saturation=False, finite=True)
-            out = (t, todo)
-            excess = np.nan_to_num(problem.box.excess(t), nan=np.inf)  # NaN: G t = tau unsolvable
-            excess[bad] = np.inf
+            box = problem.box
+            t, _ = _tensions_finite(problem, x.G, x.tau, ~bad, self.tensions, saturation=False, finite=True)
+            tb, _ = _tensions_finite(problem, xb.G, xb.tau, ~bad_b, self.tensions_b, saturation=False,
+                                     finite=True)
+            out = (t, ~bad)
+            excess = _finite_or_inf(box.excess(t))  # NaN: G t = tau unsolvable, or a bad sample
             k, j = np.unravel_index(np.argmax(excess), excess.shape)
             if excess[k, j] > self.best:  # the first of equal maxima, as one argmax over all
                 self.best = float(excess[k, j])
                 self.worst = (float(ss[k]), problem.model.tendon_names[j])
-            self.resid = _nanmax(self.resid, float(np.max(np.abs(np.einsum("knm,km->kn", G, t) - tau))))
-        elif np.any(bad) and self.best < np.inf:
-            self.best, self.worst = np.inf, (float(ss[int(np.argmax(bad))]), None)
-        exc = [limit.excess(problem, x) for limit in LIMITS]
-        self.limits = [_nanmax(v, np.inf if np.isnan(e) else e) for v, e in zip(self.limits, exc)]
-        if tau.size:
-            tm = float(np.max(np.abs(tau)))
-            self.tau_max = _nanmax(self.tau_max, tm if np.isfinite(tm) else np.inf)
+            self.best_b = max(self.best_b, float(np.max(_finite_or_inf(box.excess(tb)))))
+            F = _by_position(t, tb)  # (nk, 5, m)
+            up, down = _bound(F - box.hi), _bound(box.lo - F)
+            self.up, self.down = np.maximum(self.up, up.max(axis=0)), np.maximum(self.down, down.max(axis=0))
+            B = np.maximum(up, down)
+            r = B / box.tolerance
+            k, j = np.unravel_index(np.argmax(r), r.shape)
+            if r[k, j] > self.ratio:
+                self.ratio = float(r[k, j])
+                self.ratio_at = (float(ss[3 * k + 1]), problem.model.tendon_names[j])
+            self.bound = max(self.bound, float(np.max(B)))
+            for tt, xx in ((t, x), (tb, xb)):
+                ok = np.all(np.isfinite(tt), axis=1)
+                if np.all(ok):
+                    res = np.abs(np.einsum("knm,km->kn", xx.G, tt) - xx.tau)
+                else:
+                    res = np.abs(np.einsum("knm,km->kn", xx.G[ok], tt[ok]) - xx.tau[ok]) if np.any(ok) else None
+                if res is not None and res.size:
+                    self.resid = _nanmax(self.resid, float(np.max(res)))
+        elif (np.any(bad) or np.any(bad_b)) and self.best < np.inf:
+            self.best = self.ratio = self.bound = np.inf
+            where = ss[int(np.argmax(bad))] if np.any(bad) else sb[int(np.argmax(bad_b))]
+            self.worst = self.ratio_at = (float(where), None)
+        for i, limit in enumerate(LIMITS):
+            rows, rows_b = limit.excess_rows(problem, x), limit.excess_rows(problem, xb)
+            if rows is None or rows_b is None:  # a limit that reports only its worst excess
+                e, eb = (limit.excess(problem, y) for y in (x, xb))
+                e, eb = (np.inf if np.isnan(v) else v for v in (e, eb))
+                self.limits[i], self.limits_b[i] = max(self.limits[i], e), max(self.limits_b[i], eb)
+                self.limits_bound[i] = max(self.limits_bound[i], e, eb)
+                continue
+            rows, rows_b = _finite_or_inf(rows), _finite_or_inf(rows_b)
+            if not rows.shape[1]:
+                continue
+            self.limits[i] = max(self.limits[i], float(np.max(rows)))
+            self.limits_b[i] = max(self.limits_b[i], float(np.max(rows_b)))
+            Bl = _bound(_by_position(rows, rows_b)).max(axis=0)  # per row, over the chunk's segments
+            n = rows.shape[1] // 2
+            comp = np.maximum(Bl[:n], Bl[n:])  # the +x and -x rows of one component
+            prev = self.limit_rows.get(limit.name)
+            self.limit_rows[limit.name] = comp if prev is None else np.maximum(prev, comp)
+            self.limits_bound[i] = max(self.limits_bound[i], float(np.max(Bl)))
+        for tau in (x.tau, xb.tau):
+            if tau.size:
+                tm = float(np.max(np.abs(tau)))
+                self.tau_max = _nanmax(self.tau_max, tm if np.isfinite(tm) else np.inf)
         self.any = True
         return out
 
     def result(self):
-        """(viol, worst, resid, lim, tau_max) as the one-shot evaluation over all samples."""
+        """(viol, worst, resid, lim, tau_max) at the checked samples, as the one-shot
+        evaluation over all samples."""
         viol, worst = 0.0, None
         if self.any:
             viol = max(self.best, 0.0)
@@ -297,28 +397,39 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     times ``dt`` (Profile.segment_times) when given."""
     s, a_seg, b = (np.asarray(x, dtype=float) for x in (s, a_seg, b))
     a_end = a_seg if a_end is None else np.asarray(a_end, dtype=float)
-    scale = problem.box.scale
-    ex, ex_b = _Excess(problem), _Excess(problem)
+    box = problem.box
+    ex = _Excess(problem)
     collect = _nodes.collect if _nodes is not None else None
     for (ss, x, at), (sb, xb) in _streams(problem, s, a_seg, b, _nodes, a_end):
-        out = ex.add(ss, x)
+        out = ex.add(ss, x, sb, xb)
         if collect is not None and out is not None:
             collect[0][at[1]] = out[0][at[0]]
             collect[1][at[1]] = out[1][at[0]]
-        ex_b.add(sb, xb)
     viol, worst, resid, lim, tau_max = ex.result()
     cert = Certificate(samples=3 * (len(s) - 1), tolerance=TOL_REL, max_violation=viol,
-                       max_violation_rel=viol / scale, max_residual=resid, limit_violation=lim)
+                       max_violation_rel=viol / box.scale, max_residual=resid, limit_violation=lim)
     if worst is not None:
         cert.worst_s, cert.worst_tendon = worst
-    viol_b, _, _, lim_b, _ = ex_b.result()
-    cert.max_violation_between, cert.limit_violation_between = viol_b, lim_b
+    if ex.any:
+        cert.max_violation_between = max(ex.best_b, 0.0) if problem.has_tendons else 0.0
+        cert.limit_violation_between = max([0.0] + ex.limits_b)
+        cert.max_violation_bound = max(ex.bound, 0.0) if problem.has_tendons else 0.0
+        cert.violation_ratio = max(ex.ratio, 0.0) if problem.has_tendons else 0.0
+        cert.limit_violation_bound = max([0.0] + ex.limits_bound)
+        if ex.ratio > 1.0 and ex.ratio_at is not None:
+            cert.bound_s, cert.bound_tendon = ex.ratio_at
+    cert.samples_per_segment = len(W5)
+    cert.tolerance_floor = box.floor
+    cert.tolerance_min = float(np.min(box.tolerance)) if box.m else 0.0
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
-    cert.ok = bool(cert.max_violation_rel <= TOL_REL and cert.limit_violation <= TOL_REL
+    cert.ok = bool(cert.violation_ratio <= 1.0 and cert.limit_violation_bound <= TOL_REL
                    and cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
                    and np.isfinite(_duration(s, b, a_seg, a_end, dt)))
+    # per tendon and limit component, for the back-off of tot.solvers.base (not saved)
+    cert.excess_detail = {"tension_hi": ex.up, "tension_lo": ex.down, "limits": dict(ex.limit_rows),
+                          "tolerance": box.tolerance}
     return cert
 
 
@@ -392,9 +503,13 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
     elif not res.certificate.ok:
         c = res.certificate
         res.status = Status.FAILED
-        res.fail_s = c.worst_s
+        res.fail_s = c.bound_s if c.bound_s is not None else c.worst_s
         res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}"
                        + (f", tendon {c.worst_tendon}" if c.worst_tendon is not None else "")
-                       + f"; limit excess {c.limit_violation:.3g}; boundary error {c.boundary_error:.3g}")
+                       + f"; bound over every segment {c.max_violation_bound:.3g} N = "
+                       f"{c.violation_ratio:.3g} x the tolerance"
+                       + (f" at s = {c.bound_s:.6g}, tendon {c.bound_tendon}" if c.bound_s is not None else "")
+                       + f"; limit excess {c.limit_violation:.3g} (bound {c.limit_violation_bound:.3g}, "
+                       f"tolerance {c.tolerance:g}); boundary error {c.boundary_error:.3g}")
         res.extra["certificate_failed"] = True
     return res

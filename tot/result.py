@@ -91,8 +91,12 @@ class Profile:
 @dataclass
 class Certificate:
     """Independent check of a returned trajectory: tau recomputed from M, V, g of the model on a
-    dense resampling (start, midpoint and end of every segment, so every node with the accelerations of both
-    adjacent segments), tensions allocated by the problem's mode, bounds checked."""
+    dense resampling (positions 0, 1/4, 1/2, 3/4, 1 of every segment, so every node with the
+    accelerations of both adjacent segments), tensions allocated by the problem's mode, and a
+    bound of every excess over whole segments (samples plus a second-difference remainder)
+    checked against the tolerance: per tendon max(tolerance x box width, tolerance_floor), per
+    limit tolerance x its cap. ``max_violation`` and ``limit_violation`` are the excesses at the
+    points the grid solvers enforce (start, midpoint, end)."""
 
     max_violation: float = float("nan")  # N, worst tension beyond the (margin-shrunk) box
     max_violation_rel: float = float("nan")  # / max f_y
@@ -103,11 +107,20 @@ class Certificate:
     sdot_start: float = float("nan")
     sdot_end: float = float("nan")
     boundary_error: float = float("nan")
-    max_violation_between: float = float("nan")  # N, at the quarter points of every segment (reported only)
+    max_violation_between: float = float("nan")  # N, at the quarter points of every segment
     limit_violation_between: float = float("nan")
     samples: int = 0
     ok: bool = False
-    tolerance: float = 1e-6
+    tolerance: float = 1e-6  # per tendon x the width of its box; per limit x its cap
+    # the verdict (tot.certify): a bound of the excess over whole segments, not only at samples
+    max_violation_bound: float = float("nan")  # N, worst tension excess anywhere (tot.certify._bound)
+    violation_ratio: float = float("nan")  # worst bound / that tendon's tolerance: ok needs <= 1
+    limit_violation_bound: float = float("nan")  # worst relative limit excess anywhere: ok needs <= tolerance
+    bound_s: float | None = None  # segment midpoint of the worst ratio when it exceeds 1
+    bound_tendon: str | None = None
+    tolerance_floor: float = float("nan")  # N, the absolute floor of every tendon's tolerance
+    tolerance_min: float = float("nan")  # N, the smallest tendon tolerance
+    samples_per_segment: int = 0  # equally spaced positions per segment (both ends included)
 
     def __repr__(self) -> str:
         if not self.samples:

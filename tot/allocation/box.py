@@ -5,6 +5,8 @@
     S(t)  = ||D (t - t_d)||_inf                      percent saturation (eq. 3), as a fraction
     [lo, hi] = t_d -/+ delta (t_max - t_min) / 2     the box shrunk by the margin: S(t) <= delta
     gamma(t) = min_i min(t_i - t_min,i, t_max,i - t_i)   saturation margin (Corollary 1)
+    tol_i = max(TOL_REL (hi_i - lo_i), FLOOR_ULPS eps max_j max(|lo_j|, |hi_j|))
+                                                     the certificate's tolerance per tendon
 
 Every bound, S and gamma in tot is computed from a TensionBox (``Problem.box``).
 """
@@ -13,6 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+TOL_REL = 1e-6  # certificate tolerance per tendon, relative to the width of its (shrunk) box
+# absolute floor, in ulps of the tension scale (the largest |bound|): what rounding of tau and
+# of the allocation can reach (both are O(10) flops per tension with well-conditioned G; the
+# measured rounding-level excess of exact solvers is <= 16 ulps), 32x below it
+FLOOR_ULPS = 512
 
 
 def bounds(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:
@@ -69,6 +77,25 @@ class TensionBox:
     def scale(self) -> float:
         """The force unit of relative violations: max t_max (max f_y)."""
         return float(np.max(self.t_max)) if self.m else 1.0
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        """The certificate's tolerance per tendon (N): TOL_REL x the width of the shrunk box
+        [lo, hi], at least the floor :attr:`floor`."""
+        return np.maximum(TOL_REL * (self.hi - self.lo), self.floor)
+
+    @property
+    def floor(self) -> float:
+        """The absolute floor of :attr:`tolerance` (N): FLOOR_ULPS ulps of the tension scale
+        max(|lo|, |hi|) (rounding of the recomputed tensions stays far below it)."""
+        if not self.m:
+            return 0.0
+        return float(FLOOR_ULPS * np.finfo(float).eps * max(np.max(np.abs(self.lo)), np.max(np.abs(self.hi))))
+
+    def tighten(self, lo_by, hi_by) -> "TensionBox":
+        """The box [lo + lo_by, hi - hi_by] (margin 1: those are its bounds), for the back-off
+        of tot.solvers.base; ValueError if some tendon's box becomes empty."""
+        return TensionBox(self.lo + np.asarray(lo_by, dtype=float), self.hi - np.asarray(hi_by, dtype=float))
 
     def shrink(self, margin: float) -> "TensionBox":
         """The same box with the margin multiplied by ``margin`` (Theorem 1 (ii))."""

@@ -7,6 +7,11 @@ A limit bounds some quantity along the path; each Limit says, for a Problem,
 - ``b_max(problem, c)``: a cap on b = sdot^2 (velocity-type limits), or None;
 - ``excess(problem, x)``: the certificate's check, the worst relative excess (<= 0 inside) on
   recomputed samples x (tot.certify.Samples: q, qdot, qddot, tau);
+- ``excess_rows(problem, x)``: the same per sample and one-sided row, (K, r) relative to the
+  cap (x_i / cap_i - 1 and -x_i / cap_i - 1: each smooth along the path, so the certificate can
+  bound it between samples), or None (absent, or a limit that gives only ``excess``);
+- ``tighten(problem, by)``: the caps multiplied by (1 - by_i) per component (the back-off of
+  tot.solvers.base), as a dict of Problem fields;
 - ``toppra(problem, tc, inv_dyn, interp)``: the toppra constraint object, or None if toppra has none.
 
 ``LIMITS`` is the list that ``canonical`` (the rows), the certificate and the toppra adapter
@@ -35,7 +40,18 @@ class Limit:
         return None
 
     def excess(self, problem, x) -> float:
-        return 0.0
+        rows = self.excess_rows(problem, x)
+        return 0.0 if rows is None or not rows.size else float(np.max(rows))
+
+    def excess_rows(self, problem, x):
+        return None
+
+    def components(self, problem) -> int:
+        """Number of capped components (the rows of :meth:`excess_rows` are +/- of each)."""
+        return 0
+
+    def tighten(self, problem, by) -> dict:
+        return {}
 
     def toppra(self, problem, tc, inv_dyn, interp):
         return None
@@ -65,11 +81,20 @@ class SymmetricLimit(Limit):
         return (np.hstack([P, -P]), np.hstack([Q, -Q]), np.hstack([R - cap, -R - cap]),
                 tuple(f"{self.name} {i}{sg}" for sg in "+-" for i in range(n)))
 
-    def excess(self, problem, x) -> float:
+    def excess_rows(self, problem, x):
         cap = self.cap(problem)
         if cap is None:
-            return 0.0
-        return float(np.max(np.abs(getattr(x, self.quantity)) / cap - 1.0))
+            return None
+        r = getattr(x, self.quantity) / cap
+        return np.concatenate([r - 1.0, -r - 1.0], axis=1)
+
+    def components(self, problem) -> int:
+        cap = self.cap(problem)
+        return 0 if cap is None else len(cap)
+
+    def tighten(self, problem, by) -> dict:
+        cap = self.cap(problem)
+        return {} if cap is None else {self.attr: cap * (1.0 - np.asarray(by, dtype=float))}
 
 
 class QddotLimit(SymmetricLimit):
@@ -111,10 +136,19 @@ class QdotLimit(Limit):
         with np.errstate(divide="ignore"):
             return np.min((problem.qdot_max / np.abs(c.qs)) ** 2, axis=1)
 
-    def excess(self, problem, x) -> float:
+    def excess_rows(self, problem, x):
         if problem.qdot_max is None:
-            return 0.0
-        return float(np.max(np.abs(x.qdot) / problem.qdot_max - 1.0))
+            return None
+        r = x.qdot / problem.qdot_max
+        return np.concatenate([r - 1.0, -r - 1.0], axis=1)
+
+    def components(self, problem) -> int:
+        return 0 if problem.qdot_max is None else len(problem.qdot_max)
+
+    def tighten(self, problem, by) -> dict:
+        if problem.qdot_max is None:
+            return {}
+        return {"qdot_max": problem.qdot_max * (1.0 - np.asarray(by, dtype=float))}
 
     def toppra(self, problem, tc, inv_dyn, interp):
         return tc.JointVelocityConstraint(problem.qdot_max)

@@ -5,6 +5,15 @@ profile b(s) = sdot^2, raising InfeasibleError / TotError (with the s where it h
 failure. ``solve`` wraps it: profile, then tot.certify.finish (time samples, tensions,
 certificate) into the one Result type; it never raises for an infeasible or failed problem.
 
+Back-off (``backoff = True``: the grid solvers, which enforce their rows only at the start,
+midpoint and end of every segment): where the certificate's bound over whole segments exceeds a
+tendon's box or a limit's cap, the problem is re-solved with that tendon's bound moved in by
+BACKOFF_GAIN x the measured excess plus its tolerance, and that cap scaled down likewise
+(cumulative, at most BACKOFF_ROUNDS re-solves); the returned trajectory is that of the last
+solve, certified against the ORIGINAL problem. A grid too coarse for that (the back-off would
+take more than BACKOFF_MAX of a box width or cap, or empty a box) fails with its certificate
+and the advice to refine the grid. result.extra reports the rounds and the back-off used.
+
 Back-ends are found in one place, :func:`solver_names`: the built-in modules in ``BUILTIN``
 (in display order) and any installed package that declares an entry point in the group
 ``tot.solvers`` (``name = "pkg.module:SolverClass"``). A class decorated with :func:`register`
@@ -12,12 +21,16 @@ is available at once (e.g. from a test or a notebook).
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from abc import ABC, abstractmethod
 from importlib.util import find_spec
 
+import numpy as np
+
 from ..certify import finish
 from ..constraints import FacetLimitError
+from ..constraints.limits import LIMITS
 from ..errors import InfeasibleError, TotError
 from ..feasibility import precheck
 from ..heap import keep_freed_memory
@@ -30,6 +43,9 @@ __all__ = ["Solver", "Profile", "register", "get_solver", "solver_names", "BUILT
 
 BUILTIN = ("integrator", "reachability", "collocation", "toppra_adapter")  # modules, display order
 ENTRY_POINT_GROUP = "tot.solvers"
+BACKOFF_ROUNDS = 3  # re-solves at most
+BACKOFF_GAIN = 1.25  # a bound moves in by this x the measured excess (+ its tolerance)
+BACKOFF_MAX = 0.05  # of a tendon's box width or a limit's cap: beyond, the grid is too coarse
 
 
 class Solver(ABC):
@@ -37,6 +53,7 @@ class Solver(ABC):
     allocations: tuple[str, ...] = ALLOCATIONS
     requires: tuple[str, ...] = ()  # importable modules this back-end needs (optional extras)
     external: bool = False  # an outside reference: its certificate is reported, not enforced
+    backoff: bool = False  # re-solve with tightened bounds until the trajectory is certified
 
     @classmethod
     def available(cls) -> bool:
@@ -71,9 +88,83 @@ class Solver(ABC):
                           fail_s=err.s, solve_time_s=time.perf_counter() - t0)
         elapsed = time.perf_counter() - t0
         res = finish(problem, self.name, grid, prof, elapsed)
+        if self.backoff and not res.certificate.ok and np.isfinite(res.duration):
+            res = self._back_off(problem, grid, options, res, t0)
         res.extra["external"] = self.external
         res.problem = problem  # for result.trajectory()
         return res
+
+    def _back_off(self, problem: Problem, grid: int, options: dict, res: Result, t0: float) -> Result:
+        """Re-solve with the tendon bounds and limit caps moved in by what the certificate
+        measured beyond them (module docstring); the final result is certified against
+        ``problem``. Stops at the first certified result, after BACKOFF_ROUNDS, or when the
+        back-off would exceed BACKOFF_MAX (the grid is too coarse: the last result, failed,
+        says so)."""
+        box = problem.box
+        m = problem.model.m
+        lo_by, hi_by = np.zeros(m), np.zeros(m)
+        caps = {lim.name: np.zeros(lim.components(problem)) for lim in LIMITS if lim.components(problem)}
+        first = res.duration
+        rounds, why = 0, ""
+        while not res.certificate.ok and rounds < BACKOFF_ROUNDS:
+            c = res.certificate
+            d = getattr(c, "excess_detail", None)
+            if d is None or c.boundary_error > 1e-6 or not np.isfinite(c.violation_ratio):
+                why = "the certificate fails on more than the bounds"
+                break
+            tol = d["tolerance"]
+            moved = False
+            for by, e in ((hi_by, d["tension_hi"]), (lo_by, d["tension_lo"])):
+                over = e > 0.5 * tol
+                by[over] += BACKOFF_GAIN * e[over] + tol[over]
+                moved |= bool(np.any(over))
+            for name, e in d["limits"].items():
+                over = e > 0.5 * c.tolerance
+                if name in caps:
+                    caps[name][over] += BACKOFF_GAIN * e[over] + c.tolerance
+                    moved |= bool(np.any(over))
+            width = box.hi - box.lo
+            worst = max([0.0] + ([float(np.max((lo_by + hi_by) / width))] if m else [])
+                        + [float(np.max(v)) for v in caps.values() if v.size])
+            if not moved:
+                why = "nothing to back off"
+                break
+            if worst > BACKOFF_MAX:
+                why = (f"the grid is too coarse: certifying it would take a back-off of {worst:.3g} of a box "
+                       f"width or cap (more than {BACKOFF_MAX:g}); refine the grid")
+                break
+            tight = self._tightened(problem, lo_by, hi_by, caps)
+            rounds += 1
+            try:
+                prof = self.profile(tight, grid, **options)
+            except TotError as err:
+                why = f"the backed-off problem (round {rounds}) failed: {err}"
+                rounds -= 1
+                break
+            res = finish(problem, self.name, grid, prof, time.perf_counter() - t0)
+        res.solve_time_s = time.perf_counter() - t0
+        res.extra["backoff_rounds"] = rounds
+        res.extra["backoff_tension_N"] = float(np.max(np.maximum(lo_by, hi_by), initial=0.0))
+        res.extra["backoff_tension_rel"] = (float(np.max((lo_by + hi_by) / (box.hi - box.lo), initial=0.0))
+                                            if m else 0.0)
+        res.extra["backoff_limit_rel"] = max([0.0] + [float(np.max(v)) for v in caps.values() if v.size])
+        res.extra["duration_before_backoff"] = float(first)
+        if not res.certificate.ok:
+            res.message += f" (after {rounds} back-off round{'s' if rounds != 1 else ''}"
+            res.message += f": {why})" if why else ")"
+        return res
+
+    @staticmethod
+    def _tightened(problem: Problem, lo_by, hi_by, caps: dict) -> Problem:
+        """``problem`` with the box [lo + lo_by, hi - hi_by] and the caps scaled by (1 - by)."""
+        fields = {}
+        for lim in LIMITS:
+            if lim.name in caps:
+                fields.update(lim.tighten(problem, caps[lim.name]))
+        tight = dataclasses.replace(problem, **fields)
+        if problem.model.m:
+            object.__setattr__(tight, "_box", problem.box.tighten(lo_by, hi_by))  # Problem.box's cache
+        return tight
 
     @abstractmethod
     def profile(self, problem: Problem, grid: int, **options) -> Profile:

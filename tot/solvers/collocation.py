@@ -102,6 +102,7 @@ def _dm(A: sp.csc_matrix) -> ca.DM:
 @register
 class CollocationSolver(Solver):
     name = "collocation"
+    backoff = True  # enforces its rows at three points per segment: tot.solvers.base back-off
 
     def profile(self, problem: Problem, grid: int, warm_start: Profile | str | None = "auto",
                 tol: float = 1e-9, print_level: int = 0, max_iter: int = MAX_ITER,

@@ -380,6 +380,7 @@ def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str
 @register
 class ReachabilitySolver(Solver):
     name = "reachability"
+    backoff = True  # enforces its rows at three points per segment: tot.solvers.base back-off
 
     def profile(self, problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear", **_):
         """The discrete optimum on N = grid segments by ``scheme`` ("linear": a linear on each

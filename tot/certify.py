@@ -460,8 +460,9 @@ def _node_tensions(problem: Problem, G, tau, t, allocated):
 
 def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: float) -> Result:
     """Time samples at the nodes, tensions, saturation, certificate."""
-    s, b, a, a_end = prof.s, prof.b, prof.a, prof.a_end
-    v = np.sqrt(b)
+    s, a, a_end = prof.s, prof.a, prof.a_end
+    v = np.sqrt(prof.b)
+    b = v * v  # what the Result carries (sdot) and its trajectory uses: the certified representation
     with np.errstate(divide="ignore", invalid="ignore"):
         # a solver's own times (integrator), else the representation's exact segment times
         time = prof.time if prof.time is not None else prof.times()

@@ -51,33 +51,32 @@ def curved(a, a_end) -> np.ndarray:
 
 def at(s, b, a, a_end, w):
     """(s, a, b) at positions w (1-D, in [0, 1]) of every segment: arrays (K-1, len w) raveled
-    segment by segment (segment k's points first)."""
-    s, b, a, a_end = (np.asarray(x, dtype=float) for x in (s, b, a, a_end))
+    segment by segment (segment k's points first). :func:`state` at every (segment, w)."""
     w = np.atleast_1d(np.asarray(w, dtype=float))
-    ds = np.diff(s)
-    ss = s[:-1, None] + w[None, :] * ds[:, None]
-    cv = curved(a, a_end)
-    every = cv.size > 0 and bool(np.all(cv))  # (scheme "linear": no masked copies)
-    if not every:
-        bb = b[:-1, None] + w[None, :] * np.diff(b)[:, None]  # linear: today's expression
-        aa = np.repeat(a[:, None], len(w), axis=1)
+    N = len(s) - 1
+    return state(s, b, a, a_end, np.repeat(np.arange(N), len(w)), np.tile(w, N))
+
+
+def state(s, b, a, a_end, k, u):
+    """(s, a, b) of the representation at positions u in [0, 1] of segments k (arrays of one
+    shape): the one evaluation of a profile between its nodes, for the certificate (:func:`at`)
+    and the trajectory (tot.trajectory). Linear b and the segment's a where a_end == a, else the
+    Hermite cubic and a = b' / 2; at u = 0 and 1 exactly the node values (b_k, a_k; b_k+1, a_end_k)."""
+    s, b, a, a_end = (np.asarray(x, dtype=float) for x in (s, b, a, a_end))
+    k, u = np.asarray(k, dtype=np.intp), np.asarray(u, dtype=float)
+    s0, h = s[k], s[k + 1] - s[k]
+    b0, b1, ak, ae = b[k], b[k + 1], a[k], a_end[k]
+    ss = s0 + u * h
+    bb = b0 + u * (b1 - b0)  # linear: the chord
+    aa = ak.copy()
+    cv = ak != ae
     if np.any(cv):
-        sel = slice(None) if every else cv
-        b0, b1, h = b[:-1][sel, None], b[1:][sel, None], ds[sel, None]
-        ak, ae = a[sel, None], a_end[sel, None]
-        m0, m1 = 2 * ak * h, 2 * ae * h
-        u = w[None, :]
-        bc = hermite_b(b0, b1, m0, m1, u)
-        ac = hermite_db(b0, b1, m0, m1, u) / (2 * h)
-        # the ends exactly: b_k, b_k+1, a_k, a_end_k
-        if np.any(w == 0) or np.any(w == 1):
-            bc = np.where(u == 0, b0, np.where(u == 1, b1, bc))
-            ac = np.where(u == 0, ak, np.where(u == 1, ae, ac))
-        if every:
-            bb, aa = bc, ac
-        else:
-            bb[cv], aa[cv] = bc, ac
-    return ss.ravel(), aa.ravel(), bb.ravel()
+        h_, u_ = h[cv], u[cv]
+        P = (b0[cv], b1[cv], 2 * ak[cv] * h_, 2 * ae[cv] * h_)
+        bc, ac = hermite_b(*P, u_), hermite_db(*P, u_) / (2 * h_)
+        bb[cv] = np.where(u_ == 0, P[0], np.where(u_ == 1, P[1], bc))
+        aa[cv] = np.where(u_ == 0, ak[cv], np.where(u_ == 1, ae[cv], ac))
+    return ss, aa, bb
 
 
 def integral(b0, b1, m0, m1, u0, u1) -> np.ndarray:

@@ -25,6 +25,11 @@ t - t_k = int_s_k^s ds / sqrt(b), is the quadrature of tot.hermite (the one that
 result's node times), and s(t) its inverse by safeguarded Newton on that exact time; at a
 node t = t_k gives s_k exactly.
 
+Both kinds are evaluated, once the position u in the segment is known, by tot.hermite.state on
+the result's nodes (b = sdot^2): the same function and values the certificate checks
+(tot.hermite.at, tot.certify), and the tensions by the certificate's inverse dynamics and
+allocation; ``--export`` samples this trajectory.
+
 At a node the path acceleration jumps; ``side="right"`` (default, like the samples) takes the
 segment that starts there, ``side="left"`` the one that ends there. Times outside [0, T] are
 clipped to the ends. ``Trajectory.both_sides(t)`` doubles every node inside the span so a plot
@@ -156,7 +161,7 @@ class Trajectory:
         self.s_nodes = np.asarray(result.s, dtype=float)
         self.v = np.asarray(result.sdot, dtype=float)
         self.t_nodes = np.asarray(result.time, dtype=float)
-        b = self.v ** 2
+        self.b = b = self.v ** 2  # the nodes' b, as the certificate takes them (tot.certify.finish)
         self.a = np.diff(b) / (2 * np.diff(self.s_nodes))  # joins the nodes exactly
         sdd = np.asarray(result.sddot, dtype=float)
         self.sddot_seg = sdd if sdd.shape == self.a.shape else self.a  # the samples' a (certified)
@@ -189,32 +194,31 @@ class Trajectory:
         return t, k, t - self.t_nodes[k]
 
     def path_state(self, t, side: str = "right"):
-        """(t, s, sdot, sddot) at times t (clipped to [0, T])."""
+        """(t, s, sdot, sddot) at times t (clipped to [0, T]): the position u in the segment from
+        t (closed form on constant-a segments, Newton on the exact time on Hermite ones), then
+        (s, a, b) by tot.hermite.state, the evaluation the certificate checks (tot.hermite.at)
+        on the same nodes (b = sdot^2 of the result)."""
+        from .hermite import state
+
         t, k, tau = self._segment(t, side)
+        h = self.s_nodes[k + 1] - self.s_nodes[k]
         a = self.a[k]
-        s = self.s_nodes[k] + self.v[k] * tau + 0.5 * a * tau ** 2
-        sdot = self.v[k] + a * tau
-        sddot = self.sddot_seg[k]
+        u = np.clip((self.v[k] * tau + 0.5 * a * tau ** 2) / h, 0.0, 1.0)  # s(t) on the chord
+        u = np.where(tau >= self.dt[k], 1.0, u)  # the segment's end exactly
         c = self.curved[k]
         if np.any(c):
-            s, sdot, sddot = s.copy(), sdot.copy(), sddot.copy()
-            s[c], sdot[c], sddot[c] = self._hermite(k[c], tau[c])
-        return t, np.clip(s, self.s_nodes[0], self.s_nodes[-1]), np.maximum(sdot, 0.0), sddot
+            u[c] = self._hermite_u(k[c], tau[c])
+        s, sddot, b = state(self.s_nodes, self.b, self.sddot_seg, self.sddot_end, k, u)
+        return t, np.clip(s, self.s_nodes[0], self.s_nodes[-1]), np.sqrt(np.maximum(b, 0.0)), sddot
 
-    def _hermite(self, k, tau):
-        """(s, sdot, sddot) on Hermite segments k at times tau after their start nodes."""
-        from .hermite import hermite_b, hermite_db, invert
+    def _hermite_u(self, k, tau):
+        """Positions u in Hermite segments k at times tau after their start nodes."""
+        from .hermite import invert
 
-        sn, v = self.s_nodes, self.v
-        h = sn[k + 1] - sn[k]
-        b0, b1 = v[k] ** 2, v[k + 1] ** 2
+        h = self.s_nodes[k + 1] - self.s_nodes[k]
+        b0, b1 = self.b[k], self.b[k + 1]
         m0, m1 = 2 * self.sddot_seg[k] * h, 2 * self.sddot_end[k] * h
-        u = invert(b0, b1, m0, m1, h, tau, self.dt[k])
-        b = np.where(u == 0, b0, np.where(u == 1, b1, hermite_b(b0, b1, m0, m1, u)))
-        a = np.where(u == 0, self.sddot_seg[k], np.where(u == 1, self.sddot_end[k],
-                                                            hermite_db(b0, b1, m0, m1, u) / (2 * h)))
-        s = np.where(u == 1, sn[k + 1], sn[k] + h * u)
-        return s, np.sqrt(np.maximum(b, 0.0)), a
+        return invert(b0, b1, m0, m1, h, tau, self.dt[k])
 
     def __call__(self, t, side: str = "right") -> Samples:
         """Every quantity at times t (scalar or array)."""
@@ -243,8 +247,9 @@ class Trajectory:
         N = len(q)
         if not p.needs_dynamics:
             return np.full_like(q, np.nan), np.zeros((N, 0)), np.full(N, np.nan)
-        tau, G = p.model.mapped("inverse_dynamics", N)(q.T, qdot.T, qddot.T)
-        tau = np.asarray(tau).T
+        from .certify import _dynamics
+
+        tau, G = _dynamics(p, q, qdot, qddot)  # the certificate's inverse dynamics (one batch call)
         if not p.has_tendons:
             return tau, np.zeros((N, 0)), np.full(N, np.nan)
         if self.mode == "interp":
@@ -252,7 +257,7 @@ class Trajectory:
             return tau, ten, sat
         from .certify import tensions_for
 
-        ten, sat = tensions_for(p, p.model.unstack_G(G, N), tau)
+        ten, sat = tensions_for(p, G, tau)
         return tau, ten, sat
 
     def _interp_tensions(self, t):

@@ -8,7 +8,8 @@ certificate) into the one Result type; it never raises for an infeasible or fail
 Back-off (``backoff = True``: the grid solvers, which enforce their rows only at the start,
 midpoint and end of every segment): where the certificate's bound over whole segments exceeds a
 tendon's box or a limit's cap, the problem is re-solved with that tendon's bound moved in by
-BACKOFF_GAIN x the measured excess plus its tolerance, and that cap scaled down likewise
+BACKOFF_GAIN x the measured excess plus its tolerance (the gain doubled in every further round:
+a velocity cap moves the excess by ~0.7 of the tightening), and that cap scaled down likewise
 (cumulative, at most BACKOFF_ROUNDS re-solves); the returned trajectory is that of the last
 solve, certified against the ORIGINAL problem. A grid too coarse for that (the back-off would
 take more than BACKOFF_MAX of a box width or cap, or empty a box) fails with its certificate
@@ -44,7 +45,7 @@ __all__ = ["Solver", "Profile", "register", "get_solver", "solver_names", "BUILT
 BUILTIN = ("integrator", "reachability", "collocation", "toppra_adapter")  # modules, display order
 ENTRY_POINT_GROUP = "tot.solvers"
 BACKOFF_ROUNDS = 3  # re-solves at most
-BACKOFF_GAIN = 1.25  # a bound moves in by this x the measured excess (+ its tolerance)
+BACKOFF_GAIN = 1.25  # a bound moves in by this x the measured excess (+ its tolerance), x 2 per round
 BACKOFF_MAX = 0.05  # of a tendon's box width or a limit's cap: beyond, the grid is too coarse
 
 
@@ -113,26 +114,31 @@ class Solver(ABC):
                 why = "the certificate fails on more than the bounds"
                 break
             tol = d["tolerance"]
+            gain = BACKOFF_GAIN * 2.0 ** rounds  # doubled each round: a bound that moves the excess less than 1:1
+            lo_new, hi_new = lo_by.copy(), hi_by.copy()
+            caps_new = {k: v.copy() for k, v in caps.items()}
             moved = False
-            for by, e in ((hi_by, d["tension_hi"]), (lo_by, d["tension_lo"])):
+            for by, e in ((hi_new, d["tension_hi"]), (lo_new, d["tension_lo"])):
                 over = e > 0.5 * tol
-                by[over] += BACKOFF_GAIN * e[over] + tol[over]
+                by[over] += gain * e[over] + tol[over]
                 moved |= bool(np.any(over))
             for name, e in d["limits"].items():
                 over = e > 0.5 * c.tolerance
-                if name in caps:
-                    caps[name][over] += BACKOFF_GAIN * e[over] + c.tolerance
+                if name in caps_new:
+                    caps_new[name][over] += gain * e[over] + c.tolerance
                     moved |= bool(np.any(over))
             width = box.hi - box.lo
-            worst = max([0.0] + ([float(np.max((lo_by + hi_by) / width))] if m else [])
-                        + [float(np.max(v)) for v in caps.values() if v.size])
+            worst = max([0.0] + ([float(np.max((lo_new + hi_new) / width))] if m else [])
+                        + [float(np.max(v)) for v in caps_new.values() if v.size])
             if not moved:
                 why = "nothing to back off"
                 break
             if worst > BACKOFF_MAX:
-                why = (f"the grid is too coarse: certifying it would take a back-off of {worst:.3g} of a box "
-                       f"width or cap (more than {BACKOFF_MAX:g}); refine the grid")
+                why = (f"certifying it would take a back-off of {worst:.3g} of a box width or cap (more "
+                       f"than {BACKOFF_MAX:g}): the grid is too coarse, or the box too narrow, for this "
+                       f"solver; refine the grid")
                 break
+            lo_by, hi_by, caps = lo_new, hi_new, caps_new
             tight = self._tightened(problem, lo_by, hi_by, caps)
             rounds += 1
             try:

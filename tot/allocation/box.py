@@ -17,10 +17,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 TOL_REL = 1e-6  # certificate tolerance per tendon, relative to the width of its (shrunk) box
-# absolute floor, in ulps of the tension scale (the largest |bound|): what rounding of tau and
-# of the allocation can reach (both are O(10) flops per tension with well-conditioned G; the
-# measured rounding-level excess of exact solvers is <= 16 ulps), 32x below it
-FLOOR_ULPS = 512
+# absolute floor, in ulps of the tension scale (the largest |bound|). Rounding reaches far less:
+# tau and the allocation take O(10) flops per tension; the largest is the 1-ulp rounding of the
+# stored b = sdot^2 amplified by 1 / ds on Hermite segments: 550 ulps at N = 1000 (fig2_system1, integrator)
+FLOOR_ULPS = 4096
 
 
 def bounds(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:

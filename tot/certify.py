@@ -154,16 +154,29 @@ def _bound(F: np.ndarray) -> np.ndarray:
     |D' - D''|), the second term the change of f'' across the interval, SAFETY = 2 for an f''
     that varies within a stencil or a kink of f (min-max allocation). Exact for a quadratic f
     (with the factor 2 to spare); the neglected term is O(h^4) in the fourth derivative.
+    Evaluated exactly only where the cheap bound max F + 3 SAFETY max |D| / 8 (>= it) is
+    positive: elsewhere that cheap bound (<= 0: inside) stands in.
     Returns (nk, r); NaN anywhere gives inf."""
-    D = F[:, :-2] - 2.0 * F[:, 1:-1] + F[:, 2:]  # centers 1, 2, 3
+    with np.errstate(invalid="ignore"):
+        D = F[:, :-2] - 2.0 * F[:, 1:-1] + F[:, 2:]  # (nk, 3, r): centers 1, 2, 3
+        out = np.max(F, axis=1) + (3.0 * SAFETY / 8.0) * np.max(np.abs(D), axis=1)
+    k, j = np.nonzero(~(out <= 0.0))  # (NaN included)
+    if k.size:
+        out[k, j] = _bound_exact(F[k, :, j], D[k, :, j])
+    return out
+
+
+def _bound_exact(X: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """:func:`_bound` on rows X (K, 5) with their second differences D (K, 3)."""
     Dp, Dq = D[:, [0, 0, 1, 1]], D[:, [1, 1, 2, 2]]  # the two stencils nearest to interval j = 0 .. 3
-    F0, d = F[:, :-1], np.diff(F, axis=1)
+    F0, F1 = X[:, :-1], X[:, 1:]
+    d = F1 - F0
     with np.errstate(invalid="ignore", divide="ignore"):
         c = 0.5 * SAFETY * (np.maximum(-np.minimum(Dp, Dq), 0.0) + np.abs(Dp - Dq))
         u = np.where(c > 0, np.clip(0.5 + d / np.where(c > 0, 2.0 * c, 1.0), 0.0, 1.0), (d > 0) * 1.0)
         g = F0 + d * u + c * u * (1.0 - u)
-        out = np.max(np.maximum(g, np.maximum(F0, F[:, 1:])), axis=1)
-    bad = np.any(np.isnan(F), axis=1) | np.isnan(out)
+        out = np.max(np.maximum(g, np.maximum(F0, F1)), axis=1)
+    bad = np.any(np.isnan(X), axis=1) | np.isnan(out)
     return np.where(bad, np.inf, out)
 
 

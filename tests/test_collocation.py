@@ -55,8 +55,10 @@ def test_default_problem_symmetry():
     assert np.allclose(t[:, 1], f_y[0] - t[:, 0], atol=1e-9)
     assert np.allclose(t[:, 3], f_y[2] - t[:, 2], atol=1e-9)
     assert np.all(t >= 5 - 1e-6) and np.all(t <= 95 + 1e-6)
-    # the tension bounds are active somewhere (it is a minimum-time solution)
-    assert np.max(t) > 95 - 1e-3
+    # the tension bounds are active somewhere (it is a minimum-time solution), less the back-off
+    # that keeps the trajectory inside between the rows (N = 300: max tension 94.9959 N, back-off
+    # up to 0.0275 N on one tendon, measured)
+    assert np.max(t) > 95 - 1e-2 and r.extra["backoff_tension_N"] < 0.1
 
 
 def test_gap_shrinks_with_grid():

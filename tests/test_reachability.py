@@ -39,8 +39,11 @@ def test_matches_collocation(spec):
     # vanishes at a segment midpoint break that slightly (N = 200: robot6 2.0e-6, tangent_switch
     # 5.4e-7 above the NLP optimum; N = 1000: <= 4.5e-9, tests/test_accuracy.py); collocation is
     # never above it (IPOPT's tolerance, objective scaled: ~1e-10)
-    assert c.duration <= r.duration * (1 + 1e-9)
-    assert r.duration - c.duration <= 1e-5 * c.duration
+    # the discrete optima (before the back-off of tot.solvers.base, which tightens each
+    # solver's bounds by its own measured between-point excess)
+    Tr, Tc = (x.extra.get("duration_before_backoff", x.duration) for x in (r, c))
+    assert Tc <= Tr * (1 + 1e-9)
+    assert Tr - Tc <= 1e-5 * Tc
     assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)
 
 
@@ -54,7 +57,8 @@ def test_matches_collocation_constant_scheme(spec):
     r = get_solver("reachability").solve(p, grid=200, scheme="constant")
     c = get_solver("collocation").solve(p, grid=200, warm_start=None, scheme="constant")
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
-    assert abs(r.duration - c.duration) <= 1e-5 * c.duration
+    Tr, Tc = (x.extra.get("duration_before_backoff", x.duration) for x in (r, c))  # the discrete optima
+    assert abs(Tr - Tc) <= 1e-5 * Tc
     assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)
 
 

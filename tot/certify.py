@@ -437,12 +437,13 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
-    cert.ok = bool(cert.violation_ratio <= 1.0 and cert.limit_violation_bound <= TOL_REL
-                   and cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
+    rest_ok = bool(cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
                    and np.isfinite(_duration(s, b, a_seg, a_end, dt)))
-    # per tendon and limit component, for the back-off of tot.solvers.base (not saved)
+    cert.ok = bool(cert.violation_ratio <= 1.0 and cert.limit_violation_bound <= TOL_REL and rest_ok)
+    # per tendon and limit component, for the back-off of tot.solvers.base (not saved); rest_ok:
+    # everything but the bounds passes
     cert.excess_detail = {"tension_hi": ex.up, "tension_lo": ex.down, "limits": dict(ex.limit_rows),
-                          "tolerance": box.tolerance}
+                          "tolerance": box.tolerance, "rest_ok": rest_ok}
     return cert
 
 

@@ -110,7 +110,7 @@ class Solver(ABC):
         while not res.certificate.ok and rounds < BACKOFF_ROUNDS:
             c = res.certificate
             d = getattr(c, "excess_detail", None)
-            if d is None or c.boundary_error > 1e-6 or not np.isfinite(c.violation_ratio):
+            if d is None or not d["rest_ok"] or not np.isfinite(c.violation_ratio):
                 why = "the certificate fails on more than the bounds"
                 break
             tol = d["tolerance"]

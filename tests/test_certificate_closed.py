@@ -160,3 +160,18 @@ def test_robot6_limits_hold_between_points(robot6, name, N):
         X = _dense(res, side)
         assert np.max(np.abs(X.qddot) / robot6.qddot_max) <= 1 + TOL_REL, (name, N, side)
         assert np.max(np.abs(X.qdot) / robot6.qdot_max) <= 1 + TOL_REL, (name, N, side)
+
+
+@pytest.mark.parametrize("N", [100, 1000])
+def test_minmax_allocation_is_bounded_by_its_value(pulley, N):
+    """Allocation free (m - n = 2): the min-max tensions need not be unique nor continuous
+    along s, so the certificate bounds their value V = max_j excess_j / w_j (= S - delta,
+    continuous) instead of each tendon; the integrator stays certified (bound 3.4e-6 N =
+    0.037 x tolerance, measured) and collocation's backed-off trajectory stays inside."""
+    p = pulley.replace(allocation="free")
+    for name in ("integrator", "collocation"):
+        res = get_solver(name).solve(p, N)
+        assert res.ok, (name, res.message)
+        X = _dense(res)
+        exc = np.max(np.maximum(X.tensions - p.box.hi, p.box.lo - X.tensions) / p.box.tolerance)
+        assert exc <= 1.0, (name, exc)  # measured 0.03 (integrator), < 0 (collocation)

@@ -248,9 +248,20 @@ class _Excess:
                 self.worst = (float(ss[k]), problem.model.tendon_names[j])
             self.best_b = max(self.best_b, float(np.max(_finite_or_inf(box.excess(tb)))))
             F = _by_position(t, tb)  # (nk, 5, m)
-            up, down = _bound(F - box.hi), _bound(box.lo - F)
+            if problem.allocation == "least_squares":  # t(s) unique and smooth: each tendon
+                up, down = _bound(F - box.hi), _bound(box.lo - F)
+                B = np.maximum(up, down)
+            else:  # a min-max choice of t need not be unique (nor continuous): its value is
+                w = box.hi - box.lo  # V = max_j excess_j / w_j (= S - delta, scaled), bounded
+                U, L = F - box.hi, box.lo - F
+                V = np.max(np.maximum(U, L) / w, axis=2, keepdims=True)  # (nk, 5, 1)
+                Bv = _bound(_finite_or_inf(V))[:, 0]
+                with np.errstate(invalid="ignore"):
+                    R = np.where(np.isfinite(Bv), Bv - np.max(V[:, :, 0], axis=1), np.inf)[:, None]
+                B = Bv[:, None] * w  # every tendon: excess_j <= V w_j <= Bv w_j
+                up = np.minimum(_finite_or_inf(U.max(axis=1)) + R * w, B)  # for the back-off
+                down = np.minimum(_finite_or_inf(L.max(axis=1)) + R * w, B)
             self.up, self.down = np.maximum(self.up, up.max(axis=0)), np.maximum(self.down, down.max(axis=0))
-            B = np.maximum(up, down)
             r = B / box.tolerance
             k, j = np.unravel_index(np.argmax(r), r.shape)
             if r[k, j] > self.ratio:

@@ -76,11 +76,12 @@ def _table(results, title: str):
     for r in results:
         rel = (r.duration - ref.duration) / ref.duration if ref is not None and r.status == Status.OPTIMAL else math.nan
         c = r.certificate
+        viol = max(c.max_violation, c.max_violation_bound)  # the bound over whole segments (tot.certify)
         t.add_row(r.solver, r.allocation, str(r.grid), r.status.value,
                   f"{r.duration:.7g}" if r.status == Status.OPTIMAL else "-",
                   f"{rel:+.2e}" if math.isfinite(rel) else "-",
                   f"{r.solve_time_s:.3f}",
-                  f"{c.max_violation:.2e}" if math.isfinite(c.max_violation) else "-",
+                  f"{viol:.2e}" if math.isfinite(viol) else "-",
                   ("yes" if c.ok else "NO") if r.status == Status.OPTIMAL else "-",
                   ", ".join(f"{sp.s:.3f} ({sp.kind})" for sp in r.switch_points) or "-")
     return t

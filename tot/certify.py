@@ -3,7 +3,10 @@
 The certificate does not trust the solver's path dynamics: it samples q(s), qdot = q' sdot,
 qddot = q' a + q'' b from the returned profile, recomputes tau = M qddot + V qdot + g with
 the model (inverse dynamics), allocates tensions by the problem's mode and checks them against
-the tension box (shrunk by the margin), the joint limits and the boundary speeds.
+the tension box (shrunk by the margin), the joint limits and the boundary speeds, on a bound
+over whole segments (five samples each plus a second-difference remainder, :func:`_bound`),
+within a tolerance per tendon relative to its box width (TensionBox.tolerance, with an absolute
+floor) and per limit relative to its cap.
 
 Evaluation (the checks themselves do not depend on it): chunks of CHUNK segments at a time
 (bounded memory), the model's inverse dynamics as one compiled batch call per chunk
@@ -408,12 +411,15 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
 
 
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
-    """Check the profile densely: every segment at SUBSAMPLES (both ends included, so every node
-    is checked with the accelerations of both adjacent segments: a_end of the one ending there,
-    a of the one starting there); the verdict ``ok`` is taken there. The quarter points BETWEEN
-    are checked too and reported (``*_between``): what the trajectory (the representation of
-    tot.hermite: constant a and linear b where a_end == a, the Hermite cubic elsewhere) does
-    between the points a grid method enforces.
+    """Check the profile densely: every segment at W5 = 0, 1/4, 1/2, 3/4, 1 (both ends included,
+    so every node is checked with the accelerations of both adjacent segments: a_end of the one
+    ending there, a of the one starting there), in the representation of tot.hermite that the
+    Result and its trajectory() carry. The verdict ``ok`` is taken on a bound of every excess
+    over whole segments (:func:`_bound`): per tendon (least squares; min-max: the allocation's
+    value V = max_j excess_j / w_j) within TensionBox.tolerance = max(TOL_REL x box width,
+    floor), per limit within TOL_REL of its cap. ``max_violation`` / ``limit_violation``
+    report the excess at SUBSAMPLES (the points a grid method enforces), ``*_between`` at the
+    quarter points, ``*_bound`` and ``violation_ratio`` the verdict's quantities.
 
     Evaluation: in chunks of CHUNK segments (bounded memory), one mapped inverse-dynamics call
     per chunk and only where a check needs tau (tendons or torque limits); the node samples that

@@ -17,9 +17,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 TOL_REL = 1e-6  # certificate tolerance per tendon, relative to the width of its (shrunk) box
-# absolute floor, in ulps of the tension scale (the largest |bound|). Rounding reaches far less:
-# tau and the allocation take O(10) flops per tension; the largest is the 1-ulp rounding of the
-# stored b = sdot^2 amplified by 1 / ds on Hermite segments: 550 ulps at N = 1000 (fig2_system1, integrator)
+# absolute floor, in ulps of the tension scale (the largest |bound|): 9.1e-11 N at 100 N; it
+# decides only for boxes narrower than floor / TOL_REL (9.1e-5 N at 100 N). CPU rounding of tau
+# and of the allocation on profiles that lie on the box at the samples is 1-3 ulps (toppra on
+# fig2_system1/2, plant1: 2.8e-14 .. 7.1e-14 N at 100 N, N = 1000); the 1-ulp rounding of
+# the stored b = sdot^2, amplified by 1 / ds on Hermite segments, reaches 571 ulps at N = 1000
+# (fig2_system1, integrator; 2568 at N = 4000, 7051 at N = 10000: a narrow box at very fine
+# grids can fail the integrator on it, which is reported, not tolerated)
 FLOOR_ULPS = 4096
 
 

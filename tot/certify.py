@@ -152,17 +152,20 @@ def _bound(F: np.ndarray) -> np.ndarray:
     On the interval [x_j, x_j+1] (u in [0, 1]) f lies below its chord plus the parabola of its
     concavity, f <= F_j + d u + c u (1 - u) with d = F_j+1 - F_j and 2 c = h^2 max(-f'', 0)
     there (f - chord vanishes at both ends), whose maximum is taken in closed form (at
-    u* = 1/2 + d / (2 c), clipped to [0, 1]). h^2 f'' is estimated from the two nearest second
-    differences D = F_i-1 - 2 F_i + F_i+1 = h^2 f''(xi_i): 2 c = SAFETY (max(0, -min D) +
-    |D' - D''|), the second term the change of f'' across the interval, SAFETY = 2 for an f''
-    that varies within a stencil or a kink of f (min-max allocation). Exact for a quadratic f
-    (with the factor 2 to spare); the neglected term is O(h^4) in the fourth derivative.
-    Evaluated exactly only where the cheap bound max F + 3 SAFETY max |D| / 8 (>= it) is
-    positive: elsewhere that cheap bound (<= 0: inside) stands in.
-    Returns (nk, r); NaN anywhere gives inf."""
+    u* = 1/2 + d / (2 c), clipped to [0, 1]). h^2 f'' is estimated by the two second
+    differences D = F_i-1 - 2 F_i + F_i+1 = h^2 f''(xi_i) nearest to the interval (centers j,
+    j + 1, clipped to 1 .. 3): 2 c = SAFETY max(0, -D', -D''), SAFETY = 2. Exact (with the
+    factor 2 to spare) for a cubic f on the inner intervals, for a quadratic on all; on the end
+    intervals it holds while f'' changes by less than its size across a stencil. Kinks: f is a
+    smooth function of s for least squares (linear in tau) and the limits; the min-max value is
+    convex in tau (an LP's value), so its kinks along a smooth tau(s) are convex, below the
+    chord, and need no remainder.
+
+    Evaluated exactly only where the cheap bound max F + SAFETY max |D| / 8 (>= it) is positive:
+    elsewhere that cheap bound (<= 0: inside) stands in. Returns (nk, r); NaN gives inf."""
     with np.errstate(invalid="ignore"):
         D = F[:, :-2] - 2.0 * F[:, 1:-1] + F[:, 2:]  # (nk, 3, r): centers 1, 2, 3
-        out = np.max(F, axis=1) + (3.0 * SAFETY / 8.0) * np.max(np.abs(D), axis=1)
+        out = np.max(F, axis=1) + (SAFETY / 8.0) * np.max(np.abs(D), axis=1)
     k, j = np.nonzero(~(out <= 0.0))  # (NaN included)
     if k.size:
         out[k, j] = _bound_exact(F[k, :, j], D[k, :, j])
@@ -175,7 +178,7 @@ def _bound_exact(X: np.ndarray, D: np.ndarray) -> np.ndarray:
     F0, F1 = X[:, :-1], X[:, 1:]
     d = F1 - F0
     with np.errstate(invalid="ignore", divide="ignore"):
-        c = 0.5 * SAFETY * (np.maximum(-np.minimum(Dp, Dq), 0.0) + np.abs(Dp - Dq))
+        c = 0.5 * SAFETY * np.maximum(-np.minimum(Dp, Dq), 0.0)
         u = np.where(c > 0, np.clip(0.5 + d / np.where(c > 0, 2.0 * c, 1.0), 0.0, 1.0), (d > 0) * 1.0)
         g = F0 + d * u + c * u * (1.0 - u)
         out = np.max(np.maximum(g, np.maximum(F0, F1)), axis=1)

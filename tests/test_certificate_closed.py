@@ -68,7 +68,7 @@ def test_bound_exact_for_a_quadratic_and_above_the_samples():
         assert _bound(g(u)[None, :, None])[0, 0] >= g(x).max() - 1e-12
     # a convex kink between samples (a bang-bang switch inside a segment: the min-max value
     # dips and comes back) needs no remainder: the bound is the samples' maximum
-    v = -np.abs(u - 0.5)
+    v = np.abs(u - 0.5) - 0.5
     assert _bound(v[None, :, None])[0, 0] == 0.0
     # NaN is never read as inside
     assert _bound(np.array([[[0.0], [np.nan], [0.0], [0.0], [0.0]]]))[0, 0] == np.inf

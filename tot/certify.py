@@ -186,6 +186,38 @@ def _bound_exact(X: np.ndarray, D: np.ndarray) -> np.ndarray:
     return np.where(bad, np.inf, out)
 
 
+RANK_TOL = 1e-9  # as tot.constraints.rows: sigma_min(G) <= RANK_TOL x the segment's largest sigma_1
+# the value at position p of W5 from the other four (cubic through positions 1, 2, 3 for the
+# ends: the quadratic through them, extrapolated)
+_FROM_OTHERS = np.array([[0, 3, -3, 1, 0], [0.25, 0, 1.5, -1, 0.25], [-1 / 6, 2 / 3, 0, 2 / 3, -1 / 6],
+                         [0.25, -1, 1.5, 0, 0.25], [0, 1, -3, 3, 0]])
+
+
+def _at_rank_drops(F: np.ndarray, cand: np.ndarray, G3: np.ndarray, G2: np.ndarray):
+    """F (nk, 5, m) with the tensions of segments ``cand`` at a sample where G drops rank
+    replaced by their limit from the segment's other samples (at G = 0 every t is admissible
+    and the allocation picks one: it is checked there, but it is no value of the continuous
+    t(s) the bound needs; a path coasting through G = 0 has t -> a finite limit). One such
+    sample per segment at most; None where none is found. G3, G2: G at the checked samples and
+    the quarter points (as in :func:`_by_position`)."""
+    k = cand
+    Gk = np.empty((len(k), 5) + G3.shape[1:])
+    Gk[:, 0::2] = G3[(3 * k)[:, None] + np.arange(3)]
+    Gk[:, 1::2] = G2[(2 * k)[:, None] + np.arange(2)]
+    if not np.all(np.isfinite(Gk)) or Gk.shape[-1] == 0:
+        Gk = np.nan_to_num(Gk)
+    sv = np.linalg.svd(Gk, compute_uv=False)  # (K, 5, min(n, m))
+    scale = np.max(sv[:, :, 0], axis=1)
+    drop = sv[:, :, -1] <= RANK_TOL * scale[:, None]
+    one = np.nonzero((np.sum(drop, axis=1) == 1) & (scale > 0))[0]
+    if not one.size:
+        return None
+    out = F.copy()
+    p = np.argmax(drop[one], axis=1)
+    out[k[one], p] = np.einsum("kq,kqm->km", _FROM_OTHERS[p], F[k[one]])
+    return out
+
+
 def _by_position(x3: np.ndarray, x2: np.ndarray) -> np.ndarray:
     """(nk, 5, ...) in the order of W5 from the checked samples x3 (3 per segment: start,
     midpoint, end) and the quarter points x2 (2 per segment)."""
@@ -233,6 +265,26 @@ class _Excess:
                 bad |= ~np.all(np.isfinite(arr.reshape(n, -1)), axis=1)
         return bad
 
+    def _tension_bounds(self, F):
+        """(up, down, B) (nk, m): bounds over every segment of each tendon's excess beyond hi,
+        below lo, and either, from the tensions F (nk, 5, m) at W5."""
+        box = self.problem.box
+        if self.problem.allocation == "least_squares":  # t(s) unique and smooth: each tendon
+            up, down = _bound(F - box.hi), _bound(box.lo - F)
+            return up, down, np.maximum(up, down)
+        # a min-max choice of t need not be unique (nor continuous): its value is, V =
+        # max_j excess_j / w_j (= S - delta, scaled), and every excess_j <= V w_j
+        w = box.hi - box.lo
+        U, L = F - box.hi, box.lo - F
+        V = np.max(np.maximum(U, L) / w, axis=2, keepdims=True)  # (nk, 5, 1)
+        Bv = _bound(_finite_or_inf(V))[:, 0]
+        with np.errstate(invalid="ignore"):
+            R = np.where(np.isfinite(Bv), Bv - np.max(V[:, :, 0], axis=1), np.inf)[:, None]
+        B = Bv[:, None] * w
+        up = np.minimum(_finite_or_inf(U.max(axis=1)) + R * w, B)  # per tendon, for the back-off
+        down = np.minimum(_finite_or_inf(L.max(axis=1)) + R * w, B)
+        return up, down, B
+
     def add(self, ss, x: Samples, sb, xb: Samples):
         """Reduce one chunk: checked samples (ss, x), quarter points (sb, xb). Returns (t,
         allocated): the checked samples' tensions and where they were allocated (None without
@@ -254,19 +306,12 @@ class _Excess:
                 self.worst = (float(ss[k]), problem.model.tendon_names[j])
             self.best_b = max(self.best_b, float(np.max(_finite_or_inf(box.excess(tb)))))
             F = _by_position(t, tb)  # (nk, 5, m)
-            if problem.allocation == "least_squares":  # t(s) unique and smooth: each tendon
-                up, down = _bound(F - box.hi), _bound(box.lo - F)
-                B = np.maximum(up, down)
-            else:  # a min-max choice of t need not be unique (nor continuous): its value is
-                w = box.hi - box.lo  # V = max_j excess_j / w_j (= S - delta, scaled), bounded
-                U, L = F - box.hi, box.lo - F
-                V = np.max(np.maximum(U, L) / w, axis=2, keepdims=True)  # (nk, 5, 1)
-                Bv = _bound(_finite_or_inf(V))[:, 0]
-                with np.errstate(invalid="ignore"):
-                    R = np.where(np.isfinite(Bv), Bv - np.max(V[:, :, 0], axis=1), np.inf)[:, None]
-                B = Bv[:, None] * w  # every tendon: excess_j <= V w_j <= Bv w_j
-                up = np.minimum(_finite_or_inf(U.max(axis=1)) + R * w, B)  # for the back-off
-                down = np.minimum(_finite_or_inf(L.max(axis=1)) + R * w, B)
+            up, down, B = self._tension_bounds(F)
+            cand = np.nonzero(np.max(B, axis=1) > 0.5 * np.min(box.tolerance))[0]
+            if cand.size:  # where it matters: a sample at a rank drop of G carries no limit value
+                fixed = _at_rank_drops(F, cand, x.G, xb.G)
+                if fixed is not None:
+                    up, down, B = self._tension_bounds(fixed)
             self.up, self.down = np.maximum(self.up, up.max(axis=0)), np.maximum(self.down, down.max(axis=0))
             r = B / box.tolerance
             k, j = np.unravel_index(np.argmax(r), r.shape)

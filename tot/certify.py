@@ -176,8 +176,8 @@ def _bound_exact(X: np.ndarray, D: np.ndarray) -> np.ndarray:
     """:func:`_bound` on rows X (K, 5) with their second differences D (K, 3)."""
     Dp, Dq = D[:, [0, 0, 1, 1]], D[:, [1, 1, 2, 2]]  # the two stencils nearest to interval j = 0 .. 3
     F0, F1 = X[:, :-1], X[:, 1:]
-    d = F1 - F0
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # inf samples (not finite): inf or NaN
+        d = F1 - F0
         c = 0.5 * SAFETY * np.maximum(-np.minimum(Dp, Dq), 0.0)
         u = np.where(c > 0, np.clip(0.5 + d / np.where(c > 0, 2.0 * c, 1.0), 0.0, 1.0), (d > 0) * 1.0)
         g = F0 + d * u + c * u * (1.0 - u)

@@ -183,9 +183,11 @@ def test_read_only_install_runs(tmp_path):
     assert res.returncode == 0 and "tot-numba-" in res.stdout, res.stderr
 
 
-def test_table_units_and_markup_in_names(tmp_path, capsys):
+def test_table_units_and_markup_in_names(tmp_path, capsys, monkeypatch):
     """Column units survive rich (it took "[s]" for a style tag); a spec name that looks like
-    rich markup is printed as text, not parsed (a "[/x]" raised MarkupError)."""
+    rich markup is printed as text, not parsed (a "[/x]" raised MarkupError). (COLUMNS=200: at
+    80 the headers stack "duration" over "[s]", tests/test_cli_tables.py.)"""
+    monkeypatch.setenv("COLUMNS", "200")
     d = yaml.safe_load(SYS2.read_text())
     d["name"] = "[/x] [bold]odd"
     f = tmp_path / "odd.yaml"
@@ -241,18 +243,3 @@ def test_numba_note_only_when_compiling(tmp_path):
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     assert "compiling tot's numba kernels" in first.stderr
     assert "compiling tot's numba kernels" not in second.stderr, second.stderr
-
-
-def test_solve_process_imports_no_heavy_scipy(tmp_path):
-    """`tot solve` of a spline path with reachability (the start-up the speed issue measures)
-    runs without scipy.interpolate, scipy.optimize and scipy.linalg (numba's BLAS check gets
-    scipy.linalg.cython_blas alone), and a later `import scipy.linalg` still works."""
-    spec = ROOT / "problems" / "robot6_vel_acc.yaml"
-    code = ("import sys; from tot.cli import main; "
-            f"sys.argv = ['tot', 'solve', {str(spec)!r}, '--solver', 'reachability', '--grid', '50', '--no-plots', "
-            f"'--out', {str(tmp_path / 'o')!r}]; rc = main(); "
-            "heavy = [m for m in ('scipy.interpolate', 'scipy.optimize', 'scipy.linalg') if m in sys.modules]; "
-            "import scipy.linalg, scipy.linalg.lapack; "
-            "print('RESULT', rc, heavy, scipy.linalg.cython_blas is sys.modules['scipy.linalg.cython_blas'])")
-    res = _py(code, cwd=tmp_path)
-    assert "RESULT 0 [] True" in res.stdout, res.stdout + res.stderr

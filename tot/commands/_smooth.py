@@ -6,14 +6,14 @@ import math
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
+from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Result, Status, write_json
 from ..solvers.base import get_solver
 from ..spec import SpecError
-from .common import load, spec_path
+from . import ui
+from .common import certified, has_duration, load, problem_line, solver_status, spec_path, status_keys
 
 BANG_GRID = 1000
 
@@ -26,9 +26,9 @@ def _rates(text: str | None) -> list[float] | None:
     try:
         vals = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise SpecError(f"--rate: expected positive numbers separated by commas, got {text!r}") from None
+        raise SpecError(f"--tension-rate: expected positive numbers separated by commas, got {text!r}") from None
     if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
-        raise SpecError(f"--rate: rate bounds must be positive and finite, got {text!r}")
+        raise SpecError(f"--tension-rate: rate bounds must be positive and finite, got {text!r}")
     return vals
 
 
@@ -58,32 +58,30 @@ def _info(problem: Problem, path: Path) -> dict:
 
 
 def _fail_line(r: Result) -> str:
-    where = f" (at s = {r.fail_s:.4g})" if r.fail_s is not None and "s =" not in r.message else ""
-    return f"{r.solver}: {r.status.value}: {r.message}{where}"
+    return f"{r.solver}: {problem_line(r)}"
 
 
 def run(args) -> int:
     from ..smoothing import smooth
 
     # argument and spec checks before any model is built (a missing rate fails in well under a second)
-    rates = _rates(args.rate)
+    rates = _rates(args.tension_rate)
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    js = JsonTarget(args.json)  # output locations are checked before any model is built
     path = spec_path(args.spec)
     spec = load(args.spec)
     if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
+    target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="smooth")
     problem = Problem.from_spec(spec)
     problem.require_path()
-    console = Console()
-    if not console.is_terminal:
-        console = Console(width=150)
-    out = Path(args.out) if args.out else Path("tot_out") / problem.name
-    out.mkdir(parents=True, exist_ok=True)
-    with console.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
+    if js.stdout:
+        ui.configure(data_on_stdout=True)
+    with ui.status(f"bang-bang reference (reachability, N = {BANG_GRID})"):
         bang = _bang_bang(problem)
     if bang.status != Status.OPTIMAL:
-        console.print(f"[yellow]{_fail_line(bang)}[/yellow]")
+        ui.warn(_fail_line(bang))
         bang_ref = None
     else:
         bang_ref = bang
@@ -92,26 +90,46 @@ def run(args) -> int:
     results = []
     prev = None  # a sweep starts each bound from the previous (smaller) bound's solution
     for R in bounds:
-        with console.status(f"[bold]smooth-{args.method}[/bold] on {problem.name}, R = {R if R else 'spec'}"):
+        with ui.status(f"smooth-{args.method} on {problem.name}, R = {R if R else 'spec'}"):
             r = smooth(problem, rate=R, knots=args.knots, method=args.method, free_ends=args.free_ends,
                        reference=bang_ref, warm_start=prev)
         if r.status == Status.OPTIMAL and r.certificate.ok:
             prev = r
         results.append((R, r))
         if r.status != Status.OPTIMAL or not r.certificate.ok:
-            console.print(f"[yellow]{_fail_line(r)}[/yellow]")
-    console.print(_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
+            ui.warn(_fail_line(r))
+    ui.print_table(*_table(results, bang, f"{problem.name}: smooth minimum time ({args.method})"))
     info = _info(problem, path)
+    with target.staging() as out:
+        _write(args, problem, info, results, bang, bang_ref, sweep, out)
+    payload = _payload(info, results, bang, sweep)
+    if js:
+        js.write(payload)
+    ui.say(f"results in {target.path}/")
+    return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
+
+
+def _payload(info, results, bang, sweep) -> dict:
     if sweep is None:
         R, r = results[0]
-        payload = {"problem": info, "rate": R, **r.summary(), "bang_bang": bang.summary()}
+        return {"problem": info, "rate": R, **r.summary(), **status_keys(r),
+                "bang_bang": {**bang.summary(), **status_keys(bang)}}
+    return {"problem": info, "bang_bang": {**bang.summary(), **status_keys(bang)},
+            "tradeoff": [dict(r.summary(), rate=R, **status_keys(r)) for R, r in results]}
+
+
+def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> None:
+    """Every file of the run into ``out`` (the staging directory)."""
+    payload = _payload(info, results, bang, sweep)
+    if sweep is None:
+        R, r = results[0]
         write_json(out / "smooth.json", payload)
         if r.status == Status.OPTIMAL:
             _save_samples(r, out / f"samples_{r.solver}.npz")
         if bang.status == Status.OPTIMAL:
             bang.save_samples(out / f"samples_{bang.solver}.npz")
         if not args.no_plots and r.status == Status.OPTIMAL:
-            from .. import plotting_smooth as ps
+            from ..plots import smooth as ps
 
             ps.phase_plane(r, bang_ref, out / "smooth_phase_plane.png", f"{problem.name}: phase plane")
             if problem.has_tendons:
@@ -125,19 +143,14 @@ def run(args) -> int:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-        payload = {"problem": info, "bang_bang": bang.summary(), "tradeoff": [dict(r.summary(), rate=R) for R, r in results]}
         write_json(out / "smooth_tradeoff.json", payload)
         if not args.no_plots:
-            from .. import plotting_smooth as ps
+            from ..plots import smooth as ps
 
             ps.tradeoff(np.array([row["rate"] for row in rows], float),
                         np.array([row["duration"] if row["certified"] else np.nan for row in rows], float),
                         bang.duration if bang.status == Status.OPTIMAL else math.nan,
                         out / "smooth_tradeoff.png", f"{problem.name}: minimum time against the tension-rate bound")
-    if args.json:
-        write_json(args.json, payload)
-    console.print(f"results in {out}/")
-    return 0 if all(r.status == Status.OPTIMAL and r.certificate.ok for _, r in results) else 1
 
 
 def _row(R, r: Result) -> dict:
@@ -148,17 +161,20 @@ def _row(R, r: Result) -> dict:
             "knots": r.grid, "solve_time_s": r.solve_time_s}
 
 
-def _table(results, bang: Result, title: str) -> Table:
-    t = Table(title=title)
-    for col in ("rate R [N/s]", "status", "duration [s]", "vs bang-bang", "max rate / R", "violation [N]",
-                "certified", "solve [s]"):
-        t.add_column(col, justify="left" if col == "status" else "right")
+def _table(results, bang: Result, title: str):
+    """(title, columns, rows) for ui.print_table: the solver's verdict beside its certificate."""
+    from .ui import Col
+
+    cols = [Col("rate R", "N/s"), Col("status", right=False), Col("duration", "s"), Col("certified", right=False),
+            Col("vs bang-bang", "%", drop=1), Col("max rate / R", "-", drop=2), Col("violation", "N", drop=3),
+            Col("solve", "s", drop=2)]
+    rows = []
     for R, r in results:
-        ok = r.status == Status.OPTIMAL
+        ok = has_duration(r)
         rel = (r.duration / bang.duration - 1) if ok and bang.status == Status.OPTIMAL else math.nan
-        t.add_row(f"{R:g}" if R else "spec", r.status.value, f"{r.duration:.6g}" if ok else "-",
-                  f"{rel:+.2%}" if math.isfinite(rel) else "-",
-                  f"{r.extra.get('max_rate', math.nan):.7f}" if ok else "-",
-                  f"{r.certificate.max_violation:.2e}" if ok else "-", ("yes" if r.certificate.ok else "NO") if ok else "-",
-                  f"{r.solve_time_s:.2f}")
-    return t
+        rows.append([f"{R:g}" if R else "spec", solver_status(r), f"{r.duration:.7g}" if ok else "-",
+                     ("yes" if certified(r) else "uncertified") if ok else "-",
+                     f"{100 * rel:+.2f}" if math.isfinite(rel) else "-",
+                     f"{r.extra.get('max_rate', math.nan):.7f}" if ok else "-",
+                     f"{r.certificate.max_violation:.2e}" if ok else "-", f"{r.solve_time_s:.2f}"])
+    return title, cols, rows

@@ -57,32 +57,6 @@ def _theta_range(text: str) -> tuple[float, float]:
 
 # ----------------------------------------------------------------------------- one DOF
 
-def one_dof_grid(model, tau_max: float, theta_deg: tuple[float, float], n_tau: int, n_theta: int | None = None):
-    """S_inf, S_2 of shape (n_theta, n_tau) over tau/f_y in [-tau_max, tau_max] and theta [deg]."""
-    import numpy as np
-
-    from .. import allocation as al
-
-    f_y = float(np.max(model.t_max))
-    tau = np.linspace(-tau_max, tau_max, n_tau)
-    if n_theta is None:
-        n_theta = max(int(round(theta_deg[1] - theta_deg[0])) + 1, 2)
-    th = np.linspace(theta_deg[0], theta_deg[1], n_theta)
-    alloc = al.MinMaxAllocator(model.t_min, model.t_max)
-    S_inf = np.empty((th.size, tau.size))
-    Gs = np.empty((th.size, 1, model.m))
-    for i, thd in enumerate(th):
-        G = model.eval("G", [math.radians(thd)])
-        Gs[i] = G
-        for j, tj in enumerate(tau):
-            S_inf[i, j] = alloc(G, np.array([tj * f_y])).S
-    Gb = np.repeat(Gs, tau.size, axis=0)
-    taub = np.tile(tau * f_y, th.size)[:, None]
-    t2 = al.least_squares_batch(Gb, taub, model.t_min, model.t_max)
-    S_2 = al.TensionBox(model.t_min, model.t_max).saturation(t2).reshape(th.size, tau.size)
-    return tau, th, S_inf, S_2
-
-
 def _write_csv(path: Path, header, rows) -> None:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -127,11 +101,8 @@ def _report_one_dof(name, tau, th, S_inf, S_2) -> None:
 
 
 def _one_dof(model, args, out: Path, name: str):
-    import numpy as np
-
-    from .. import allocation as al
-
-    from .. import plotting_saturation as ps
+    from ..allocation.maps import one_dof_grid
+    from ..plots import saturation as ps
 
     tau, th, S_inf, S_2 = one_dof_grid(model, args.tau_max, _theta_range(args.theta), args.points)
     out.mkdir(parents=True, exist_ok=True)
@@ -150,7 +121,7 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
 
     from .. import allocation as al
 
-    from .. import plotting_saturation as ps
+    from ..plots import saturation as ps
 
     s = np.linspace(0.0, 1.0, n)
     q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
@@ -196,7 +167,7 @@ def _path_map(model, path, out: Path, name: str, n: int, ext: str = "png") -> No
         b_ok = np.array([b[:np.argmin(col) if not col.all() else n][-1] if col[0] else -1.0
                          for col in ok.T])
         k = int(np.argmin(b_ok))
-        msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b <= {b_ok[k]:.4g}"
+        msg = "inadmissible even at rest" if b_ok[k] < 0 else f"b = sdot^2 <= {b_ok[k]:.4g} 1/s^2"
         ui.say(f"  {label:22s} worst s = {s[k]:.3f}: {msg}")
 
 
@@ -205,7 +176,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
 
     from .. import allocation as al
 
-    from .. import plotting_saturation as ps
+    from ..plots import saturation as ps
 
     G = model.eval("G", q0)
     f_y = float(np.max(model.t_max))
@@ -214,6 +185,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
     scale = np.linspace(0.0, tau_max, n)
     alloc = al.MinMaxAllocator(model.t_min, model.t_max)
     curves, rows, worst = {}, [], []
+    from ..trajectory import coord_units
     for j, cname in enumerate(model.coords):
         for sign in (+1, -1):
             label = f"{'+' if sign > 0 else '-'}{cname}"
@@ -227,7 +199,7 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
             rows += [(label, float(x), float(a), float(c)) for x, a, c in zip(scale, si, s2)]
             okk = si <= 1 + al.FEAS_TOL
             worst.append((float(scale[:np.argmin(okk)][-1]) if not okk.all() and okk[0] else
-                          (float(scale[-1]) if okk.all() else -1.0), label))
+                          (float(scale[-1]) if okk.all() else -1.0), label, coord_units(cname)[3]))
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "saturation_q0.csv", ["direction", "tau", "S_inf", "S_2"], rows)
     ps.directions(scale, curves, out / f"saturation_q0.{ext}", name)
@@ -235,8 +207,8 @@ def _q0_map(model, q0, out: Path, name: str, n: int, ext: str = "png") -> None:
           f"{list(np.round(q0, 4))} versus load along each coordinate (along-path map needs a path)")
     S_rest = al.allocate(G, np.zeros(model.n), model.t_min, model.t_max).S
     ui.say(f"  at tau = 0: S(eta_inf) = {S_rest:.4f}")
-    for lim, label in sorted(worst)[:4]:
-        ui.say(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g}" if lim >= 0 else
+    for lim, label, unit in sorted(worst)[:4]:
+        ui.say(f"  worst direction {label:>14s}: sustains |tau| <= {lim:.4g} {unit}" if lim >= 0 else
               f"  worst direction {label:>14s}: inadmissible at zero load")
 
 
@@ -255,7 +227,7 @@ def run(args) -> int:
     with ui.status("reading the specs"):
         specs = [load_spec(p) for p in args.spec]
     default = Path("tot_out") / (safe_name(specs[0].name) if len(specs) == 1 else "saturation")
-    target = OutputDir(args.out, default=default)
+    target = OutputDir(args.out, default=default, owner="saturation")
     subdirs = [safe_name(s.name) for s in specs]
     if len(specs) > 1 and len(set(subdirs)) < len(subdirs):
         subdirs = [f"{k}_{n}" for k, n in enumerate(subdirs)]
@@ -285,7 +257,7 @@ def run(args) -> int:
                 else:
                     raise SpecError(f"{spec.name}: a multi-DOF spec needs a path or q0 for a saturation map")
         if len(grids) >= 2:
-            from .. import plotting_saturation as ps
+            from ..plots import saturation as ps
 
             (n1, (tau1, th1, Si1, _)), (n2, (tau2, th2, Si2, S22)) = grids[:2]
             ps.fig3([(tau1, th1, Si1, f"{n1}, p = inf"), (tau2, th2, Si2, f"{n2}, p = inf"),

@@ -31,20 +31,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from rich.console import Console
-
     from ..sweep import base_spec, parse_param, run_sweep, write_outputs
+    from . import ui
 
-    console = Console()
+    console = ui.console()  # the width of the terminal or COLUMNS (80 when piped); quiet with -q
     if args.workers is not None and args.workers < 0:
         raise SpecError(f"--workers: need 0 or more, got {args.workers}")
+    if args.scheduler:
+        from ..sweep.cluster import probe
+
+        probe(args.scheduler)  # first: a bad address fails in seconds (tot.sweep.cluster)
     if args.study:
         if args.spec or args.param or args.samples is not None:
             raise SpecError("--study: give the study file alone (its sweeps name their specs and parameters)")
         from ..sweep.study import load_study, run_study
 
+        from ..output import safe_name
+
         name = load_study(args.study).name
-        out = Path(args.out) if args.out else Path("tot_out") / "studies" / name
+        out = Path(args.out) if args.out else Path("tot_out") / "studies" / safe_name(name)
         run_study(args.study, out, workers=args.workers, scheduler=args.scheduler, progress=console.is_terminal,
                   plots=not args.no_plots)
         console.print(f"study {name}: results in {out}/ (study.md)")
@@ -58,7 +63,10 @@ def run(args) -> int:
     params = [parse_param(x) for x in args.param]
     path = spec_path(args.spec)
     base = base_spec(path)
-    out = Path(args.out) if args.out else Path("tot_out") / base["name"] / "sweep"
+    from ..output import OutputDir, safe_name
+
+    target = OutputDir(args.out, default=Path("tot_out") / safe_name(base["name"]) / "sweep", owner="sweep")
+    out = target.claim(["table"])  # marked before the first part file lands in OUT/table/
     outcome = run_sweep(base, params, out, solver=args.solver, grid=args.grid, samples=args.samples,
                         seed=args.seed, workers=args.workers, scheduler=args.scheduler, progress=console.is_terminal)
     meta = {"name": base["name"], "spec": str(path), "solver": args.solver, "grid": args.grid,
@@ -70,9 +78,9 @@ def run(args) -> int:
     best = summary["best"]
     if best:
         console.print(f"best: T = {best['duration']:.7g} s at "
-                      + ", ".join(f"{k} = {v:.6g}" for k, v in best["params"].items()) + f" -> {out / 'best.yaml'}",
+                      + ", ".join(f"{k} = {v:.6g}" for k, v in best["params"].items()) + f" -> {target.path / 'best.yaml'}",
                       soft_wrap=True)
     else:
         console.print("[yellow]no candidate was solved and certified[/yellow]")
-    console.print(f"results in {out}/ (results.parquet, results.csv, sweep.json)", soft_wrap=True)
+    console.print(f"results in {target.path}/ (results.parquet, results.csv, sweep.json)", soft_wrap=True)
     return 0 if best else 1

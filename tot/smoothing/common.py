@@ -13,6 +13,8 @@ import casadi as ca
 import numpy as np
 
 from .. import allocation as alloc
+from ..certify import Samples
+from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, SpecError, TotError
 from ..problem import Problem
 from ..result import Certificate, Result, Status
@@ -68,7 +70,7 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     """Resolve the bounds (``rate`` overrides ``limits.tension_rate``) and check that the robot
     can be held still along the whole path inside the box (else no rate bound can be met)."""
     problem.require_path()
-    m, n = problem.model.m, problem.model.n
+    m = problem.model.m
     R = _rate_vector(rate if rate is not None else problem.tension_rate, m, "rate")
     tau_rate = problem.tau_rate
     if R is None and tau_rate is None:
@@ -76,7 +78,7 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     if R is not None and m == 0:
         raise SpecError("rate: the problem has no tendons; bound limits.tau_rate instead")
     lo, hi = problem.tension_box() if m else (np.zeros(0), np.zeros(0))
-    t_d = 0.5 * (problem.model.t_min + problem.model.t_max)
+    t_d = problem.box.t_d
     fixed_start = not free_ends and problem.sdot_start == 0.0
     fixed_end = not free_ends and problem.sdot_end == 0.0
     t_start = t_end = np.zeros(m)
@@ -139,6 +141,46 @@ class ConstraintList:
     def solver(self, name: str, x, p, f, options: dict | None = None) -> ca.Function:
         g = ca.vertcat(*[r[0] for r in self._rows])
         return ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g}, {**IPOPT_OPTIONS, **(options or {})})
+
+
+def limit_rows(problem: Problem, c) -> tuple[np.ndarray, ...]:
+    """Every active limit of the registry (tot.constraints.limits.LIMITS) as rows
+    lo <= P a + Q b + R <= hi (``Limit.scaled``) on the path coefficients c at N points:
+    P, Q, R (N, k), lo, hi (k,), stacked over the limits (k = 0 without any)."""
+    parts = [r for r in (lim.scaled(problem, c) for lim in active_limits(problem)) if r is not None]
+    if not parts:
+        N = len(c.qs)
+        return np.zeros((N, 0)), np.zeros((N, 0)), np.zeros((N, 0)), np.zeros(0), np.zeros(0)
+    return tuple(np.hstack([p[i] for p in parts]) for i in range(3)) + \
+        tuple(np.concatenate([p[i] for p in parts]) for i in (3, 4))
+
+
+def limit_excess(rows, a, b) -> np.ndarray:
+    """How far each row of ``limit_rows`` lies outside [lo, hi] at numeric a, b (N,): (N, k)."""
+    P, Q, R, lo, hi = rows
+    x = P * a[:, None] + Q * b[:, None] + R
+    return np.maximum(x - hi, lo - x)
+
+
+def add_limit_rows(g: ConstraintList, rows, a, b, margin, coeffs=None) -> None:
+    """Add the rows of ``limit_rows`` for symbolic a, b (N, 1), each tightened by margin(k) >= 0
+    (symbolic, in the row's units: hi - margin, lo + margin). ``coeffs``: P, Q, R as they enter
+    the NLP (e.g. interpolated at symbolic s; default: the numeric rows); all-zero coefficients
+    are left out (no structural zeros in the Jacobian)."""
+    P, Q, R, lo, hi = rows
+    coeffs = coeffs or tuple(ca.DM(X) for X in (P, Q, R))
+    for k in range(len(lo)):
+        terms = [Xs[:, k] * v for X, Xs, v in zip((P, Q, R), coeffs, (a, b, 1)) if np.any(X[:, k])]
+        if not terms:
+            continue
+        expr = sum(terms[1:], terms[0])
+        if np.isfinite(lo[k]) and np.isfinite(hi[k]):
+            mid, half = 0.5 * (hi[k] + lo[k]), 0.5 * (hi[k] - lo[k])
+            g.add((expr - mid if mid else expr) / (half - margin(k)), -1, 1)
+        elif np.isfinite(hi[k]):
+            g.add(expr + margin(k), -np.inf, hi[k])
+        else:
+            g.add(expr - margin(k), lo[k], np.inf)
 
 
 @dataclass
@@ -243,11 +285,8 @@ def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
     cert.max_rate = float(allr[k, j])
     cert.worst_rate_s, cert.worst_rate_tendon = float(traj.s[k]), where[j]
     ok &= cert.max_rate <= 1 + TOL_REL
-    lim = 0.0
-    for val, cap in ((ev["qdot"], problem.qdot_max), (ev["qddot"], problem.qddot_max), (tau_id, problem.tau_max)):
-        if cap is not None:
-            lim = max(lim, float(np.max(np.abs(val) / cap - 1.0)))
-    cert.limit_violation = max(lim, 0.0)
+    x = Samples(ev["q"], ev["qdot"], ev["qddot"], tau_id, G)
+    cert.limit_violation = max([0.0] + [lim.excess(problem, x) for lim in active_limits(problem)])
     cert.sdot_start, cert.sdot_end = float(traj.sdot[0]), float(traj.sdot[-1])
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end),
                               abs(traj.s[0]), abs(traj.s[-1] - 1.0))
@@ -270,8 +309,7 @@ def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: T
         res.mvc = np.interp(out.s, reference.s, reference.mvc)
     if setup.m:
         res.tensions = ev["t"]
-        d = 2.0 / (problem.model.t_max - problem.model.t_min)
-        res.saturation = np.max(np.abs(d * (ev["t"] - setup.t_d)), axis=1)
+        res.saturation = problem.box.saturation(ev["t"])
     cert = certify(setup, dense)
     res.certificate = cert
     res.extra = {"method": extra.pop("method"), "max_rate": cert.max_rate, "max_violation": cert.max_violation,

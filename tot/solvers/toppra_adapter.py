@@ -31,6 +31,8 @@ import time
 import numpy as np
 
 from ..constraints import FACET_LIMIT, FacetLimitError, check_rank_G, facet_count, tension_rows
+from ..constraints.rows import flat_width
+from ..feasibility import rank_scale
 from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
@@ -100,6 +102,8 @@ class _RowTable:
         self.lo, self.hi = problem.tension_box()
         self.n, self.m = problem.model.n, problem.model.m
         self.keep = None
+        scale = rank_scale(problem)  # the rank-drop rows as tot.constraints.canonical's (one width)
+        self.flat = (0, None) if scale is None else (flat_width(self.n, self.m, self.mode != "least_squares"), scale)
         F, h = self._rows(q_grid, first=True)
         self._table = {q.tobytes(): (Fk, hk) for q, Fk, hk in zip(q_grid, F, h)}
 
@@ -115,7 +119,7 @@ class _RowTable:
         return F, h
 
     def _finite_rows(self, G: np.ndarray, first: bool):
-        F, h = tension_rows(G, self.lo, self.hi, self.mode)
+        F, h = tension_rows(G, self.lo, self.hi, self.mode, *self.flat)
         if self.mode == "least_squares":
             return F, h
         if first:  # drop the facets of subsets degenerate all along the path
@@ -198,7 +202,8 @@ class ToppraSolver(Solver):
         if problem.has_tendons:
             mode = problem.allocation
             q_grid = path(gridpoints, 0)
-            check_rank_G(problem.model.G_batch(q_grid), gridpoints, who="toppra: ")
+            check_rank_G(problem.model.G_batch(q_grid), gridpoints, who="toppra: ",
+                         coeffs=lambda idx: problem.coeffs(gridpoints[idx]))
             if mode in ("free", "minmax"):
                 F = facet_count(m, n)
                 mem = 2 * len(gridpoints) * F * n * 8

@@ -20,6 +20,7 @@ parameter) and OUT/study.md, a table of the sweeps' best candidates and base spe
 from __future__ import annotations
 
 import os
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Optional
 
@@ -72,31 +73,38 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
     """Run every sweep of the study (resumable like ``tot sweep``), then the combined outputs."""
     from . import base_spec
 
-    path, out = Path(path), Path(out)
-    study = load_study(path)
-    series, marks, lines = [], [], []
-    client_owned = None
-    if client is None and workers != 0:
-        from dask.distributed import Client, LocalCluster
+    from ..output import OutputDir, safe_name
 
+    path = Path(path)
+    study = load_study(path)
+    if scheduler and client is None and workers != 0:
+        from .cluster import probe
+
+        probe(scheduler)  # nothing there speaks Dask: a SpecError within seconds, before OUT/ is claimed
+    target = OutputDir(out, owner="study")
+    out = target.claim()  # marked before the sweeps' folders appear in it
+    for sw in study.sweeps:  # every sweep's folder checked before any work
+        OutputDir(out / safe_name(sw.name), owner="sweep")
+    series, marks, lines = [], [], []
+    stack = ExitStack()
+    if client is None and workers != 0:
+        from .cluster import open_client
         from .runner import default_workers
 
-        if scheduler:
-            client = client_owned = Client(scheduler, timeout="30s")
-        else:
-            cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, dashboard_address=":0")
-            client = client_owned = Client(cluster)
+        with ExitStack() as opening:  # a cluster that fails half-way is closed again
+            client = open_client(opening, workers or default_workers(), scheduler)
+            stack = opening.pop_all()
     try:
         for sw in study.sweeps:
             spec_path = (path.parent / sw.spec).resolve()
             base = base_spec(spec_path)
             params = [parse_param(p) for p in sw.params]
             solver, n = sw.solver or study.solver, grid or sw.grid or study.grid
-            o = run_sweep(base, params, out / sw.name, solver=solver, grid=n, samples=sw.samples, seed=sw.seed,
+            o = run_sweep(base, params, out / safe_name(sw.name), solver=solver, grid=n, samples=sw.samples, seed=sw.seed,
                           workers=workers, client=client, progress=progress)
             meta = {"name": f"{study.name}/{sw.name}", "spec": os.path.relpath(spec_path), "solver": solver, "grid": n,
                     "samples": sw.samples, "seed": sw.seed}
-            summary = write_outputs(o, out / sw.name, meta, plots=plots)
+            summary = write_outputs(o, out / safe_name(sw.name), meta, plots=plots)
             ref = evaluate(candidate_key(base, solver, n), base, solver, n)  # the spec as shipped
             label = sw.label or sw.name
             if len(params) == 1:
@@ -107,22 +115,19 @@ def run_study(path: str | Path, out: str | Path, *, workers: int | None = None, 
                     marks.append((f"{sw.name} as shipped", t.sign * node[seg] / sw.x_scale, ref["duration"]))
             lines.append(_md_row(sw.name, spec_path.name, summary, ref))
     finally:
-        if client_owned is not None:
-            cluster = getattr(client_owned, "cluster", None)
-            client_owned.close()
-            if cluster is not None:
-                cluster.close()
-    if plots and series:
-        from .. import plotting_sweep
-
-        plotting_sweep.curves(series, out / "curve.png", f"{study.name}: minimum time", study.xlabel, marks)
+        stack.close()
     md = [f"# Study {study.name}", "", " ".join(study.description.split()), "",
           f"Solver {study.solver}, N = {grid or study.grid} (unless a sweep says otherwise). "
           "Every sweep's full table is in its folder (results.csv).", "",
           "| sweep | spec | candidates | optimal | infeasible | failed | invalid | T as shipped [s] | best T [s] | best parameters |",
           "|---|---|---|---|---|---|---|---|---|---|", *lines, ""]
-    (out / "study.md").write_text("\n".join(md))
-    return {"name": study.name, "out": str(out)}
+    with target.staging() as d:
+        (d / "study.md").write_text("\n".join(md))
+        if plots and series:
+            from ..plots import sweep as plotting_sweep
+
+            plotting_sweep.curves(series, d / "curve.png", f"{study.name}: minimum time", study.xlabel, marks)
+    return {"name": study.name, "out": str(target.path)}
 
 
 def _md_row(name: str, spec: str, summary: dict, ref: dict) -> str:

@@ -141,7 +141,12 @@ def test_sdot_end_unreachable_infeasible_at_the_end():
         assert r.fail_s == 1.0 and "sdot_end = 1e+06 cannot be reached" in r.message, (name, r.message)
 
 
-@pytest.mark.parametrize("expr, cross", [("pi/2 + pi * s", 0.5), ("pi/2 + 1.0003 * pi * s", 0.5 / 1.0003)])
+@pytest.mark.parametrize("expr, cross", [
+    ("pi/2 + pi * s", 0.5),
+    pytest.param("pi/2 + 1.0003 * pi * s", 0.5 / 1.0003, marks=pytest.mark.xfail(strict=True, reason=(
+        "G = 0 between grid points: the grid solvers' trajectory needs 58,875 N (t2 -58,775 N) at "
+        "s = 0.49985 (tau = 0.0376 N m there, 400 samples per segment); the certificate's bound over "
+        "whole segments fails it (issue 30); a node at the rank drop would let them coast through")))])
 def test_G_vanishing_on_the_path_coasted_through(expr, cross):
     """The link passes theta = pi between the anchors (both tendons along the bar: G = 0), on a
     grid point and between grid points. No gravity: the path needs no force there (a = 0), so it

@@ -21,7 +21,7 @@ from tot.spec import Spec
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 BASE = "two_link_pulley.yaml"
-GRID = 40
+GRID = 200  # N = 40 is too coarse to certify with qdot limits: 5.5 % above the cap between rows
 Q_TEST = np.array([0.7, 1.9])
 S_TEST = np.linspace(0.0, 1.0, 7)
 

@@ -258,6 +258,9 @@ class _Excess:
         self.limits_b = [-np.inf] * len(LIMITS)
         self.limits_bound = [-np.inf] * len(LIMITS)
         self.limit_rows: dict[str, np.ndarray] = {}  # per limit: worst bound per component
+        # per segment (chunks, concatenated by seg()): tension bounds beyond hi / below lo (N, m),
+        # each limit's bound per component (N, n): where the back-off of tot.solvers.base acts
+        self.up_seg, self.down_seg, self.limit_seg = [], [], {}
         self.tau_max = 0.0
         self.any = False
 
@@ -317,6 +320,8 @@ class _Excess:
                 if fixed is not None:
                     up, down, B = self._tension_bounds(fixed)
             self.up, self.down = np.maximum(self.up, up.max(axis=0)), np.maximum(self.down, down.max(axis=0))
+            self.up_seg.append(up)
+            self.down_seg.append(down)
             r = B / box.tolerance
             k, j = np.unravel_index(np.argmax(r), r.shape)
             if r[k, j] > self.ratio:
@@ -348,9 +353,11 @@ class _Excess:
                 continue
             self.limits[i] = max(self.limits[i], float(np.max(rows)))
             self.limits_b[i] = max(self.limits_b[i], float(np.max(rows_b)))
-            Bl = _bound(_by_position(rows, rows_b)).max(axis=0)  # per row, over the chunk's segments
+            Bs = _bound(_by_position(rows, rows_b))  # (nk, 2n): per segment and row
+            Bl = Bs.max(axis=0)  # per row, over the chunk's segments
             n = rows.shape[1] // 2
             comp = np.maximum(Bl[:n], Bl[n:])  # the +x and -x rows of one component
+            self.limit_seg.setdefault(limit.name, []).append(np.maximum(Bs[:, :n], Bs[:, n:]))
             prev = self.limit_rows.get(limit.name)
             self.limit_rows[limit.name] = comp if prev is None else np.maximum(prev, comp)
             self.limits_bound[i] = max(self.limits_bound[i], float(np.max(Bl)))
@@ -360,6 +367,12 @@ class _Excess:
                 self.tau_max = _nanmax(self.tau_max, tm if np.isfinite(tm) else np.inf)
         self.any = True
         return out
+
+    def seg(self):
+        """(up, down, limits): the per-segment bounds, (N, m), (N, m), {name: (N, n)}."""
+        m = self.problem.model.m
+        cat = (lambda x: np.concatenate(x) if x else np.zeros((0, m)))
+        return cat(self.up_seg), cat(self.down_seg), {k: np.concatenate(v) for k, v in self.limit_seg.items()}
 
     def result(self):
         """(viol, worst, resid, lim, tau_max) at the checked samples, as the one-shot
@@ -511,8 +524,10 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     cert.ok = bool(cert.violation_ratio <= 1.0 and cert.limit_violation_bound <= TOL_REL and rest_ok)
     # per tendon and limit component, for the back-off of tot.solvers.base (not saved); rest_ok:
     # everything but the bounds passes
+    up_seg, down_seg, limits_seg = ex.seg()
     cert.excess_detail = {"tension_hi": ex.up, "tension_lo": ex.down, "limits": dict(ex.limit_rows),
-                          "tolerance": box.tolerance, "rest_ok": rest_ok}
+                          "tolerance": box.tolerance, "rest_ok": rest_ok, "s": s,
+                          "tension_hi_seg": up_seg, "tension_lo_seg": down_seg, "limits_seg": limits_seg}
     return cert
 
 

@@ -64,6 +64,35 @@ def _vec(value, n: int, key: str) -> np.ndarray | None:
     return v.copy()
 
 
+@dataclass(frozen=True, eq=False)
+class Backoff:
+    """A piecewise-constant back-off over s (tot.solvers.base): on segment k = [edges_k,
+    edges_k+1] tendon j's bounds move in by lo_by[k, j], hi_by[k, j] (N) and limit L's cap i is
+    scaled by 1 - caps[L][k, i]. At an edge both adjacent segments' values apply (the larger)."""
+
+    edges: np.ndarray  # (N + 1,)
+    lo_by: np.ndarray  # (N, m)
+    hi_by: np.ndarray  # (N, m)
+    caps: dict  # limit name -> (N, n)
+
+    def at(self, s, x: np.ndarray) -> np.ndarray:
+        """x (N, r) per segment at the points s (K,): (K, r), the max over the segments holding s."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        last = len(self.edges) - 2
+        right = np.clip(np.searchsorted(self.edges, s, "right") - 1, 0, last)
+        left = np.clip(np.searchsorted(self.edges, s, "left") - 1, 0, last)
+        return np.maximum(x[right], x[left])
+
+    def tension(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(lo_by, hi_by) at the points s, each (K, m)."""
+        return self.at(s, self.lo_by), self.at(s, self.hi_by)
+
+    def cap(self, name: str, s) -> np.ndarray | None:
+        """The factor (K, n) on limit ``name``'s caps at the points s (None: not backed off)."""
+        by = self.caps.get(name)
+        return None if by is None else 1.0 - self.at(s, by)
+
+
 @dataclass(frozen=True, repr=False)
 class Problem:
     """A plant (model), a path q(s), limits and an allocation mode: everything a solver needs.
@@ -84,6 +113,7 @@ class Problem:
     tau_rate: np.ndarray | None = None  # (n,) N m/s, |taudot_i| <= tau_rate_i (tot.smoothing)
     sdot_start: float = 0.0
     sdot_end: float = 0.0
+    backoff: Backoff | None = None  # the grid solvers' local back-off (tot.solvers.base), else None
 
     @classmethod
     def from_spec(cls, spec: Spec, model: Model | None = None, _path: Path | None = None) -> "Problem":
@@ -195,6 +225,22 @@ class Problem:
         """(lo, hi) of :attr:`box`: t_d -/+ delta (f_y - t_min)/2."""
         box = self.box
         return box.lo, box.hi
+
+    def tension_box_at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) at the points s (K,), each (K, m): :attr:`box` moved in by :attr:`backoff`."""
+        box, K = self.box, len(np.atleast_1d(s))
+        lo, hi = np.broadcast_to(box.lo, (K, box.m)), np.broadcast_to(box.hi, (K, box.m))
+        if self.backoff is None:
+            return lo.copy(), hi.copy()
+        lo_by, hi_by = self.backoff.tension(s)
+        return lo + lo_by, hi - hi_by
+
+    def cap_at(self, name: str, cap: np.ndarray | None, s) -> np.ndarray | None:
+        """Limit ``name``'s cap (n,) at the points s: (n,) without back-off there, else (K, n)."""
+        if cap is None or self.backoff is None:
+            return cap
+        f = self.backoff.cap(name, s)
+        return cap if f is None else cap * f
 
     def require_path(self) -> Path:
         if self.path is None:

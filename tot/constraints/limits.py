@@ -10,8 +10,9 @@ A limit bounds some quantity along the path; each Limit says, for a Problem,
 - ``excess_rows(problem, x)``: the same per sample and one-sided row, (K, r) relative to the
   cap (x_i / cap_i - 1 and -x_i / cap_i - 1: each smooth along the path, so the certificate can
   bound it between samples), or None (absent, or a limit that gives only ``excess``);
-- ``tighten(problem, by)``: the caps multiplied by (1 - by_i) per component (the back-off of
-  tot.solvers.base), as a dict of Problem fields;
+- ``tighten(problem, by)``: the caps multiplied by (1 - by_i) per component, as a dict of
+  Problem fields (the local back-off of tot.solvers.base instead scales the caps at the points
+  of c by Problem.backoff: ``rows``, ``b_max`` and ``scaled`` read ``problem.cap_at``);
 - ``toppra(problem, tc, inv_dyn, interp)``: the toppra constraint object, or None if toppra has none;
 - ``scaled(problem, c)``: the limit as rows lo <= P a + Q b + R <= hi of order one, for the
   formulations whose a and b are nonlinear decision variables (tot.smoothing), or None.
@@ -25,6 +26,13 @@ tot.constraints.rows and are certified by the tension check of tot.certify.
 from __future__ import annotations
 
 import numpy as np
+
+
+def _at(problem, name: str, cap, c):
+    """The cap at the points of c: as is, or (N, n) scaled by the problem's local back-off."""
+    if cap is None or getattr(problem, "backoff", None) is None:
+        return cap
+    return problem.cap_at(name, cap, c.s)
 
 
 class Limit:
@@ -93,7 +101,7 @@ class SymmetricLimit(Limit):
         raise NotImplementedError
 
     def rows(self, problem, c):
-        cap = self.cap(problem)
+        cap = _at(problem, self.name, self.cap(problem), c)  # (n,), or (N, n) backed off
         if cap is None:
             return None
         P, Q, R = self.affine(c)
@@ -118,7 +126,7 @@ class SymmetricLimit(Limit):
 
     def scaled(self, problem, c):
         """-1 <= x_i / cap_i <= 1."""
-        cap = self.cap(problem)
+        cap = _at(problem, self.name, self.cap(problem), c)
         if cap is None:
             return None
         P, Q, R = self.affine(c)
@@ -162,8 +170,9 @@ class QdotLimit(Limit):
     def b_max(self, problem, c):
         if problem.qdot_max is None:
             return None
+        cap = _at(problem, self.name, problem.qdot_max, c)
         with np.errstate(divide="ignore"):
-            return np.min((problem.qdot_max / np.abs(c.qs)) ** 2, axis=1)
+            return np.min((cap / np.abs(c.qs)) ** 2, axis=1)
 
     def excess_rows(self, problem, x):
         if problem.qdot_max is None:
@@ -183,7 +192,7 @@ class QdotLimit(Limit):
         """b q'_i^2 / qdot_max,i^2 <= 1."""
         if problem.qdot_max is None:
             return None
-        Q = c.qs ** 2 / problem.qdot_max ** 2
+        Q = c.qs ** 2 / _at(problem, self.name, problem.qdot_max, c) ** 2
         return np.zeros_like(Q), Q, np.zeros_like(Q), np.full(Q.shape[1], -np.inf), np.ones(Q.shape[1])
 
     def toppra(self, problem, tc, inv_dyn, interp):

@@ -203,7 +203,8 @@ def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None, sca
     bad = np.nonzero(deficient(G, scale))[0]
     if not len(bad) and width is None:
         return F, h
-    extra = [_flat_rows(G[k], lo, hi, facets, scale) for k in bad]
+    two = np.ndim(lo) == 2  # bounds per point (a backed-off box)
+    extra = [_flat_rows(G[k], lo[k] if two else lo, hi[k] if two else hi, facets, scale) for k in bad]
     width = max(len(e[1]) for e in extra) if width is None else width
     F2 = np.zeros(F.shape[:1] + (width,) + F.shape[2:])
     h2 = np.zeros(h.shape[:1] + (width,))
@@ -213,12 +214,13 @@ def _with_flat_rows(G, F, h, lo, hi, facets: bool, width: int | None = None, sca
 
 
 def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
-                           scale: float | None = None):
+                           scale: float | None = None, by=None):
     """Corollary 2 as rows F tau <= h: t = P tau + t_0 with P = G_pinv, t_0 = G_perp G_perp^T t_d,
     lo <= t <= hi. F (N, 2m, n), h (N, 2m). Where G has full row rank G_pinv = G^T (G G^T)^-1.
     Where G drops rank G_pinv is the pseudo-inverse truncated at RANK_TOL, so t is the
     tension nearest t_d with G t = tau (tau in the reduced range, by the rows appended there:
-    see :func:`_with_flat_rows`); t may jump at such a point, by a vector G maps to 0."""
+    see :func:`_with_flat_rows`); t may jump at such a point, by a vector G maps to 0.
+    ``by`` = (lo_by, hi_by) (N, m): the bounds moved in per point (Problem.backoff), t_d kept."""
     t_d = 0.5 * (lo + hi)
     bad = deficient(G, scale) if width != 0 else np.zeros(len(G), dtype=bool)  # 0: full rank on the path
     try:
@@ -231,8 +233,9 @@ def least_squares_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width:
         inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
         P[bad] = np.einsum("kji,kj,klj->kil", Vt, inv, U)  # V diag(1/sigma, truncated) U^T
     t0 = t_d - (P @ (G @ t_d)[:, :, None])[:, :, 0]  # (I - G_pinv G) t_d
-    return _with_flat_rows(G, np.concatenate([P, -P], axis=1), np.concatenate([hi - t0, t0 - lo], axis=1),
-                           lo, hi, facets=False, width=width, scale=scale)
+    lo_in, hi_in = (lo, hi) if by is None else (lo + by[0], hi - by[1])
+    return _with_flat_rows(G, np.concatenate([P, -P], axis=1), np.concatenate([hi_in - t0, t0 - lo_in], axis=1),
+                           lo_in, hi_in, facets=False, width=width, scale=scale)
 
 
 def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
@@ -247,7 +250,12 @@ def zonotope_tau_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: int 
                               f"(2 C({m}, {n - 1})), more than the explicit limit {FACET_LIMIT}")
     nu = facet_normals(G)  # (N, F/2, n)
     nu = np.concatenate([nu, -nu], axis=1)
-    return _with_flat_rows(G, nu, support(nu, G, lo, hi), lo, hi, facets=True, width=width, scale=scale)
+    if np.ndim(lo) == 2:  # bounds per point (a backed-off box): h = NG t_c + |NG| r per point
+        NG = np.einsum("kfn,knm->kfm", nu, G)
+        h = np.einsum("kfm,km->kf", NG, 0.5 * (lo + hi)) + np.einsum("kfm,km->kf", np.abs(NG), 0.5 * (hi - lo))
+    else:
+        h = support(nu, G, lo, hi)
+    return _with_flat_rows(G, nu, h, lo, hi, facets=True, width=width, scale=scale)
 
 
 def tension_rows(G: np.ndarray, lo: np.ndarray, hi: np.ndarray, mode: str, width: int | None = None,
@@ -270,14 +278,18 @@ CHUNK = 4096  # points per block of tendon rows (bounded memory: F is (points, 2
 
 
 def least_squares_rows(c: PathCoeffs, lo: np.ndarray, hi: np.ndarray, width: int | None = None,
-                       scale: float | None = None):
+                       scale: float | None = None, by=None):
     """Corollary 2 rows in (a, b): t - hi <= 0 and lo - t <= 0 for every tendon (then, where G
-    drops rank somewhere, the equality rows along its left null space)."""
+    drops rank somewhere, the equality rows along its left null space); ``by``: as
+    :func:`least_squares_tau_rows`, at the points of c."""
     m = len(lo)
     labels = tuple(f"tendon {j} upper" for j in range(m)) + tuple(f"tendon {j} lower" for j in range(m))
     N = len(c.s)
-    parts = [_ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi, width, scale))
-             for i in range(0, max(N, 1), CHUNK)]
+    def part(i):
+        b = None if by is None else (by[0][i:i + CHUNK], by[1][i:i + CHUNK])
+        return _ab_rows(c.take(slice(i, i + CHUNK)), *least_squares_tau_rows(c.G[i:i + CHUNK], lo, hi, width, scale, b))
+
+    parts = [part(i) for i in range(0, max(N, 1), CHUNK)]
     width = max(p[0].shape[1] for p in parts)
     if width > 2 * m:
         parts = [tuple(np.pad(x, ((0, 0), (0, width - x.shape[1]))) for x in p) for p in parts]
@@ -312,8 +324,12 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
         check_rank(c, scale=scale)
         box = problem.box
         width = 0 if scale is None else flat_width(n, problem.model.m, mode != "least_squares")
-        rows.append(least_squares_rows(c, box.lo, box.hi, width, scale) if mode == "least_squares"
-                    else zonotope_rows(c, box.lo, box.hi, width, scale))
+        by = None if problem.backoff is None else problem.backoff.tension(c.s)  # local back-off
+        if mode == "least_squares":
+            rows.append(least_squares_rows(c, box.lo, box.hi, width, scale, by))
+        else:
+            lo, hi = (box.lo, box.hi) if by is None else (box.lo + by[0], box.hi - by[1])
+            rows.append(zonotope_rows(c, lo, hi, width, scale))
     b_max = np.full(N, np.inf)
     for limit in LIMITS:
         r = limit.rows(problem, c)

@@ -6,11 +6,13 @@ failure. ``solve`` wraps it: profile, then tot.certify.finish (time samples, ten
 certificate) into the one Result type; it never raises for an infeasible or failed problem.
 
 Back-off (``backoff = True``: the grid solvers, which enforce their rows only at the start,
-midpoint and end of every segment): where the certificate's bound over whole segments exceeds a
+midpoint and end of every segment): where the certificate's bound over a segment exceeds a
 tendon's box or a limit's cap, the problem is re-solved with that tendon's bound moved in by
-BACKOFF_GAIN x the measured excess plus its tolerance (the gain doubled in every further round:
-a velocity cap moves the excess by ~0.7 of the tightening), and that cap scaled down likewise
-(cumulative, at most BACKOFF_ROUNDS re-solves); the returned trajectory is that of the last
+BACKOFF_GAIN x the excess measured there plus its tolerance (the gain doubled in every further
+round: a velocity cap moves the excess by ~0.7 of the tightening), and that cap scaled down
+likewise, on that segment and BACKOFF_SPREAD neighbours each side only (a piecewise-constant
+tot.problem.Backoff over s that the rows apply at their points; cumulative, at most
+BACKOFF_ROUNDS re-solves); the returned trajectory is that of the last
 solve, certified against the ORIGINAL problem. A grid too coarse for that (the back-off would
 take more than BACKOFF_MAX of a box width or cap, or empty a box) fails with its certificate
 and the advice to refine the grid. result.extra reports the rounds and the back-off used.
@@ -34,7 +36,7 @@ from ..constraints import FacetLimitError
 from ..constraints.limits import LIMITS
 from ..errors import InfeasibleError, TotError
 from ..feasibility import precheck
-from ..problem import Problem
+from ..problem import Backoff, Problem
 from ..result import Profile, Result, Status
 from ..spec import ALLOCATIONS
 from .names import BUILTIN_NAMES, is_solver_name  # noqa: F401 (is_solver_name: re-exported)
@@ -46,6 +48,20 @@ ENTRY_POINT_GROUP = "tot.solvers"
 BACKOFF_ROUNDS = 3  # re-solves at most
 BACKOFF_GAIN = 1.25  # a bound moves in by this x the measured excess (+ its tolerance), x 2 per round
 BACKOFF_MAX = 0.05  # of a tendon's box width or a limit's cap: beyond, the grid is too coarse
+BACKOFF_SPREAD = 0  # segments each side of one with an excess that get its whole back-off
+BACKOFF_TAPER = 5  # then segments over which its back-off falls linearly to 0 (no step in the bound)
+
+
+def _spread(x: np.ndarray) -> np.ndarray:
+    """x (N, r) >= 0 per segment: the max over the segments nearby of x_k w(|j - k|), w = 1 up to
+    BACKOFF_SPREAD segments away, falling linearly to 0 over the next BACKOFF_TAPER (a step in
+    a bound makes the profile rejoin it at the step, where it exceeds it between grid points)."""
+    out = x.copy()
+    for k in range(1, BACKOFF_SPREAD + BACKOFF_TAPER + 1):
+        w = min(1.0, 1.0 - (k - BACKOFF_SPREAD) / (BACKOFF_TAPER + 1))
+        out[k:] = np.maximum(out[k:], w * x[:-k])
+        out[:-k] = np.maximum(out[:-k], w * x[k:])
+    return out
 
 
 class Solver(ABC):
@@ -94,15 +110,19 @@ class Solver(ABC):
         return res
 
     def _back_off(self, problem: Problem, grid: int, options: dict, res: Result, t0: float) -> Result:
-        """Re-solve with the tendon bounds and limit caps moved in by what the certificate
-        measured beyond them (module docstring); the final result is certified against
+        """Re-solve with the tendon bounds and limit caps moved in, on the segments (and
+        BACKOFF_SPREAD neighbours each side) where the certificate measured an excess, by what
+        it measured there (module docstring); the final result is certified against
         ``problem``. Stops at the first certified result, after BACKOFF_ROUNDS, or when the
         back-off would exceed BACKOFF_MAX (the grid is too coarse: the last result, failed,
         says so)."""
         box = problem.box
         m = problem.model.m
-        lo_by, hi_by = np.zeros(m), np.zeros(m)
-        caps = {lim.name: np.zeros(lim.components(problem)) for lim in LIMITS if lim.components(problem)}
+        d = getattr(res.certificate, "excess_detail", None)
+        edges = None if d is None else np.asarray(d.get("s"))
+        N = 0 if edges is None else len(edges) - 1
+        lo_by, hi_by = np.zeros((N, m)), np.zeros((N, m))
+        caps = {lim.name: np.zeros((N, lim.components(problem))) for lim in LIMITS if lim.components(problem)}
         first = res.duration
         rounds, why = 0, ""
         while not res.certificate.ok and rounds < BACKOFF_ROUNDS:
@@ -111,22 +131,26 @@ class Solver(ABC):
             if d is None or not d["rest_ok"] or not np.isfinite(c.violation_ratio):
                 why = "the certificate fails on more than the bounds"
                 break
+            if len(d["s"]) != N + 1 or not np.array_equal(d["s"], edges):
+                why = "the grid changed between back-off rounds"
+                break
             tol = d["tolerance"]
             gain = BACKOFF_GAIN * 2.0 ** rounds  # doubled each round: a bound that moves the excess less than 1:1
             lo_new, hi_new = lo_by.copy(), hi_by.copy()
             caps_new = {k: v.copy() for k, v in caps.items()}
             moved = False
-            for by, e in ((hi_new, d["tension_hi"]), (lo_new, d["tension_lo"])):
-                over = e > 0.5 * tol
-                by[over] += gain * e[over] + tol[over]
-                moved |= bool(np.any(over))
-            for name, e in d["limits"].items():
-                over = e > 0.5 * c.tolerance
+            if m:
+                for by, e in ((hi_new, d["tension_hi_seg"]), (lo_new, d["tension_lo_seg"])):
+                    over = e > 0.5 * tol
+                    by += _spread(np.where(over, gain * e + tol, 0.0))
+                    moved |= bool(np.any(over))
+            for name, e in d["limits_seg"].items():
                 if name in caps_new:
-                    caps_new[name][over] += gain * e[over] + c.tolerance
+                    over = e > 0.5 * c.tolerance
+                    caps_new[name] += _spread(np.where(over, gain * e + c.tolerance, 0.0))
                     moved |= bool(np.any(over))
             width = box.hi - box.lo
-            worst = max([0.0] + ([float(np.max((lo_new + hi_new) / width))] if m else [])
+            worst = max([0.0] + ([float(np.max((lo_new + hi_new) / width, initial=0.0))] if m else [])
                         + [float(np.max(v)) for v in caps_new.values() if v.size])
             if not moved:
                 why = "nothing to back off"
@@ -137,7 +161,7 @@ class Solver(ABC):
                        f"solver; refine the grid")
                 break
             lo_by, hi_by, caps = lo_new, hi_new, caps_new
-            tight = self._tightened(problem, lo_by, hi_by, caps)
+            tight = self._tightened(problem, edges, lo_by, hi_by, caps)
             rounds += 1
             try:
                 prof = self.profile(tight, grid, **options)
@@ -147,11 +171,17 @@ class Solver(ABC):
                 break
             res = finish(problem, self.name, grid, prof, time.perf_counter() - t0)
         res.solve_time_s = time.perf_counter() - t0
+        touched = np.zeros(N, dtype=bool)
+        for v in [lo_by, hi_by] + list(caps.values()):
+            if v.size:
+                touched |= np.any(v > 0, axis=1)
         res.extra["backoff_rounds"] = rounds
         res.extra["backoff_tension_N"] = float(np.max(np.maximum(lo_by, hi_by), initial=0.0))
         res.extra["backoff_tension_rel"] = (float(np.max((lo_by + hi_by) / (box.hi - box.lo), initial=0.0))
                                             if m else 0.0)
         res.extra["backoff_limit_rel"] = max([0.0] + [float(np.max(v)) for v in caps.values() if v.size])
+        res.extra["backoff_segments"] = int(np.sum(touched))  # segments with any back-off, of N
+        res.extra["backoff_segments_rel"] = float(np.mean(touched)) if N else 0.0
         res.extra["duration_before_backoff"] = float(first)
         if not res.certificate.ok:
             res.message += f" (after {rounds} back-off round{'s' if rounds != 1 else ''}"
@@ -159,16 +189,11 @@ class Solver(ABC):
         return res
 
     @staticmethod
-    def _tightened(problem: Problem, lo_by, hi_by, caps: dict) -> Problem:
-        """``problem`` with the box [lo + lo_by, hi - hi_by] and the caps scaled by (1 - by)."""
-        fields = {}
-        for lim in LIMITS:
-            if lim.name in caps:
-                fields.update(lim.tighten(problem, caps[lim.name]))
-        tight = dataclasses.replace(problem, **fields)
-        if problem.model.m:
-            object.__setattr__(tight, "_box", problem.box.tighten(lo_by, hi_by))  # Problem.box's cache
-        return tight
+    def _tightened(problem: Problem, edges, lo_by, hi_by, caps: dict) -> Problem:
+        """``problem`` with the local back-off (tot.problem.Backoff): per segment of ``edges``
+        the box [lo + lo_by, hi - hi_by] and the caps scaled by (1 - by); the box and caps
+        themselves unchanged (every consumer applies it at its points)."""
+        return dataclasses.replace(problem, backoff=Backoff(np.asarray(edges, dtype=float), lo_by, hi_by, dict(caps)))
 
     @abstractmethod
     def profile(self, problem: Problem, grid: int, **options) -> Profile:

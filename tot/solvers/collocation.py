@@ -142,7 +142,7 @@ class CollocationSolver(Solver):
         ia = K if linear else 2 * K
         it = ia + N
         if tendon_vars:
-            lo, hi = problem.tension_box()
+            lo, hi = problem.tension_box_at(ce.s)  # (E, m): the box, locally backed off
             if mode == "free":
                 p = m
             else:
@@ -208,9 +208,8 @@ class CollocationSolver(Solver):
             lb[flat], ub[flat] = -np.inf, np.inf
             rows.add(terms, E * m, lb.ravel(), ub.ravel())
             if len(flat):  # the flat zonotope: U_0^T tau = e as equality rows, W tau <= h
-                box = problem.box
                 for k in flat:
-                    U0t, ev, W, hw = flat_zonotope(ce.G[k], box.lo, box.hi, scale=rank_sc)
+                    U0t, ev, W, hw = flat_zonotope(ce.G[k], lo[k], hi[k], scale=rank_sc)
                     X = np.concatenate([U0t, W]) @ np.stack([ce.m_s[k], ce.c_s[k], ce.g_s[k]], axis=1)  # (R, 3)
                     R, q = len(X), len(ev)
                     sk = np.full(1, seg[k])
@@ -232,8 +231,8 @@ class CollocationSolver(Solver):
             lbx[iv], ubx[iv] = problem.sdot_start, problem.sdot_start
             lbx[iv + N], ubx[iv + N] = problem.sdot_end, problem.sdot_end
         if tendon_vars and mode == "free":
-            lbx[it:] = np.tile(lo, E)
-            ubx[it:] = np.tile(hi, E)
+            lbx[it:] = lo.ravel()
+            ubx[it:] = hi.ravel()
         elif tendon_vars and p and len(flat):  # eta of the points with flat rows: in no row, fixed
             cols = (it + flat[:, None] * p + np.arange(p)[None, :]).ravel()
             lbx[cols], ubx[cols] = 0.0, 0.0

@@ -257,7 +257,7 @@ class CollocationSolver(Solver):
             x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
         objective = _objective_linear(s, b0, b1, ib, ia, nx) if linear else _objective_constant(ds, ib, iv, K, nx)
         if tendon_vars and mode == "free":
-            x0[it:] = np.tile(0.5 * (lo + hi), E)
+            x0[it:] = (0.5 * (lo + hi)).ravel()
 
         # Inequality rows enter lazily when a warm start is known: first those near-active there,
         # then any the solution violates, until none does (the optimum of the relaxed convex NLP

@@ -64,6 +64,9 @@ def _vec(value, n: int, key: str) -> np.ndarray | None:
     return v.copy()
 
 
+EDGE_RTOL = 1e-12  # Backoff.at: how near an edge (of the span) a point counts as on it
+
+
 @dataclass(frozen=True, eq=False)
 class Backoff:
     """A piecewise-constant back-off over s (tot.solvers.base): on segment k = [edges_k,
@@ -76,11 +79,13 @@ class Backoff:
     caps: dict  # limit name -> (N, n)
 
     def at(self, s, x: np.ndarray) -> np.ndarray:
-        """x (N, r) per segment at the points s (K,): (K, r), the max over the segments holding s."""
+        """x (N, r) per segment at the points s (K,): (K, r), the max over the segments holding s
+        (a point within EDGE_RTOL of the span from an edge counts as on it: s rounds differently
+        in different grids)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        last = len(self.edges) - 2
-        right = np.clip(np.searchsorted(self.edges, s, "right") - 1, 0, last)
-        left = np.clip(np.searchsorted(self.edges, s, "left") - 1, 0, last)
+        last, eps = len(self.edges) - 2, EDGE_RTOL * (self.edges[-1] - self.edges[0])
+        right = np.clip(np.searchsorted(self.edges, s + eps, "right") - 1, 0, last)
+        left = np.clip(np.searchsorted(self.edges, s - eps, "left") - 1, 0, last)
         return np.maximum(x[right], x[left])
 
     def tension(self, s) -> tuple[np.ndarray, np.ndarray]:

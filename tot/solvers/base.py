@@ -182,6 +182,10 @@ class Solver(ABC):
         res.extra["backoff_limit_rel"] = max([0.0] + [float(np.max(v)) for v in caps.values() if v.size])
         res.extra["backoff_segments"] = int(np.sum(touched))  # segments with any back-off, of N
         res.extra["backoff_segments_rel"] = float(np.mean(touched)) if N else 0.0
+        if m:
+            res.extra["backoff_segments_tension"] = int(np.sum(np.any((lo_by > 0) | (hi_by > 0), axis=1)))
+        for name, v in caps.items():
+            res.extra[f"backoff_segments_{name}"] = int(np.sum(np.any(v > 0, axis=1)))
         res.extra["duration_before_backoff"] = float(first)
         if not res.certificate.ok:
             res.message += f" (after {rounds} back-off round{'s' if rounds != 1 else ''}"

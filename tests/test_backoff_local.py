@@ -76,12 +76,18 @@ def test_robot6_local_backoff_certified_and_accurate(robot6, optimum6, name):
     assert np.max(np.abs(X.qddot) / robot6.qddot_max) <= 1 + TOL_REL
 
 
-def test_pulley_local_backoff_costs_little():
+@pytest.mark.parametrize("allocation", ["least_squares", "free", "minmax"])
+@pytest.mark.parametrize("name", ["reachability", "collocation"])
+def test_pulley_local_backoff_costs_little(name, allocation):
+    """Least squares: per-point rows with t_d kept; free / minmax: the zonotope's per-point
+    support (reachability) and collocation's per-point tension-variable bounds."""
     p = Problem.from_file(PROBLEMS_DIR / "two_link_pulley.yaml")
+    p = p if allocation == p.allocation else p.replace(allocation=allocation)
     ref = get_solver("integrator").solve(p, 1000)
-    res = get_solver("reachability").solve(p, 1000)
+    res = get_solver(name).solve(p, 1000)
     assert ref.certificate.ok and res.certificate.ok, res.message
-    # measured +4.0e-6 over the integrator's 0.5641672 (grid optimum +2.2e-6; uniform back-off
-    # +2.3e-5): margin 2.5x
+    assert res.extra["backoff_rounds"] >= 1
+    # measured +4.1e-6 over the integrator's 0.5641672 in all six (grid optimum +2.3e-6;
+    # uniform back-off +1.5e-5): margin 2.4x
     assert res.duration - ref.duration < 1e-5, (res.duration, ref.duration)
-    assert res.extra["backoff_segments_tension"] < 0.5 * 1000  # measured 317 (uniform: all)
+    assert res.extra["backoff_segments_tension"] < 0.5 * 1000  # measured 280 .. 317 (uniform: all)

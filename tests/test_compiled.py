@@ -83,10 +83,16 @@ def test_certificate_in_chunks_equals_one_chunk(problems_dir, monkeypatch, name)
     monkeypatch.setattr(C, "CHUNK", 7)
     parts = asdict(C.certify(p, prof.s, prof.a, prof.b, a_end=prof.a_end))
     res = C.finish(p, "reachability", 60, prof, 0.0)  # reuses its node evaluations
+    fin = asdict(res.certificate)
+    # finish certifies b = sdot^2 as the Result stores it (one ulp from prof.b): where the worst
+    # excess is roundoff (<= 1e-12 of max f_y, as benchmarks/compare.py), its place is a tie
+    roundoff = p.has_tendons and max(whole["max_violation_bound"], fin["max_violation_bound"]) <= (
+        1e-12 * float(np.max(np.abs(p.tension_box()))))
     for k, v in whole.items():
         if isinstance(v, float):
             _close(parts[k], v)
-            _close(asdict(res.certificate)[k], v)
+            if not (roundoff and k in ("worst_s", "bound_s", "violation_ratio")):  # ratio: roundoff / tol
+                _close(fin[k], v)
         else:
             assert parts[k] == v, k
 

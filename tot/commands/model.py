@@ -47,8 +47,8 @@ def run(args) -> int:
     if problem.path is not None and m:
         ss = np.linspace(0, 1, 201)
         c = problem.coeffs(ss)
-        ranks = [rank(Gk) for Gk in c.G]
-        sv = np.linalg.svd(c.G, compute_uv=False)
+        sv = np.linalg.svd(c.G, compute_uv=False)  # one batch SVD, the ranks from it
+        ranks = [rank(sv=x, shape=c.G.shape[1:]) for x in sv]
         k = int(np.argmin(sv[:, -1] / sv[:, 0]))
         table.add_row("worst rank G along path", f"{min(ranks)} (smallest sigma_min/sigma_max "
                       f"{sv[k, -1] / sv[k, 0]:.3g} at s = {ss[k]:.3f})")

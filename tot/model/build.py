@@ -25,6 +25,7 @@ from ..spec import Spec, SpecError
 # evaluates M, V, g or G (Problem.needs_dynamics), so `tot solve` of such a problem does not
 # import CasADi at all (about 70 ms: the import and the derivation).
 _DERIVE_LOCK = threading.Lock()
+COMPILE_MAX = 20_000  # instructions of a function compiled by default (about 7 s of cc -O2)
 
 
 def _symbolic(name: str):
@@ -97,7 +98,10 @@ class Model:
         if key not in self._maps:
             from .compiled import batch_function
 
-            self._maps[key] = batch_function(getattr(self, name), compiled)
+            fn = getattr(self, name)
+            if compiled is None and fn.is_a("SXFunction") and fn.n_instructions() > COMPILE_MAX:
+                compiled = False  # cc -O2 time grows faster than the code: minutes for a 50-bar chain
+            self._maps[key] = batch_function(fn, compiled)
         return self._maps[key]
 
     def unstack_G(self, G, N: int) -> np.ndarray:
@@ -194,6 +198,15 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     return G, L
 
 
+def _weighted_points(bodies: list[Body]) -> ca.SX:
+    """sqrt(m_i) p_ci and sqrt(J_i) beta_i of every bar, stacked: K = 1/2 |d/dt of this|^2 (eq. 6)."""
+    import casadi as ca
+
+    rows = [x for b in bodies for bar in b.bars
+            for x in (np.sqrt(bar.mass) * bar.p_c, np.sqrt(bar.inertia) * bar.beta)]
+    return ca.vertcat(*rows)
+
+
 def build_model(spec: Spec) -> Model:
     """The model of a spec (Sec. 7): M, V, g, G, L derived symbolically and compiled, on first
     use (:class:`Model`); at once when the plant has tendons, so that their errors (unknown
@@ -215,7 +228,7 @@ def _derive(spec: Spec) -> dict:
     """The symbolic attributes of :class:`Model` (and m, the number of columns of G)."""
     import casadi as ca
 
-    from .bodies import kinetic_energy, potential_energy
+    from .bodies import potential_energy
 
     n = sum(b.n_coords for b in spec.bodies)
     q = ca.SX.sym("q", n)
@@ -223,13 +236,22 @@ def _derive(spec: Spec) -> dict:
     bodies = _bodies(spec, q)
     gravity = ca.DM(spec.gravity)
 
-    K = sum((kinetic_energy(b, q, qdot) for b in bodies), ca.SX(0))
+    # M from per-bar Jacobians (eq. 6): K = 1/2 |J qdot|^2 with J = dX/dq, X the mass centres
+    # scaled by sqrt(m_i) and the directions by sqrt(J_i), so M = J^T J; and the Christoffel form
+    # (eq. 7) of such an M is V_kj = sum_i J_k . d^2X/dq_i dq_j qdot_i, i.e. V = J^T dJ/dt.
+    # J and dJ/dt have O(n^2) small entries; the products M = J^T J and V are formed numerically
+    # (MX), never as n^3 scalar expressions, and the path dynamics use J only.
+    X = _weighted_points(bodies)
+    J = ca.jacobian(X, q)  # (6 bars) x n, sparse
+    v = J @ qdot
+    K = 0.5 * ca.dot(v, v)
     U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
-    M = ca.hessian(K, qdot)[0]
-    M = ca.simplify(M) if n <= 4 else M
-    Mdot = ca.jtimes(M, q, qdot)  # sum_i dM/dq_i qdot_i
-    Jmq = ca.jacobian(M @ qdot, q)  # [k, j] = sum_i dM_ki/dq_j qdot_i
-    V = 0.5 * (Mdot + Jmq - Jmq.T)  # Christoffel form, eq. (7)
+    J_f = ca.Function("J", [q], [J])
+    Jdot_f = ca.Function("Jdot", [q, qdot], [ca.jacobian(v, q)])
+    q_mx, qdot_mx = ca.MX.sym("q", n), ca.MX.sym("qdot", n)
+    J_mx = J_f(q_mx)
+    M_f = ca.Function("M", [q_mx], [J_mx.T @ J_mx], ["q"], ["M"])
+    V_f = ca.Function("V", [q_mx, qdot_mx], [J_mx.T @ Jdot_f(q_mx, qdot_mx)], ["q", "qdot"], ["V"])
     g = ca.gradient(U, q)
 
     nodes = _node_table(spec, bodies)
@@ -239,22 +261,21 @@ def _derive(spec: Spec) -> dict:
     names = tuple(nodes)
     P = ca.horzcat(*[nodes[k] for k in names])
 
-    # path dynamics (eq. 4): qdot = qs sdot, qddot = qs a + qss b  =>  tau = m_s a + c_s b + g_s
+    # path dynamics (eq. 4): qdot = qs sdot, qddot = qs a + qss b  =>  tau = m_s a + c_s b + g_s,
+    # with V(q, qs) qs = J^T (dJ/ds) qs: J^T times the second directional derivative of X along qs
     qs = ca.SX.sym("qs", n)
     qss = ca.SX.sym("qss", n)
-    Mq = ca.substitute(M, qdot, qs)
-    Vq = ca.substitute(V, qdot, qs)  # V is linear in qdot: V(q, qs sdot) qs sdot = V(q, qs) qs b
-    m_s = Mq @ qs
-    c_s = Mq @ qss + Vq @ qs
+    Jqs = J @ qs
+    m_s = J.T @ Jqs
+    c_s = J.T @ (J @ qss + ca.jtimes(Jqs, q, qs))
 
     qddot = ca.SX.sym("qddot", n)
-    tau = M @ qddot + V @ qdot + g
+    tau = J.T @ (J @ qddot + ca.jtimes(v, q, qdot)) + g
 
     f = ca.Function
     return {
         "m": m, "coords": tuple(c for b in bodies for c in b.coords), "node_names": names,
-        "M": f("M", [q], [M], ["q"], ["M"]),
-        "V": f("V", [q, qdot], [V], ["q", "qdot"], ["V"]),
+        "M": M_f, "V": V_f,
         "g": f("g", [q], [g], ["q"], ["g"]),
         "G": f("G", [q], [G], ["q"], ["G"]),
         "L": f("L", [q], [L], ["q"], ["L"]),

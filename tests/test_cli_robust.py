@@ -106,9 +106,9 @@ def test_spec_name_cannot_escape(tmp_path, monkeypatch):
     work.mkdir(parents=True)
     (work / "s.yaml").write_text(yaml.safe_dump(d))
     monkeypatch.chdir(work)
-    assert main(["solve", "s.yaml", "-q", "--solver", "integrator", "--grid", "40", "--no-plots"]) == 0
-    assert (work / "tot_out" / "escaped_dir" / "summary.json").exists()
-    assert not (tmp_path / "escaped_dir").exists()
+    # issue 29: a name is at most 64 characters of [A-Za-z0-9_.-], checked at validation
+    assert main(["solve", "s.yaml", "-q", "--solver", "integrator", "--grid", "40", "--no-plots"]) == 2
+    assert not (work / "tot_out").exists() and not (tmp_path / "escaped_dir").exists()
 
 
 @pytest.mark.parametrize("theta, rc", [("0,0.5", 0), ("0,1e9", 2), ("5,x", 2), ("10,5", 2)])
@@ -189,13 +189,19 @@ def test_table_units_and_markup_in_names(tmp_path, capsys, monkeypatch):
     80 the headers stack "duration" over "[s]", tests/test_cli_tables.py.)"""
     monkeypatch.setenv("COLUMNS", "200")
     d = yaml.safe_load(SYS2.read_text())
-    d["name"] = "[/x] [bold]odd"
+    d["name"] = "[/x] [bold]odd"  # issue 29: refused at validation (names reach file names)
     f = tmp_path / "odd.yaml"
+    f.write_text(yaml.safe_dump(d))
+    assert main(["solve", str(f), "--solver", "integrator", "--grid", "40", "--no-plots",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "name: a name is 1 to 64 characters" in err and "[/x] [bold]odd" in err
+    d["name"] = "odd_name"
     f.write_text(yaml.safe_dump(d))
     assert main(["solve", str(f), "--solver", "integrator", "--grid", "40", "--no-plots",
                  "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
-    assert "duration [s]" in out and "solve [s]" in out and "violation [N]" in out and "[/x] [bold]odd" in out
+    assert "duration [s]" in out and "solve [s]" in out and "violation [N]" in out and "odd_name" in out
 
 
 def test_cli_choices_match_the_library():

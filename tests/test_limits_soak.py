@@ -91,3 +91,57 @@ def test_two_thousand_tendons_build_in_seconds():
     G = model.eval("G", np.array([0.2, 0.4]))
     assert G.shape == (2, 2000) and np.all(np.isfinite(G))
     assert time.process_time() - c0 < 15.0  # measured 1.2 s CPU
+
+
+# ----------------------------------------------------------------------------- names, parse limits
+
+@pytest.mark.parametrize("where, name, ok", [
+    ("name", "n" * 64, True), ("name", "a-b_c.D9", True), ("name", "n" * 65, False),
+    ("name", "../x", False), ("name", "a\0b", False), ("name", "", False), ("name", "with space", False),
+    ("bodies.0.name", "c/d", False), ("bodies.0.bars.1.name", "b 1", False),
+    ("anchors.0.name", "A\n", False), ("tendons.2.name", "t" * 100, False)])
+def test_names_are_checked_at_validation(where, name, ok):
+    from tot.errors import SpecError
+
+    d = chain_spec(3, planar=True)
+    obj, *path = where.split(".")
+    target = d
+    if path:
+        target = d[obj][int(path[0])] if len(path) == 2 else d[obj][int(path[0])]["bars"][int(path[2])]
+    target["name"] = name
+    if where.startswith("bodies.0.name"):  # node names follow the body name
+        d["tendons"] = [{"name": f"t{i}", "nodes": ["A", f"{name}.b{i}.tip"]} for i in range(3)]
+    if ok:
+        assert parse_spec(d).name == name
+        return
+    with pytest.raises(SpecError) as e:
+        parse_spec(d)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"{where}: a name is 1 to 64 characters of A-Za-z0-9_.-")
+
+
+@pytest.mark.parametrize("text", [
+    "name: x\nvals: [" + ",".join(["1"] * 3_900_000) + "]\n",  # 7.4 MB flow list (was 133 s, 750 MB)
+    "name: x\nvals:\n" + "- 1.5\n" * 1_300_000,  # block list
+    "name: x\n" + "".join(f"{i:x}:\n" for i in range(1_050_000)),  # block mapping (null values)
+])
+def test_value_limit_is_enforced_on_the_text_in_under_a_second(tmp_path, text):
+    from tot.errors import SpecError
+    from tot.spec import MAX_FILE_BYTES, load_spec
+
+    f = tmp_path / "big.yaml"
+    f.write_text(text)
+    assert f.stat().st_size < MAX_FILE_BYTES
+    c0 = time.process_time()
+    with pytest.raises(SpecError, match="more than 1,000,000 values"):
+        load_spec(f)
+    assert time.process_time() - c0 < 1.5  # measured 0.05-0.3 s on a loaded 2-core machine
+
+
+def test_value_prescan_accepts_the_shipped_specs():
+    from pathlib import Path
+
+    from tot.spec import load_spec
+
+    for f in sorted((Path(__file__).parent.parent / "problems").glob("*.yaml")):
+        load_spec(f)

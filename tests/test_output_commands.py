@@ -45,7 +45,7 @@ def _argv(cmd: str, spec: Path, *extra) -> list[str]:
 
 @pytest.mark.parametrize("name", list(NAMES))
 @pytest.mark.parametrize("cmd", list(COMMANDS))
-def test_spec_name_never_writes_outside_tot_out(cmd, name, tmp_path, monkeypatch, capsys):
+def test_unsafe_spec_name_is_refused_before_any_write(cmd, name, tmp_path, monkeypatch, capsys):
     work = tmp_path / "a" / "b" / "work"
     work.mkdir(parents=True)
     d = yaml.safe_load(SYS1.read_text())
@@ -57,13 +57,9 @@ def test_spec_name_never_writes_outside_tot_out(cmd, name, tmp_path, monkeypatch
     monkeypatch.chdir(work)
     rc = main(_argv(cmd, spec))
     err = capsys.readouterr().err
-    assert rc == 0, err
-    new = _tree(tmp_path) - before
-    allowed = ("a/b/work/tot_out",) if cmd != "model" else ("a/b/work/m.json",)
-    assert new and all(p.startswith(allowed) for p in new), sorted(new)
-    if cmd != "model":
-        outs = [p for p in (work / "tot_out").rglob(MARKER)]
-        assert outs and all(len(p.parent.name) <= 80 for p in outs)
+    # issue 29: such names are refused at validation (one line, exit 2), nothing is written
+    assert rc == 2 and err.count("\n") == 1 and "a name is 1 to 64 characters" in err, err
+    assert _tree(tmp_path) == before
 
 
 def test_papers_directory_of_issue_30_is_refused(tmp_path):

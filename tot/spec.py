@@ -8,6 +8,7 @@ Validation errors are raised as :class:`SpecError` with one line naming the key.
 """
 
 import math
+import re
 
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -35,6 +36,9 @@ MAX_ABS = 1e6  # magnitude of every number in a spec (SI units), expression cons
 MAX_EXPR = 2000  # characters of one path expression
 MAX_ERRORS = 20  # spec errors listed (one per line)
 MAX_ITEM = 60  # characters of an offending input value quoted in a message
+MAX_NAME = 64  # characters of a name (spec, body, bar, anchor, tendon): names reach file names
+NAME_CHARS = "A-Za-z0-9_.-"
+_NAME_RE = re.compile(f"[{NAME_CHARS}]{{1,{MAX_NAME}}}")
 
 
 def _in_range(x):
@@ -229,6 +233,10 @@ class Spec(_Frozen):
     @model_validator(mode="after")
     def _names(self) -> "Spec":
         # each message starts with the key it is about (parse_spec prints it as is)
+        for key, name in self._all_names():
+            if not _NAME_RE.fullmatch(name):
+                raise ValueError(f"{key}: a name is 1 to {MAX_NAME} characters of {NAME_CHARS} "
+                                 f"(it is used in file names), got {_short(name)}")
         named = [(f"bodies.{i}.name", b.name) for i, b in enumerate(self.bodies)]
         named += [(f"anchors.{i}.name", a.name) for i, a in enumerate(self.anchors)]
         key = _first_duplicate(named)
@@ -251,6 +259,19 @@ class Spec(_Frozen):
             if x.f_y is None and self.tendon_defaults.f_y is None:
                 raise ValueError(f"tendons.{i}.f_y: tendon {_short(x.name)} has no f_y and tendon_defaults gives none")
         return self
+
+
+    def _all_names(self):
+        """(key, name) of every name in the spec."""
+        yield "name", self.name
+        for i, b in enumerate(self.bodies):
+            yield f"bodies.{i}.name", b.name
+            for k, x in enumerate(getattr(b, "bars", ())):
+                yield f"bodies.{i}.bars.{k}.name", x.name
+        for i, a in enumerate(self.anchors):
+            yield f"anchors.{i}.name", a.name
+        for i, x in enumerate(self.tendons):
+            yield f"tendons.{i}.name", x.name
 
 
 def _first_duplicate(pairs):
@@ -444,9 +465,25 @@ for _tag in ("binary", "omap", "pairs", "set"):
 _SpecLoader.add_constructor(None, _reject)
 
 
+# one value per ',' and per block item ('- x') or mapping line ('key: x'): a lower bound of the
+# values of the text (before aliases), counted in C-speed passes (0.3 s for 8 MB) where composing
+# the YAML node tree costs 2 us and 300 bytes per value (17 s and 1.1 GB for 3.9 million)
+_BLOCK_ITEM = re.compile(r"^[ \t]*(?:-[ \n]|[^ \t#\n][^\n:#]*:[ \n])", re.M)
+
+
+def _check_text_size(text: str, where: str) -> None:
+    count = text.count(",")
+    if count <= MAX_VALUES:
+        count += len(_BLOCK_ITEM.findall(text))
+    if count > MAX_VALUES:
+        raise SpecError(f"{where}the spec has more than {MAX_VALUES:,} values (counted on its text: "
+                        "',' separators, '- ' items and 'key:' lines)")
+
+
 def load_text(text: str, source: str = ""):
     """Parse spec text into plain data with the spec YAML rules; SpecError on anything else."""
     where = f"{source}: " if source else ""
+    _check_text_size(text, where)
     try:
         # libyaml limits nesting (1000 levels) and PyYAML's constructor does not recurse;
         # MAX_DEPTH and MAX_VALUES are checked on the data by parse_spec

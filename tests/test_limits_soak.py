@@ -145,3 +145,44 @@ def test_value_prescan_accepts_the_shipped_specs():
 
     for f in sorted((Path(__file__).parent.parent / "problems").glob("*.yaml")):
         load_spec(f)
+
+
+# ----------------------------------------------------------------------------- no internal errors
+
+def _task_spec(nb: int, r: list[str], q_seed: list[float]) -> dict:
+    return {"name": "task", "gravity": [0, -9.81, 0],
+            "bodies": [{"type": "chain", "name": "c", "base": [0, 0, 0], "planar": True,
+                        "bars": [{"name": f"b{i}", "length": 1.0, "mass": 1.0} for i in range(nb)]}],
+            "anchors": [{"name": "A", "position": [1, 1, 0]}], "tendon_defaults": {"f_y": 100},
+            "tendons": [{"name": "t0", "nodes": ["A", f"c.b{nb - 1}.tip"]}],
+            "path": {"type": "task", "node": f"c.b{nb - 1}.tip", "r": r, "q_seed": q_seed}}
+
+
+@pytest.mark.parametrize("nb, r, seed, rc, words", [
+    (2, ["1.2+0.1*s", "asin(1.0000001-s)"], [0.0, 1.0], 2, "path.r: r(s) is not finite at s = 0"),  # was SVD did not converge
+    (2, ["1.0+0.5*s", "0.5+0.2*asin(2*s-1)"], [0.0, 1.0], 2, "path.r: the derivatives of r(s) are not finite at s = 0"),
+    (2, ["1.2+asin(s*1.2)", "0.5"], [0.0, 1.0], 1, "path.r: task path leaves the workspace near s = 0.56"),
+    (1, ["cos(0.3+0.5*s)"], [0.3], 0, None),  # a 1 x 1 r_q (was: Last 2 dimensions of the array must be square)
+])
+def test_task_path_failures_name_the_key_and_s(tmp_path, capsys, nb, r, seed, rc, words):
+    import yaml
+
+    from tot.cli import main
+
+    f = tmp_path / "t.yaml"
+    f.write_text(yaml.safe_dump(_task_spec(nb, r, seed)))
+    assert main(["model", str(f)]) == rc
+    err = capsys.readouterr().err
+    if words:
+        assert err.count("\n") == 1 and words in err and "internal error" not in err, err
+
+
+def test_one_dof_task_path_matches_the_closed_form():
+    """x of the tip = cos(theta) = cos(0.3 + 0.5 s): theta(s) = 0.3 + 0.5 s, theta' = 0.5, theta'' = 0."""
+    from tot.problem import Problem
+
+    p = Problem.from_spec(parse_spec(_task_spec(1, ["cos(0.3+0.5*s)"], [0.3])))
+    s = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(p.path(s, 0)[:, 0], 0.3 + 0.5 * s, atol=1e-10)
+    np.testing.assert_allclose(p.path(s, 1)[:, 0], 0.5, atol=1e-9)
+    np.testing.assert_allclose(p.path(s, 2)[:, 0], 0.0, atol=1e-8)

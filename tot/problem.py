@@ -203,4 +203,6 @@ class Problem:
         m_s, c_s, g_s, G = self.model.batch("path_coeffs")(q, qs, qss)  # compiled, one C loop
         if self.model.m == 0:
             G = np.zeros((N, n, 0))
+        G = np.asarray(G).reshape(N, n, self.model.m)  # one tendon: the batch gives (N, n)
+        m_s, c_s, g_s = (np.asarray(x).reshape(N, n) for x in (m_s, c_s, g_s))
         return PathCoeffs(s, q, qs, qss, m_s, c_s, g_s, G)

@@ -47,8 +47,9 @@ def run(args) -> int:
     if problem.path is not None and m:
         ss = np.linspace(0, 1, 201)
         c = problem.coeffs(ss)
-        sv = np.linalg.svd(c.G, compute_uv=False)  # one batch SVD, the ranks from it
-        ranks = [rank(sv=x, shape=c.G.shape[1:]) for x in sv]
+        Gs = np.asarray(c.G).reshape(len(ss), n, m)  # (one tendon: the batch gives (N, n))
+        sv = np.linalg.svd(Gs, compute_uv=False)  # one batch SVD, the ranks from it
+        ranks = [rank(sv=x, shape=(n, m)) for x in sv]
         k = int(np.argmin(sv[:, -1] / sv[:, 0]))
         table.add_row("worst rank G along path", f"{min(ranks)} (smallest sigma_min/sigma_max "
                       f"{sv[k, -1] / sv[k, 0]:.3g} at s = {ss[k]:.3f})")

@@ -114,7 +114,7 @@ class Model:
         """G at every row of q (N, n): (N, n, m)."""
         if self.m == 0:
             return np.zeros((len(q), self.n, 0))
-        return self.batch("G")(q)[0]
+        return np.asarray(self.batch("G")(q)[0]).reshape(len(q), self.n, self.m)  # m = 1: (N, n)
 
     VECTORS = ("g", "L", "K", "U")
 

@@ -188,12 +188,21 @@ class TaskPath(Path):
 
     def _newton(self, q, s_val, iters=30, tol=1e-12):
         target = np.asarray(self._rt(s_val)[0]).ravel()
+        if not np.all(np.isfinite(target)):
+            raise SpecError(f"path.r: r(s) is not finite at s = {s_val:.6g} (an expression undefined there, "
+                            "e.g. asin or sqrt beyond its domain)")
         for _ in range(iters):
             r, J = (np.asarray(x) for x in self._r(q))
+            J = J.reshape(self.n, self.n)
             err = target - r.ravel()
+            if not (np.all(np.isfinite(err)) and np.all(np.isfinite(J))):
+                return None, None
             if np.max(np.abs(err)) < tol:
                 return q, J
-            q = q + np.linalg.lstsq(J, err, rcond=None)[0]
+            try:
+                q = q + np.linalg.lstsq(J, err, rcond=None)[0]
+            except np.linalg.LinAlgError:
+                return None, None
         return None, None
 
     def _continuation(self, q):
@@ -201,11 +210,11 @@ class TaskPath(Path):
         for i, sv in enumerate(self._grid):
             q_new, J = self._newton(q, sv)
             if q_new is None:
-                raise TotError(f"task path leaves the workspace near s = {sv:.4g} "
+                raise TotError(f"path.r: task path leaves the workspace near s = {sv:.4g} "
                                f"(no configuration reaches r(s))")
             c = np.linalg.cond(J)
             if not np.isfinite(c) or c > self.COND_MAX:
-                raise TotError(f"task path meets a kinematic singularity at s = {sv:.4g} "
+                raise TotError(f"path.r: task path meets a kinematic singularity at s = {sv:.4g} "
                                f"(cond(r_q) = {c:.3g})")
             out[i] = q = q_new
         return out
@@ -225,15 +234,18 @@ class TaskPath(Path):
         q = np.array([np.interp(s, self._grid, self._qgrid[:, j]) for j in range(self.n)])  # (n, N)
         rt, r_s, r_ss = (x.T for x in self._mapped("rt")(s[:, None]))  # (n, N) each
         rmap = self._mapped("r")
+        N = len(s)
+        r_s, r_ss, rt = (x.reshape(self.n, N) for x in (r_s, r_ss, rt))
         for _ in range(iters):
             r, J = rmap(q.T)  # (N, n), (N, n, n)
-            err = rt - r.T
+            J = np.asarray(J).reshape(N, self.n, self.n)  # (a 1 x 1 matrix comes as (N, 1))
+            err = rt - r.reshape(N, self.n).T
             if np.max(np.abs(err)) < tol:
                 break
-            q = q + np.linalg.solve(J, err.T[:, :, None])[:, :, 0].T
+            q = q + _solve(J, err.T, s, "inverse kinematics").T
         else:
             k = int(np.argmax(np.max(np.abs(err), axis=0)))
-            raise TotError(f"task path: inverse kinematics failed at s = {s[k]:.6g}")
+            raise TotError(f"path.r: task path: inverse kinematics failed at s = {s[k]:.6g}")
         return q, J, r_s, r_ss
 
     def _eval(self, s, order):
@@ -253,22 +265,42 @@ class TaskPath(Path):
         else:  # the lower orders on the way are cached too (q''' needs q' and q'')
             q_s = self._cache.get((1, key[1]))
             if q_s is None:
-                q_s = np.linalg.solve(J, r_s.T[:, :, None])[:, :, 0]  # r_q q' = r_s
+                q_s = _solve(J, r_s.T, s, "q'")  # r_q q' = r_s
             self._cache[(1, key[1])] = out = q_s
             if order >= 2:  # r_q q'' = r_ss - (d r_q / ds) q'
                 out = self._cache.get((2, key[1]))
                 if out is None:
-                    rqdot = self._mapped("rqdot")(q.T, q_s)[0].T
-                    out = np.linalg.solve(J, (r_ss - rqdot).T[:, :, None])[:, :, 0]
+                    rqdot = self._mapped("rqdot")(q.T, q_s)[0].reshape(len(s), self.n).T
+                    out = _solve(J, (r_ss - rqdot).T, s, "q''")
                 self._cache[(2, key[1])] = out
                 if order == 3:  # r_q q''' = r_sss - [(d r_q / ds) q'' + d psi / ds]
-                    r_sss = self._mapped("rsss")(s[:, None])[0].T
-                    e3 = self._mapped("rq3")(q.T, q_s, out)[0].T
-                    out = np.linalg.solve(J, (r_sss - e3).T[:, :, None])[:, :, 0]
+                    r_sss = self._mapped("rsss")(s[:, None])[0].reshape(len(s), self.n).T
+                    e3 = self._mapped("rq3")(q.T, q_s, out)[0].reshape(len(s), self.n).T
+                    out = _solve(J, (r_sss - e3).T, s, "q'''")
         if len(self._cache) > 16:
             self._cache.clear()
         self._cache[key] = out
         return out
+
+
+def _solve(J: np.ndarray, b: np.ndarray, s: np.ndarray, what: str) -> np.ndarray:
+    """x with J_k x_k = b_k at every s_k (J (N, n, n), b (N, n)); a singular or non-finite r_q
+    is a TotError naming path.r and the first such s, never a LinAlgError."""
+    rhs_bad = ~np.all(np.isfinite(b), axis=1)
+    if np.any(rhs_bad):
+        raise SpecError(f"path.r: the derivatives of r(s) are not finite at s = {s[int(np.argmax(rhs_bad))]:.6g} "
+                        "(an expression at the edge of its domain, e.g. asin(1) or sqrt(0))")
+    with np.errstate(all="ignore"):
+        try:
+            x = np.linalg.solve(J, b[:, :, None])[:, :, 0]
+            bad = ~np.all(np.isfinite(x), axis=1)
+        except np.linalg.LinAlgError:
+            x, bad = None, ~np.all(np.isfinite(J), axis=(1, 2)) | (np.linalg.det(np.nan_to_num(J)) == 0)
+    if x is None or np.any(bad):
+        k = int(np.argmax(bad)) if np.any(bad) else 0
+        raise TotError(f"path.r: {what} of the task path is undefined at s = {s[k]:.6g} "
+                       "(a kinematic singularity: r_q is singular there)")
+    return x
 
 
 CHECK_POINTS = 2000  # intervals of the validation grid (nodes and midpoints are evaluated)
@@ -283,7 +315,13 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
     s = np.linspace(0.0, 1.0, 2 * intervals + 1)
     knots = np.asarray(getattr(path, "knots", []), dtype=float)
     with np.errstate(all="ignore"):
-        Q = [np.asarray(path(s, k), dtype=float).reshape(len(s), -1) for k in range(3)]
+        try:
+            Q = [np.asarray(path(s, k), dtype=float).reshape(len(s), -1) for k in range(3)]
+        except (SpecError, TotError):
+            raise
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError) as err:  # never an internal error
+            raise TotError(f"path: cannot evaluate the path on [0, 1] ({type(err).__name__}: "
+                           f"{str(err).splitlines()[0][:80] if str(err) else 'numerical failure'})") from None
     names = ("q", "q'", "q''")
     for name, X in zip(names, Q):
         bad = ~np.all(np.isfinite(X), axis=1)

@@ -186,3 +186,125 @@ def test_one_dof_task_path_matches_the_closed_form():
     np.testing.assert_allclose(p.path(s, 0)[:, 0], 0.3 + 0.5 * s, atol=1e-10)
     np.testing.assert_allclose(p.path(s, 1)[:, 0], 0.5, atol=1e-9)
     np.testing.assert_allclose(p.path(s, 2)[:, 0], 0.0, atol=1e-8)
+
+
+# ----------------------------------------------------------------------------- soak
+
+SOAK_BASES = ("fig2_system1", "fig2_system2", "plant1", "singular_switch", "two_link_pulley",
+              "three_link_redundant")
+HOSTILE = [0, -1, 1e6, -1e6, 1e-12, 1e7, 10**40, 0.5, 2, "x", None, [], {}, [1, 2], True, "nan", "1e999",
+           "../x", "n" * 80, "a\0b", "sin(s", "asin(2*s)", "1/(s-0.5)", "s**2", "exp(1e3*s)"]
+
+
+def _leaves(x, path=()):
+    if isinstance(x, dict):
+        for k, v in x.items():
+            yield from _leaves(v, path + (k,))
+    elif isinstance(x, list):
+        for i, v in enumerate(x):
+            yield from _leaves(v, path + (i,))
+    yield path
+
+
+def _mutate(d, rng):
+    import copy
+
+    d = copy.deepcopy(d)
+    for _ in range(int(rng.integers(1, 4))):
+        paths = [p for p in _leaves(d) if p]
+        p = paths[int(rng.integers(len(paths)))]
+        parent = d
+        for k in p[:-1]:
+            parent = parent[k]
+        op = rng.integers(4)
+        if op == 0:
+            parent[p[-1]] = copy.deepcopy(HOSTILE[int(rng.integers(len(HOSTILE)))])
+        elif op == 1 and isinstance(parent, dict):
+            del parent[p[-1]]
+        elif op == 2 and isinstance(parent, list):
+            parent.append(copy.deepcopy(parent[int(rng.integers(len(parent)))]))
+        elif isinstance(parent[p[-1]], (int, float)) and not isinstance(parent[p[-1]], bool):
+            parent[p[-1]] = parent[p[-1]] * float(rng.choice([-1.0, 0.0, 1e-6, 1.5, 1e5]))
+    return d
+
+
+def _soak_specs(count, seed):
+    import yaml
+
+    from tot.spec import default_spec_path
+
+    root = default_spec_path().parent
+    bases = [yaml.safe_load((root / f"{b}.yaml").read_text()) for b in SOAK_BASES]
+    rng = np.random.default_rng(seed)
+    return [_mutate(bases[i % len(bases)], rng) for i in range(count)]
+
+
+def test_soak_mutated_specs_in_process(tmp_path, capsys):
+    """300 mutated specs (seeded): validation, model, a reachability solve at N = 20 and
+    `tot model` each end in a result or a one-line error, within 30 s each (measured: the whole
+    test about 60 s on a loaded 2-core machine)."""
+    import resource
+
+    import yaml
+
+    from tot.api import solve
+    from tot.cli import main
+    from tot.errors import SpecError, TotError
+    from tot.problem import Problem
+
+    outcomes = {"ok": 0, "error": 0}
+    for i, d in enumerate(_soak_specs(300, seed=29)):
+        t0 = time.perf_counter()
+        try:
+            spec = parse_spec(d)
+            problem = Problem.from_spec(spec)
+            if problem.path is not None:
+                solve(problem, "reachability", grid=20)
+            outcomes["ok"] += 1
+        except (SpecError, TotError) as err:  # one line per error, at most 20 (+1) lines
+            assert str(err).strip() and str(err).count("\n") <= 20, (i, str(err)[:300])
+            outcomes["error"] += 1
+        if i % 3 == 0:  # the command, in-process: exit 0, 1 or 2, never an internal error
+            f = tmp_path / f"s{i}.yaml"
+            try:
+                f.write_text(yaml.safe_dump(d, allow_unicode=True))
+            except yaml.YAMLError:
+                continue
+            rc = main(["model", str(f), "-q"])
+            err = capsys.readouterr().err
+            assert rc in (0, 1, 2) and "internal error" not in err, (i, err[-500:])
+        assert time.perf_counter() - t0 < 30, i
+    assert outcomes["ok"] >= 10 and outcomes["error"] >= 100, outcomes  # the mutations reach both ends
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 2**20  # KB: below 1 GB
+
+
+def _limited():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))  # 1 GB of address space
+    resource.setrlimit(resource.RLIMIT_CPU, (30, 30))
+
+
+def test_soak_mutated_specs_through_the_cli(tmp_path):
+    """30 mutated specs through `tot solve` / `tot model` in a child process limited to 1 GB and
+    30 s CPU: a result or a one-line error, never an internal error, a kill or a hang."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    specs = _soak_specs(330, seed=2029)[300:]
+    for i, d in enumerate(specs):
+        f = tmp_path / f"c{i}.yaml"
+        f.write_text(yaml.safe_dump(d, allow_unicode=True))
+        cmd = (["model", str(f)] if i % 2 else
+               ["solve", str(f), "--solver", "reachability", "--grid", "20", "--no-plots", "-q",
+                "--out", str(tmp_path / f"o{i}")])
+        p = subprocess.run([sys.executable, "-m", "tot", *cmd], capture_output=True, text=True,
+                           timeout=60, preexec_fn=_limited)
+        assert p.returncode in (0, 1, 2), (i, p.returncode, p.stderr[-500:])
+        assert "internal error" not in p.stderr and "Traceback" not in p.stderr, (i, p.stderr[-500:])
+        if p.returncode == 2:  # a bad spec: `tot: error: <key>: ...`, one line per error
+            assert p.stderr.startswith("tot: error: "), (i, p.stderr[-300:])
+        elif p.returncode == 1:  # infeasible or failed: said on stderr
+            assert p.stderr.strip(), i

@@ -308,3 +308,26 @@ def test_soak_mutated_specs_through_the_cli(tmp_path):
             assert p.stderr.startswith("tot: error: "), (i, p.stderr[-300:])
         elif p.returncode == 1:  # infeasible or failed: said on stderr
             assert p.stderr.strip(), i
+
+
+# ----------------------------------------------------------------------------- paths at rest at an end
+
+def _link(bc: str, q=((0.0,), (1.0,))) -> dict:
+    return {"name": "link", "gravity": [0, 0, -9.81],
+            "bodies": [{"type": "chain", "name": "c", "base": [0, 0, 0], "planar": True,
+                        "bars": [{"name": "b0", "length": 1.0, "mass": 1.0}]}], "limits": {"tau": 1.0},
+            "path": {"type": "waypoints", "q": [list(x) for x in q], "bc": bc}}
+
+
+def test_clamped_two_point_spline_is_a_clear_one_line_error_naming_the_end():
+    """q' = 0 at an end is refused with a message saying why (the solvers fix sdot = 0 there; the
+    integrator failed with an IndexError on such a path), an interior stop as before."""
+    from tot.errors import SpecError
+    from tot.problem import Problem
+
+    with pytest.raises(SpecError) as e:
+        Problem.from_spec(parse_spec(_link("clamped")))
+    assert "\n" not in str(e.value) and "q'(s) = 0 at s = 0 (an end at rest" in str(e.value)
+    with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0\.5"):  # 0 -> 1 -> 0: stops inside
+        Problem.from_spec(parse_spec(_link("natural", ((0.0,), (1.0,), (0.0,)))))
+    assert Problem.from_spec(parse_spec(_link("natural"))).path is not None

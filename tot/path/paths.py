@@ -360,10 +360,21 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
                                 bounds=(lo - s[i], hi - s[i]), method="bounded", options={"xatol": 1e-15})
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
+        if v <= STALL_RTOL * scale and not _interior(x, s[1] - s[0]):
+            # an end at rest (a clamped spline): well posed (qdot = q' sdot = 0 for any sdot there),
+            # but the solvers fix sdot = 0 at the ends and the integrator cannot start there yet
+            raise SpecError(f"path: q'(s) = 0 at s = {round(x):d} (an end at rest, |q'| = {v:.3g}, largest {scale:.3g}): "
+                            "paths at rest at an end are not supported by the solvers yet; use bc: natural "
+                            "(or not-a-knot) instead of clamped")
         if v <= STALL_RTOL * scale:
             raise SpecError(f"path: q'(s) = 0 at s = {x:.6g} (|q'| = {v:.3g}, largest {scale:.3g}): the "
                             "path stops there, so the path speed sdot is undefined; reparametrize it "
                             "(e.g. bc: natural instead of clamped for a two-point spline)")
+
+
+def _interior(x: float, h: float) -> bool:
+    """x is inside (0, 1), not at an end (q' = 0 at an end is a rest condition, as in toppra)."""
+    return h < x < 1 - h
 
 
 def make_path(spec, model) -> Path | None:

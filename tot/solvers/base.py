@@ -12,8 +12,9 @@ BACKOFF_GAIN x the excess measured there plus its tolerance (the gain doubled in
 round: a velocity cap moves the excess by ~0.7 of the tightening), and that cap scaled down
 likewise, on that segment and BACKOFF_SPREAD neighbours each side only (a piecewise-constant
 tot.problem.Backoff over s that the rows apply at their points; cumulative, at most
-BACKOFF_ROUNDS re-solves); the returned trajectory is that of the last
-solve, certified against the ORIGINAL problem. A grid too coarse for that (the back-off would
+BACKOFF_ROUNDS re-solves; if they do not certify, one more re-solve with every bound's and
+cap's largest amount applied along the whole path: extra["backoff_uniform"]); the returned
+trajectory is that of the last solve, certified against the ORIGINAL problem. A grid too coarse for that (the back-off would
 take more than BACKOFF_MAX of a box width or cap, or empty a box) fails with its certificate
 and the advice to refine the grid. result.extra reports the rounds and the back-off used.
 
@@ -125,7 +126,10 @@ class Solver(ABC):
         caps = {lim.name: np.zeros((N, lim.components(problem))) for lim in LIMITS if lim.components(problem)}
         first = res.duration
         rounds, why = 0, ""
-        while not res.certificate.ok and rounds < BACKOFF_ROUNDS:
+        while not res.certificate.ok and rounds <= BACKOFF_ROUNDS:
+            # the rounds back off locally; if they do not certify, one last round takes every
+            # bound's and cap's largest amount along the whole path (the uniform back-off)
+            uniform = rounds == BACKOFF_ROUNDS
             c = res.certificate
             d = getattr(c, "excess_detail", None)
             if d is None or not d["rest_ok"] or not np.isfinite(c.violation_ratio):
@@ -149,6 +153,10 @@ class Solver(ABC):
                     over = e > 0.5 * c.tolerance
                     caps_new[name] += _spread(np.where(over, gain * e + c.tolerance, 0.0))
                     moved |= bool(np.any(over))
+            if uniform:
+                lo_new[:], hi_new[:] = lo_new.max(axis=0, initial=0.0), hi_new.max(axis=0, initial=0.0)
+                for v in caps_new.values():
+                    v[:] = v.max(axis=0, initial=0.0)
             width = box.hi - box.lo
             worst = max([0.0] + ([float(np.max((lo_new + hi_new) / width, initial=0.0))] if m else [])
                         + [float(np.max(v)) for v in caps_new.values() if v.size])
@@ -170,6 +178,7 @@ class Solver(ABC):
                 rounds -= 1
                 break
             res = finish(problem, self.name, grid, prof, time.perf_counter() - t0)
+            res.extra["backoff_uniform"] = uniform
         res.solve_time_s = time.perf_counter() - t0
         touched = np.zeros(N, dtype=bool)
         for v in [lo_by, hi_by] + list(caps.values()):

@@ -196,8 +196,11 @@ def test_probe_refuses_peers_that_do_not_speak_dask(mode, expect):
     try:
         t0 = time.monotonic()
         with pytest.raises(SpecError, match=expect) as err:
-            probe(f"tcp://127.0.0.1:{peer.port}", timeout=1.0)
-        assert time.monotonic() - t0 < 1.0 + 1.5  # the probe's bound plus the thread's join margin
+            # a peer that answers (http, close) must be told apart from a silent one even on a
+            # loaded machine: its bound is 3 s (the CLI's), the silent ones' 1 s
+            bound = 1.0 if mode in ("huge", "silent") else 3.0
+            probe(f"tcp://127.0.0.1:{peer.port}", timeout=bound)
+        assert time.monotonic() - t0 < bound + 1.5  # the probe's bound plus the thread's join margin
         assert "\n" not in str(err.value) and str(peer.port) in str(err.value)
     finally:
         peer.close()

@@ -94,9 +94,10 @@ def _why(err: OSError) -> str:
 
 
 def _probe_dir(d: Path) -> str | None:
-    """None if a directory can be created inside d, else the reason."""
+    """None if a directory can be created inside d, else the reason. Named like a staging
+    directory (pid and .tmp), so a probe a kill -9 left behind is litter the next run removes."""
     try:
-        t = tempfile.mkdtemp(prefix=".tot-probe-", dir=d)
+        t = tempfile.mkdtemp(prefix=_temp_name("probe"), suffix=".tmp", dir=d)
         os.rmdir(t)
         return None
     except OSError as err:

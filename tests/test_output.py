@@ -400,3 +400,19 @@ def test_killed_at_random_moments_of_commits_leaves_one_whole_run(tmp_path):
     _run(OutputDir(target, owner="solve"), {"summary.json": "whole"})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
     assert sorted(p.name for p in target.iterdir()) == [MARKER, "smooth.json", "summary.json"]
+
+
+def test_a_re_solve_removes_the_animation_of_the_previous_solve(tmp_path):
+    """Issue 26: a stale animation.gif survived a re-solve. The animation is made from the solve's
+    result (DERIVED), so the next solve drops it; another command's files (smooth) stay."""
+    target = tmp_path / "o"
+    _run(OutputDir(target, owner="solve"), {"summary.json": "1"})
+    _run(OutputDir(target, owner="animate"), {"animation.gif": "of 1"})
+    _run(OutputDir(target, owner="smooth"), {"smooth.json": "s"})
+    assert (target / "animation.gif").exists()
+    _run(OutputDir(target, owner="smooth"), {"smooth.json": "s2"})  # smooth keeps the animation
+    assert (target / "animation.gif").read_text() == "of 1"
+    _run(OutputDir(target, owner="solve"), {"summary.json": "2"})
+    names = sorted(p.name for p in target.iterdir())
+    assert names == [MARKER, "smooth.json", "summary.json"], names
+    assert set(read_marker(target)) == {"smooth.json", "summary.json"}

@@ -105,7 +105,8 @@ def test_commands_share_a_directory_each_replacing_its_own(tmp_path, capsys):
     assert set(owners) | {MARKER} == {p.name for p in out.iterdir()}
     assert main(_argv("solve", SYS1, "--out", str(out), "--solver", "integrator")) == 0
     names = {p.name for p in out.iterdir()}
-    assert "samples_integrator.npz" in names and "smooth.json" in names and "animation.gif" in names
+    assert "samples_integrator.npz" in names and "smooth.json" in names
+    assert "animation.gif" not in names  # made from the previous solve: stale after a re-solve (issue 26)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 

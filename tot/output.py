@@ -73,6 +73,9 @@ MARKER_TEXT = (f"{SIGNATURE}\n"
                "# directory as --out replaces its own command's entries and keeps the others; it refuses\n"
                "# the directory if it holds anything else. Without this file tot never replaces it.\n")
 _NAME_MAX = 80
+# outputs made from another command's: they go stale when that command writes again (an
+# animation of the previous solve must not survive a re-solve)
+DERIVED = {"solve": ("animate",)}
 _LITTER = re.compile(r"\.tot-[A-Za-z0-9_-]*\.p(\d+)\.[A-Za-z0-9_]+\.(tmp|old)")
 
 
@@ -316,7 +319,8 @@ class OutputDir:
     @contextlib.contextmanager
     def staging(self, keep=()):
         """Yield a fresh temporary directory beside the target; commit it on normal exit. The
-        previous entries of this owner are replaced, except those named in ``keep``."""
+        previous entries of this owner (and of the commands in DERIVED[owner], made from them)
+        are replaced, except those named in ``keep``."""
         where = self._parent()
         _remove_litter(where)
         try:
@@ -340,7 +344,8 @@ class OutputDir:
             owners, nested = _inspect(target, self.flag, self.path)
             carried = {}
             for n, who in (owners or {}).items():
-                if n not in written and (n in keep or (who is not None and who != self.owner)):
+                if n not in written and (n in keep or (who is not None and who != self.owner
+                                                       and who not in DERIVED.get(self.owner, ()))):
                     carried[n] = who
             for n in [*carried, *nested]:
                 _link_tree(target / n, tmp / n)

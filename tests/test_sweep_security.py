@@ -190,7 +190,9 @@ def _closed_port() -> int:
 @pytest.mark.parametrize("mode,expect", [("http", "does not speak Dask's protocol"),
                                          ("huge", "no Dask scheduler answered within"),
                                          ("silent", "no Dask scheduler answered within"),
-                                         ("close", "does not speak Dask.s protocol")])
+                                         # a peer that hangs up: dask's connect retries until its
+                                         # timeout or fails the handshake first (a race): either line
+                                         ("close", "does not speak Dask.s protocol|no Dask scheduler answered")])
 def test_probe_refuses_peers_that_do_not_speak_dask(mode, expect):
     peer = Peer(mode)
     try:

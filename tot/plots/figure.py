@@ -71,3 +71,14 @@ def log_floor(ax, values, floor: float, axis: str = "y") -> float:
     hi = max(float(np.max(v)) if v.size else floor * 10, floor * 10)
     (ax.set_ylim if axis == "y" else ax.set_xlim)(floor, hi * 2.0)
     return floor
+
+
+def finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
+    """Labels, grid, the legend outside the data, saved to ``path`` (when given); the Figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    legend_outside(ax)
+    save(fig, path)
+    return fig

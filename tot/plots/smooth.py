@@ -8,18 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Result
-from .figure import legend_outside, new_figure, save
-
-
-def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
-    """Labels, grid, legend, save (when path is given); returns the Figure (no pyplot)."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    legend_outside(ax)
-    save(fig, path)
-    return fig
+from .figure import finish as _finish, new_figure
 
 
 def tensions(smooth: Result, bang: Result | None, tendon_names, t_bounds, path: Path, title: str = ""):

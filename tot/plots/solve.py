@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Result, Status
-from .figure import legend_outside, new_figure, percent_axis, save
+from .figure import finish as _finish, legend_outside, new_figure, percent_axis, save
 
 _STYLES = {"integrator": "-", "reachability": (0, (5, 2)), "collocation": "--", "toppra": ":"}
 _KIND_MARKERS = {"tangent": "o", "discontinuity": "s", "singular": "D", "acc-dec": "^"}
@@ -63,13 +63,7 @@ def phase_plane(results: list[Result], path: str | Path | None = None, title: st
             ax.plot(sp.s, sp.sdot, _KIND_MARKERS.get(sp.kind, "o"), ms=6, mfc="none", mec="C3", label=lab)
     ax.set_ylim(0, top * 1.02)
     ax.set_xlim(0, 1)
-    ax.set_xlabel(r"path parameter $s$")
-    ax.set_ylabel(r"path speed $\dot s$ [1/s]")
-    ax.set_title(title or "phase plane", fontsize=10)
-    ax.grid(alpha=0.3)
-    legend_outside(ax)
-    save(fig, path)
-    return fig
+    return _finish(fig, ax, path, r"path parameter $s$", r"path speed $\dot s$ [1/s]", title or "phase plane")
 
 
 def tendon_groups(names) -> dict[str, list[int]]:
@@ -166,10 +160,4 @@ def saturation(results: list[Result], path: str | Path | None = None, title: str
             ax.plot(t, 100 * sat, ls=_STYLES.get(r.solver, "-"), lw=1.3, label=_name(r))
             peak = max(peak, float(np.max(sat)))
     percent_axis(ax, peak, margin)
-    ax.set_xlabel(r"time $t$ [s]")
-    ax.set_ylabel(r"saturation $S$ [%]")
-    ax.set_title(title or "percent saturation", fontsize=10)
-    ax.grid(alpha=0.3)
-    legend_outside(ax)
-    save(fig, path)
-    return fig
+    return _finish(fig, ax, path, r"time $t$ [s]", r"saturation $S$ [%]", title or "percent saturation")

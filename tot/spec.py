@@ -148,7 +148,9 @@ class FreeBarSpec(_WithPoints):
 # Body types by their `type` tag: the one table that validation (here) and the model builder
 # (tot.model.bodies.BUILDERS, keyed alike) read. A body spec class gives n_coords, node_names()
 # (the node names the builder will create) and part_names() (names that must be unique inside it).
-BODY_TYPES = {"chain": ChainSpec, "free_bar": FreeBarSpec}
+from .spec_tree import TreeSpec, UrdfSpec  # noqa: E402 (needs the types above)
+
+BODY_TYPES = {"chain": ChainSpec, "free_bar": FreeBarSpec, "tree": TreeSpec, "urdf": UrdfSpec}
 BodySpec = Annotated[Union[tuple(BODY_TYPES.values())], Field(discriminator="type")]
 
 
@@ -326,8 +328,11 @@ def _short(x) -> str:
     return r if len(r) <= MAX_ITEM else r[:MAX_ITEM] + "..."
 
 
-_TAGS = {"chain", "free_bar", "waypoints", "expression", "task", "float", "int", "list[float]",
+_TAGS = {"chain", "free_bar", "tree", "urdf", "waypoints", "expression", "task", "float", "int", "list[float]",
          "scalar", "list", "union[int,float]", "function-after[_one_kind(), TendonSpec]"}
+
+
+_SUBKEY = re.compile(r"(links|file|points)(\.[A-Za-z0-9_]+)*: ")
 
 
 def _format_one(e: dict) -> tuple[str, str]:
@@ -360,6 +365,9 @@ def _format_one(e: dict) -> tuple[str, str]:
         msg = msg.removeprefix("Value error, ")
         if not loc and ": " in msg:  # a model validator's message starts with its key
             loc, msg = msg.split(": ", 1)
+        elif _SUBKEY.match(msg):  # a body's validator names a key inside the body (tot.spec_tree)
+            sub, msg = msg.split(": ", 1)
+            loc = f"{loc}.{sub}"
     elif typ in ("union_tag_invalid", "union_tag_not_found"):
         ctx = e.get("ctx") or {}
         disc = str(ctx.get("discriminator", "type")).strip("'")
@@ -394,17 +402,19 @@ def _format_error(err: ValidationError, source: str) -> str:
     return "\n".join(lines)
 
 
-def parse_spec(data: Any, source: str = "") -> Spec:
+def parse_spec(data: Any, source: str = "", base_dir: str | Path | None = None) -> Spec:
     """Validate a mapping (parsed YAML) into a :class:`Spec`; raise SpecError on any problem.
 
     Several errors are listed one per line (each naming its key); the input is checked against
-    the limits MAX_DEPTH and MAX_VALUES first, so that hostile data cannot make validation slow."""
+    the limits MAX_DEPTH and MAX_VALUES first, so that hostile data cannot make validation slow.
+    Files a spec names (a URDF body's ``file``) are relative to ``base_dir`` (default: the
+    current directory)."""
     where = f"{source}: " if source else ""
     if not isinstance(data, dict):
         raise SpecError(f"{where}the spec must be a YAML mapping, got {_yaml_type(data)}")
     _check_size(data, where)
     try:
-        spec = Spec.model_validate(data)
+        spec = Spec.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as err:
         raise SpecError(_format_error(err, source)) from None
     except RecursionError:
@@ -558,7 +568,7 @@ def load_spec(path: str | Path) -> Spec:
     except UnicodeDecodeError as err:
         line = raw[:err.start].count(b"\n") + 1
         raise SpecError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at line {line})") from None
-    return parse_spec(load_text(text, str(path)), str(path))
+    return parse_spec(load_text(text, str(path)), str(path), path.parent)
 
 
 def default_spec_path() -> Path:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import casadi as ca
+import numpy as np
 
 from ..spec import BODY_TYPES, ChainSpec, FreeBarSpec
 
@@ -60,6 +61,7 @@ class Body:
     # joint name -> (theta, phi) joint angles relative to the previous bar (for pulleys)
     joints: dict[str, tuple[ca.SX, ca.SX]] = field(default_factory=dict)
     fixed: dict[str, ca.SX] = field(default_factory=dict)  # fixed named points (a chain's base)
+    links: list = field(default_factory=list)  # the links of a spatial tree (tot.model.tree.Link)
 
     def nodes(self) -> dict[str, ca.SX]:
         out: dict[str, ca.SX] = {}
@@ -67,8 +69,26 @@ class Body:
             out[f"{b.name}.tail"] = b.tail
             out[f"{b.name}.tip"] = b.tip
             out.update({f"{b.name}.{k}": p for k, p in b.points.items()})
+        for link in self.links:
+            out.update(link.nodes())
         out.update(self.fixed)
         return out
+
+    def owners(self) -> dict[str, str]:
+        """node -> the rigid part (bar or link) it is fixed on."""
+        out = {nm: b.name for b in self.bars for nm in (f"{b.name}.tail", f"{b.name}.tip",
+                                                       *(f"{b.name}.{x}" for x in b.points))}
+        out.update({nm: link.name for link in self.links for nm in link.nodes()})
+        return out
+
+    def weighted_points(self) -> list[ca.SX]:
+        """Positions whose velocities give K = 1/2 sum |d/dt x|^2: sqrt(m_i) p_ci and
+        sqrt(J_i) beta_i of a bar (eq. 6), sqrt(m) p_c and sqrt(s_k) R e_k of a link (tot.model.tree)."""
+        rows = [x for bar in self.bars for x in (np.sqrt(bar.mass) * bar.p_c, np.sqrt(bar.inertia) * bar.beta)]
+        return rows + [x for link in self.links for x in (np.sqrt(link.mass) * link.p_c, *link.axes)]
+
+    def mass_centres(self) -> list[tuple[float, ca.SX]]:
+        return [(b.mass, b.p_c) for b in self.bars] + [(x.mass, x.p_c) for x in self.links]
 
 
 def _inertia(spec_inertia: float | None, mass: float, length: float) -> float:
@@ -114,8 +134,10 @@ def free_bar(spec: FreeBarSpec, q: ca.SX) -> Body:
     return Body(spec.name, [f"{spec.name}.{c}" for c in coords], [bar])
 
 
+from .tree import tree_body  # noqa: E402 (builds on Body)
+
 # body type tag (tot.spec.BODY_TYPES) -> builder(spec, q slice) -> Body
-BUILDERS = {"chain": chain, "free_bar": free_bar}
+BUILDERS = {"chain": chain, "free_bar": free_bar, "tree": tree_body, "urdf": tree_body}
 assert BUILDERS.keys() == BODY_TYPES.keys(), "every body type of tot.spec needs a builder"
 
 
@@ -124,18 +146,17 @@ def build_body(spec, q: ca.SX) -> Body:
 
 
 def kinetic_energy(body: Body, q: ca.SX, qdot: ca.SX) -> ca.SX:
-    """K = 1/2 sum_i (m_i |pdot_ci|^2 + J_i |betadot_i|^2), eq. (6)."""
+    """K = 1/2 sum_i (m_i |pdot_ci|^2 + J_i |betadot_i|^2), eq. (6) (and the links' energy)."""
     K = ca.SX(0)
-    for b in body.bars:
-        v_c = ca.jtimes(b.p_c, q, qdot)
-        w = ca.jtimes(b.beta, q, qdot)
-        K += 0.5 * b.mass * ca.dot(v_c, v_c) + 0.5 * b.inertia * ca.dot(w, w)
+    for x in body.weighted_points():
+        v = ca.jtimes(x, q, qdot)
+        K += 0.5 * ca.dot(v, v)
     return K
 
 
 def potential_energy(body: Body, gravity: ca.DM) -> ca.SX:
     """U = -sum_i m_i gravity . p_ci (the paper's V = sum p_ci^T f_gi with f_gi = -m_i gravity)."""
     U = ca.SX(0)
-    for b in body.bars:
-        U -= b.mass * ca.dot(gravity, b.p_c)
+    for m, p_c in body.mass_centres():
+        U -= m * ca.dot(gravity, p_c)
     return U

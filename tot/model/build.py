@@ -161,8 +161,7 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     # the rigid part each node is fixed on (a bar, or the world): a segment within one part keeps
     # its length and takes no generalized force (G from it is exactly 0, not round-off)
     owner = {k: "" for k in nodes if k not in moving}
-    owner.update({nm: bar.name for b in bodies for bar in b.bars for nm in
-                  (f"{bar.name}.tail", f"{bar.name}.tip", *(f"{bar.name}.{x}" for x in bar.points))})
+    owner.update({nm: part for b in bodies for nm, part in b.owners().items()})
     idx = {k: i for i, k in enumerate(moving)}
     P = ca.vertcat(*[nodes[k] for k in moving]) if moving else ca.SX(0, 1)
     H = ca.jacobian(P, q).T if moving else ca.SX(n, 0)  # n x 3N, tau = H f
@@ -178,6 +177,9 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
                 if pl.joint not in joints:
                     raise SpecError(f"tendons.{t.name}.pulleys: unknown joint {pl.joint!r}")
                 ang = joints[pl.joint][0 if pl.angle == "theta" else 1]
+                if ang is None:
+                    raise SpecError(f"tendons.{t.name}.pulleys: joint {pl.joint!r} is a revolute joint "
+                                    "with one angle (no 'angle: phi')")
                 Lj = Lj - pl.radius * ang
             cols.append(-ca.jacobian(Lj, q).T)
             lengths.append(Lj)
@@ -226,12 +228,11 @@ def _straight(t, q, nodes, H, idx, owner):
 
 
 def _weighted_points(bodies: list[Body]) -> ca.SX:
-    """sqrt(m_i) p_ci and sqrt(J_i) beta_i of every bar, stacked: K = 1/2 |d/dt of this|^2 (eq. 6)."""
+    """sqrt(m_i) p_ci and sqrt(J_i) beta_i of every bar (and a tree link's sqrt(m) p_c, sqrt(s_k)
+    R e_k, tot.model.tree), stacked: K = 1/2 |d/dt of this|^2 (eq. 6)."""
     import casadi as ca
 
-    rows = [x for b in bodies for bar in b.bars
-            for x in (np.sqrt(bar.mass) * bar.p_c, np.sqrt(bar.inertia) * bar.beta)]
-    return ca.vertcat(*rows)
+    return ca.vertcat(*[x for b in bodies for x in b.weighted_points()])
 
 
 def build_model(spec: Spec) -> Model:

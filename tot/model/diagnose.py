@@ -111,8 +111,11 @@ def diagnose(model, G: np.ndarray, margin: float = 1.0) -> Structure:
 
 
 def joint_name(model, coord: str) -> str:
-    """'joint arm.l3 (arm.l3.theta)' for a chain angle, else 'direction rod.x'."""
+    """'joint arm.l3 (arm.l3.theta)' for a chain angle, 'joint arm.elbow' for a tree's joint,
+    else 'direction rod.x'."""
     chains = {b.name for b in model.spec.bodies if b.type == "chain"}
+    if any(coord in b.joint_names() for b in model.spec.bodies if hasattr(b, "joint_names")):
+        return f"joint {coord}"
     head, _, last = coord.rpartition(".")
     if last in ("theta", "phi") and head.split(".")[0] in chains:
         return f"joint {head} ({coord})"

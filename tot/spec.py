@@ -148,7 +148,7 @@ class FreeBarSpec(_WithPoints):
 # Body types by their `type` tag: the one table that validation (here) and the model builder
 # (tot.model.bodies.BUILDERS, keyed alike) read. A body spec class gives n_coords, node_names()
 # (the node names the builder will create) and part_names() (names that must be unique inside it).
-from .spec_tree import TreeSpec, UrdfSpec  # noqa: E402 (needs the types above)
+from .spec_tree import PayloadSpec, TreeSpec, UrdfSpec  # noqa: E402 (needs the types above)
 
 BODY_TYPES = {"chain": ChainSpec, "free_bar": FreeBarSpec, "tree": TreeSpec, "urdf": UrdfSpec}
 BodySpec = Annotated[Union[tuple(BODY_TYPES.values())], Field(discriminator="type")]
@@ -264,6 +264,15 @@ class Spec(_Frozen):
     limits: LimitsSpec = LimitsSpec()
     sdot_start: Num = Field(default=0.0, ge=0)
     sdot_end: Num = Field(default=0.0, ge=0)
+    payload: PayloadSpec | None = Field(default=None, description="a point mass at a body node")
+
+    @model_serializer(mode="wrap")
+    def _drop_no_payload(self, handler):
+        """Without a payload a spec dumps as before payloads existed (the digest of tot.saved)."""
+        d = handler(self)
+        if isinstance(d, dict) and d.get("payload", 0) is None:
+            d.pop("payload")
+        return d
 
     @model_validator(mode="after")
     def _names(self) -> "Spec":
@@ -296,6 +305,9 @@ class Spec(_Frozen):
         for i, x in enumerate(self.tendons):
             if x.f_y is None and self.tendon_defaults.f_y is None:
                 raise ValueError(f"tendons.{i}.f_y: tendon {_short(x.name)} has no f_y and tendon_defaults gives none")
+        if self.payload is not None and self.payload.node not in generated:
+            raise ValueError(f"payload.node: {_short(self.payload.node)} is not a node of a body "
+                             "(e.g. <chain>.<bar>.tip, <tree>.<link>.<point>)")
         return self
 
 

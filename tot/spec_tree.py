@@ -38,6 +38,13 @@ def _name(x: str) -> str:
 Name = Annotated[str, AfterValidator(_name)]
 
 
+class PayloadSpec(_Frozen):
+    """A point mass carried at a body node: K += m/2 |v|^2, U -= m gravity . p (tot.model.build)."""
+
+    node: str = Field(description="a node of a body (e.g. arm.l3.tip)")
+    mass: Num = Field(gt=0, description="[kg]")
+
+
 class OriginSpec(_Frozen):
     xyz: Vec3 = (0.0, 0.0, 0.0)
     rpy: Vec3 = (0.0, 0.0, 0.0)

@@ -269,11 +269,16 @@ def _derive(spec: Spec) -> dict:
     # (eq. 7) of such an M is V_kj = sum_i J_k . d^2X/dq_i dq_j qdot_i, i.e. V = J^T dJ/dt.
     # J and dJ/dt have O(n^2) small entries; the products M = J^T J and V are formed numerically
     # (MX), never as n^3 scalar expressions, and the path dynamics use J only.
+    nodes = _node_table(spec, bodies)
     X = _weighted_points(bodies)
+    U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
+    if spec.payload is not None:  # a point mass at a node: sqrt(m) p in X, -m gravity . p in U
+        p_load = nodes[spec.payload.node]
+        X = ca.vertcat(X, np.sqrt(spec.payload.mass) * p_load)
+        U -= spec.payload.mass * ca.dot(gravity, p_load)
     J = ca.jacobian(X, q)  # (6 bars) x n, sparse
     v = J @ qdot
     K = 0.5 * ca.dot(v, v)
-    U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
     J_f = ca.Function("J", [q], [J])
     Jdot_f = ca.Function("Jdot", [q, qdot], [ca.jacobian(v, q)])
     q_mx, qdot_mx = ca.MX.sym("q", n), ca.MX.sym("qdot", n)
@@ -282,7 +287,6 @@ def _derive(spec: Spec) -> dict:
     V_f = ca.Function("V", [q_mx, qdot_mx], [J_mx.T @ Jdot_f(q_mx, qdot_mx)], ["q", "qdot"], ["V"])
     g = ca.gradient(U, q)
 
-    nodes = _node_table(spec, bodies)
     G, L = _tendons(spec, q, bodies, nodes)
     m = G.shape[1]
 

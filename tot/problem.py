@@ -139,13 +139,14 @@ class Problem:
                    sdot_start=spec.sdot_start, sdot_end=spec.sdot_end)
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = "") -> "Problem":
+    def from_dict(cls, data: dict, source: str = "", base_dir=None) -> "Problem":
         """Build from plain Python data laid out as a YAML spec (docs/spec.md), validated exactly
         like a spec file (``tot.spec.parse_spec``: SpecError naming the key, ``source: key:
-        message`` when a source name is given); no YAML file is needed."""
+        message`` when a source name is given); no YAML file is needed. Files the spec names
+        (a URDF body's ``file``) are relative to ``base_dir`` (default: the current directory)."""
         from .spec import parse_spec
 
-        return cls.from_spec(parse_spec(data, source))
+        return cls.from_spec(parse_spec(data, source, base_dir))
 
     @classmethod
     def from_file(cls, path: str | FsPath) -> "Problem":

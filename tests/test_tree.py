@@ -265,6 +265,29 @@ def _bad(edit, pattern):
     (lambda b: b["links"][2].update(points={"origin": [0, 0, 0]}), r"^bodies\.0\.links\.2\.points: point name 'origin' is reserved"),
     (lambda b: b["links"][2].update(name="a.b"), r"^bodies\.0\.links\.2\.name: a name is 1 to 64 characters"),
     (lambda b: b.update(links=[]), r"^bodies\.0\.links: List should have at least 1 item"),
+    (lambda b: [x["joint"].update(type="fixed") for x in b["links"]], r"^bodies\.0\.links: no revolute joint \(the tree has no coordinate\)$"),
 ])
 def test_spec_errors(edit, pattern):
     _bad(edit, pattern)
+
+
+def test_perturbation_refuses_trees():
+    from tot.control.plant import perturb_spec
+    from tot.errors import TotError
+
+    with pytest.raises(TotError, match=r"perturbing a tree or URDF body \(arm\) is not supported"):
+        perturb_spec(spec_of(spatial_tree()), 0.1)
+
+
+def test_animation_draws_the_links():
+    """tot animate: a tree's links are drawn from each link's origin to its children's origins
+    and its points, its pulleys as rings at the joint's link origin."""
+    from tot.plots.animation import Scene
+
+    d = yaml.safe_load((ROOT / "problems" / "two_link_pulley.yaml").read_text())
+    p = tot.Problem.from_dict(tree_copy(d))
+    scene, idx = Scene(p), {n: k for k, n in enumerate(p.model.node_names)}
+    assert sorted(scene.bars) == sorted([(idx["arm.l1.origin"], idx["arm.l2.origin"]),
+                                         (idx["arm.l1.origin"], idx["arm.l1.tip"]),
+                                         (idx["arm.l2.origin"], idx["arm.l2.tip"])])
+    assert {node for _, node, _ in scene.rings} == {idx["arm.l1.origin"], idx["arm.l2.origin"]}

@@ -136,7 +136,10 @@ def test_bad_files(tmp_path):
     assert _err(f, {"nope": {"p": [0, 0, 0]}}) == "bodies.0.points: 'nope' is not a link of r.urdf"
     assert _err(f, {"b": {"origin": [0, 0, 0]}}).startswith("bodies.0.points.b: point name 'origin' is reserved")
     assert _err(f, {"b": {"p": [0, 0]}}) == "bodies.0.points.b.p: expected 3 values"
-    assert _err(str(tmp_path)).startswith("bodies.0.file: cannot read")  # a directory
+    assert _err(str(tmp_path)) == f"bodies.0.file: cannot read {str(tmp_path)!r} (not a regular file)"
+    assert _err("/dev/zero") == "bodies.0.file: cannot read '/dev/zero' (not a regular file)"
+    f = _urdf(tmp_path, [{"name": "j", "type": "fixed", "parent": "a", "child": "b"}], links=("a", "b"))
+    assert _err(f) == "bodies.0.file: the URDF's links: no revolute joint (the tree has no coordinate)"
 
 
 def test_bad_inertia_in_urdf_names_the_link(tmp_path):

@@ -128,6 +128,8 @@ class TreeSpec(_Frozen):
     @model_validator(mode="after")
     def _tree(self) -> "TreeSpec":
         tree_errors(self.name, self.links)
+        if not self.n_coords:
+            raise ValueError("links: no revolute joint (the tree has no coordinate)")
         return self
 
     @property

@@ -37,6 +37,9 @@ def perturb_spec(spec: Spec, P: float, seed: int = 0) -> tuple[Spec, dict[str, f
         raise TotError(f"uncertainty P = {P}: need 0 <= P < 1")
     if P == 0:
         return spec, {}
+    trees = [b.name for b in spec.bodies if b.type in ("tree", "urdf")]
+    if trees:  # their parameters (link origins, tensors) are not in the module doc's list yet
+        raise TotError(f"uncertainty P = {P}: perturbing a tree or URDF body ({trees[0]}) is not supported")
     rng = np.random.default_rng(seed)
     data = spec.model_dump(mode="python")
     changes: dict[str, float] = {}

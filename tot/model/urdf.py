@@ -32,7 +32,10 @@ def _load(path: Path):
     except ImportError:
         raise ValueError("file: reading a URDF needs yourdfpy (pip install 'tot[urdf]')") from None
     try:
-        raw = path.read_bytes()[:MAX_URDF_BYTES + 1]
+        if not path.is_file():  # a directory, a device or a FIFO (whose open would block)
+            raise ValueError(f"file: cannot read {str(path)!r} (not a regular file)")
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_URDF_BYTES + 1)
     except OSError as err:
         raise ValueError(f"file: cannot read {str(path)!r} ({err.strerror or type(err).__name__})") from None
     if len(raw) > MAX_URDF_BYTES:
@@ -110,9 +113,12 @@ def read_urdf(path: Path, name: str, points: dict):
         return TreeSpec.model_validate({"type": "tree", "name": name, "links": out})
     except ValidationError as err:
         e = err.errors(include_url=False)[0]
-        loc = ".".join(str(x) for x in e["loc"])
-        link = out[e["loc"][1]]["name"] if len(e["loc"]) > 1 and isinstance(e["loc"][1], int) else "?"
-        raise ValueError(f"file: link {link!r} ({loc}): {e['msg'].removeprefix('Value error, ')}") from None
+        loc, msg = ".".join(str(x) for x in e["loc"]), e["msg"].removeprefix("Value error, ")
+        if not loc and ": " in msg:  # the tree's own validator names its key
+            loc, msg = msg.split(": ", 1)
+        k = loc.split(".")[1] if loc.startswith("links.") else ""
+        where = f"link {out[int(k)]['name']!r} ({loc})" if k.isdigit() else f"the URDF's {loc}"
+        raise ValueError(f"file: {where}: {msg}") from None
 
 
 def _link(link, parent: str, joint: dict, points: dict) -> dict:

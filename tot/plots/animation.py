@@ -33,6 +33,15 @@ class Scene:
         idx = {n: k for k, n in enumerate(names)}
         self.bars = [(idx[n], idx[n[:-5] + ".tip"]) for n in names
                      if n.endswith(".tail") and n[:-5] + ".tip" in idx]
+        joint_node = {}  # a tree's joint -> its child link's origin (where its pulleys are drawn)
+        for b in model.spec.bodies:
+            if b.type in ("tree", "urdf"):  # a link: lines to its children's origins and its points
+                for x in b.tree().links:
+                    o = idx[f"{b.name}.{x.name}.origin"]
+                    joint_node[f"{b.name}.{x.joint.name}"] = o
+                    if x.parent != "world":
+                        self.bars.append((idx[f"{b.name}.{x.parent}.origin"], o))
+                    self.bars += [(o, idx[f"{b.name}.{x.name}.{p}"]) for p in x.points]
         self.lines = []  # (tendon index, node a, node b) of the straight tendons' segments
         for j, t in enumerate(model.spec.tendons):
             for a, b in zip(t.nodes or (), (t.nodes or ())[1:]):
@@ -42,7 +51,7 @@ class Scene:
         count: dict[int, int] = {}
         for j, t in enumerate(model.spec.tendons):
             for pl in t.pulleys or ():
-                node = idx.get(pl.joint + ".tail")
+                node = idx.get(pl.joint + ".tail", joint_node.get(pl.joint))
                 if node is not None:
                     self.rings.append((j, node, count.get(node, 0)))
                     count[node] = count.get(node, 0) + 1

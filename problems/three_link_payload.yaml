@@ -6,7 +6,7 @@ description: >
   1's holding torque: gravity takes much of the tendons' box at rest, so the arm accelerates
   more weakly, for longer, and brakes later (gravity helps to stop). The time is 1.0993 s
   against 0.7654 s with gravity [0, 0, 0], and the switch point moves from s = 0.482 to
-  s = 0.716 (docs/spec.md, "What gravity changes"; tests/test_tree_payload.py).
+  s = 0.716 (docs/spec.md, "What gravity changes"; tests/test_lift.py).
 gravity: [0, -9.81, 0]
 bodies:
   - type: chain

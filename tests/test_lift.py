@@ -1,5 +1,6 @@
 """problems/three_link_lift.yaml (issue 24): an arm in the vertical plane lifting its links
-against gravity. The three solvers of the grid problem and the integrator's continuous optimum
+against gravity, and problems/three_link_payload.yaml, the same lift with a payload at the tip
+(stronger tendons). The three solvers of the grid problem and the integrator's continuous optimum
 agree (independent methods) and are certified; gravity slows the lift (against the same plant
 with gravity [0, 0, 0]) and moves the switch point later."""
 from pathlib import Path
@@ -10,15 +11,20 @@ import pytest
 import tot
 from tot.solvers.base import get_solver
 
-SPEC = Path(__file__).resolve().parents[1] / "problems" / "three_link_lift.yaml"
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+SPEC = PROBLEMS / "three_link_lift.yaml"
+# name: (least T_g / T_0, least switch shift), measured at N = 1000:
+#   lift 1.6349 s vs 0.7418 s, s = 0.772 vs 0.513; payload 1.0993 s vs 0.7654 s, s = 0.716 vs 0.482
+LIFTS = {"three_link_lift": (2.0, 0.2), "three_link_payload": (1.3, 0.15)}
 
 
-@pytest.fixture(scope="module")
-def results():
-    p = tot.Problem.from_file(SPEC)
+@pytest.fixture(scope="module", params=sorted(LIFTS))
+def results(request):
+    p = tot.Problem.from_file(PROBLEMS / f"{request.param}.yaml")
     p0 = p.replace(gravity=[0, 0, 0])
-    return {(name, g): get_solver(name).solve(q, grid=200)
-            for name in ("reachability", "collocation", "integrator") for g, q in (("g", p), ("0", p0))}
+    out = {(name, g): get_solver(name).solve(q, grid=200)
+           for name in ("reachability", "collocation", "integrator") for g, q in (("g", p), ("0", p0))}
+    return dict(out, bounds=LIFTS[request.param])
 
 
 def test_gravity_acts_on_the_path():
@@ -28,7 +34,7 @@ def test_gravity_acts_on_the_path():
 
 
 def test_optimal_certified_and_agreeing(results):
-    for (name, g), r in results.items():
+    for (name, g), r in ((k, v) for k, v in results.items() if k != "bounds"):
         assert r.status.value == "optimal" and r.certificate.ok, (name, g, r.message)
     for g in ("g", "0"):
         T = results[("reachability", g)].duration
@@ -39,8 +45,9 @@ def test_optimal_certified_and_agreeing(results):
 
 
 def test_gravity_slows_the_lift_and_moves_the_switch_later(results):
+    ratio, shift = results["bounds"]
     Tg, T0 = results[("integrator", "g")].duration, results[("integrator", "0")].duration
-    assert Tg > 2.0 * T0  # measured 1.6349 s vs 0.7418 s (N = 1000)
+    assert Tg > ratio * T0
     sg = [sp.s for sp in results[("integrator", "g")].switch_points]
     s0 = [sp.s for sp in results[("integrator", "0")].switch_points]
-    assert len(sg) == len(s0) == 1 and sg[0] > s0[0] + 0.2  # measured 0.772 vs 0.513
+    assert len(sg) == len(s0) == 1 and sg[0] > s0[0] + shift

@@ -1,7 +1,7 @@
 """payload: {node, mass} (issue 24): a point mass at a node. A payload at a bar's tip equals the
 bar with the merged mass, mass centre and inertia (parallel axes), and at a tree link's point the
-link with the merged full tensor: same M, g and minimum time. problems/three_link_payload.yaml is
-certified, its solvers agree, and gravity slows the lift and moves the switch point later."""
+link with the merged full tensor: same M, g and minimum time. (problems/three_link_payload.yaml's
+solvers, certificates and gravity's effect: tests/test_lift.py.)"""
 import copy
 from pathlib import Path
 
@@ -13,7 +13,6 @@ import tot
 from tot.errors import SpecError
 from tot.model import build_model
 from tot.model.tree import rpy_matrix
-from tot.solvers.base import get_solver
 from tot.spec import parse_spec
 
 from test_tree import spatial_tree, spec_of
@@ -72,28 +71,6 @@ def test_payload_on_a_tree_point_is_a_heavier_link():
         np.testing.assert_allclose(with_load.eval("M", q), heavier.eval("M", q), atol=1e-13)
         np.testing.assert_allclose(with_load.eval("V", q, qd) @ qd, heavier.eval("V", q, qd) @ qd, atol=1e-13)
         np.testing.assert_allclose(with_load.eval("g", q), heavier.eval("g", q), atol=1e-12)
-
-
-@pytest.fixture(scope="module")
-def results():
-    p = tot.Problem.from_file(PAYLOAD)
-    p0 = p.replace(gravity=[0, 0, 0])
-    return {(name, g): get_solver(name).solve(q, grid=200)
-            for name in ("reachability", "collocation", "integrator") for g, q in (("g", p), ("0", p0))}
-
-
-def test_shipped_payload_problem(results):
-    for (name, g), r in results.items():
-        assert r.status.value == "optimal" and r.certificate.ok, (name, g, r.message)
-    for g in ("g", "0"):
-        T = results[("reachability", g)].duration
-        assert abs(results[("collocation", g)].duration - T) <= 1e-6 * T
-        assert abs(results[("integrator", g)].duration - T) <= 1e-4 * T
-    Tg, T0 = results[("integrator", "g")].duration, results[("integrator", "0")].duration
-    assert Tg > 1.3 * T0  # measured 1.0993 s vs 0.7654 s (N = 1000)
-    sg = [sp.s for sp in results[("integrator", "g")].switch_points]
-    s0 = [sp.s for sp in results[("integrator", "0")].switch_points]
-    assert len(sg) == len(s0) == 1 and sg[0] > s0[0] + 0.15  # measured 0.716 vs 0.482
 
 
 def test_payload_needs_the_stronger_tendons():

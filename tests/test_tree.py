@@ -291,3 +291,19 @@ def test_animation_draws_the_links():
                                          (idx["arm.l1.origin"], idx["arm.l1.tip"]),
                                          (idx["arm.l2.origin"], idx["arm.l2.tip"])])
     assert {node for _, node, _ in scene.rings} == {idx["arm.l1.origin"], idx["arm.l2.origin"]}
+
+
+def test_diagnosis_names_tree_joints():
+    """A tree joint whose tendons all pull one way is named as a joint (tot.model.diagnose)."""
+    from tot.model.diagnose import diagnose, one_way_sentence
+
+    spec = spec_of(spatial_tree(), tendon_defaults={"f_y": 100}, tendons=[
+        {"name": "a", "pulleys": [{"joint": "arm.shoulder", "radius": 0.05}]},
+        {"name": "b", "pulleys": [{"joint": "arm.shoulder", "radius": -0.05}]},
+        {"name": "c", "pulleys": [{"joint": "arm.elbow", "radius": 0.05}]},
+        {"name": "d", "pulleys": [{"joint": "arm.twist", "radius": 0.05}, {"joint": "arm.elbow", "radius": -0.02}]}])
+    model = build_model(spec)
+    elbow, twist = diagnose(model, model.eval("G", [0.1, 0.2, 0.3])).one_way  # d cannot pull elbow alone
+    assert one_way_sentence(model, twist).startswith("joint arm.twist: its tendons (d) all pull one way (+arm.twist)")
+    assert one_way_sentence(model, elbow).startswith("joint arm.elbow: no tensions t >= 0 give a generalized "
+                                                     "force along -arm.elbow")

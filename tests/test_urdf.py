@@ -125,7 +125,7 @@ def test_closed_loop_named(tmp_path):
 
 
 def test_bad_files(tmp_path):
-    assert _err(str(tmp_path / "none.urdf")).startswith("bodies.0.file: cannot read")
+    assert _err(str(tmp_path / "none.urdf")) == f"bodies.0.file: cannot read {str(tmp_path / 'none.urdf')!r} (no such file)"
     (tmp_path / "x.urdf").write_text("<robot name='r'><link name='a'>")
     assert "is not well-formed XML" in _err(str(tmp_path / "x.urdf"))
     (tmp_path / "y.urdf").write_text("<robot name='r'><link/></robot>")

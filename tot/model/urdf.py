@@ -32,8 +32,9 @@ def _load(path: Path):
     except ImportError:
         raise ValueError("file: reading a URDF needs yourdfpy (pip install 'tot[urdf]')") from None
     try:
-        if not path.is_file():  # a directory, a device or a FIFO (whose open would block)
-            raise ValueError(f"file: cannot read {str(path)!r} (not a regular file)")
+        if not path.is_file():  # missing, a directory, a device or a FIFO (whose open would block)
+            why = "not a regular file" if path.exists() else "no such file"
+            raise ValueError(f"file: cannot read {str(path)!r} ({why})")
         with path.open("rb") as fh:
             raw = fh.read(MAX_URDF_BYTES + 1)
     except OSError as err:

@@ -161,8 +161,7 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     # the rigid part each node is fixed on (a bar, or the world): a segment within one part keeps
     # its length and takes no generalized force (G from it is exactly 0, not round-off)
     owner = {k: "" for k in nodes if k not in moving}
-    owner.update({nm: bar.name for b in bodies for bar in b.bars for nm in
-                  (f"{bar.name}.tail", f"{bar.name}.tip", *(f"{bar.name}.{x}" for x in bar.points))})
+    owner.update({nm: part for b in bodies for nm, part in b.owners().items()})
     idx = {k: i for i, k in enumerate(moving)}
     P = ca.vertcat(*[nodes[k] for k in moving]) if moving else ca.SX(0, 1)
     H = ca.jacobian(P, q).T if moving else ca.SX(n, 0)  # n x 3N, tau = H f
@@ -178,6 +177,9 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
                 if pl.joint not in joints:
                     raise SpecError(f"tendons.{t.name}.pulleys: unknown joint {pl.joint!r}")
                 ang = joints[pl.joint][0 if pl.angle == "theta" else 1]
+                if ang is None:
+                    raise SpecError(f"tendons.{t.name}.pulleys: joint {pl.joint!r} is a revolute joint "
+                                    "with one angle (no 'angle: phi')")
                 Lj = Lj - pl.radius * ang
             cols.append(-ca.jacobian(Lj, q).T)
             lengths.append(Lj)
@@ -226,12 +228,11 @@ def _straight(t, q, nodes, H, idx, owner):
 
 
 def _weighted_points(bodies: list[Body]) -> ca.SX:
-    """sqrt(m_i) p_ci and sqrt(J_i) beta_i of every bar, stacked: K = 1/2 |d/dt of this|^2 (eq. 6)."""
+    """sqrt(m_i) p_ci and sqrt(J_i) beta_i of every bar (and a tree link's sqrt(m) p_c, sqrt(s_k)
+    R e_k, tot.model.tree), stacked: K = 1/2 |d/dt of this|^2 (eq. 6)."""
     import casadi as ca
 
-    rows = [x for b in bodies for bar in b.bars
-            for x in (np.sqrt(bar.mass) * bar.p_c, np.sqrt(bar.inertia) * bar.beta)]
-    return ca.vertcat(*rows)
+    return ca.vertcat(*[x for b in bodies for x in b.weighted_points()])
 
 
 def build_model(spec: Spec) -> Model:
@@ -268,11 +269,16 @@ def _derive(spec: Spec) -> dict:
     # (eq. 7) of such an M is V_kj = sum_i J_k . d^2X/dq_i dq_j qdot_i, i.e. V = J^T dJ/dt.
     # J and dJ/dt have O(n^2) small entries; the products M = J^T J and V are formed numerically
     # (MX), never as n^3 scalar expressions, and the path dynamics use J only.
+    nodes = _node_table(spec, bodies)
     X = _weighted_points(bodies)
+    U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
+    if spec.payload is not None:  # a point mass at a node: sqrt(m) p in X, -m gravity . p in U
+        p_load = nodes[spec.payload.node]
+        X = ca.vertcat(X, np.sqrt(spec.payload.mass) * p_load)
+        U -= spec.payload.mass * ca.dot(gravity, p_load)
     J = ca.jacobian(X, q)  # (6 bars) x n, sparse
     v = J @ qdot
     K = 0.5 * ca.dot(v, v)
-    U = sum((potential_energy(b, gravity) for b in bodies), ca.SX(0))
     J_f = ca.Function("J", [q], [J])
     Jdot_f = ca.Function("Jdot", [q, qdot], [ca.jacobian(v, q)])
     q_mx, qdot_mx = ca.MX.sym("q", n), ca.MX.sym("qdot", n)
@@ -281,7 +287,6 @@ def _derive(spec: Spec) -> dict:
     V_f = ca.Function("V", [q_mx, qdot_mx], [J_mx.T @ Jdot_f(q_mx, qdot_mx)], ["q", "qdot"], ["V"])
     g = ca.gradient(U, q)
 
-    nodes = _node_table(spec, bodies)
     G, L = _tendons(spec, q, bodies, nodes)
     m = G.shape[1]
 

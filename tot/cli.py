@@ -16,7 +16,8 @@ import sys
 from . import __version__
 from .errors import SpecError, TotError
 
-COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "smooth", "simulate")
+COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "smooth", "simulate", "export")
+MODULES = {"import": "import_"}  # a command whose module name differs (``import`` is a Python keyword)
 
 DESCRIPTION = ("Minimum-time motion along a path for tendon-driven robots: solve it with several solvers, "
                "each answer certified, then smooth, simulate, sweep or animate it. Start with 'tot solve' "
@@ -41,9 +42,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for name in COMMANDS if only is None else (only,):
         try:
-            mod = importlib.import_module(f"tot.commands.{name}")
+            mod = importlib.import_module(f"tot.commands.{MODULES.get(name, name)}")
         except ModuleNotFoundError as err:
-            if err.name != f"tot.commands.{name}":
+            if err.name != f"tot.commands.{MODULES.get(name, name)}":
                 raise
             continue
         mod.register(sub)

@@ -1,0 +1,92 @@
+"""tot replay --engine mujoco (issue 25): the planned tensions played in MuJoCo from the planned start.
+
+Open loop the drift is integration error: at most 1e-4 rad at 0.5 ms and at least 2.5x smaller
+at 0.25 ms. Measured (reachability, grid 1000): two_link_pulley 1.18e-6 -> 1.97e-7 rad (6.0x),
+fig2_system2 1.44e-5 -> 1.38e-6 (10.4x). The step averages are exact across a switch. An
+open-loop-unstable plan (three_link_lift: antagonistic tendons near saturation, the error grows
+40x per 0.1 s; tot simulate's open loop diverges alike) diverges open loop and is tracked by the
+Sec. 6 law closed around MuJoCo (measured 8.7e-4 rad at grid 300).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tot.mujoco import MISSING, available
+
+pytestmark = pytest.mark.skipif(not available(), reason=MISSING)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _plan(name: str, grid: int = 1000):
+    from tot.problem import Problem
+    from tot.solvers.base import get_solver
+    from tot.spec import load_spec
+
+    problem = Problem.from_spec(load_spec(ROOT / "problems" / f"{name}.yaml"))
+    result = get_solver("reachability").solve(problem, grid=grid)
+    assert result.ok
+    return problem, result
+
+
+@pytest.mark.parametrize("name", ["two_link_pulley", "fig2_system2"])
+def test_open_loop_drift_is_integration_error(name):
+    from tot.mujoco.replay import replay
+
+    problem, result = _plan(name)
+    coarse = replay(result, problem, 5e-4)
+    fine = replay(result, problem, 2.5e-4)
+    assert coarse["max_joint_error"] <= 1e-4  # measured 1.2e-6 / 1.4e-5
+    assert coarse["max_joint_error"] >= 2.5 * fine["max_joint_error"]  # measured 6.0x / 10.4x
+    assert coarse["timestep"] <= 5e-4 and abs(coarse["steps"] * coarse["timestep"] - result.duration) < 1e-12
+    if name == "two_link_pulley":  # a task path: the tip's drift too
+        assert coarse["node"] == "arm.l2.tip" and 0 < coarse["max_node_error"] <= 1e-4
+    else:
+        assert coarse["max_node_error"] is None
+
+
+def test_step_average_is_exact_across_the_switch():
+    """fig2_system1 is bang-bang, t = (f_y, 0) then (0, f_y), the switch at T/2 (symmetry); the
+    step holding T/2 averages to f_y times the fractions of the step on either side."""
+    from tot.mujoco.replay import step_averages
+    from tot.trajectory import Trajectory
+
+    problem, result = _plan("fig2_system1", 200)
+    traj = Trajectory(result, problem)
+    T = traj.duration
+    edges = np.linspace(0.0, T, 102)  # 101 steps: T/2 in the middle of step 50
+    u = step_averages(traj, edges)
+    k = 50
+    frac = (T / 2 - edges[k]) / (edges[k + 1] - edges[k])
+    assert 0.4 < frac < 0.6
+    assert np.allclose(u[k], [100 * frac, 100 * (1 - frac)], rtol=0, atol=1e-9)
+    assert np.allclose(u[:k], [100, 0], atol=1e-9) and np.allclose(u[k + 1:], [0, 100], atol=1e-9)
+
+
+def test_robust_tracks_an_open_loop_unstable_plan():
+    from tot.mujoco.replay import replay
+
+    problem, result = _plan("three_link_lift", 300)
+    assert replay(result, problem, 5e-4)["max_joint_error"] > 0.1  # open loop: diverges (measured 26 rad)
+    closed = replay(result, problem, 5e-4, "robust")
+    assert closed["max_joint_error"] < 5e-3 and closed["controller"] == "robust"  # measured 8.7e-4
+
+
+def test_replay_cli_on_a_saved_result(tmp_path):
+    from tot.cli import main
+
+    out = tmp_path / "run"
+    spec = ROOT / "problems" / "fig2_system2.yaml"
+    assert main(["solve", str(spec), "--solver", "reachability", "--grid", "400", "--out", str(out),
+                 "--no-plots", "-q"]) == 0
+    js = tmp_path / "replay.json"
+    assert main(["replay", str(out), "--engine", "mujoco", "--timestep", "0.001", "--json", str(js), "-q"]) == 0
+    r = json.loads(js.read_text())
+    for key in ("max_joint_error", "final_joint_error", "max_node_error", "timestep", "mujoco_version"):
+        assert key in r
+    assert r["solver"] == "reachability" and r["grid"] == 400 and r["max_joint_error"] < 1e-3
+    assert main(["replay", str(spec), "--timestep", "-1", "-q"]) == 2

@@ -16,7 +16,7 @@ import sys
 from . import __version__
 from .errors import SpecError, TotError
 
-COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "smooth", "simulate", "export", "replay")
+COMMANDS = ("model", "solve", "saturation", "animate", "sweep", "smooth", "simulate", "export", "import", "replay")
 MODULES = {"import": "import_"}  # a command whose module name differs (``import`` is a Python keyword)
 
 DESCRIPTION = ("Minimum-time motion along a path for tendon-driven robots: solve it with several solvers, "

@@ -250,3 +250,23 @@ def test_equality_joint_motor_and_unbounded_tendon(tmp_path):
             from_mjcf(xml)
     spec, _ = from_mjcf(tmp_path / "m2.xml", f_y=50.0)  # --f-y bounds the unbounded tendon
     assert spec["tendons"] == [{"name": "f", "pulleys": [{"joint": "mj.h1", "radius": -0.1}], "t_min": 0.0, "f_y": 50.0}]
+
+
+def test_import_then_export_gives_mujoco_back(tmp_path):
+    """MJCF -> tot (tree body) -> MJCF: the exported tree has the original's dynamics (q = qpos;
+    measured 1.4e-12 relative: the mass floor of the massless link between j2 and j3)."""
+    import mujoco
+
+    from tot.mujoco import dynamics
+    from tot.mujoco.export import to_mjcf
+
+    spec, model, f = _import(HAND, tmp_path)
+    mj0 = mujoco.MjModel.from_xml_path(str(f))
+    mj1 = mujoco.MjModel.from_xml_string(to_mjcf(spec))
+    assert [mj1.tendon(i).name for i in range(mj1.ntendon)] == ["flex", "ext", "coupled"]
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q, qd = rng.uniform(-2, 2, 4), rng.uniform(-2, 2, 4)
+        for a, b in zip(dynamics(mj0, q, qd), dynamics(mj1, q, qd)):
+            assert _rel(b, a) < RTOL
+    _equal_to_mujoco(model, mj1)

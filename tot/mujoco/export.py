@@ -65,7 +65,7 @@ def _check(spec) -> None:
             raise SpecError(f"bodies.{i}: spatial chain {b.name!r} of {len(b.bars)} bars cannot be "
                             "expressed in MuJoCo exactly (its bars' angles are absolute, not angles "
                             "about the parent's axes); only one-bar spatial chains export")
-        if b.type not in ("chain", "free_bar"):
+        if b.type not in ("chain", "free_bar", "tree", "urdf"):
             raise SpecError(f"bodies.{i}: body type {b.type!r} does not export to MJCF yet")
 
 
@@ -97,7 +97,8 @@ def to_mjcf(spec) -> str:
     from ..model.bodies import _inertia
 
     _check(spec)
-    longest = max([x.length for b in spec.bodies for x in getattr(b, "bars", [b])] + [0.1])
+    longest = max([x.length for b in spec.bodies if b.type in ("chain", "free_bar")
+                   for x in getattr(b, "bars", [b])] + [0.1])
     geom_r, size = RADIUS * longest, 0.5 * RADIUS * longest
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false",
@@ -123,6 +124,8 @@ def to_mjcf(spec) -> str:
                     ET.SubElement(body, "joint", name=f"{name}.phi", type="hinge", axis="0 1 0")
                 _finish(body, name, extra, geom_r, size)
                 parent, pos = body, (x.length, 0, 0)
+        elif b.type in ("tree", "urdf"):
+            _tree(world, b.tree(), size, _floors(spec))
         else:
             body, extra = _bar_body(world, b.name, (0, 0, 0), b, b.length, _inertia(b.inertia, b.mass, b.length),
                                     b.length / 2, b.points, -b.length / 2, size)
@@ -137,8 +140,54 @@ def to_mjcf(spec) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
+def _floors(spec) -> tuple[float, float]:
+    """(mass, moment) floors of the moving tree links: 1e-12 of the largest (MuJoCo needs every
+    moving body's mass and principal moments above mjMINVAL = 1e-15)."""
+    links = [x for b in spec.bodies if b.type in ("tree", "urdf") for x in b.tree().links]
+    m = max([x.mass for x in links] + [1e-3])
+    i = max([max(abs(v) for v in x.inertia) for x in links] + [1e-6])
+    return max(AXIAL * m, 1e-14), max(AXIAL * i, 1e-14)
+
+
+def _tree(world, tree, size, floors) -> None:
+    """A tree body (tot.spec_tree): one MuJoCo body per link at its origin (pos, quat from rpy),
+    its hinge at the body origin along its axis, the inertia rotated into the link frame
+    (fullinertia); links that move get at least the mass and moments ``floors`` (1e-12 of the
+    largest: a massless link between two hinges, a point mass), which changes M by <= 1e-12
+    relative. Sites: <tree>.<link>.origin and the points."""
+    from scipy.spatial.transform import Rotation
+
+    from ..model.tree import rpy_matrix
+    from ..spec_tree import inertia_matrix
+
+    m_min, i_min = floors
+    els = {"world": world}
+    moving = {"world": False}
+    for x in tree.links:
+        name = f"{tree.name}.{x.name}"
+        qx, qy, qz, qw = Rotation.from_euler("xyz", x.joint.origin.rpy).as_quat()
+        el = ET.SubElement(els[x.parent], "body", name=name, pos=_v(x.joint.origin.xyz), quat=_v((qw, qx, qy, qz)))
+        moving[x.name] = moving[x.parent] or x.joint.type == "revolute"
+        if x.joint.type == "revolute":
+            ET.SubElement(el, "joint", name=f"{tree.name}.{x.joint.name}", type="hinge", axis=_v(x.joint.axis))
+        R = rpy_matrix(x.inertia_rpy)
+        I = R @ inertia_matrix(x.inertia) @ R.T
+        mass = x.mass
+        if moving[x.name]:
+            mass = max(mass, m_min)
+            if np.linalg.eigvalsh(I)[0] < i_min:
+                I = I + i_min * np.eye(3)
+        if mass > 0:
+            ET.SubElement(el, "inertial", pos=_v(x.com), mass=_f(mass),
+                          fullinertia=_v((I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])))
+        _sites(el, name, {"origin": (0, 0, 0), **x.points}, size)
+        els[x.name] = el
+
+
 def _joint_name(spec, pulley) -> str:
     for b in spec.bodies:
+        if b.type in ("tree", "urdf") and pulley.joint in b.tree().joint_names():
+            return pulley.joint
         if b.type == "chain" and pulley.joint.startswith(f"{b.name}.") and \
                 pulley.joint[len(b.name) + 1:] in [x.name for x in b.bars]:
             return pulley.joint if b.planar else f"{pulley.joint}.{pulley.angle}"

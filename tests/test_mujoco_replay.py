@@ -90,3 +90,27 @@ def test_replay_cli_on_a_saved_result(tmp_path):
         assert key in r
     assert r["solver"] == "reachability" and r["grid"] == 400 and r["max_joint_error"] < 1e-3
     assert main(["replay", str(spec), "--timestep", "-1", "-q"]) == 2
+
+
+def test_docs_worked_example(tmp_path):
+    """docs/mujoco.md: its finger.xml imported, the path appended, solved and replayed, with the
+    figures the page quotes (T = 0.2379386 s; drift 4.11e-6 rad at 0.5 ms, 1.47e-6 at 0.25 ms)."""
+    import re
+
+    from tot.cli import main
+
+    text = (ROOT / "docs" / "mujoco.md").read_text()
+    xml = re.search(r"```xml\n(.*?)```", text, re.S).group(1)
+    path = re.search(r"```yaml\n(path:.*?)```", text, re.S).group(1)
+    (tmp_path / "finger.xml").write_text(xml)
+    spec = tmp_path / "finger.yaml"
+    assert main(["import", "mjcf", str(tmp_path / "finger.xml"), "--out", str(spec), "-q"]) == 0
+    spec.write_text(spec.read_text() + path)
+    out = tmp_path / "tot_out"
+    assert main(["solve", str(spec), "--solver", "reachability", "--out", str(out), "--no-plots",
+                 "--json", str(tmp_path / "s.json"), "-q"]) == 0
+    assert abs(json.loads((tmp_path / "s.json").read_text())["results"][0]["duration"] - 0.2379386) < 1e-6
+    for dt, quoted in ((5e-4, 4.11e-6), (2.5e-4, 1.47e-6)):
+        js = tmp_path / f"r{dt}.json"
+        assert main(["replay", str(out), "--timestep", str(dt), "--json", str(js), "-q"]) == 0
+        assert abs(json.loads(js.read_text())["max_joint_error"] / quoted - 1) < 0.05

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ..errors import SpecError, TotError
+from ..errors import SpecError
 from . import require
 from .export import coordinate_map, to_mjcf
 

@@ -17,7 +17,8 @@ K_rot = J/2 |betadot|^2, no inertia about its own axis; MuJoCo requires a positi
 sites, bar nodes and points sites of their bar. A straight tendon (with via points) is a
 spatial tendon through those sites (MuJoCo's length: the sum of the segments, as tot's). A
 pulley tendon is a fixed tendon L = sum c_i qpos_i with c_i = -r_i (tot: L = L0 - r . angle);
-its rest length L0 is kept in <custom><numeric name="tot.rest_length.NAME">.
+its rest length L0 is kept in <custom><numeric name="tot.rest_length.NAME">. A payload (a point
+mass at a node) is a body without joints at the node, welded to the node's body.
 
 Motors. One <motor> per tendon, named after it, gear -1, so ctrl = t: MuJoCo's tendon force
 acts along increasing length (qfrc = gear ctrl ten_J^T) and tot's t >= 0 pulls (G t = -ten_J^T t).
@@ -135,9 +136,23 @@ def to_mjcf(spec) -> str:
             if not b.planar:
                 ET.SubElement(body, "joint", name=f"{b.name}.phi", type="hinge", axis="0 1 0")
             _finish(body, b.name, extra, geom_r, size)
+    if spec.payload is not None:
+        _payload(world, spec.payload)
     _tendons(spec, root)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _payload(world, payload) -> None:
+    """The spec's payload (a point mass at a node): a body without joints at the node's site,
+    welded to the site's body, mass m and no inertia."""
+    for body in world.iter("body"):
+        for site in body.findall("site"):
+            if site.get("name") == payload.node:
+                el = ET.SubElement(body, "body", name=f"{payload.node}.payload", pos=site.get("pos"))
+                ET.SubElement(el, "inertial", pos="0 0 0", mass=_f(payload.mass), diaginertia="0 0 0")
+                return
+    raise SpecError(f"payload.node: {payload.node!r} is not a node on a moving body")
 
 
 def _floors(spec) -> tuple[float, float]:

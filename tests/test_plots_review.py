@@ -203,3 +203,124 @@ def test_gif_readable(solved, tmp_path):
     sizes = [t.get_fontsize() for t in fig.findobj(Text) if t.get_text().strip() and t.get_visible()]
     assert sizes and min(sizes) >= 10, sorted(sizes)[:5]
     _no_offset(fig)
+
+
+# ----------------------------------------------------------------------------- Fig. 3 maps
+
+@pytest.fixture(scope="module")
+def fig3_grids():
+    """Fig. 3's grids as notebook 02 makes them (3-degree steps, 61 loads): ~3 s."""
+    from tot.allocation.maps import one_dof_grid
+
+    return [one_dof_grid(tot.Problem.from_file(PROBLEMS / f"fig2_system{k}.yaml").model, 0.6, (5.0, 175.0),
+                         61, n_theta=57) for k in (1, 2)]
+
+
+def _texts(fig):
+    """The texts the figure draws: every visible, non-empty Text except tick labels whose tick
+    lies outside its axis' view (matplotlib keeps those, undrawn)."""
+    from matplotlib.text import Text
+
+    hidden = set()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            tol = 1e-9 * (hi - lo)
+            for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                if not lo - tol <= tick.get_loc() <= hi + tol:
+                    hidden |= {id(tick.label1), id(tick.label2)}
+    return [t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip() and id(t) not in hidden
+            and t.get_window_extent().width > 0]
+
+
+def _rectangle(t):
+    """The corners (display) of a text's own, rotated rectangle (get_window_extent at rotation 0,
+    turned by the text's angle about its centre)."""
+    rot = t.get_rotation()
+    c = np.array(t.get_window_extent().get_points()).mean(axis=0)
+    t.set_rotation(0)
+    w, h = t.get_window_extent().size
+    t.set_rotation(rot)
+    a = np.radians(rot)
+    u, n = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    return c, u, n, w / 2, h / 2
+
+
+def _no_text_overlaps(fig, panels):
+    """No two texts of the figure overlap (their window extents); each level label on a panel
+    sits inside the axes and its rectangle crosses no curve of another level."""
+    _drawn(fig)
+    texts = _texts(fig)
+    for i, a in enumerate(texts):
+        for b in texts[i + 1:]:
+            ea, eb = a.get_window_extent(), b.get_window_extent()
+            ov = min(ea.x1, eb.x1) - max(ea.x0, eb.x0), min(ea.y1, eb.y1) - max(ea.y0, eb.y0)
+            assert min(ov) <= 0.5, (a.get_text(), b.get_text(), ov)
+    n = 0
+    for ax in panels:
+        cs = max((c for c in ax.collections if hasattr(c, "levels")), key=lambda c: len(c.levels))
+        box = ax.get_window_extent()
+        for t in [t for t in ax.texts if t.get_gid() == "level-label"] + list(getattr(cs, "labelTexts", [])):
+            n += 1
+            e = t.get_window_extent()
+            assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1, t.get_text()
+            c, u, nrm, hw, hh = _rectangle(t)
+            level = float(t.get_text().rstrip("%")) / 100
+            for k, lv in enumerate(cs.levels):
+                if abs(lv - level) < 1e-9:
+                    continue
+                for v in cs.get_paths()[k].to_polygons(closed_only=False):
+                    d = ax.transData.transform(v)
+                    d = np.concatenate([d[:-1] + f * np.diff(d, axis=0) for f in np.linspace(0, 1, 8)])
+                    inside = (np.abs((d - c) @ u) < hw) & (np.abs((d - c) @ nrm) < hh)
+                    assert not inside.any(), f"label {t.get_text()} of {ax.get_title()!r} on the {lv:.0%} curve"
+    return n
+
+
+def _white_inside(fig, ax, x, y, S, margin=0.05):
+    """Pixels of ``ax``'s data area that are white (all channels >= 245) where S, interpolated
+    from the grid at the pixel's centre, exceeds 1 + margin: there the map is shaded grey."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+    f = RegularGridInterpolator((y, x), np.where(np.isfinite(S), S, 10.0))
+    bb = ax.get_window_extent()
+    X, Y = np.meshgrid(np.arange(int(bb.x0) + 2, int(bb.x1) - 2), np.arange(int(bb.y0) + 2, int(bb.y1) - 2))
+    d = ax.transData.inverted().transform(np.c_[X.ravel() + 0.5, Y.ravel() + 0.5])
+    Sv = f(np.c_[np.clip(d[:, 1], y[0], y[-1]), np.clip(d[:, 0], x[0], x[-1])]).reshape(X.shape)
+    white = img[img.shape[0] - 1 - Y, X].min(axis=2) >= 245
+    assert (Sv > 1 + margin).sum() > 1000  # the check sees a shaded region
+    return int(np.sum(white & (Sv > 1 + margin)))
+
+
+def test_fig3_labels_and_shading(fig3_grids, tmp_path):
+    """Fig. 3 (tot saturation, notebook 02): no label over another text or another level's
+    curve (system 1's ten levels lie 6 px apart: its curves stay unlabelled, the colour bar
+    reads them), and no white seam where S > 100 % is shaded grey (a shading of the
+    thresholded grid ended half a cell short of the S = 100 % line: 626 white pixels in (a))."""
+    from tot.plots import saturation as ps
+
+    (tau1, th1, Si1, _), (tau2, th2, Si2, S22) = fig3_grids
+    panels = [(tau1, th1, Si1), (tau2, th2, Si2), (tau2, th2, S22)]
+    fig = ps.fig3([(*p, t) for p, t in zip(panels, ("system 1 (pulley), p = inf", "system 2, p = inf",
+                                                     "system 2, p = 2"))], tmp_path / "fig3.png")
+    assert _no_text_overlaps(fig, fig.axes[:3]) >= 8  # (b) and (c) keep their labels
+    for ax, (x, y, S) in zip(fig.axes[:3], panels):
+        assert _white_inside(fig, ax, x, y, S) == 0, ax.get_title()
+    fig = ps.one_dof(tau2, th2, Si2, S22, tmp_path / "one.png", "system 2")
+    assert _no_text_overlaps(fig, fig.axes[:2]) >= 6
+    for ax, S in zip(fig.axes[:2], (Si2, S22)):
+        assert _white_inside(fig, ax, tau2, th2, S) == 0
+
+
+def test_path_map_labels(tmp_path):
+    """The along-path map (multi-DOF tot saturation), on a field with the shape of Plant 1's."""
+    from tot.plots import saturation as ps
+
+    s, b = np.linspace(0, 1, 41), np.linspace(0, 8000, 41)
+    S = b[:, None] / (7000 + 2000 * np.abs(s[None] - 0.5)) + 0.1
+    fig = ps.path_map(s, b, S, 1.2 * S, tmp_path / "p.png", "plant")
+    assert _no_text_overlaps(fig, fig.axes[:2]) >= 4
+    for ax, SS in zip(fig.axes[:2], (S, 1.2 * S)):
+        assert _white_inside(fig, ax, s, b, SS) == 0
+    _no_offset(fig)

@@ -12,19 +12,99 @@ LABELLED = [0.2, 0.4, 0.6, 0.8]  # labelled on the curves; 100 % is the thick bl
 
 
 def _panel(ax, x, y, S, title, xlabel, ylabel, log_y: bool = False):
-    """Level curves of S (fraction) with the saturated region S > 1 (or no solution) shaded."""
+    """Level curves of S (fraction) with the saturated region S > 1 (or no solution) shaded.
+    The shading is a filled contour of S itself from 1 up, so its edge is the same interpolated
+    curve as the thick S = 1 line (a shading of the thresholded grid, S > 1 as 0/1, ends half a
+    cell off that line and left white seams along it). Levels are labelled by label_levels once
+    the figure's layout is final."""
     Sf = np.where(np.isfinite(S), S, 10.0)
-    ax.contourf(x, y, (Sf > 1).astype(float), levels=[0.5, 1.5], colors=["0.85"])
+    top = max(float(np.max(Sf)), 1.0) * 2.0
+    ax.contourf(x, y, Sf, levels=[1.0, top], colors=["0.85"], antialiased=False)
     cs = ax.contour(x, y, Sf, levels=LEVELS, cmap="viridis", vmin=0, vmax=1, linewidths=1.0)
-    lab = [lv for lv in LABELLED if lv in cs.levels]
-    if lab:
-        ax.clabel(cs, levels=lab, fmt=lambda v: f"{100 * v:.0f}%", fontsize=8, inline_spacing=2)
     ax.contour(x, y, Sf, levels=[1.0], colors="k", linewidths=1.8)
     if log_y:
         ax.set_yscale("log")
     ax.set_title(title, fontsize=10)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
+    return cs
+
+
+def _polylines(cs, k):
+    """The curves of level index k of a ContourSet, in display coordinates."""
+    path = cs.get_paths()[k]
+    if path.vertices.size == 0:
+        return []
+    return [cs.axes.transData.transform(v) for v in path.to_polygons(closed_only=False) if len(v) > 1]
+
+
+def _dense(lines, step: float = 1.5):
+    """The points of polylines (display coordinates) at most ``step`` pixels apart."""
+    pts = []
+    for v in lines:
+        d = np.hypot(*np.diff(v, axis=0).T)
+        for a, b, n in zip(v[:-1], v[1:], np.ceil(d / step).astype(int) + 1):
+            pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+    return np.concatenate(pts) if pts else np.empty((0, 2))
+
+
+def label_levels(ax, cs, levels=LABELLED, fontsize: float = 8, pad: float = 3.0):
+    """Label each curve of ``levels`` once, where its label (rotated along the curve, ``pad``
+    pixels around it) touches no other curve of the panel, no other label and stays inside the
+    axes; a curve without such a place stays unlabelled (its colour reads on the colour bar).
+    Call when the layout is final (after the colour bar and titles); positions are in display
+    space."""
+    from matplotlib.text import Text
+
+    fig = ax.figure
+    fig.draw_without_rendering()
+    box = ax.get_window_extent()
+    fmt = (lambda v: f"{100 * v:.0f}%")
+    others_all = [(k, _dense(_polylines(cs, k))) for k in range(len(cs.levels))]
+    placed = []
+    for lv in levels:
+        if lv not in cs.levels:
+            continue
+        k = list(cs.levels).index(lv)
+        t = Text(0, 0, fmt(lv), fontsize=fontsize)
+        t.set_figure(fig)
+        ext = t.get_window_extent()
+        hw, hh = ext.width / 2 + pad, ext.height / 2 + pad
+        lines = _polylines(cs, k)
+        for n, line in enumerate(lines):
+            obstacles = np.concatenate([p for j, p in others_all if j != k] + placed
+                                       + [_dense(lines[:n] + lines[n + 1:]), np.empty((0, 2))])
+            pts = _dense([line], 2.0)
+            if len(pts) < 5:
+                continue
+            best = None
+            for i in range(2, len(pts) - 2):
+                c = pts[i]
+                if not (box.x0 + hw + hh < c[0] < box.x1 - hw - hh and box.y0 + hw + hh < c[1] < box.y1 - hw - hh):
+                    continue
+                d = pts[i + 2] - pts[i - 2]
+                u = d / (np.hypot(*d) or 1.0)
+                rel = obstacles - c
+                a, b = np.abs(rel @ u), np.abs(rel @ np.array([-u[1], u[0]]))
+                hit = (a < hw) & (b < hh)
+                if hit.any():
+                    continue
+                clear = float(np.min(np.maximum(a - hw, b - hh))) if len(rel) else np.inf
+                if best is None or clear > best[0]:
+                    best = (clear, c, u)
+            if best is None:
+                continue
+            _, c, u = best
+            ang = float(np.degrees(np.arctan2(u[1], u[0])))
+            # upright: left to right, or bottom to top where the curve is near vertical
+            ang = ang - 180.0 if ang > 105.0 else ang + 180.0 if ang <= -75.0 else ang
+            x, y = ax.transData.inverted().transform(c)
+            ax.text(x, y, fmt(lv), fontsize=fontsize, color=cs.to_rgba(lv), rotation=ang, ha="center",
+                    va="center", rotation_mode="anchor", gid="level-label", clip_on=True,
+                    bbox=dict(facecolor="white", edgecolor="none", pad=1.0))  # the curve breaks under it
+            g = np.linspace(-1.0, 1.0, 9)  # its rectangle: an obstacle for the next labels
+            nrm = np.array([-u[1], u[0]])
+            placed.append((c + g[:, None, None] * hw * u + g[None, :, None] * hh * nrm).reshape(-1, 2))
     return cs
 
 
@@ -47,10 +127,12 @@ def one_dof(tau, theta_deg, S_inf, S_2, png=None, name="", ax=None):
     """Two panels over (tau/f_y, theta): S(eta_inf) and S(eta_2). Arrays S are (theta, tau).
     ``ax``: a pair of axes."""
     fig, axes = new_figure(1, 2, figsize=(10, 4.2), sharey=True) if ax is None else (ax[0].figure, ax)
-    cs = _panel(axes[0], tau, theta_deg, S_inf, rf"{name}: $p = \infty$ (min-max $\eta_\infty$)", TAU_LABEL, THETA_LABEL)
-    _panel(axes[1], tau, theta_deg, S_2, rf"{name}: $p = 2$ (least squares $\eta_2$)", TAU_LABEL, "")
-    _colorbar(fig, cs, axes)
+    cs = [_panel(axes[0], tau, theta_deg, S_inf, rf"{name}: $p = \infty$ (min-max $\eta_\infty$)", TAU_LABEL, THETA_LABEL),
+          _panel(axes[1], tau, theta_deg, S_2, rf"{name}: $p = 2$ (least squares $\eta_2$)", TAU_LABEL, "")]
+    _colorbar(fig, cs[0], axes)
     fig.suptitle(r"Percent saturation $S(\eta_p^*)$", fontsize=10)
+    for a, c in zip(axes, cs):
+        label_levels(a, c)
     save(fig, png)
     return fig
 
@@ -59,12 +141,14 @@ def fig3(panels, png=None, ax=None):
     """The three panels of Fig. 3: panels = [(tau, theta_deg, S, title)] * 3."""
     fig, axes = (new_figure(1, len(panels), figsize=(4.6 * len(panels) + 1, 4.2), sharey=True)
                  if ax is None else (ax[0].figure, ax))
-    cs = None
+    cs = []
     for k, (a, (tau, th, S, title)) in enumerate(zip(axes, panels)):
         title = title.replace("p = inf", r"$p = \infty$").replace("p = 2", r"$p = 2$")
-        cs = _panel(a, tau, th, S, f"({'abc'[k]}) {title}", TAU_LABEL, THETA_LABEL if k == 0 else "")
-    _colorbar(fig, cs, axes)
+        cs.append(_panel(a, tau, th, S, f"({'abc'[k]}) {title}", TAU_LABEL, THETA_LABEL if k == 0 else ""))
+    _colorbar(fig, cs[-1], axes)
     fig.suptitle(r"Fig. 3: level curves of percent saturation $S(\eta_p^*)$", fontsize=11)
+    for a, c in zip(axes, cs):
+        label_levels(a, c)
     save(fig, png)
     return fig
 
@@ -77,10 +161,12 @@ def path_map(s, b, S_inf, S_2, png=None, name="", ax=None, log_b: bool | None = 
         log_b = bool(b[0] > 0 and b.size > 2 and np.allclose(np.diff(np.log(b)), np.log(b[1] / b[0])))
     fig, axes = new_figure(1, 2, figsize=(10, 4.2), sharey=True) if ax is None else (ax[0].figure, ax)
     ylab = r"load scale $b = \dot{s}^2$ [1/s$^2$]" + (" (log)" if log_b else "")
-    cs = _panel(axes[0], s, b, S_inf, rf"{name}: $p = \infty$", r"path parameter $s$", ylab, log_b)
-    _panel(axes[1], s, b, S_2, rf"{name}: $p = 2$", r"path parameter $s$", "", log_b)
-    _colorbar(fig, cs, axes)
+    cs = [_panel(axes[0], s, b, S_inf, rf"{name}: $p = \infty$", r"path parameter $s$", ylab, log_b),
+          _panel(axes[1], s, b, S_2, rf"{name}: $p = 2$", r"path parameter $s$", "", log_b)]
+    _colorbar(fig, cs[0], axes)
     fig.suptitle(r"Saturation along the path at $\ddot s = 0$: $\tau = c_s(s)\,b + g_s(s)$", fontsize=10)
+    for a, c in zip(axes, cs):
+        label_levels(a, c)
     save(fig, png)
     return fig
 

@@ -14,8 +14,6 @@
 # %% [markdown]
 # # 4. Smoothing and feedback (paper Sec. 6 and 8)
 #
-# requires: tot.smoothing, tot.control
-#
 # The minimum-time answer is bang-bang: the tensions jump at every switch, which real tendon
 # actuators cannot follow. `tot.smoothing.smooth` bounds the tension rates $|\dot t_j| \le R$
 # (eq. 9) and returns a smooth minimum-time trajectory, a Result like the solvers'. Then

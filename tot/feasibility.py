@@ -117,7 +117,7 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
                                   f"there is {g:.4g} (<= 0){_at_bounds(problem, t_g)}" + holding(0), s=0.0)
         if k == -1 and b == 0 and f >= -tol:
             raise InfeasibleError(f"the path cannot come to rest at s = 1: the tendons cannot decelerate it "
-                                  f"there (the least path acceleration is {f:.4g} >= 0){_at_bounds(problem, t_f)}"
+                                  f"there (the least path acceleration is {max(f, 0.0):.4g} >= 0){_at_bounds(problem, t_f)}"
                                   + holding(-1),
                                   s=1.0)
     return diag

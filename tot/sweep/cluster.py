@@ -56,7 +56,21 @@ def remote_client(stack: ExitStack, address: str):
 
 
 def open_client(stack: ExitStack, workers: int, scheduler: str | None):
+    _quiet_dask(stack)
     return remote_client(stack, scheduler) if scheduler else local_client(stack, workers)
+
+
+def _quiet_dask(stack: ExitStack) -> None:
+    """Dask's own warnings off for the sweep (restored when ``stack`` closes, after the cluster):
+    'Worker process still alive after 4.0 seconds, killing' when a loaded machine is slow to end
+    an idle worker at shutdown, 'Event loop was unresponsive' under load. Its errors still print;
+    a failed candidate is a row of the results, not a log line."""
+    import logging
+
+    log = logging.getLogger("distributed")
+    level = log.level
+    stack.callback(log.setLevel, level)
+    log.setLevel(max(level, logging.ERROR))
 
 
 def probe(address: str, timeout: float = CONNECT_S) -> dict:

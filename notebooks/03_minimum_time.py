@@ -51,11 +51,13 @@ for name, r in results.items():
           f"{r.solve_time_s:10.3f} {r.certificate.max_violation:14.2e}  {r.certificate.ok}")
 
 # %% [markdown]
-# The grid solvers (reachability, collocation, toppra) solve the same discretized problem and
-# agree to ~1e-6; the integrator integrates the exact switching curves, so it is the
-# $N \to \infty$ limit (its grid profile, used for the samples, is interpolated on the same nodes).
-# toppra enforces its constraints only at the grid points, so its certificate (which also checks
-# segment midpoints) may report a small violation: it is an outside cross-check.
+# reachability and collocation solve the same discretized problem and agree to ~1e-6 (relative);
+# the integrator integrates the exact switching curves, so it is the $N \to \infty$ limit (its
+# grid profile, used for the samples, is interpolated on the same nodes). toppra poses its own,
+# first-order discretization of the problem: at this $N$ its time is about 0.6 % longer (0.14 % at
+# N = 1000). It enforces its constraints only at its grid points, so its certificate (which
+# bounds every segment) reports a small violation: an outside cross-check, listed and drawn as
+# uncertified, never a result.
 #
 # ## Phase plane with the MVC (Fig. 7b analogue)
 
@@ -82,11 +84,11 @@ plotting.saturation(list(results.values()), margin=problem.margin, problem=probl
 # %% [markdown]
 # ## Convergence with N against the integrator
 #
-# The grid problem enforces the bounds at the start, midpoint and end of each segment with a
-# constant $a$ per segment; its minimum time converges to the exact one as $N$ grows. On this
-# problem the measured order is about one (the error halves when $N$ doubles), slower than the
-# $N^{-2}$ of a smooth problem: the MVC has corners at the singular switch points, and the
-# solution runs along them.
+# The grid problem enforces the bounds at the start, midpoint and end of each segment (default
+# scheme `linear`: $a$ linear on each segment, $b$ quadratic); its minimum time converges to the
+# exact one as $N$ grows, like $N^{-2}$ (the error quarters when $N$ doubles; the fit below prints
+# the measured order, about 1.9 here: the MVC's corners at the singular switch points cost a little).
+# `scheme="constant"` (constant $a$ per segment) is first order.
 
 # %%
 Ns = [25, 50, 100, 200, 400]

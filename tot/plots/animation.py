@@ -98,9 +98,9 @@ class _Artist:
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])
             ax.set_zlim(lo[2], hi[2])
-            ax.set_xlabel(r"$x$ [m]")
-            ax.set_ylabel(r"$y$ [m]")
-            ax.set_zlabel(r"$z$ [m]")
+            for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
+                axis.set_label_text(rf"${name}$ [m]")
+                axis.labelpad = 8  # clear of the tick labels
             ax.view_init(elev=22, azim=-60)
             from matplotlib.ticker import MaxNLocator
 
@@ -133,7 +133,9 @@ class _Artist:
             y = np.arange(m)
             self.bars_chart = axb.barh(y, np.zeros(m), color=self.cmap(0.0), height=0.8)
             self.dynamic += list(self.bars_chart)
-            axb.set_yticks(y, model.tendon_names, fontsize=8 if m > 12 else 10)
+            stride = -(-m // 20)  # at most 20 names (30 tendons at 8 pt ran into each other)
+            names = [n if k % stride == 0 else "" for k, n in enumerate(model.tendon_names)]
+            axb.set_yticks(y, names, fontsize=8 if m > 12 else 10)
             axb.invert_yaxis()
             axb.axvline(float(np.min(lo_b)), color="k", ls="--", lw=0.8)
             axb.axvline(float(np.max(hi_b)), color="k", ls="--", lw=0.8, label="bounds")

@@ -41,3 +41,14 @@ def test_make_figures_runs(tmp_path):
     for f in made:
         with Image.open(f) as im:
             assert im.format == "PNG" and min(im.size) >= 400, im.size
+
+
+def test_readme_links_resolve():
+    """Every relative link of the README (docs, benchmarks, notebooks) names a file of the
+    repository, so a newcomer following one never lands on a 404."""
+    text = (ROOT / "README.md").read_text()
+    links = [u.split("#")[0] for u in re.findall(r"\]\(([^)\s]+)\)", text)
+             if not re.match(r"[a-z]+://|#|mailto:", u)]
+    assert len(links) >= 5, links
+    missing = [u for u in links if not (ROOT / u).exists()]
+    assert not missing, missing

@@ -30,6 +30,11 @@ the result's nodes (b = sdot^2): the same function and values the certificate ch
 (tot.hermite.at, tot.certify), and the tensions by the certificate's inverse dynamics and
 allocation; ``--export`` samples this trajectory.
 
+Smooth results (tot.smoothing) carry their own representation, ``Result.extra["motion"]``
+(tot.smoothing.motion: the time grid's exact first-order hold, or the spline b(s) with s(t) by
+Newton on its exact time): a trajectory of such a result evaluates it, and its tensions are
+eq. 9's of that representation, so they are C1 in t with |tdot| <= R between the samples too.
+
 At a node the path acceleration jumps; ``side="right"`` (default, like the samples) takes the
 segment that starts there, ``side="left"`` the one that ends there. Times outside [0, T] are
 clipped to the ends. ``Trajectory.both_sides(t)`` doubles every node inside the span so a plot
@@ -169,6 +174,8 @@ class Trajectory:
         self.sddot_end = sde if sde.shape == self.a.shape else self.sddot_seg
         self.curved = self.sddot_end != self.sddot_seg  # Hermite segments (tot.hermite)
         self.dt = np.diff(self.t_nodes)
+        # a smooth result's own representation (tot.smoothing.motion): evaluated, not re-interpolated
+        self.motion = result.extra.get("motion") if isinstance(getattr(result, "extra", None), dict) else None
         if problem is not None:
             self.coords = tuple(problem.model.coords)
             self.tendons = tuple(problem.model.tendon_names)
@@ -200,6 +207,10 @@ class Trajectory:
         on the same nodes (b = sdot^2 of the result)."""
         from .hermite import state
 
+        if self.motion is not None:
+            t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.t_nodes[-1])
+            tr = self.motion.state(t)
+            return t, tr.s, tr.sdot, tr.a
         t, k, tau = self._segment(t, side)
         h = self.s_nodes[k + 1] - self.s_nodes[k]
         a = self.a[k]
@@ -222,8 +233,10 @@ class Trajectory:
 
     def __call__(self, t, side: str = "right") -> Samples:
         """Every quantity at times t (scalar or array)."""
-        t, s, sdot, sddot = self.path_state(t, side)
         p = self.problem
+        if self.motion is not None and p is not None and self.mode == "model":
+            return self._smooth_samples(t)
+        t, s, sdot, sddot = self.path_state(t, side)
         if p is not None:
             path = p.require_path()
             q, qs, qss = path(s, 0), path(s, 1), path(s, 2)
@@ -241,6 +254,30 @@ class Trajectory:
         if p is not None:
             meta["problem"] = p.name
         return Samples(t, s, sdot, sddot, q, qdot, qddot, tau, ten, sat, self.coords, self.tendons, meta)
+
+    def _meta(self) -> dict:
+        meta = {"solver": self.result.solver, "allocation": self.result.allocation, "grid": self.result.grid,
+                "duration": self.duration, "tensions": self.mode}
+        if self.problem is not None:
+            meta["problem"] = self.problem.name
+        return meta
+
+    def _smooth_samples(self, t) -> Samples:
+        """A smooth result: s(t) and the tensions of its own representation (eq. 9), C1 in t."""
+        from .certify import _dynamics
+
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.t_nodes[-1])
+        tr, ev = self.motion.evaluate(t)
+        p = self.problem
+        tau, _ = _dynamics(p, ev["q"], ev["qdot"], ev["qddot"]) if p.needs_dynamics else (np.full_like(ev["q"], np.nan), None)
+        if p.has_tendons:
+            ten = ev["t"]
+            sat = p.box.saturation(ten)
+        else:
+            ten, sat = np.zeros((len(t), 0)), np.full(len(t), np.nan)
+        meta = {**self._meta(), "representation": type(self.motion).__name__}
+        return Samples(t, tr.s, tr.sdot, tr.a, ev["q"], ev["qdot"], ev["qddot"], tau, ten, sat,
+                       self.coords, self.tendons, meta)
 
     def _dynamics(self, q, qdot, qddot, t):
         p = self.problem

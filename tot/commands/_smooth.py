@@ -66,6 +66,8 @@ def run(args) -> int:
 
     # argument and spec checks before any model is built (a missing rate fails in well under a second)
     rates = _rates(args.tension_rate)
+    if getattr(args, "export", None) and rates is not None and len(rates) > 1:
+        raise SpecError("--export: one --tension-rate bound only (a sweep writes the trade-off curve)")
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
     js = JsonTarget(args.json)  # output locations are checked before any model is built
@@ -128,6 +130,8 @@ def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> No
             _save_samples(r, out / f"samples_{r.solver}.npz")
         if bang.status == Status.OPTIMAL:
             bang.save_samples(out / f"samples_{bang.solver}.npz")
+        if getattr(args, "export", None) and r.status == Status.OPTIMAL:
+            _export(r, problem, args, out)
         if not args.no_plots and r.status == Status.OPTIMAL:
             from ..plots import smooth as ps
 
@@ -151,6 +155,20 @@ def _write(args, problem, info, results, bang, bang_ref, sweep, out: Path) -> No
                         np.array([row["duration"] if row["certified"] else np.nan for row in rows], float),
                         bang.duration if bang.status == Status.OPTIMAL else math.nan,
                         out / "smooth_tradeoff.png", f"{problem.name}: minimum time against the tension-rate bound")
+
+
+MAX_EXPORT = 2_000_000  # samples of --export
+
+
+def _export(r: Result, problem: Problem, args, out: Path) -> None:
+    """trajectory_<solver>.csv|json from the result's own representation (tot.smoothing.motion)."""
+    if args.dt is not None and r.duration / args.dt > MAX_EXPORT:
+        raise SpecError(f"--dt: {args.dt:g} s gives {r.duration / args.dt:.3g} samples over T = {r.duration:.4g} s; "
+                        f"at most {MAX_EXPORT:.0e}")
+    samples = r.trajectory(problem).resample(dt=args.dt)
+    f = out / f"trajectory_{r.solver}.{args.export}"
+    samples.write_csv(f) if args.export == "csv" else samples.write_json(f)
+    ui.say(f"{r.solver}: {len(samples)} samples, dt = {samples.meta['dt']:.4g} s -> {f.name}")
 
 
 def _row(R, r: Result) -> dict:

@@ -21,6 +21,10 @@ def register(sub) -> None:
                    help="spline: b(s) as a cubic spline (the paper's method); time: direct transcription in time")
     p.add_argument("--free-ends", action="store_true",
                    help="let the optimizer choose the end tensions (default: the static allocation of q(0), q(1))")
+    p.add_argument("--export", choices=("csv", "json"),
+                   help="also write trajectory_<solver>.csv|json: the smooth result on a uniform time grid, "
+                        "evaluated from its own representation (|dt/dt| <= R between samples too)")
+    p.add_argument("--dt", type=float, help="time step of --export [s] (default: T / N, as many points as samples)")
     p.add_argument("--out", help="directory for result files and plots (default ./tot_out/<problem>)")
     p.add_argument("--json", help="write the summary to FILE")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -62,6 +66,12 @@ def run(args) -> int:
 
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    import math
+
+    if args.dt is not None and not (args.dt > 0 and math.isfinite(args.dt)):
+        raise SpecError(f"--dt: need a positive time step, got {args.dt}")
+    if args.dt is not None and not args.export:
+        raise SpecError("--dt: only with --export csv|json")
     if args.tension_rate is None and _no_rate_in_spec(args.spec):
         raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
     from ._smooth import run as _run

@@ -209,7 +209,11 @@ def _gauss_cells(edges: np.ndarray, p0: float, p1: float):
     """Gauss points (C, 8) and weights (C, 8) per cell for int w^-1/2 f ds, the weight included:
     substitution s = v^q (left half) or 1 - s = v^q (right half), q = 2 / (2 - p), which makes
     w^-1/2 ds smooth at the end."""
-    c0, c1 = edges[:-1], edges[1:]
+    return _gauss_pairs(edges[:-1], edges[1:], p0, p1)
+
+
+def _gauss_pairs(c0: np.ndarray, c1: np.ndarray, p0: float, p1: float):
+    """``_gauss_cells`` for the cells [c0_i, c1_i] (c0 <= c1, each inside one half of [0, 1])."""
     left = 0.5 * (c0 + c1) <= 0.5
     p = np.where(left, p0, p1)
     qe = np.where(p > 0, 2.0 / (2.0 - p), 1.0)[:, None]
@@ -262,8 +266,20 @@ class SplineProfile:
         dt = np.sum(wt / np.sqrt(np.maximum(self.beta(x), 1e-300)), axis=1)
         return np.concatenate([[0.0], np.cumsum(dt)])
 
+    def times_from(self, s0, s1) -> np.ndarray:
+        """int_s0^s1 ds / sqrt(b) for pairs s0 <= s1 in the same half of [0, 1] (Gauss, as ``times``)."""
+        x, wt = _gauss_pairs(np.asarray(s0, float), np.asarray(s1, float), self.p0, self.p1)
+        return np.sum(wt / np.sqrt(np.maximum(self.beta(x), 1e-300)), axis=1)
+
     def trajectory(self, s, setup: Setup) -> Trajectory:
         """Samples at s (increasing, may include 0 and 1)."""
+        tr = self.state(s, setup)
+        s = tr.s
+        tr.time = self.times(s) if s[0] == 0 else np.full(len(s), np.nan)
+        return tr
+
+    def state(self, s, setup: Setup) -> Trajectory:
+        """sdot, a, j, z, zdot at any s in [0, 1] (time not computed: nan)."""
         s = np.asarray(s, float)
         inner = (s > 0) & (s < 1)
         v = {k: np.zeros(len(s)) for k in ("sdot", "a", "j")}
@@ -286,4 +302,4 @@ class SplineProfile:
             zdot = np.zeros((len(s), m))
         else:
             z, zdot = self.z(s), self.z(s, 1) * v["sdot"][:, None]
-        return Trajectory(self.times(s) if s[0] == 0 else np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)
+        return Trajectory(np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)

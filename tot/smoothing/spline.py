@@ -401,4 +401,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
                        {"method": "spline", "knots": K, "points_per_interval": points, "ipopt_iterations": iters,
                         "rate_factor": float(np.min(rate_factor)), "note": status_msg, "knot_s": np.asarray(kn)})
     res.duration = float(out.time[-1])
+    from .motion import SplineMotion
+
+    res.extra["motion"] = SplineMotion(setup, prof, out)  # what trajectory() and the exports evaluate
     return res

@@ -301,6 +301,9 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None, wa
                         "rate_factor": rate_factor, "note": note,
                         "warm_start_duration": float(wref.duration)})
     res.duration = float(sol[0])
+    from .motion import TimeGridMotion
+
+    res.extra["motion"] = TimeGridMotion(setup, *sol)  # what trajectory() and the exports evaluate
     if bang is not None:
         res.extra["bang_bang_duration"] = float(bang.duration)
         if bang.mvc.size:

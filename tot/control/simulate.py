@@ -108,6 +108,37 @@ def planned_tensions(problem: Problem, ref: Reference, times, allocator: str) ->
     return alloc.least_squares_batch(G, tau, nom.t_min, nom.t_max)
 
 
+HOLDS = ("average", "sample")
+_GL5 = np.polynomial.legendre.leggauss(5)
+
+
+def held_plan(problem: Problem, ref: Reference, times, allocator: str, T_a: float = 0.0) -> np.ndarray:
+    """What the plan means over each control period [t_k, t_k+1]: the exact average of the
+    planned tensions (``planned_tensions``), Gauss-Legendre (5 points) on every piece between
+    the reference's samples (where a bang-bang plan jumps), (K, m) for the K periods. With a
+    tendon lag T_a fdot = u - f the plan's lag inverse u = t + T_a tdot is averaged instead:
+    mean(t) + T_a (t(t_k+1^-) - t(t_k^+)) / h (no derivative taken; a jump inside a period
+    contributes T_a jump / h)."""
+    times = np.asarray(times, float)
+    inner = ref.time[(ref.time > times[0]) & (ref.time < times[-1])]
+    brk = np.union1d(times, inner)
+    a, b = brk[:-1], brk[1:]
+    x, w = _GL5
+    pts = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * x[None, :]).ravel()
+    ten = planned_tensions(problem, ref, pts, allocator).reshape(len(a), len(x), -1)
+    piece = np.einsum("j,kjm->km", 0.5 * w, ten) * (b - a)[:, None]  # integral over each piece
+    step = np.searchsorted(times, a, side="right") - 1
+    h = np.diff(times)
+    avg = np.zeros((len(h), ten.shape[2]))
+    np.add.at(avg, step, piece)
+    avg /= h[:, None]
+    if T_a > 0:
+        eps = 1e-9 * float(np.min(h))
+        ends = planned_tensions(problem, ref, np.r_[times[:-1] + eps, times[1:] - eps], allocator)
+        avg += T_a * (ends[len(h):] - ends[:len(h)]) / h[:, None]
+    return avg
+
+
 def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocator: str = "least_squares",
                         d_bound: float = 0.0) -> tuple[float, float, float]:
     """The gain condition (5) evaluated along the reference (z = 0):
@@ -144,7 +175,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
              t_end: float | None = None, lam: float | None = None, k_r: float | None = None,
              eps: float | None = None, kd: float | str = "auto", kd_factor: float = 1.5,
              plant: Plant | None = None, q0_offset=None, integrator: str = "rk4", rtol: float = RTOL,
-             atol: float = ATOL) -> SimResult:
+             atol: float = ATOL, hold: str = "average", lag_feedforward: bool = True) -> SimResult:
     """Track ``reference`` (any Result with time, q, qdot, qddot, tensions samples) on a true plant.
 
     uncertainty P: relative parameter error of the plant (seeded by ``seed``); disturbance D:
@@ -158,6 +189,11 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     continuous (CVODES, least squares). q0_offset: initial error z(0) (default 0: start on the
     reference). integrator: 'rk4' (default) or 'cvodes' for the
     zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
+    hold: what is held over a control period: 'average' (default) the feedback computed at
+    t_k plus the plan's exact average over the period in place of its value at t_k
+    (``held_plan``), 'sample' the controller's value at t_k as it is (the plan sampled).
+    lag_feedforward: with T_a > 0, the held plan is that of the lag inverse t + T_a tdot
+    (T_a taken as known), so that the tendon forces f follow the plan.
     """
     t0_wall = _time.perf_counter()
     if not problem.has_tendons:
@@ -171,6 +207,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         raise TotError(f"t_end = {t_end}: must be positive")
     if rate is not None and not rate >= 0:
         raise TotError(f"control rate {rate}: must be >= 0 Hz (0: continuous)")
+    if hold not in HOLDS:
+        raise TotError(f"hold {hold!r} is not one of {HOLDS}")
     nom = problem.model
     n, m = nom.n, nom.m
     peak = np.max(np.abs(planned_tau(problem, ref)), axis=0)
@@ -216,6 +254,12 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         F = zoh_integrator(plant, rtol, atol, integrator, sub)
 
     N = len(times)
+    ff = np.zeros((N, m))  # added to the controller's command at t_k: held plan - plan(t_k)
+    held = "continuous" if continuous else hold
+    if not continuous and hold == "average":
+        ff[:-1] = held_plan(problem, ref, times, allocator, T_a if lag_feedforward else 0.0) \
+            - planned_tensions(problem, ref, times[:-1], allocator)
+        held = "plan average + feedback at t_k" + (" (lag inverse)" if lag and lag_feedforward else "")
     X = np.zeros((N, x.size))
     cmds, forces = np.zeros((N, m)), np.zeros((N, m))
     taus, urs, dws = np.zeros((N, n)), np.zeros((N, m)), np.zeros((N, n))
@@ -230,6 +274,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         c0 = _time.perf_counter()
         t_piece, cc = ref.piece(tk)
         cmd, info = ctrl.step(q, qd, tk - t_piece, cc)
+        cmd = cmd + ff[k]
         u, clipped = tend.clip(cmd)
         t_ctrl += _time.perf_counter() - c0
         X[k], cmds[k], clipped_flags[k], dws[k] = x, cmd, clipped, d_now
@@ -305,7 +350,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "max_V1": float(np.max(V1)),
         "max_tension_rate": float(np.max(np.abs(np.diff(cmds, axis=0)) / dts[:, None])),
         "max_force_rate": float(np.max(np.abs(np.diff(forces, axis=0)) / dts[:, None])),
-        "max_plan_deviation_rel": float(np.max(np.abs(cmds - plan)[during]) / np.max(tend.f_y)),
+        "max_plan_deviation_rel": float(np.max(np.abs(cmds - plan - ff)[during]) / np.max(tend.f_y)),
         "max_r": float(np.max(rn)),
         "kd": kd_gain,
         "kd_required": need,
@@ -321,12 +366,14 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "control_time_per_step_ms": 1e3 * t_ctrl / N,
         "time_per_step_ms": 1e3 * wall / N,
         "minmax_fallbacks": ctrl.fallbacks,
+        "hold": held,
     }
     config = {"uncertainty": uncertainty, "disturbance": disturbance, "disturbance_kind": dist.kind,
               "disturbance_freq": disturbance_freq, "T_a": T_a, "seed": seed, "rate": rate or 0.0,
               "t_end": t_end, "Lambda": float(lamv[0]), "K_r_scale": float(gains.K_r[0, 0] / nom.eval("M", ref(0.0)[0])[0, 0]),
               "eps": gains.eps, "kd_factor": kd_factor, "integrator": "cvodes" if continuous else integrator,
-              "rtol": rtol, "atol": atol}
+              "rtol": rtol, "atol": atol, "hold_mode": "continuous" if continuous else hold,
+              "lag_feedforward": bool(lag and lag_feedforward and not continuous and hold == "average")}
     return SimResult(problem.name, controller, allocator, getattr(reference, "solver", "reference"), config,
                      times, Q, QD, Qd, z, r, V1, cmds, forces, plan, clipped_flags, gam, S, dt_norm, gb,
                      tend.t_min, tend.f_y, stats)

@@ -76,6 +76,10 @@ def _check(args) -> None:
         raise SpecError(f"--bandwidth: must be positive, got {args.bandwidth}")
     if args.tendon_lag is not None and not (args.tendon_lag >= 0 and math.isfinite(args.tendon_lag)):
         raise SpecError(f"--tendon-lag: must be >= 0, got {args.tendon_lag}")
+    if args.initial_error is not None and not math.isfinite(args.initial_error):
+        raise SpecError(f"--initial-error: must be a finite number, got {args.initial_error}")
+    if args.eps is not None and not (args.eps > 0 and math.isfinite(args.eps)):
+        raise SpecError(f"--eps: must be positive, got {args.eps}")
     if args.grid < 2:
         raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
 
@@ -148,7 +152,9 @@ def run(args) -> int:
                                  uncertainty=args.uncertainty, disturbance=args.disturbance,
                                  disturbance_kind=args.disturbance_kind, disturbance_freq=args.disturbance_freq,
                                  T_a=T_a, seed=args.seed, rate=args.control_rate or None, t_end=args.t_end,
-                                 lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor))
+                                 lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor,
+                                 hold=args.hold, lag_feedforward=not args.no_lag_feedforward,
+                                 q0_offset=args.initial_error, robust_term=args.robust_term))
     ui.print_table(*table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
                                 f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))
     if len(sims) == 1:

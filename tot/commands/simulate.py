@@ -38,11 +38,22 @@ def register(sub) -> None:
     from .common import deprecated_alias
 
     deprecated_alias(p, "--rate", "--control-rate", type=float)
-    p.add_argument("--kd", help="|k_d| [N or N m], or 'auto': --kd-factor times the bound of (5) (default)")
+    p.add_argument("--hold", choices=("average", "sample"), default="average",
+                   help="held over a control period: the plan's exact average there plus the feedback at t_k "
+                        "(default), or the plan's value at t_k (sample)")
+    p.add_argument("--no-lag-feedforward", action="store_true",
+                   help="with a tendon lag: hold the plan itself, not its lag inverse t + T_a dt/dt")
+    p.add_argument("--initial-error", type=float, metavar="Z0",
+                   help="start the plant off the reference: q(0) = q_d(0) + Z0 in every coordinate [rad or m]")
+    p.add_argument("--robust-term", choices=("sat", "sign"), default="sat",
+                   help="u_r = k_d G_pinv sat(r / eps) (default) or the paper's discontinuous k_d G_pinv sgn(r)")
+    p.add_argument("--kd", help="|k_d| [N or N m], or 'auto': --kd-factor times the a-priori bound of (5) "
+                                "from P and D (default)")
     p.add_argument("--kd-factor", type=float, default=1.5)
     p.add_argument("--lam", type=float, help="Lambda = LAM I [1/s] (default max(10, 5/T))")
     p.add_argument("--kr", type=float, help="K_r = KR diag(M_hat(q_d(0))) [1/s] (default max(10, 5/T))")
-    p.add_argument("--eps", type=float, help="boundary layer of sat(r/eps) (default max(0.05, |k_d|/(5 k_r m_min)))")
+    p.add_argument("--eps", type=float, help="boundary layer of sat(r/eps) [rad/s or m/s] (default 0.05, "
+                                             "independent of |k_d|)")
     p.add_argument("--t-end", type=float, help="simulated time [s] (default reference duration + max(0.25 s, 25 %%))")
     p.add_argument("--seed", type=int, default=0, help="seed of the parameter error and the disturbance")
     p.add_argument("--out", help="directory for results and plots (default ./tot_out/<problem>)")

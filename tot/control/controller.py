@@ -4,9 +4,11 @@
     Y phi_hat = M_hat(q) (Lambda zdot - qddot_d) + V_hat(q, qdot) (Lambda z - qdot_d) - g_hat(q)
     tau_hat   = -Y phi_hat - K_r r                              nominal input
     t_hat     = G_perp_hat eta + G_pinv_hat tau_hat + u_r,     u_r = k_d G_pinv_hat sat(r / eps)
+                                                              (or k_d G_pinv_hat sgn(r): ``term="sign"``)
 
 k_d <= 0 as in (5) (k_d = -|k_d|); ``kd`` below is |k_d|. sat is the componentwise saturation
-min(1, max(-1, .)), the finite-bandwidth form of sgn. Since G_pinv_hat is linear,
+min(1, max(-1, .)), the finite-bandwidth form of sgn (Sec. 6, after Qu & Dawson); ``term="sign"``
+is the paper's discontinuous law itself. Since G_pinv_hat is linear,
 G_pinv_hat tau_hat + u_r = G_pinv_hat (tau_hat + k_d sat(r/eps)); eta is chosen for that total
 generalized force: least squares eta_2 = G_perp_hat^T t_d (then t_hat = t_d + G_pinv_hat (tau_c - G_hat t_d)),
 or min-max eta_inf by the real-time ``tot.allocation.MinMaxAllocator`` (Theorem 2: the largest
@@ -17,11 +19,11 @@ Controllers: 'open-loop' (the plan: tau_hat from the reference state, no feedbac
 
 Defaults (stated): Lambda = lambda I and K_r = k_r diag(M_hat(q_d(0))) with
 lambda = k_r = max(10, 5 / T) [1/s], T the reference duration (10 1/s for the two-link arm,
-44 1/s for Plant 1's 0.11 s move); eps = max(0.05, |k_d| / (5 k_r m_min)) [rad/s, or m/s for
-translational coordinates], m_min the smallest eigenvalue of M_hat(q_d(0)), so that the linear
-gain inside the boundary layer, |k_d| / eps, is at most 5 K_r (a zero-order hold at 1 kHz stays
-far from chattering); |k_d| from (5) with a safety factor 1.5
-(``tot.control.simulate.gain_from_condition``) or by hand.
+44 1/s for Plant 1's 0.11 s move); the boundary layer eps = DEFAULT_EPS = 0.05 [rad/s, or m/s
+for translational coordinates], whatever |k_d| is (inside it the robust term is the linear
+gain |k_d| / eps, outside it is |k_d|: a larger |k_d| acts more strongly in both); |k_d| from
+the a-priori bound of (5) with a safety factor 1.5 (``tot.control.simulate.apriori_condition``)
+or by hand.
 """
 from __future__ import annotations
 
@@ -39,40 +41,47 @@ ALLOCATORS = ("least_squares", "minmax")
 
 DEFAULT_LAMBDA = 10.0  # lower limit, 1/s (the default is max(10, 5 / T))
 DEFAULT_KR = 10.0
-DEFAULT_EPS = 0.05     # lower limit (the default is max(0.05, |k_d| / (5 k_r m_min)))
-BL_GAIN = 5.0
+DEFAULT_EPS = 0.05     # the boundary layer of sat(r / eps) [rad/s or m/s], independent of |k_d|
+TERMS = ("sat", "sign")
 
 
 @dataclass
 class Gains:
-    """Lambda (n,) diagonal, K_r (n, n) positive definite, eps > 0, kd = |k_d| >= 0."""
+    """Lambda (n,) diagonal, K_r (n, n) positive definite, eps > 0, kd = |k_d| >= 0, term
+    'sat' (sat(r / eps)) or 'sign' (sgn(r), the paper's law; no boundary layer)."""
 
     Lambda: np.ndarray
     K_r: np.ndarray
     eps: float
     kd: float
+    term: str = "sat"
 
     def boundary_layer(self) -> float:
         """rho = sqrt(n eps |k_d| / (4 lambda_min(K_r))): outside ||r||_2 > rho, V1dot <= 0 when (5) holds.
 
         From V1dot <= -r^T K_r r + sum_i (|r_i| c - |k_d| r_i sat(r_i/eps)) with c <= |k_d| by (5):
-        components with |r_i| >= eps add nothing, the others at most eps |k_d| / 4 each."""
+        components with |r_i| >= eps add nothing, the others at most eps |k_d| / 4 each.
+        For the sign term rho = 0 (V1dot <= -r^T K_r r everywhere)."""
+        if self.term == "sign":
+            return 0.0
         n = self.Lambda.size
         return float(np.sqrt(n * self.eps * self.kd / (4.0 * np.linalg.eigvalsh(self.K_r).min())))
 
 
 def default_gains(model: Model, q0, lam: float | None = None, k_r: float | None = None,
-                  eps: float | None = None, kd: float = 0.0, duration: float | None = None) -> Gains:
+                  eps: float | None = None, kd: float = 0.0, duration: float | None = None,
+                  term: str = "sat") -> Gains:
     """The stated defaults (module doc) for whatever is None; ``duration`` the reference's T."""
     base = max(DEFAULT_LAMBDA, 5.0 / duration) if duration else DEFAULT_LAMBDA
     lam = base if lam is None else lam
     k_r = base if k_r is None else k_r
     Mh = model.eval("M", q0)
-    if eps is None:
-        eps = max(DEFAULT_EPS, kd / (BL_GAIN * k_r * float(np.linalg.eigvalsh(Mh)[0])))
+    eps = DEFAULT_EPS if eps is None else eps
+    if term not in TERMS:
+        raise TotError(f"robust term {term!r} is not one of {TERMS}")
     if lam <= 0 or k_r <= 0 or eps <= 0 or kd < 0:
         raise TotError(f"gains: need Lambda > 0, K_r > 0, eps > 0, k_d >= 0 (got {lam}, {k_r}, {eps}, {kd})")
-    return Gains(np.full(model.n, float(lam)), k_r * np.diag(np.diag(Mh)), float(eps), float(kd))
+    return Gains(np.full(model.n, float(lam)), k_r * np.diag(np.diag(Mh)), float(eps), float(kd), term)
 
 
 def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
@@ -97,7 +106,8 @@ def _law(model: Model, kind: str, gains: Gains) -> ca.Function:
     tau = -Y_phi - Kc @ (lamc * z + zd)
     G = model.G(qc)
     pinv = G.T @ ca.solve(G @ G.T, ca.SX.eye(n))  # G^+ for full row rank (checked; SVD otherwise)
-    w = -gains.kd * ca.fmin(1, ca.fmax(-1, r / gains.eps)) if kind == "robust" and gains.kd > 0 else ca.SX.zeros(n)
+    unit = ca.sign(r) if gains.term == "sign" else ca.fmin(1, ca.fmax(-1, r / gains.eps))
+    w = -gains.kd * unit if kind == "robust" and gains.kd > 0 else ca.SX.zeros(n)
     tau_c = tau + w
     t_d = ca.DM(alloc.TensionBox(model.t_min, model.t_max).t_d)
     t_ls = t_d + pinv @ (tau_c - G @ t_d)

@@ -34,8 +34,9 @@ def _opts(reltol, abstol):
 
 
 def zoh_integrator(plant: Plant, reltol: float = RELTOL, abstol: float = ABSTOL, method: str = "rk4",
-                   substeps: int = 4) -> ca.Function:
-    """F(x0, p) -> xf with p = [t0, h, u (m), d0 (n), d1 (n)].
+                   substeps: int = 4, fine: bool = False) -> ca.Function:
+    """F(x0, p) -> xf with p = [t0, h, u (m), d0 (n), d1 (n)]; ``fine`` (rk4): F(x0, p) -> (xf,
+    the states at the ends of the substeps, (nx, substeps)), the fine grid of the diagnostics.
 
     method 'rk4': classical Runge-Kutta, ``substeps`` fixed steps per interval (one compiled SX
     function, the fast default; with the control held the interval's dynamics are smooth and
@@ -60,6 +61,7 @@ def zoh_integrator(plant: Plant, reltol: float = RELTOL, abstol: float = ABSTOL,
         raise ValueError(f"integrator method {method!r}: 'rk4' or 'cvodes'")
     ode = ca.Function("ode", [x, tau, p], [h * xdot])
     X, dt = x, 1.0 / substeps
+    subs = []
     for i in range(substeps):
         t = i * dt
         k1 = ode(X, t, p)
@@ -67,11 +69,14 @@ def zoh_integrator(plant: Plant, reltol: float = RELTOL, abstol: float = ABSTOL,
         k3 = ode(X + 0.5 * dt * k2, t + 0.5 * dt, p)
         k4 = ode(X + dt * k3, t + dt, p)
         X = X + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        subs.append(X)
+    if fine:
+        return ca.Function("zoh_step_fine", [x, p], [X, ca.horzcat(*subs)])
     return ca.Function("zoh_step", [x, p], [X])
 
 
 def closed_integrator(plant: Plant, nominal: Model, kind: str, reltol: float = RELTOL,
-                      abstol: float = ABSTOL) -> ca.Function:
+                      abstol: float = ABSTOL, term: str = "sat") -> ca.Function:
     """F(x0, p) -> xf with p = [t0, h, t_k, c (6 n, row-major), Lambda (n), K_r (n n), |k_d|, eps, d0, d1]."""
     n, m = plant.n, plant.m
     T_a = plant.tendons.T_a
@@ -99,7 +104,7 @@ def closed_integrator(plant: Plant, nominal: Model, kind: str, reltol: float = R
     Y_phi = nominal.M(qc) @ (lamc * zd - qdd_d) + nominal.V(qc, qdc) @ (lamc * z - qd_d) - nominal.g(qc)
     tau_c = -Y_phi - Kc @ r
     if kind == "robust":
-        tau_c = tau_c - kd * ca.fmin(1, ca.fmax(-1, r / eps))
+        tau_c = tau_c - kd * (ca.sign(r) if term == "sign" else ca.fmin(1, ca.fmax(-1, r / eps)))
     Gh = nominal.G(qc)
     t_d = ca.DM(TensionBox(nominal.t_min, nominal.t_max).t_d)
     t_hat = t_d + Gh.T @ ca.solve(Gh @ Gh.T, tau_c - Gh @ t_d)

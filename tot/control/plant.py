@@ -28,21 +28,31 @@ from ..spec import Spec, parse_spec
 KINDS = ("none", "constant", "sine", "noise")
 
 
-def perturb_spec(spec: Spec, P: float, seed: int = 0) -> tuple[Spec, dict[str, float]]:
+def perturb_spec(spec: Spec, P: float, seed: int = 0, only: int | None = None) -> tuple[Spec, dict[str, float]]:
     """The spec with every physical parameter off by a relative error P (see module doc).
 
     Returns (perturbed spec, {parameter path: relative change}). P = 0 returns the spec itself.
+    ``only``: the only parameter changed (by +P, in the order of the returned dict; the others
+    are left as they are): the one-at-a-time perturbations of ``tot.control.simulate.apriori_condition``.
     """
     if P < 0 or P >= 1:
         raise TotError(f"uncertainty P = {P}: need 0 <= P < 1")
     if P == 0:
         return spec, {}
     rng = np.random.default_rng(seed)
+    count = [0]
+
+    def draw() -> float:
+        if only is None:
+            return float(rng.choice((-1.0, 1.0)))
+        count[0] += 1
+        return 1.0 if count[0] - 1 == only else 0.0
+
     data = spec.model_dump(mode="python")
     changes: dict[str, float] = {}
 
     def scale(where: str, value: float) -> float:
-        xi = float(rng.choice((-1.0, 1.0)))
+        xi = draw()
         changes[where] = P * xi
         return value * (1.0 + P * xi)
 
@@ -53,7 +63,7 @@ def perturb_spec(spec: Spec, P: float, seed: int = 0) -> tuple[Spec, dict[str, f
     def move(where: str, pos) -> list[float]:
         out = list(pos)
         for i in range(2 if planar else 3):
-            xi = float(rng.choice((-1.0, 1.0)))
+            xi = draw()
             out[i] = pos[i] + P * l_c * xi
             changes[f"{where}[{i}]"] = P * l_c * xi
         return out

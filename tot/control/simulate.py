@@ -1,12 +1,13 @@
 """Closed-loop simulation: true plant, tendon actuators, controller at a control rate.
 
 At rate R (default 1000 Hz) the controller runs at t_k = k / R on the measured state and its
-tension command is held (zero-order hold) until t_k+1; the plant is stepped by fixed-step RK4
+tension command is held until t_k+1: the feedback computed at t_k plus what the plan means over
+[t_k, t_k+1] (its exact average, ``held_plan``; ``hold="sample"``: the plan's value at t_k); the plant is stepped by fixed-step RK4
 (4 substeps, at most T_a / 20; ``integrator="cvodes"`` for CVODES at reltol 1e-9, abstol 1e-11),
 see ``integrate``. rate = 0 (``None``) runs the controller continuously inside the right-hand
 side (least-squares allocation, CVODES) and records at 1 kHz and at every reference sample time.
 The state is (q, qdot) plus the tendon forces f when T_a > 0. The plant starts on the reference,
-q(0) = q_d(0) (+ ``q0_offset``), qdot(0) = qdot_d(0), the actuators at their first (clipped) command.
+q(0) = q_d(0) (+ ``q0_offset``, ``--initial-error``), qdot(0) = qdot_d(0), the actuators at their first (clipped) command.
 """
 from __future__ import annotations
 
@@ -33,10 +34,15 @@ class SimResult:
     ``stats`` (the JSON summary): max_tracking_error / final_tracking_error (max_i abs(z_i), over the
     run / at the end; rad, or m for free-bar coordinates), clipped_steps (samples with a clipped
     tendon command), min_margin (smallest gamma of the commanded tensions, N; negative: beyond a
-    bound), lyapunov_increase (largest V1(k+1) - V1(k) over consecutive samples both outside the
-    boundary layer norm(r)_2 > rho, J; negative: V1 fell at every such step; 0 if r never left it),
+    bound), lyapunov_increase (largest V1(k+1) - V1(k) over consecutive points of the fine grid,
+    the integrator's substeps, lyapunov_grid_dt apart, both outside the boundary layer
+    norm(r)_2 > rho, J; negative: V1 fell at every such step; 0 if r never left it; with
+    lyapunov_steps_outside such steps, lyapunov_steps_increasing of them with V1 rising;
+    lyapunov_increase_control_instants the same at the control instants only),
     lyapunov_increase_inside (the same inside the layer), max_tension_rate (of the commands, N/s),
-    gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run: <= 1 means (5) held),
+    gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run with the true plant's
+    d_t: a diagnostic; kd_required_apriori / condition_5_holds_apriori: (5) from the a-priori
+    bound of the uncertainty, ``apriori_condition``, what k_d is chosen by),
     error_bound / ultimate_error_bound (boundary-layer predictions for max abs(z) and for abs(z)
     after the transient), kd, kd_required, g_bar, timing."""
 
@@ -169,13 +175,77 @@ def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocato
     return need, d_max, g_bar
 
 
+def apriori_condition(problem: Problem, ref: Reference, P: float, d_bound: float = 0.0,
+                      allocator: str = "least_squares") -> dict:
+    """Condition (5) from an a-priori bound of the uncertainty (the plant's error not known,
+    only its size): every parameter within a relative error P (positions within P l_c, as
+    ``perturb_spec``) and ||d_w||_inf <= d_bound. To first order in P, d_t - d_w and
+    E = G G_hat^+ - I are linear in the parameter errors, so over the whole parameter box
+
+        ||d_t||_inf <= max_k max_i sum_p |d_t,i(p; s_k)| + d_bound,
+        g_bar      <= max_k max_i sum_j sum_p |E_ij(p; s_k)|,
+
+    with d_t(p), E(p) the changes made by parameter p alone at +P (one model per parameter,
+    along the reference). Returns {kd_required, d_bound (model part), g_bar, parameters}; the
+    bound is first order (the O(P^2) terms are not covered): reported as such."""
+    from ..model import build_model
+    from .plant import perturb_spec
+
+    nom = problem.model
+    N = len(ref.time)
+    args = (ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
+    tau_h, G_h = nom.mapped("inverse_dynamics", N)(*args)
+    tau_h, G_h = np.asarray(tau_h).T, nom.unstack_G(G_h, N)
+    if allocator == "minmax":
+        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
+        t = np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
+    else:
+        t = alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+    pinv = np.linalg.pinv(G_h)
+    D = np.zeros_like(tau_h)
+    E = np.zeros((N, nom.n, nom.n))
+    count = len(perturb_spec(nom.spec, 0.5, 0)[1]) if P > 0 else 0
+    for i in range(count):
+        spec_i, _ = perturb_spec(nom.spec, P, 0, only=i)
+        tru = build_model(spec_i)
+        tau_t, G_t = tru.mapped("inverse_dynamics", N)(*args)
+        tau_t, G_t = np.asarray(tau_t).T, tru.unstack_G(G_t, N)
+        D += np.abs(tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t))
+        E += np.abs(np.einsum("knm,kmj->knj", G_t - G_h, pinv))
+    d_max = float(np.max(D)) if count else 0.0
+    g_bar = float(np.max(np.sum(E, axis=2))) if count else 0.0
+    need = (d_max + d_bound) / (1.0 - g_bar) if g_bar < 1 else float("inf")
+    return {"kd_required": need, "d_bound": d_max, "g_bar": g_bar, "parameters": count}
+
+
+def _fine_lyapunov(plant: Plant, ref: Reference, gains, rho: float, times, X, fine_x):
+    """V1 = r^T M r / 2 on the substep grid: (max increase over fine steps with both ends
+    outside ||r||_2 > rho, the same inside, number of such outside steps, of them increasing, dt)."""
+    n = plant.n
+    sub = fine_x[0].shape[0]
+    h = np.diff(times)[:len(fine_x)]
+    tf = np.concatenate([[times[0]]] + [times[k] + h[k] * np.arange(1, sub + 1) / sub for k in range(len(fine_x))])
+    Xf = np.vstack([X[:1]] + fine_x)
+    Q, QD = Xf[:, :n], Xf[:, n:2 * n]
+    Qd, QDd, _ = ref.sample(tf)
+    r = gains.Lambda * (Q - Qd) + (QD - QDd)
+    M = plant.terms_batch(Q, QD)[0]
+    V1 = 0.5 * np.einsum("ki,kij,kj->k", r, M, r)
+    out = np.linalg.norm(r, axis=1) > rho
+    both, inside = out[:-1] & out[1:], ~out[:-1] & ~out[1:]
+    dV = np.diff(V1)
+    return (float(np.max(dV[both])) if np.any(both) else 0.0, float(np.max(dV[inside])) if np.any(inside) else 0.0,
+            int(np.sum(both)), int(np.sum(dV[both] > 0)), float(np.min(np.diff(tf))))
+
+
 def simulate(problem: Problem, reference, *, controller: str = "robust", allocator: str | None = None,
              uncertainty: float = 0.0, disturbance: float = 0.0, disturbance_kind: str = "sine",
              disturbance_freq: float = 2.0, T_a: float = 0.0, seed: int = 0, rate: float | None = 1000.0,
              t_end: float | None = None, lam: float | None = None, k_r: float | None = None,
              eps: float | None = None, kd: float | str = "auto", kd_factor: float = 1.5,
              plant: Plant | None = None, q0_offset=None, integrator: str = "rk4", rtol: float = RTOL,
-             atol: float = ATOL, hold: str = "average", lag_feedforward: bool = True) -> SimResult:
+             atol: float = ATOL, hold: str = "average", lag_feedforward: bool = True,
+             robust_term: str = "sat", fine: bool = True) -> SimResult:
     """Track ``reference`` (any Result with time, q, qdot, qddot, tensions samples) on a true plant.
 
     uncertainty P: relative parameter error of the plant (seeded by ``seed``); disturbance D:
@@ -194,6 +264,11 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     (``held_plan``), 'sample' the controller's value at t_k as it is (the plan sampled).
     lag_feedforward: with T_a > 0, the held plan is that of the lag inverse t + T_a tdot
     (T_a taken as known), so that the tendon forces f follow the plan.
+    robust_term: 'sat' (sat(r / eps), eps default DEFAULT_EPS, independent of |k_d|) or 'sign'
+    (the paper's sgn(r); with a control rate only). kd 'auto' is kd_factor times the a-priori
+    bound of (5) (``apriori_condition``: P = uncertainty, D given); the true plant's ratio
+    (``gain_from_condition``, ``gain_condition``) is reported as a diagnostic.
+    fine: evaluate V1 on the integrator's substeps (rk4), not only at the control instants.
     """
     t0_wall = _time.perf_counter()
     if not problem.has_tendons:
@@ -216,14 +291,17 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         plant = make_plant(nom, uncertainty, seed, disturbance_kind, disturbance * peak, disturbance_freq,
                            t_end + 0.1, T_a)
     need, d_model, g_bar_ref = gain_from_condition(problem, plant, ref, allocator, plant.disturbance.bound)
+    prior = apriori_condition(problem, ref, uncertainty, plant.disturbance.bound, allocator) \
+        if controller == "robust" else {"kd_required": float("nan"), "d_bound": float("nan"),
+                                          "g_bar": float("nan"), "parameters": 0}
     if kd == "auto":
-        # (5) cannot hold when g_bar >= 1 (the G error alone can undo u_r): then k_d covers
-        # ||d_t|| as if g_bar were 0, and the summary says kd_required = inf
-        bound = need if np.isfinite(need) else d_model + plant.disturbance.bound
+        # (5) from the a-priori bound; it cannot hold when g_bar >= 1 (the G error alone can
+        # undo u_r): then k_d covers ||d_t|| as if g_bar were 0 (kd_required_apriori = inf)
+        bound = prior["kd_required"] if np.isfinite(prior["kd_required"]) else prior["d_bound"] + plant.disturbance.bound
         kd_val = kd_factor * bound if controller == "robust" else 0.0
     else:
         kd_val = float(kd) if controller == "robust" else 0.0
-    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end)
+    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end, robust_term)
     ctrl = Controller(nom, controller, gains, allocator)
     rho = gains.boundary_layer()
     T_a = plant.tendons.T_a
@@ -248,10 +326,16 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         if allocator != "least_squares":
             raise TotError("continuous control runs least-squares allocation only; give a control rate "
                            "for the min-max allocator")
-        F = closed_integrator(plant, nom, controller, rtol, atol)
+        if robust_term == "sign" and controller == "robust":
+            raise TotError("the sign robust term is discontinuous: give a control rate (continuous control "
+                           "runs the saturated term only)")
+        F = closed_integrator(plant, nom, controller, rtol, atol, robust_term)
     else:
         sub = max(4, int(np.ceil(20.0 / (rate * T_a)))) if lag else 4
-        F = zoh_integrator(plant, rtol, atol, integrator, sub)
+        fine = fine and integrator == "rk4"
+        F = zoh_integrator(plant, rtol, atol, integrator, sub, fine=fine)
+    fine = fine and not continuous
+    fine_x = []  # the states at the substeps (fine grid of the V1 diagnostics)
 
     N = len(times)
     ff = np.zeros((N, m))  # added to the controller's command at t_k: held plan - plan(t_k)
@@ -290,7 +374,12 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         else:
             p = np.concatenate([[tk, t1 - tk], u, d_now, d_next])
         try:
-            x = np.asarray(F(x, p)).ravel()
+            if fine:
+                xf, xs = F(x, p)
+                x = np.asarray(xf).ravel()
+                fine_x.append(np.asarray(xs).T)
+            else:
+                x = np.asarray(F(x, p)).ravel()
         except RuntimeError as err:
             raise TotError(f"integration failed at t = {tk:.6g}: {str(err).splitlines()[-1]}") from None
         d_now = d_next
@@ -324,9 +413,13 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     outside = rn > rho
     both = outside[:-1] & outside[1:]
     dV = np.diff(V1)
-    lyap = float(np.max(dV[both])) if np.any(both) else 0.0  # negative: V1 fell at every such step
+    lyap_coarse = float(np.max(dV[both])) if np.any(both) else 0.0  # negative: V1 fell at every such step
     inside = ~outside[:-1] & ~outside[1:]
     lyap_in = float(np.max(dV[inside])) if np.any(inside) else 0.0
+    lyap, lyap_steps, lyap_up = lyap_coarse, int(np.sum(both)), int(np.sum(dV[both] > 0))
+    fine_dt = float(np.min(np.diff(times)))
+    if fine and fine_x:
+        lyap, lyap_in, lyap_steps, lyap_up, fine_dt = _fine_lyapunov(plant, ref, gains, rho, times, X, fine_x)
     eig = np.linalg.eigvalsh(M)
     m_lo, m_hi = float(eig[:, 0].min()), float(eig[:, -1].max())
     # V1(t) <= max(V1(0), m_hi rho^2 / 2) while (5) holds, so |r| <= r_sup; zdot = -Lambda z + r
@@ -345,6 +438,10 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "min_margin": float(np.min(gam)),
         "max_saturation": float(np.max(S)),
         "lyapunov_increase": lyap,
+        "lyapunov_increase_control_instants": lyap_coarse,
+        "lyapunov_steps_outside": lyap_steps,
+        "lyapunov_steps_increasing": lyap_up,
+        "lyapunov_grid_dt": fine_dt,
         "lyapunov_increase_rel": lyap / max(float(np.max(V1)), 1e-300),
         "lyapunov_increase_inside": lyap_in,
         "max_V1": float(np.max(V1)),
@@ -354,6 +451,14 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "max_r": float(np.max(rn)),
         "kd": kd_gain,
         "kd_required": need,
+        "kd_required_apriori": prior["kd_required"],
+        "model_error_bound_apriori": prior["d_bound"],
+        "g_bar_apriori": prior["g_bar"],
+        "apriori_parameters": prior["parameters"],
+        "condition_5": "a-priori, first order in P" if controller == "robust" else "none",
+        "condition_5_holds_apriori": bool(kd_gain >= prior["kd_required"]) if controller == "robust" else False,
+        "robust_term": robust_term,
+        "initial_error": float(np.max(np.abs(z[0]))),
         "model_error_bound": d_model,
         "disturbance_bound": dist.bound,
         "g_bar": g_bar_ref,

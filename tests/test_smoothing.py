@@ -124,12 +124,21 @@ def test_free_allocation_rates_with_a_moving_null_space_part(two_link):
 # ----------------------------------------------------------------------------- closed form
 
 @pytest.mark.parametrize("R", [R_FREE, R_SAT], ids=["torque-limit-not-reached", "torque-limit-reached"])
-@pytest.mark.parametrize("method,coarse", [("spline", 12), ("time", 25)])
+@pytest.mark.parametrize("method,coarse", [("spline", 12), ("time", None)])
 def test_closed_form_third_order_profile(fig2, fig2_bang, R, method, coarse):
+    """The time grid: its default (PER_SWING R / R_0, at least 100 intervals) against twice that
+    (the smallest N it accepts is the default, tests/test_smooth_timegrid.py)."""
     T_exact, reached = closed_form(R)
     assert reached == (R == R_SAT)
-    fine = smooth(fig2, rate=R, method=method, reference=fig2_bang)  # default resolution
-    rough = smooth(fig2, rate=R, knots=coarse, method=method, reference=fig2_bang)
+    if method == "time":
+        from tot.smoothing.timegrid import DEFAULT_INTERVALS, intervals_needed
+
+        N = max(DEFAULT_INTERVALS, intervals_needed(make_setup(fig2, R), fig2_bang.duration))
+        rough = smooth(fig2, rate=R, method=method, reference=fig2_bang)
+        fine = smooth(fig2, rate=R, knots=2 * N, method=method, reference=fig2_bang)
+    else:
+        fine = smooth(fig2, rate=R, method=method, reference=fig2_bang)  # default resolution
+        rough = smooth(fig2, rate=R, knots=coarse, method=method, reference=fig2_bang)
     for r in (fine, rough):
         assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
         assert r.duration >= T_exact * (1 - 1e-6)  # feasible, so never below the true minimum

@@ -137,3 +137,20 @@ class Reference:
         qd = np.einsum("kj,kjn->kn", P[:, :5] * j[1:], c[:, 1:])
         qdd = np.einsum("kj,kjn->kn", P[:, :4] * (j[2:] * j[1:5]), c[:, 2:])
         return q, qd, qdd
+
+
+def slowed(result, duration: float):
+    """The Result's motion uniformly slowed to ``duration`` (t -> t k, k = duration / T >= 1):
+    sdot / k, sddot / k^2, qdot / k, qddot / k^2 (the same path, the same switch structure), the
+    tensions left empty (a simulation plans them from the model). The equal-duration control of a
+    smooth reference: a bang-bang reference of the same duration."""
+    import dataclasses
+
+    k = float(duration) / float(result.duration)
+    if not k >= 1.0:
+        raise TotError(f"slowed: duration {duration} is shorter than the result's {result.duration}")
+    return dataclasses.replace(
+        result, duration=float(duration), time=np.asarray(result.time) * k, sdot=np.asarray(result.sdot) / k,
+        sddot=np.asarray(result.sddot) / k**2, sddot_end=np.asarray(result.sddot_end) / k**2,
+        qdot=np.asarray(result.qdot) / k, qddot=np.asarray(result.qddot) / k**2,
+        tensions=np.zeros((0, 0)), saturation=np.zeros(0), mvc=np.zeros(0), extra={})

@@ -33,6 +33,14 @@ from .common import (RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows
 from .rates import rate_coeffs
 
 DEFAULT_INTERVALS = 100
+# Resolution rule (issue 27): a full-range tension swing at the bound R takes T_bb R_0 / R
+# (tot.smoothing.common.rate_scale); the duration error on fig2_system1 is first order in h,
+# +0.12 % at 25 intervals per swing (R = 1000, N = 100), +0.06 % at 50, +0.01-0.02 % at 50-100
+# at R = 2000, 5000 (measured against the closed form). N >= PER_SWING R / R_0 keeps it below
+# 0.1 % with a margin; the default N is that (at least DEFAULT_INTERVALS), and a bound needing
+# more than MAX_INTERVALS, or more than the N given, is declined with a message.
+PER_SWING = 80
+MAX_INTERVALS = 800
 TABLE = 1001
 WARM_KNOTS = 12
 
@@ -243,15 +251,32 @@ def _warm(setup: Setup, N: int, reference: Result | None):
     return (T, s, v, a, j, z, zd), ref
 
 
+def intervals_needed(setup: Setup, T_ref: float) -> int:
+    """PER_SWING R / R_0 intervals (see PER_SWING), R the smallest tension-rate bound; 0 without one."""
+    from .common import rate_scale
+
+    if setup.rate is None or not setup.m:
+        return 0
+    R0 = rate_scale(setup, T_ref)
+    return int(np.ceil(PER_SWING * float(np.min(setup.rate)) / R0)) if np.isfinite(R0) and R0 > 0 else 0
+
+
 def solve_time(setup: Setup, intervals: int | None, reference: Result | None, warm: Result | None = None) -> Result:
-    N = int(intervals or DEFAULT_INTERVALS)
+    from ..errors import SpecError
+
     t0 = _time.perf_counter()
     problem = setup.problem
-    if N < 4:
-        from ..errors import SpecError
-
-        raise SpecError(f"--knots: the time grid needs at least 4 intervals, got {N}")
+    if intervals is not None and int(intervals) < 4:
+        raise SpecError(f"--knots: the time grid needs at least 4 intervals, got {intervals}")
     bang = reference if (reference is not None and "jerk" not in reference.extra) else None
+    T_ref = bang.duration if bang is not None and bang.status == Status.OPTIMAL else float("nan")
+    need = intervals_needed(setup, T_ref)
+    R = float(np.min(setup.rate)) if setup.rate is not None else float("nan")
+    if need > (int(intervals) if intervals else MAX_INTERVALS):
+        have = f"--knots {int(intervals)}" if intervals else f"at most {MAX_INTERVALS}"
+        raise SpecError(f"--method time: R = {R:g} N/s needs {need} intervals ({PER_SWING} per full tension swing), "
+                        f"{have}; give --knots >= {need} (up to {MAX_INTERVALS} by default) or use --method spline")
+    N = int(intervals) if intervals else max(DEFAULT_INTERVALS, need)
     warm, wref = _warm(setup, N, warm if (warm is not None and warm.status == Status.OPTIMAL) else reference)
     if warm is None:
         return failed(problem, "smooth-time", N, wref.status, f"smooth-time: warm start failed: {wref.message}",

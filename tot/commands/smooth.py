@@ -18,7 +18,8 @@ def register(sub) -> None:
     p.add_argument("--knots", type=int, help="spline knots K (spline) or time intervals (time); "
                                              "default 80 / 100")
     p.add_argument("--method", choices=("spline", "time"), default="spline",
-                   help="spline: b(s) as a cubic spline (the paper's method); time: direct transcription in time")
+                   help="spline: b = sdot^2 as a cubic spline in s (after the paper's sdot(s) spline); "
+                        "time: direct transcription in time")
     p.add_argument("--free-ends", action="store_true",
                    help="let the optimizer choose the end tensions (default: the static allocation of q(0), q(1))")
     p.add_argument("--export", choices=("csv", "json"),

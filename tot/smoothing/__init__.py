@@ -8,12 +8,14 @@ minimum-time trajectory, with tensions continuous and continuously differentiabl
                  taudot = nu(s) sdddot + upsilon(s, sdot, sddot), by CasADi AD through the
                  allocation (least squares: G_pinv and P t_d; free: tensions G_pinv tau + P z(s)
                  with z(s) a smooth decision function)
-    spline.py    the paper's method (Constantinescu & Croft 2000): b = sdot^2 as a C2 cubic
-                 spline in s on K knots, b = w(s) beta(s) with an end weight that handles
-                 sdot ~ t^2 at rest ends (see its docstring), IPOPT
+    spline.py    after Constantinescu & Croft 2000 (the paper splines sdot(s); tot splines
+                 b = sdot^2, linear in the tensions: docs/smoothing.md), b = w(s) beta(sigma(s))
+                 with an end weight that handles sdot ~ t^2 at rest ends (see its docstring), IPOPT
     profile.py   the spline's curve b = w(s) beta(sigma(s)): end weight, knots, basis, evaluation
     timegrid.py  the cross-check: direct transcription in time with free final time
                  (states s, sdot, sddot; control sdddot, first-order hold), IPOPT
+    motion.py    the result's own representation in time (Result.extra["motion"]): what
+                 trajectory() and the exports evaluate
     common.py    bounds, end conditions, the rows of every registered limit
                  (tot.constraints.limits.LIMITS), certificate (rates on a 10x resampling), Result
 

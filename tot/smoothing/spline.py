@@ -1,4 +1,5 @@
-"""The paper's method (Constantinescu & Croft 2000): b(s) = sdot^2 as a C2 cubic spline.
+"""After Constantinescu & Croft 2000 (the paper's [3], which splines sdot(s)): b(s) = sdot^2 as a
+C2 cubic spline (why b and not sdot: docs/smoothing.md).
 
 Decision variables: the K + 2 coefficients c of a clamped cubic B-spline beta on K knots, and
 for free allocation the coefficients of z(s) (m of them per basis function, a plain cubic

@@ -111,9 +111,12 @@ def rate_scale(setup: Setup, bang_bang_duration: float) -> float:
 
 # mumps_pivot_order 0 (AMD): the KKT systems here (a few dozen variables, thousands of
 # inequality rows) factor 2-3x faster than with MUMPS' automatic choice (measured).
+# max_wall_time: every IPOPT call ends within MAX_WALL_S (issue 29: a smooth that never ends);
+# a solve that hits it returns failed with IPOPT's reason, the tendon and the s (``worst_point``)
+MAX_WALL_S = 300.0
 IPOPT_OPTIONS = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                  "ipopt.acceptable_tol": 1e-7, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive",
-                 "ipopt.mumps_pivot_order": 0}
+                 "ipopt.mumps_pivot_order": 0, "ipopt.max_wall_time": MAX_WALL_S}
 # No MUMPS row/column scaling, for the spline NLP (its rows are scaled to O(1) already): the
 # same iterates and durations to ~1e-15 on the default problem and Plant 1 at R = 1000, 3000,
 # and its solves about 1.6x faster (measured). Not for the time grid: there it takes 2-4x more

@@ -67,9 +67,7 @@ class TimeGridMotion(Motion):
         return Trajectory(t, np.clip(S, 0.0, 1.0), np.maximum(V, 0.0), A, J, Z, ZD)
 
 
-# quintic Hermite basis in powers of u (rows p0, v0 h, a0 h^2, p1, v1 h, a1 h^2), as tot.control.reference
-_H5 = np.array([[1, 0, 0, -10, 15, -6], [0, 1, 0, -6, 8, -3], [0, 0, 0.5, -1.5, 1.5, -0.5],
-                [0, 0, 0, 10, -15, 6], [0, 0, 0, -4, 7, -3], [0, 0, 0, 0.5, -1, 0.5]])
+from ..control.reference import _H as _H5  # quintic Hermite basis in powers of u (p0, v0 h, a0 h^2, p1, v1 h, a1 h^2)
 
 
 class SplineMotion(Motion):

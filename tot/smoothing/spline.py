@@ -45,7 +45,7 @@ import casadi as ca
 import numpy as np
 
 from ..result import Result, Status
-from .common import (IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result,
+from .common import (MAX_WALL_S, IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result,
                      evaluate, failed, limit_excess, limit_rows, worst_point)
 from .profile import (POINTS, EndMap, SplineProfile, basis, beta_basis, cell_edges, cell_weights, end_exponents, eval_grid,
                       knots, monitor_knots, time_knots, weight)
@@ -352,7 +352,7 @@ def solve_spline(setup: Setup, n_knots: int | None, reference: Result | None, po
             name, s_bad, what = worst_point(setup, tr)
             ret = stats.get("return_status", "failed")
             return failed(problem, "smooth-spline", K, Status.INFEASIBLE if "nfeasible" in ret else Status.FAILED,
-                          f"smooth-spline: IPOPT {ret}: the {what} of {name} cannot be met near s = {s_bad:.4g}",
+                          f"smooth-spline: IPOPT {ret}: " + (f"stopped after {MAX_WALL_S:g} s; the iterate is worst at the {what} of {name} near s = {s_bad:.4g}" if "WallTime" in ret else f"the {what} of {name} cannot be met near s = {s_bad:.4g}"),
                           _time.perf_counter() - t0, s_bad)
         c, zc = c_new, z_new
         prof = SplineProfile(kn, c * beta_scale, nlp.p0, nlp.p1, zc)

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..result import Result, Status
-from .common import (RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result, evaluate, failed,
+from .common import (MAX_WALL_S, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result, evaluate, failed,
                      limit_excess, limit_rows, worst_point)
 from .rates import rate_coeffs
 
@@ -294,7 +294,7 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None, wa
             name, s_bad, what = worst_point(setup, tr)
             ret = stats.get("return_status", "failed")
             return failed(problem, "smooth-time", N, Status.INFEASIBLE if "nfeasible" in ret else Status.FAILED,
-                          f"smooth-time: IPOPT {ret}: the {what} of {name} cannot be met near s = {s_bad:.4g}",
+                          f"smooth-time: IPOPT {ret}: " + (f"stopped after {MAX_WALL_S:g} s; the iterate is worst at the {what} of {name} near s = {s_bad:.4g}" if "WallTime" in ret else f"the {what} of {name} cannot be met near s = {s_bad:.4g}"),
                           _time.perf_counter() - t0, s_bad)
         x = x_new
         sol = nlp.unpack(x, T_scale)

@@ -95,9 +95,7 @@ def _num(x):
 
 def planned_tau(problem: Problem, ref: Reference) -> np.ndarray:
     """Planned generalized forces at the reference samples (nominal inverse dynamics), (N, n)."""
-    N = len(ref.time)
-    tau, _ = problem.model.mapped("inverse_dynamics", N)(ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
-    return np.asarray(tau).T
+    return _inverse_dynamics(problem.model, ref)[0]
 
 
 def planned_tensions(problem: Problem, ref: Reference, times, allocator: str) -> np.ndarray:
@@ -145,6 +143,22 @@ def held_plan(problem: Problem, ref: Reference, times, allocator: str, T_a: floa
     return avg
 
 
+def _inverse_dynamics(model, ref: Reference):
+    """tau (N, n) and G (N, n, m) of ``model`` along the reference samples."""
+    N = len(ref.time)
+    tau, G = model.mapped("inverse_dynamics", N)(ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
+    return np.asarray(tau).T, model.unstack_G(G, N)
+
+
+def _nominal_plan(nom, ref: Reference, allocator: str):
+    """tau_hat, G_hat and the nominal allocation t_hat along the reference samples."""
+    tau_h, G_h = _inverse_dynamics(nom, ref)
+    if allocator == "minmax":
+        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
+        return tau_h, G_h, np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
+    return tau_h, G_h, alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+
+
 def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocator: str = "least_squares",
                         d_bound: float = 0.0) -> tuple[float, float, float]:
     """The gain condition (5) evaluated along the reference (z = 0):
@@ -156,17 +170,8 @@ def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocato
     (true minus nominal), t_hat the nominal allocation. Uses the true plant (a simulation knows
     it): returns (required |k_d|, max ||d_t - d_w||_inf, g_bar); inf if g_bar >= 1."""
     nom, tru = problem.model, plant.model
-    N = len(ref.time)
-    args = (ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
-    tau_h, G_h = nom.mapped("inverse_dynamics", N)(*args)
-    tau_t, G_t = tru.mapped("inverse_dynamics", N)(*args)
-    tau_h, tau_t = np.asarray(tau_h).T, np.asarray(tau_t).T
-    G_h, G_t = nom.unstack_G(G_h, N), tru.unstack_G(G_t, N)
-    if allocator == "minmax":
-        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
-        t = np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
-    else:
-        t = alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+    tau_h, G_h, t = _nominal_plan(nom, ref, allocator)
+    tau_t, G_t = _inverse_dynamics(tru, ref)
     d = tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t)
     d_max = float(np.max(np.abs(d)))
     I = np.eye(nom.n)
@@ -193,23 +198,14 @@ def apriori_condition(problem: Problem, ref: Reference, P: float, d_bound: float
 
     nom = problem.model
     N = len(ref.time)
-    args = (ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
-    tau_h, G_h = nom.mapped("inverse_dynamics", N)(*args)
-    tau_h, G_h = np.asarray(tau_h).T, nom.unstack_G(G_h, N)
-    if allocator == "minmax":
-        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
-        t = np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
-    else:
-        t = alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+    tau_h, G_h, t = _nominal_plan(nom, ref, allocator)
     pinv = np.linalg.pinv(G_h)
     D = np.zeros_like(tau_h)
     E = np.zeros((N, nom.n, nom.n))
     count = len(perturb_spec(nom.spec, 0.5, 0)[1]) if P > 0 else 0
     for i in range(count):
         spec_i, _ = perturb_spec(nom.spec, P, 0, only=i)
-        tru = build_model(spec_i)
-        tau_t, G_t = tru.mapped("inverse_dynamics", N)(*args)
-        tau_t, G_t = np.asarray(tau_t).T, tru.unstack_G(G_t, N)
+        tau_t, G_t = _inverse_dynamics(build_model(spec_i), ref)
         D += np.abs(tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t))
         E += np.abs(np.einsum("knm,kmj->knj", G_t - G_h, pinv))
     d_max = float(np.max(D)) if count else 0.0

@@ -34,7 +34,7 @@ def register(sub) -> None:
     g.add_argument("--bandwidth", type=float, help="tendon bandwidth [Hz]: T_a = 1 / (2 pi HZ) (default ideal)")
     g.add_argument("--tendon-lag", type=float, help="tendon time constant T_a [s] (0: ideal)")
     p.add_argument("--control-rate", type=float, default=1000.0, metavar="HZ",
-                   help="control loop rate [Hz], zero-order hold (default 1000); 0: continuous")
+                   help="control loop rate [Hz] (default 1000; what is held: --hold); 0: continuous")
     from .common import deprecated_alias
 
     deprecated_alias(p, "--rate", "--control-rate", type=float)

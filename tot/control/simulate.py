@@ -1,12 +1,13 @@
 """Closed-loop simulation: true plant, tendon actuators, controller at a control rate.
 
 At rate R (default 1000 Hz) the controller runs at t_k = k / R on the measured state and its
-tension command is held (zero-order hold) until t_k+1; the plant is stepped by fixed-step RK4
+tension command is held until t_k+1: the feedback computed at t_k plus what the plan means over
+[t_k, t_k+1] (its exact average, ``held_plan``; ``hold="sample"``: the plan's value at t_k); the plant is stepped by fixed-step RK4
 (4 substeps, at most T_a / 20; ``integrator="cvodes"`` for CVODES at reltol 1e-9, abstol 1e-11),
 see ``integrate``. rate = 0 (``None``) runs the controller continuously inside the right-hand
 side (least-squares allocation, CVODES) and records at 1 kHz and at every reference sample time.
 The state is (q, qdot) plus the tendon forces f when T_a > 0. The plant starts on the reference,
-q(0) = q_d(0) (+ ``q0_offset``), qdot(0) = qdot_d(0), the actuators at their first (clipped) command.
+q(0) = q_d(0) (+ ``q0_offset``, ``--initial-error``), qdot(0) = qdot_d(0), the actuators at their first (clipped) command.
 """
 from __future__ import annotations
 
@@ -33,10 +34,15 @@ class SimResult:
     ``stats`` (the JSON summary): max_tracking_error / final_tracking_error (max_i abs(z_i), over the
     run / at the end; rad, or m for free-bar coordinates), clipped_steps (samples with a clipped
     tendon command), min_margin (smallest gamma of the commanded tensions, N; negative: beyond a
-    bound), lyapunov_increase (largest V1(k+1) - V1(k) over consecutive samples both outside the
-    boundary layer norm(r)_2 > rho, J; negative: V1 fell at every such step; 0 if r never left it),
+    bound), lyapunov_increase (largest V1(k+1) - V1(k) over consecutive points of the fine grid,
+    the integrator's substeps, lyapunov_grid_dt apart, both outside the boundary layer
+    norm(r)_2 > rho, J; negative: V1 fell at every such step; 0 if r never left it; with
+    lyapunov_steps_outside such steps, lyapunov_steps_increasing of them with V1 rising;
+    lyapunov_increase_control_instants the same at the control instants only),
     lyapunov_increase_inside (the same inside the layer), max_tension_rate (of the commands, N/s),
-    gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run: <= 1 means (5) held),
+    gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run with the true plant's
+    d_t: a diagnostic; kd_required_apriori / condition_5_holds_apriori: (5) from the a-priori
+    bound of the uncertainty, ``apriori_condition``, what k_d is chosen by),
     error_bound / ultimate_error_bound (boundary-layer predictions for max abs(z) and for abs(z)
     after the transient), kd, kd_required, g_bar, timing."""
 
@@ -89,9 +95,7 @@ def _num(x):
 
 def planned_tau(problem: Problem, ref: Reference) -> np.ndarray:
     """Planned generalized forces at the reference samples (nominal inverse dynamics), (N, n)."""
-    N = len(ref.time)
-    tau, _ = problem.model.mapped("inverse_dynamics", N)(ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
-    return np.asarray(tau).T
+    return _inverse_dynamics(problem.model, ref)[0]
 
 
 def planned_tensions(problem: Problem, ref: Reference, times, allocator: str) -> np.ndarray:
@@ -108,6 +112,53 @@ def planned_tensions(problem: Problem, ref: Reference, times, allocator: str) ->
     return alloc.least_squares_batch(G, tau, nom.t_min, nom.t_max)
 
 
+HOLDS = ("average", "sample")
+_GL5 = np.polynomial.legendre.leggauss(5)
+
+
+def held_plan(problem: Problem, ref: Reference, times, allocator: str, T_a: float = 0.0) -> np.ndarray:
+    """What the plan means over each control period [t_k, t_k+1]: the exact average of the
+    planned tensions (``planned_tensions``), Gauss-Legendre (5 points) on every piece between
+    the reference's samples (where a bang-bang plan jumps), (K, m) for the K periods. With a
+    tendon lag T_a fdot = u - f the plan's lag inverse u = t + T_a tdot is averaged instead:
+    mean(t) + T_a (t(t_k+1^-) - t(t_k^+)) / h (no derivative taken; a jump inside a period
+    contributes T_a jump / h)."""
+    times = np.asarray(times, float)
+    inner = ref.time[(ref.time > times[0]) & (ref.time < times[-1])]
+    brk = np.union1d(times, inner)
+    a, b = brk[:-1], brk[1:]
+    x, w = _GL5
+    pts = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * x[None, :]).ravel()
+    ten = planned_tensions(problem, ref, pts, allocator).reshape(len(a), len(x), -1)
+    piece = np.einsum("j,kjm->km", 0.5 * w, ten) * (b - a)[:, None]  # integral over each piece
+    step = np.searchsorted(times, a, side="right") - 1
+    h = np.diff(times)
+    avg = np.zeros((len(h), ten.shape[2]))
+    np.add.at(avg, step, piece)
+    avg /= h[:, None]
+    if T_a > 0:
+        eps = 1e-9 * float(np.min(h))
+        ends = planned_tensions(problem, ref, np.r_[times[:-1] + eps, times[1:] - eps], allocator)
+        avg += T_a * (ends[len(h):] - ends[:len(h)]) / h[:, None]
+    return avg
+
+
+def _inverse_dynamics(model, ref: Reference):
+    """tau (N, n) and G (N, n, m) of ``model`` along the reference samples."""
+    N = len(ref.time)
+    tau, G = model.mapped("inverse_dynamics", N)(ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
+    return np.asarray(tau).T, model.unstack_G(G, N)
+
+
+def _nominal_plan(nom, ref: Reference, allocator: str):
+    """tau_hat, G_hat and the nominal allocation t_hat along the reference samples."""
+    tau_h, G_h = _inverse_dynamics(nom, ref)
+    if allocator == "minmax":
+        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
+        return tau_h, G_h, np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
+    return tau_h, G_h, alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+
+
 def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocator: str = "least_squares",
                         d_bound: float = 0.0) -> tuple[float, float, float]:
     """The gain condition (5) evaluated along the reference (z = 0):
@@ -119,17 +170,8 @@ def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocato
     (true minus nominal), t_hat the nominal allocation. Uses the true plant (a simulation knows
     it): returns (required |k_d|, max ||d_t - d_w||_inf, g_bar); inf if g_bar >= 1."""
     nom, tru = problem.model, plant.model
-    N = len(ref.time)
-    args = (ref.q_samples.T, ref.qdot_samples.T, ref.qddot_samples.T)
-    tau_h, G_h = nom.mapped("inverse_dynamics", N)(*args)
-    tau_t, G_t = tru.mapped("inverse_dynamics", N)(*args)
-    tau_h, tau_t = np.asarray(tau_h).T, np.asarray(tau_t).T
-    G_h, G_t = nom.unstack_G(G_h, N), tru.unstack_G(G_t, N)
-    if allocator == "minmax":
-        a = alloc.MinMaxAllocator(nom.t_min, nom.t_max)
-        t = np.array([a(G, tau).t for G, tau in zip(G_h, tau_h)])
-    else:
-        t = alloc.least_squares_batch(G_h, tau_h, nom.t_min, nom.t_max)
+    tau_h, G_h, t = _nominal_plan(nom, ref, allocator)
+    tau_t, G_t = _inverse_dynamics(tru, ref)
     d = tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t)
     d_max = float(np.max(np.abs(d)))
     I = np.eye(nom.n)
@@ -138,13 +180,68 @@ def gain_from_condition(problem: Problem, plant: Plant, ref: Reference, allocato
     return need, d_max, g_bar
 
 
+def apriori_condition(problem: Problem, ref: Reference, P: float, d_bound: float = 0.0,
+                      allocator: str = "least_squares") -> dict:
+    """Condition (5) from an a-priori bound of the uncertainty (the plant's error not known,
+    only its size): every parameter within a relative error P (positions within P l_c, as
+    ``perturb_spec``) and ||d_w||_inf <= d_bound. To first order in P, d_t - d_w and
+    E = G G_hat^+ - I are linear in the parameter errors, so over the whole parameter box
+
+        ||d_t||_inf <= max_k max_i sum_p |d_t,i(p; s_k)| + d_bound,
+        g_bar      <= max_k max_i sum_j sum_p |E_ij(p; s_k)|,
+
+    with d_t(p), E(p) the changes made by parameter p alone at +P (one model per parameter,
+    along the reference). Returns {kd_required, d_bound (model part), g_bar, parameters}; the
+    bound is first order (the O(P^2) terms are not covered): reported as such."""
+    from ..model import build_model
+    from .plant import perturb_spec
+
+    nom = problem.model
+    N = len(ref.time)
+    tau_h, G_h, t = _nominal_plan(nom, ref, allocator)
+    pinv = np.linalg.pinv(G_h)
+    D = np.zeros_like(tau_h)
+    E = np.zeros((N, nom.n, nom.n))
+    count = len(perturb_spec(nom.spec, 0.5, 0)[1]) if P > 0 else 0
+    for i in range(count):
+        spec_i, _ = perturb_spec(nom.spec, P, 0, only=i)
+        tau_t, G_t = _inverse_dynamics(build_model(spec_i), ref)
+        D += np.abs(tau_t - tau_h + np.einsum("knm,km->kn", G_h - G_t, t))
+        E += np.abs(np.einsum("knm,kmj->knj", G_t - G_h, pinv))
+    d_max = float(np.max(D)) if count else 0.0
+    g_bar = float(np.max(np.sum(E, axis=2))) if count else 0.0
+    need = (d_max + d_bound) / (1.0 - g_bar) if g_bar < 1 else float("inf")
+    return {"kd_required": need, "d_bound": d_max, "g_bar": g_bar, "parameters": count}
+
+
+def _fine_lyapunov(plant: Plant, ref: Reference, gains, rho: float, times, X, fine_x):
+    """V1 = r^T M r / 2 on the substep grid: (max increase over fine steps with both ends
+    outside ||r||_2 > rho, the same inside, number of such outside steps, of them increasing, dt)."""
+    n = plant.n
+    sub = fine_x[0].shape[0]
+    h = np.diff(times)[:len(fine_x)]
+    tf = np.concatenate([[times[0]]] + [times[k] + h[k] * np.arange(1, sub + 1) / sub for k in range(len(fine_x))])
+    Xf = np.vstack([X[:1]] + fine_x)
+    Q, QD = Xf[:, :n], Xf[:, n:2 * n]
+    Qd, QDd, _ = ref.sample(tf)
+    r = gains.Lambda * (Q - Qd) + (QD - QDd)
+    M = plant.terms_batch(Q, QD)[0]
+    V1 = 0.5 * np.einsum("ki,kij,kj->k", r, M, r)
+    out = np.linalg.norm(r, axis=1) > rho
+    both, inside = out[:-1] & out[1:], ~out[:-1] & ~out[1:]
+    dV = np.diff(V1)
+    return (float(np.max(dV[both])) if np.any(both) else 0.0, float(np.max(dV[inside])) if np.any(inside) else 0.0,
+            int(np.sum(both)), int(np.sum(dV[both] > 0)), float(np.min(np.diff(tf))))
+
+
 def simulate(problem: Problem, reference, *, controller: str = "robust", allocator: str | None = None,
              uncertainty: float = 0.0, disturbance: float = 0.0, disturbance_kind: str = "sine",
              disturbance_freq: float = 2.0, T_a: float = 0.0, seed: int = 0, rate: float | None = 1000.0,
              t_end: float | None = None, lam: float | None = None, k_r: float | None = None,
              eps: float | None = None, kd: float | str = "auto", kd_factor: float = 1.5,
              plant: Plant | None = None, q0_offset=None, integrator: str = "rk4", rtol: float = RTOL,
-             atol: float = ATOL) -> SimResult:
+             atol: float = ATOL, hold: str = "average", lag_feedforward: bool = True,
+             robust_term: str = "sat", fine: bool = True) -> SimResult:
     """Track ``reference`` (any Result with time, q, qdot, qddot, tensions samples) on a true plant.
 
     uncertainty P: relative parameter error of the plant (seeded by ``seed``); disturbance D:
@@ -158,6 +255,16 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     continuous (CVODES, least squares). q0_offset: initial error z(0) (default 0: start on the
     reference). integrator: 'rk4' (default) or 'cvodes' for the
     zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
+    hold: what is held over a control period: 'average' (default) the feedback computed at
+    t_k plus the plan's exact average over the period in place of its value at t_k
+    (``held_plan``), 'sample' the controller's value at t_k as it is (the plan sampled).
+    lag_feedforward: with T_a > 0, the held plan is that of the lag inverse t + T_a tdot
+    (T_a taken as known), so that the tendon forces f follow the plan.
+    robust_term: 'sat' (sat(r / eps), eps default DEFAULT_EPS, independent of |k_d|) or 'sign'
+    (the paper's sgn(r); with a control rate only). kd 'auto' is kd_factor times the a-priori
+    bound of (5) (``apriori_condition``: P = uncertainty, D given); the true plant's ratio
+    (``gain_from_condition``, ``gain_condition``) is reported as a diagnostic.
+    fine: evaluate V1 on the integrator's substeps (rk4), not only at the control instants.
     """
     t0_wall = _time.perf_counter()
     if not problem.has_tendons:
@@ -171,6 +278,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         raise TotError(f"t_end = {t_end}: must be positive")
     if rate is not None and not rate >= 0:
         raise TotError(f"control rate {rate}: must be >= 0 Hz (0: continuous)")
+    if hold not in HOLDS:
+        raise TotError(f"hold {hold!r} is not one of {HOLDS}")
     nom = problem.model
     n, m = nom.n, nom.m
     peak = np.max(np.abs(planned_tau(problem, ref)), axis=0)
@@ -178,14 +287,17 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         plant = make_plant(nom, uncertainty, seed, disturbance_kind, disturbance * peak, disturbance_freq,
                            t_end + 0.1, T_a)
     need, d_model, g_bar_ref = gain_from_condition(problem, plant, ref, allocator, plant.disturbance.bound)
+    prior = apriori_condition(problem, ref, uncertainty, plant.disturbance.bound, allocator) \
+        if controller == "robust" else {"kd_required": float("nan"), "d_bound": float("nan"),
+                                          "g_bar": float("nan"), "parameters": 0}
     if kd == "auto":
-        # (5) cannot hold when g_bar >= 1 (the G error alone can undo u_r): then k_d covers
-        # ||d_t|| as if g_bar were 0, and the summary says kd_required = inf
-        bound = need if np.isfinite(need) else d_model + plant.disturbance.bound
+        # (5) from the a-priori bound; it cannot hold when g_bar >= 1 (the G error alone can
+        # undo u_r): then k_d covers ||d_t|| as if g_bar were 0 (kd_required_apriori = inf)
+        bound = prior["kd_required"] if np.isfinite(prior["kd_required"]) else prior["d_bound"] + plant.disturbance.bound
         kd_val = kd_factor * bound if controller == "robust" else 0.0
     else:
         kd_val = float(kd) if controller == "robust" else 0.0
-    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end)
+    gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end, robust_term)
     ctrl = Controller(nom, controller, gains, allocator)
     rho = gains.boundary_layer()
     T_a = plant.tendons.T_a
@@ -210,12 +322,24 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         if allocator != "least_squares":
             raise TotError("continuous control runs least-squares allocation only; give a control rate "
                            "for the min-max allocator")
-        F = closed_integrator(plant, nom, controller, rtol, atol)
+        if robust_term == "sign" and controller == "robust":
+            raise TotError("the sign robust term is discontinuous: give a control rate (continuous control "
+                           "runs the saturated term only)")
+        F = closed_integrator(plant, nom, controller, rtol, atol, robust_term)
     else:
         sub = max(4, int(np.ceil(20.0 / (rate * T_a)))) if lag else 4
-        F = zoh_integrator(plant, rtol, atol, integrator, sub)
+        fine = fine and integrator == "rk4"
+        F = zoh_integrator(plant, rtol, atol, integrator, sub, fine=fine)
+    fine = fine and not continuous
+    fine_x = []  # the states at the substeps (fine grid of the V1 diagnostics)
 
     N = len(times)
+    ff = np.zeros((N, m))  # added to the controller's command at t_k: held plan - plan(t_k)
+    held = "continuous" if continuous else hold
+    if not continuous and hold == "average":
+        ff[:-1] = held_plan(problem, ref, times, allocator, T_a if lag_feedforward else 0.0) \
+            - planned_tensions(problem, ref, times[:-1], allocator)
+        held = "plan average + feedback at t_k" + (" (lag inverse)" if lag and lag_feedforward else "")
     X = np.zeros((N, x.size))
     cmds, forces = np.zeros((N, m)), np.zeros((N, m))
     taus, urs, dws = np.zeros((N, n)), np.zeros((N, m)), np.zeros((N, n))
@@ -230,6 +354,7 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         c0 = _time.perf_counter()
         t_piece, cc = ref.piece(tk)
         cmd, info = ctrl.step(q, qd, tk - t_piece, cc)
+        cmd = cmd + ff[k]
         u, clipped = tend.clip(cmd)
         t_ctrl += _time.perf_counter() - c0
         X[k], cmds[k], clipped_flags[k], dws[k] = x, cmd, clipped, d_now
@@ -245,7 +370,12 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         else:
             p = np.concatenate([[tk, t1 - tk], u, d_now, d_next])
         try:
-            x = np.asarray(F(x, p)).ravel()
+            if fine:
+                xf, xs = F(x, p)
+                x = np.asarray(xf).ravel()
+                fine_x.append(np.asarray(xs).T)
+            else:
+                x = np.asarray(F(x, p)).ravel()
         except RuntimeError as err:
             raise TotError(f"integration failed at t = {tk:.6g}: {str(err).splitlines()[-1]}") from None
         d_now = d_next
@@ -279,9 +409,13 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     outside = rn > rho
     both = outside[:-1] & outside[1:]
     dV = np.diff(V1)
-    lyap = float(np.max(dV[both])) if np.any(both) else 0.0  # negative: V1 fell at every such step
+    lyap_coarse = float(np.max(dV[both])) if np.any(both) else 0.0  # negative: V1 fell at every such step
     inside = ~outside[:-1] & ~outside[1:]
     lyap_in = float(np.max(dV[inside])) if np.any(inside) else 0.0
+    lyap, lyap_steps, lyap_up = lyap_coarse, int(np.sum(both)), int(np.sum(dV[both] > 0))
+    fine_dt = float(np.min(np.diff(times)))
+    if fine and fine_x:
+        lyap, lyap_in, lyap_steps, lyap_up, fine_dt = _fine_lyapunov(plant, ref, gains, rho, times, X, fine_x)
     eig = np.linalg.eigvalsh(M)
     m_lo, m_hi = float(eig[:, 0].min()), float(eig[:, -1].max())
     # V1(t) <= max(V1(0), m_hi rho^2 / 2) while (5) holds, so |r| <= r_sup; zdot = -Lambda z + r
@@ -300,15 +434,27 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "min_margin": float(np.min(gam)),
         "max_saturation": float(np.max(S)),
         "lyapunov_increase": lyap,
+        "lyapunov_increase_control_instants": lyap_coarse,
+        "lyapunov_steps_outside": lyap_steps,
+        "lyapunov_steps_increasing": lyap_up,
+        "lyapunov_grid_dt": fine_dt,
         "lyapunov_increase_rel": lyap / max(float(np.max(V1)), 1e-300),
         "lyapunov_increase_inside": lyap_in,
         "max_V1": float(np.max(V1)),
         "max_tension_rate": float(np.max(np.abs(np.diff(cmds, axis=0)) / dts[:, None])),
         "max_force_rate": float(np.max(np.abs(np.diff(forces, axis=0)) / dts[:, None])),
-        "max_plan_deviation_rel": float(np.max(np.abs(cmds - plan)[during]) / np.max(tend.f_y)),
+        "max_plan_deviation_rel": float(np.max(np.abs(cmds - plan - ff)[during]) / np.max(tend.f_y)),
         "max_r": float(np.max(rn)),
         "kd": kd_gain,
         "kd_required": need,
+        "kd_required_apriori": prior["kd_required"],
+        "model_error_bound_apriori": prior["d_bound"],
+        "g_bar_apriori": prior["g_bar"],
+        "apriori_parameters": prior["parameters"],
+        "condition_5": "a-priori, first order in P" if controller == "robust" else "none",
+        "condition_5_holds_apriori": bool(kd_gain >= prior["kd_required"]) if controller == "robust" else False,
+        "robust_term": robust_term,
+        "initial_error": float(np.max(np.abs(z[0]))),
         "model_error_bound": d_model,
         "disturbance_bound": dist.bound,
         "g_bar": g_bar_ref,
@@ -321,12 +467,14 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "control_time_per_step_ms": 1e3 * t_ctrl / N,
         "time_per_step_ms": 1e3 * wall / N,
         "minmax_fallbacks": ctrl.fallbacks,
+        "hold": held,
     }
     config = {"uncertainty": uncertainty, "disturbance": disturbance, "disturbance_kind": dist.kind,
               "disturbance_freq": disturbance_freq, "T_a": T_a, "seed": seed, "rate": rate or 0.0,
               "t_end": t_end, "Lambda": float(lamv[0]), "K_r_scale": float(gains.K_r[0, 0] / nom.eval("M", ref(0.0)[0])[0, 0]),
               "eps": gains.eps, "kd_factor": kd_factor, "integrator": "cvodes" if continuous else integrator,
-              "rtol": rtol, "atol": atol}
+              "rtol": rtol, "atol": atol, "hold_mode": "continuous" if continuous else hold,
+              "lag_feedforward": bool(lag and lag_feedforward and not continuous and hold == "average")}
     return SimResult(problem.name, controller, allocator, getattr(reference, "solver", "reference"), config,
                      times, Q, QD, Qd, z, r, V1, cmds, forces, plan, clipped_flags, gam, S, dt_norm, gb,
                      tend.t_min, tend.f_y, stats)

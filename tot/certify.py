@@ -25,7 +25,7 @@ from .constraints.discretization import POSITIONS
 from .constraints.limits import LIMITS
 from .hermite import at, segment_times
 from .problem import Problem
-from .result import Certificate, Profile, Result, Status
+from .result import Certificate, Profile, Residual, Result, Status
 
 
 
@@ -518,10 +518,9 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     cert.tolerance_min = float(np.min(box.tolerance)) if box.m else 0.0
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
-    res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
-    rest_ok = bool(cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
-                   and np.isfinite(_duration(s, b, a_seg, a_end, dt)))
-    cert.ok = bool(cert.violation_ratio <= 1.0 and cert.limit_violation_bound <= TOL_REL and rest_ok)
+    cert.residuals = _residuals(problem, cert, ex, resid, tau_max, s, _duration(s, b, a_seg, a_end, dt))
+    cert.decide()
+    rest_ok = all(r.ok for r in cert.residuals if r.name not in ("tension", "limits"))
     # per tendon and limit component, for the back-off of tot.solvers.base (not saved); rest_ok:
     # everything but the bounds passes
     up_seg, down_seg, limits_seg = ex.seg()
@@ -529,6 +528,30 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
                           "tolerance": box.tolerance, "rest_ok": rest_ok, "s": s,
                           "tension_hi_seg": up_seg, "tension_lo_seg": down_seg, "limits_seg": limits_seg}
     return cert
+
+
+def _residuals(problem: Problem, cert: Certificate, ex: _Excess, resid: float, tau_max: float, s,
+               duration: float) -> list[Residual]:
+    """The verdict's checks: tension bound over every segment (per tendon, against its
+    TensionBox.tolerance), limit bound (relative to the cap), allocation residual, boundary
+    speeds, a finite grid and duration."""
+    out = []
+    if problem.has_tendons:
+        s_at, tendon = ex.ratio_at if ex.ratio_at is not None else (None, None)
+        out.append(Residual("tension", "max_seg,j B_j / tol_j, B_j >= max(t_j - hi_j, lo_j - t_j) over the "
+                            "segment, tol_j = max(TOL_REL (hi_j - lo_j), floor)", cert.violation_ratio, 1.0,
+                            s=s_at, tendon=tendon))
+    worst = int(np.argmax(ex.limits_bound)) if ex.any and LIMITS else None
+    out.append(Residual("limits", "max_seg,limit bound of the excess rows +-x / cap - 1 (Limit.excess_rows) over the segment", cert.limit_violation_bound,
+                        TOL_REL, limit=LIMITS[worst].name if worst is not None and cert.limit_violation_bound > 0
+                        else None))
+    if problem.has_tendons:
+        out.append(Residual("allocation", "|G t - tau|_inf (tau = M qddot + V qdot + g)", resid,
+                            1e-6 * max(1.0, tau_max)))
+    out.append(Residual("boundary", "max(|sdot(0) - sdot_start|, |sdot(1) - sdot_end|)", cert.boundary_error, 1e-6))
+    finite = bool(np.all(np.isfinite(s)) and np.isfinite(duration))
+    out.append(Residual("finite", "s and T = sum dt finite (0: yes)", 0.0 if finite else float("inf"), 0.0))
+    return out
 
 
 def _duration(s, b, a_seg, a_end, dt=None) -> float:

@@ -89,14 +89,44 @@ class Profile:
 
 
 @dataclass
+class Residual:
+    """One named check of a certificate (as qpsolvers' ``Solution`` residuals): ``value``, the
+    worst of ``formula`` over the checked samples, passes when ``value <= tolerance`` (NaN
+    fails). Where the worst value lies: ``s``, ``tendon`` (a tendon name or ``tau[i]``),
+    ``limit`` (a registered limit's name); None where it does not apply."""
+
+    name: str
+    formula: str
+    value: float
+    tolerance: float
+    s: float | None = None
+    tendon: str | None = None
+    limit: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.value <= self.tolerance)
+
+    def summary(self) -> dict:
+        """The JSON form: the fields, non-finite numbers as null, and ``ok``."""
+        return {"name": self.name, "formula": self.formula, "value": _num(self.value),
+                "tolerance": _num(self.tolerance), "ok": self.ok, "s": _num(self.s),
+                "tendon": self.tendon, "limit": self.limit}
+
+
+@dataclass
 class Certificate:
-    """Independent check of a returned trajectory: tau recomputed from M, V, g of the model on a
-    dense resampling (positions 0, 1/4, 1/2, 3/4, 1 of every segment, so every node with the
+    """Independent check of a returned trajectory, as a list of named :class:`Residual` checks
+    (``residuals``; ``ok`` = all pass), with the figures each is made of kept as attributes.
+
+    Bang-bang results (tot.certify): tau recomputed from M, V, g of the model on a dense
+    resampling (positions 0, 1/4, 1/2, 3/4, 1 of every segment, so every node with the
     accelerations of both adjacent segments), tensions allocated by the problem's mode, and a
     bound of every excess over whole segments (samples plus a second-difference remainder)
     checked against the tolerance: per tendon max(tolerance x box width, tolerance_floor), per
     limit tolerance x its cap. ``max_violation`` and ``limit_violation`` are the excesses at the
-    points the grid solvers enforce (start, midpoint, end)."""
+    points the grid solvers enforce (start, midpoint, end). Smooth results (tot.smoothing.common)
+    add the rate residual: ``max_rate`` .. ``end_tension_error`` (NaN for bang-bang results)."""
 
     max_violation: float = float("nan")  # N, worst tension beyond the (margin-shrunk) box
     max_violation_rel: float = float("nan")  # / max f_y
@@ -121,14 +151,66 @@ class Certificate:
     tolerance_floor: float = float("nan")  # N, the absolute floor of every tendon's tolerance
     tolerance_min: float = float("nan")  # N, the smallest tendon tolerance
     samples_per_segment: int = 0  # equally spaced positions per segment (both ends included)
+    # smooth results only (the rate residual and its companions; NaN / None otherwise)
+    max_rate: float = float("nan")  # worst |tdot| / R (or |taudot| / tau_rate)
+    worst_rate_s: float | None = None
+    worst_rate_tendon: str | None = None
+    rate_fd_error: float = float("nan")  # |analytic - finite-difference rate| / R, worst
+    tension_jump: float = float("nan")  # N, worst jump of t between neighbouring samples beyond the slope
+    rate_jump: float = float("nan")  # worst |tdot_k+1 - tdot_k| / R between neighbouring samples
+    end_tension_error: float = float("nan")  # N, |t - static allocation| at fixed ends
+    residuals: list[Residual] = field(default_factory=list)  # the checks; ok = all pass
+
+    OPTIONAL = ("worst_s", "worst_tendon", "bound_s", "bound_tendon", "worst_rate_s", "worst_rate_tendon")
+
+    def residual(self, name: str) -> Residual:
+        """The residual called ``name`` (KeyError if this certificate has none)."""
+        for r in self.residuals:
+            if r.name == name:
+                return r
+        raise KeyError(f"{name!r}: not a residual of this certificate "
+                       f"({', '.join(r.name for r in self.residuals) or 'none'})")
+
+    def failed(self) -> list[Residual]:
+        """The residuals that do not pass."""
+        return [r for r in self.residuals if not r.ok]
+
+    def decide(self) -> bool:
+        """Set and return ``ok``: every residual passes (none: not certified)."""
+        self.ok = bool(self.residuals) and all(r.ok for r in self.residuals)
+        return self.ok
+
+    def summary(self) -> dict:
+        """The JSON form (keys are a contract): every field, non-finite floats as null, the
+        residuals as a list of dicts (:meth:`Residual.summary`)."""
+        out = {}
+        for k in self.__dataclass_fields__:
+            v = getattr(self, k)
+            out[k] = [r.summary() for r in v] if k == "residuals" else (_num(v) if isinstance(v, float) else v)
+        return out
+
+    @classmethod
+    def from_summary(cls, d: dict) -> Certificate:
+        """The certificate of a saved summary (null: NaN, or None where a field is optional)."""
+        kw = {k: (float("nan") if v is None and k not in cls.OPTIONAL else v)
+              for k, v in d.items() if k in cls.__dataclass_fields__ and k != "residuals"}
+        kw["residuals"] = [Residual(r["name"], r["formula"], _nan(r["value"]), _nan(r["tolerance"]), r.get("s"),
+                                    r.get("tendon"), r.get("limit")) for r in d.get("residuals") or ()]
+        return cls(**kw)
 
     def __repr__(self) -> str:
         if not self.samples:
             return "Certificate(not checked)"
         verdict = "ok" if self.ok else "FAILED"
         where = f" at s = {self.worst_s:.4g} ({self.worst_tendon})" if self.worst_s is not None else ""
+        failed = "".join(f", {r.name} {r.value:.3g} > {r.tolerance:.3g}" for r in self.failed())
         return (f"Certificate({verdict}: violation {self.max_violation:.2e} N{where}, residual "
-                f"{self.max_residual:.1e}, boundary error {self.boundary_error:.1e}, {self.samples} samples)")
+                f"{self.max_residual:.1e}, boundary error {self.boundary_error:.1e}, {self.samples} samples"
+                f"{failed})")
+
+
+def _nan(x):
+    return float("nan") if x is None else float(x)
 
 
 @dataclass
@@ -188,7 +270,6 @@ class Result:
 
     def summary(self) -> dict:
         """The JSON summary (keys are a contract: add freely, never rename or drop)."""
-        cert = asdict(self.certificate)
         return {
             "solver": self.solver,
             "allocation": self.allocation,
@@ -200,7 +281,7 @@ class Result:
             "switch_point_details": [asdict(sp) for sp in self.switch_points],
             "message": self.message,
             "fail_s": self.fail_s,
-            "certificate": {k: _num(v) if isinstance(v, float) else v for k, v in cert.items()},
+            "certificate": self.certificate.summary(),
             **{k: v for k, v in self.extra.items() if isinstance(v, (int, float, str, bool, type(None)))},
         }
 

@@ -127,6 +127,18 @@ def _no_constant(name: str):
     raise ValueError(f"{name} is not a number in a tot summary")
 
 
+def _number_or_null(v) -> bool:
+    return v is None or isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _residual_ok(r) -> bool:
+    """A saved tot.result.Residual: name and formula strings, value and tolerance numbers (or
+    null), s a number or null, tendon and limit strings or null."""
+    return (isinstance(r, dict) and isinstance(r.get("name"), str) and isinstance(r.get("formula"), str)
+            and all(x in r and _number_or_null(r[x]) for x in ("value", "tolerance"))
+            and _number_or_null(r.get("s")) and all(r.get(x) is None or isinstance(r[x], str) for x in ("tendon", "limit")))
+
+
 def _check_certificate(path: Path, k: int, cert: dict) -> None:
     from .result import Certificate
 
@@ -136,7 +148,9 @@ def _check_certificate(path: Path, k: int, cert: dict) -> None:
         if key not in cert:
             continue
         v, typ = cert[key], str(f.type)
-        if typ == "bool":
+        if key == "residuals":
+            good = isinstance(v, list) and all(_residual_ok(r) for r in v)
+        elif typ == "bool":
             good = isinstance(v, bool)
         elif typ == "int":
             good = isinstance(v, int) and not isinstance(v, bool)

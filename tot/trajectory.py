@@ -367,9 +367,7 @@ def load_result(directory: str | Path, solver: str | None = None):
         problem = problem.replace(allocation=e["allocation"])
     z = read_samples(npz, problem.model.n, problem.model.m)
     check_samples(npz, z, float(e["duration"]), problem)
-    optional = ("worst_s", "worst_tendon", "bound_s", "bound_tendon")  # None stays None
-    cert = Certificate(**{k: (float("nan") if v is None and k not in optional else v)
-                          for k, v in e["certificate"].items() if k in Certificate.__dataclass_fields__})
+    cert = Certificate.from_summary(e["certificate"])
     res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL, duration=float(e["duration"]),
                  solve_time_s=float("nan") if e["solve_time_s"] is None else float(e["solve_time_s"]),
                  message=e["message"],

@@ -17,7 +17,8 @@ from ..certify import Samples
 from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, SpecError, TotError
 from ..problem import Problem
-from ..result import Certificate, Result, Status
+from ..result import Certificate, Residual, Result, Status
+from ..validate import check_rate_bound
 from .rates import rate_coeffs, static_tensions
 
 TOL_REL = 1e-6  # tension box: <= 1e-6 f_y; rates: <= (1 + 1e-6) R
@@ -73,8 +74,7 @@ def make_setup(problem: Problem, rate=None, free_ends: bool = False) -> Setup:
     m = problem.model.m
     R = _rate_vector(rate if rate is not None else problem.tension_rate, m, "rate")
     tau_rate = problem.tau_rate
-    if R is None and tau_rate is None:
-        raise SpecError("no rate bound: give --rate R or limits.tension_rate / limits.tau_rate in the spec")
+    check_rate_bound(R, None, tau_rate)
     if R is not None and m == 0:
         raise SpecError("rate: the problem has no tendons; bound limits.tau_rate instead")
     lo, hi = problem.tension_box() if m else (np.zeros(0), np.zeros(0))
@@ -198,21 +198,6 @@ class Trajectory:
     extra: dict = field(default_factory=dict)
 
 
-@dataclass
-class SmoothCertificate(Certificate):
-    """The bang-bang certificate's tension and limit checks plus the rate checks: |tdot_j| / R_j
-    and |taudot_i| / tau_rate_i on a resampling 10x denser than the evaluation grid (<= 1 + 1e-6),
-    the same rates by finite differences of t(time) (reported), and continuity of t and tdot."""
-
-    max_rate: float = float("nan")  # worst |tdot| / R (or |taudot| / tau_rate)
-    worst_rate_s: float | None = None
-    worst_rate_tendon: str | None = None
-    rate_fd_error: float = float("nan")  # |analytic - finite-difference rate| / R, worst
-    tension_jump: float = float("nan")  # N, worst jump of t between neighbouring samples beyond the slope
-    rate_jump: float = float("nan")  # worst |tdot_k+1 - tdot_k| / R between neighbouring samples
-    end_tension_error: float = float("nan")  # N, |t - static allocation| at fixed ends
-
-
 def evaluate(setup: Setup, traj: Trajectory):
     """Tensions, rates (eq. 9), tau and its rate, q, qdot, qddot at the samples."""
     problem = setup.problem
@@ -228,18 +213,22 @@ def evaluate(setup: Setup, traj: Trajectory):
     return out
 
 
-def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
+def certify_smooth(setup: Setup, traj: Trajectory) -> Certificate:
     """Check a densely resampled trajectory independently of the formulation's NLP: tau by the
     model's inverse dynamics (not the path coefficients), least-squares tensions by
     ``allocation.least_squares_batch``, free tensions checked for G t = tau; rates by eq. 9 and
-    by finite differences of t(time)."""
+    by finite differences of t(time). The bang-bang certificate's residuals (tension, allocation,
+    limits, boundary) plus the end tensions and the rate residual: |tdot_j| / R_j and
+    |taudot_i| / tau_rate_i on a resampling 10x denser than the evaluation grid (<= 1 + 1e-6);
+    reported beside them, the same rates by finite differences of t(time) and the continuity of
+    t and tdot."""
     problem, model = setup.problem, setup.problem.model
     ev = evaluate(setup, traj)
     tau_id, G = model.mapped("inverse_dynamics", len(traj.s))(ev["q"].T, ev["qdot"].T, ev["qddot"].T)
     tau_id, G = np.asarray(tau_id).T, model.unstack_G(G, len(traj.s))
-    cert = SmoothCertificate(samples=len(traj.s), tolerance=TOL_REL)
+    cert = Certificate(samples=len(traj.s), tolerance=TOL_REL)
     scale = float(np.max(model.t_max)) if setup.m else 1.0
-    ok = True
+    checks = []
     if setup.m:
         t = ev["t"]
         if setup.free_allocation:
@@ -255,7 +244,11 @@ def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
         if cert.max_violation > 0:
             cert.worst_s, cert.worst_tendon = float(traj.s[k]), model.tendon_names[j]
         cert.max_residual = resid
-        ok &= cert.max_violation_rel <= TOL_REL and resid <= 1e-6 * max(1.0, float(np.max(np.abs(tau_id))))
+        checks.append(Residual("tension", "max_k,j max(t_j - hi_j, lo_j - t_j) / max t_max", cert.max_violation_rel,
+                               TOL_REL, s=cert.worst_s, tendon=cert.worst_tendon))
+        checks.append(Residual("allocation", "|G t - tau|_inf (tau by inverse dynamics)" if setup.free_allocation
+                               else "|t_ls - t|_inf (t_ls: least squares of tau by inverse dynamics)", resid,
+                               1e-6 * max(1.0, float(np.max(np.abs(tau_id))))))
         # continuity: no jump between neighbours beyond what the rates explain
         dt = np.diff(traj.time)[:, None]
         predicted = 0.5 * (ev["t_rate"][1:] + ev["t_rate"][:-1]) * dt
@@ -268,7 +261,8 @@ def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
         if setup.fixed_end:
             ends.append(np.max(np.abs(ev["t"][-1] - setup.t_end)))
         cert.end_tension_error = float(max(ends)) if ends else 0.0
-        ok &= cert.end_tension_error <= 1e-6 * scale
+        checks.append(Residual("end_tensions", "|t - static allocation|_inf at the fixed ends",
+                               cert.end_tension_error, 1e-6 * scale))
     rel, where = [], []
     if setup.rate is not None:
         r = np.abs(ev["t_rate"]) / setup.rate
@@ -284,14 +278,18 @@ def certify(setup: Setup, traj: Trajectory) -> SmoothCertificate:
     k, j = np.unravel_index(np.argmax(allr), allr.shape)
     cert.max_rate = float(allr[k, j])
     cert.worst_rate_s, cert.worst_rate_tendon = float(traj.s[k]), where[j]
-    ok &= cert.max_rate <= 1 + TOL_REL
+    checks.append(Residual("rate", "max_k,j |tdot_j| / R_j, |taudot_i| / tau_rate_i (eq. 9)", cert.max_rate,
+                           1 + TOL_REL, s=cert.worst_rate_s, tendon=cert.worst_rate_tendon))
     x = Samples(ev["q"], ev["qdot"], ev["qddot"], tau_id, G)
     cert.limit_violation = max([0.0] + [lim.excess(problem, x) for lim in active_limits(problem)])
     cert.sdot_start, cert.sdot_end = float(traj.sdot[0]), float(traj.sdot[-1])
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end),
                               abs(traj.s[0]), abs(traj.s[-1] - 1.0))
-    ok &= cert.limit_violation <= TOL_REL and cert.boundary_error <= 1e-6
-    cert.ok = bool(ok)
+    checks.append(Residual("limits", "max_k,limit +-x / cap - 1 (Limit.excess)", cert.limit_violation, TOL_REL))
+    checks.append(Residual("boundary", "max(|sdot(0) - sdot_start|, |sdot(T) - sdot_end|, |s(0)|, |s(T) - 1|)",
+                           cert.boundary_error, 1e-6))
+    cert.residuals = checks
+    cert.decide()
     return cert
 
 
@@ -310,7 +308,7 @@ def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: T
     if setup.m:
         res.tensions = ev["t"]
         res.saturation = problem.box.saturation(ev["t"])
-    cert = certify(setup, dense)
+    cert = certify_smooth(setup, dense)
     res.certificate = cert
     res.extra = {"method": extra.pop("method"), "max_rate": cert.max_rate, "max_violation": cert.max_violation,
                  "bang_bang_duration": float(reference.duration) if reference is not None else float("nan"),

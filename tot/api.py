@@ -1,12 +1,8 @@
 """The one-call Python entry point: ``tot.solve(problem, solver=..., grid=...)``."""
 from __future__ import annotations
 
-import inspect
-
 from .problem import Problem
 from .result import Result
-
-_NOT_OPTIONS = {"self", "problem", "grid"}
 
 
 def solve_options(solver) -> list[str]:
@@ -14,24 +10,19 @@ def solve_options(solver) -> list[str]:
 
     ``solver`` is a name ("integrator", ...) or a Solver instance."""
     from .solvers.base import get_solver
+    from .validate import solver_options
 
-    if isinstance(solver, str):
-        solver = get_solver(solver)
-    params = inspect.signature(type(solver).profile).parameters.values()
-    return [p.name for p in params if p.name not in _NOT_OPTIONS
-            and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    return solver_options(get_solver(solver) if isinstance(solver, str) else solver)
 
 
 def check_options(solver, options: dict) -> None:
-    """Raise TypeError naming the valid options if ``options`` has a key the solver ignores."""
-    if not options:  # nothing to check (inspect.signature costs milliseconds per solve)
-        return
-    valid = solve_options(solver)
-    unknown = sorted(set(options) - set(valid))
-    if unknown:
-        name = solver if isinstance(solver, str) else solver.name
-        raise TypeError(f"{name}: unknown option{'s' if len(unknown) > 1 else ''} "
-                        f"{', '.join(map(repr, unknown))}; valid options: {', '.join(valid) or '(none)'}")
+    """Raise TypeError naming the valid options if ``options`` has a key the solver (a name or a
+    Solver instance) ignores."""
+    from .solvers.base import get_solver
+    from .validate import check_options as check
+
+    if options:
+        check(get_solver(solver) if isinstance(solver, str) else solver, options)
 
 
 def solve(problem: Problem | str, solver: str = "integrator", grid: int = 1000, **options) -> Result:
@@ -48,10 +39,6 @@ def solve(problem: Problem | str, solver: str = "integrator", grid: int = 1000, 
 
     if not isinstance(problem, Problem):
         problem = Problem.from_file(problem)
-    if not isinstance(grid, int) or isinstance(grid, bool) or grid < 2:
-        raise ValueError(f"grid: need an integer number of segments >= 2, got {grid!r}")
-    s = get_solver(solver)
-    check_options(s, options)
-    res = s.solve(problem, grid=grid, **options)
+    res = get_solver(solver).solve(problem, grid=grid, **options)  # validated there (tot.validate)
     res.problem = problem
     return res

@@ -10,6 +10,7 @@ from ..errors import SpecError, TotError
 from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Status, write_json
+from ..validate import check_grid
 from . import ui
 from .common import load
 
@@ -76,8 +77,7 @@ def _check(args) -> None:
         raise SpecError(f"--bandwidth: must be positive, got {args.bandwidth}")
     if args.tendon_lag is not None and not (args.tendon_lag >= 0 and math.isfinite(args.tendon_lag)):
         raise SpecError(f"--tendon-lag: must be >= 0, got {args.tendon_lag}")
-    if args.grid < 2:
-        raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+    check_grid(args.grid, "--grid")
 
 
 def _kd(text):

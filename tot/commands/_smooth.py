@@ -12,6 +12,7 @@ from ..problem import Problem
 from ..result import Result, Status, write_json
 from ..solvers.base import get_solver
 from ..spec import SpecError
+from ..validate import check_rate_bound
 from . import ui
 from .common import certified, has_duration, load, problem_line, solver_status, spec_path, status_keys
 
@@ -71,8 +72,7 @@ def run(args) -> int:
     js = JsonTarget(args.json)  # output locations are checked before any model is built
     path = spec_path(args.spec)
     spec = load(args.spec)
-    if rates is None and spec.limits.tension_rate is None and spec.limits.tau_rate is None:
-        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
+    check_rate_bound(rates, spec.limits.tension_rate, spec.limits.tau_rate)
     target = OutputDir(args.out, default=Path("tot_out") / safe_name(spec.name), owner="smooth")
     problem = Problem.from_spec(spec)
     problem.require_path()

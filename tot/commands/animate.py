@@ -5,6 +5,7 @@ import time
 from pathlib import Path
 
 from ..errors import SpecError, TotError
+from ..validate import check_grid
 
 
 def register(sub) -> None:
@@ -42,8 +43,8 @@ def run(args) -> int:
         from ..problem import Problem
         from .common import spec_path
 
-        if args.grid is not None and args.grid < 2:
-            raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+        if args.grid is not None:
+            check_grid(args.grid, "--grid")
         from ..spec import load_spec
 
         path = spec_path(args.source)

@@ -63,7 +63,9 @@ def run(args) -> int:
     if args.knots is not None and args.knots < 4:
         raise SpecError(f"--knots: need at least 4, got {args.knots}")
     if args.tension_rate is None and _no_rate_in_spec(args.spec):
-        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
+        from ..validate import NO_RATE
+
+        raise SpecError(NO_RATE)
     from ._smooth import run as _run
 
     return _run(args)

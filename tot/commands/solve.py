@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..errors import SpecError
 from ..output import JsonTarget, OutputDir, safe_name
+from ..validate import check_grid
 from . import ui
 from .common import load, spec_path
 
@@ -28,7 +29,6 @@ class SolverChoices:
 
 SOLVER_CHOICES = SolverChoices()
 ALLOCATION_CHOICES = ("free", "minmax", "least_squares")  # = tot.spec.ALLOCATIONS (tested; spec.py is heavy)
-MAX_GRID = 200_000
 
 
 def register(sub) -> None:
@@ -142,8 +142,7 @@ def add_duration_gaps(results: list[Result]) -> None:
 
 
 def run(args) -> int:
-    if not 2 <= args.grid <= MAX_GRID:
-        raise SpecError(f"--grid: need 2 to {MAX_GRID} segments, got {args.grid}")
+    check_grid(args.grid, "--grid")
     if args.dt is not None and not (args.dt > 0 and math.isfinite(args.dt)):
         raise SpecError(f"--dt: need a positive time step, got {args.dt}")
     if args.dt is not None and not args.export:

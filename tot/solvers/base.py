@@ -79,9 +79,9 @@ class Solver(ABC):
     def solve(self, problem: Problem, grid: int = 1000, **options) -> Result:
         """Profile, certify, and never raise for an infeasible or failed problem (an unknown
         option is a programming error: TypeError naming the valid ones)."""
-        from ..api import check_options
+        from ..validate import check_solve
 
-        check_options(self, options)
+        grid = check_solve(self, problem, grid, options)  # validation once (tot.validate)
         if problem.allocation not in self.allocations:
             return Result(self.name, problem.allocation, grid, Status.FAILED, extra={"unsupported": True},
                           message=f"{self.name} does not support allocation {problem.allocation!r}")

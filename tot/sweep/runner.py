@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from ..errors import SpecError
+from ..validate import check_grid
 from .cluster import open_client, probe
 from .evaluate import COLUMNS, STATUSES, _row, evaluate
 from .space import Candidate, Param, candidates
@@ -83,8 +83,7 @@ def run_sweep(base: dict, params: list[Param], out: str | Path, *, solver: str =
     """
     from ..solvers.base import get_solver
 
-    if grid < 2:
-        raise SpecError(f"--grid: need at least 2 segments, got {grid}")
+    check_grid(grid, "--grid")
     if scheduler and client is None:
         probe(scheduler)  # nothing there speaks Dask: a SpecError within seconds, before OUT/ is made
     get_solver(solver)  # unknown or unavailable solver: fail here, not in every worker

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from tot.allocation.box import FLOOR_ULPS, TOL_REL, TensionBox
-from tot.certify import _bound, certify
+from tot.certify import certify
+from tot.segment_bound import segment_bound as _bound
 from tot.problem import Problem
 from tot.solvers.base import get_solver, solver_names
 

@@ -106,15 +106,15 @@ def test_least_squares_node_tensions_from_the_certificate(problems_dir, monkeypa
     prof = get_solver("reachability").profile(p, 60)
     monkeypatch.setattr(C, "CHUNK", 7)
     res = C.finish(p, "reachability", 60, prof, 0.0)
-    tau, G = C._dynamics(p, res.q, res.qdot, res.qddot)
-    t, S = C._tensions_finite(p, G, tau)
+    tau, G = C.dynamics(p, res.q, res.qdot, res.qddot)
+    t, S = C.tensions_finite(p, G, tau)
     assert np.array_equal(res.tensions, t) and np.array_equal(res.saturation, S)
     assert np.isfinite(t).all()
 
 
 def test_least_squares_batch_reuses_equal_G_bit_for_bit(rng):
     """Runs of equal G (signed zeros told apart): the same t and ok as every point on its own."""
-    from tot.allocation._simplex import _least_squares_batch
+    from tot.allocation._least_squares import _least_squares_batch
 
     G = rng.standard_normal((90, 3, 5))
     G[1::3] = G[0::3]
@@ -160,7 +160,8 @@ def test_least_squares_batch_equals_the_svd(rng):
 def test_minmax_batch_one_joint_two_tendons(rng):
     """n = 1, m = 2 (fig2's systems): the scalar branch of _minmax_rho1_batch is the generic QR null
     space (_null_qr) and 1-D minimum bit for bit, and agrees with the call per point (SVD)."""
-    from tot.allocation._simplex import _minmax_1d_batch, _minmax_rho1_batch, _null_qr
+    from tot.allocation._qr import _null_qr
+    from tot.allocation._simplex import _minmax_1d_batch, _minmax_rho1_batch
 
     G = rng.standard_normal((80, 1, 2)) * 10.0 ** rng.uniform(-3, 3, (80, 1, 1))
     G[3, 0, 0] = 0.0

@@ -16,7 +16,7 @@ PUBLIC = ["tot", "tot.problem", "tot.result", "tot.trajectory", "tot.api", "tot.
 # pdoc cannot evaluate these string annotations (names imported inside functions, or a
 # NamedTuple's generated __init__, whose globals are not the module's); the page shows them as
 # written. Any other warning fails the test.
-KNOWN_ANNOTATIONS = [r"for tot\.certify\.Samples\.__init__\. Import of np failed",
+KNOWN_ANNOTATIONS = [r"for tot\.recompute\.Recomputed\.__init__\. Import of np failed",
                      r"for tot\.model\.Model\.mapped\. Import of ca failed"]
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tot.certify import _inverse_dynamics
+from tot.recompute import inverse_dynamics as _inverse_dynamics
 from tot import allocation as alloc
 from tot.cli import main
 from tot.problem import Problem

@@ -125,7 +125,7 @@ def test_every_error_listed_one_per_line():
 
 def test_big_spec_uses_libyaml(tmp_path):
     """Big specs (many waypoints) are parsed by libyaml (CSafeLoader, ~30x PyYAML's own)."""
-    from tot import spec as spec_module
+    from tot.spec import load as spec_module
 
     if hasattr(yaml, "CSafeLoader"):
         assert issubclass(spec_module._SpecLoader, yaml.CSafeLoader)

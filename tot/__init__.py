@@ -31,7 +31,7 @@ _LAZY = {
     "Certificate": "tot.result",
     "Status": "tot.result",
     "Trajectory": "tot.trajectory",
-    "load_result": "tot.trajectory",
+    "load_result": "tot.saved",
     "get_solver": "tot.solvers.base",
     "solver_names": "tot.solvers.base",
     "solve": "tot.api",

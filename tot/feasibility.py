@@ -24,16 +24,14 @@ such a point with speed), so that alone is not an error.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
+from .allocation.highs import linprog_highs  # noqa: F401 - its former home: importable from here too
 from .errors import InfeasibleError
 from .problem import Problem
+from .rank import RANK_TOL, TABLE, _drops, rank_drops, rank_scale  # noqa: F401 - the same
 
-TABLE = 500  # table intervals (rank minima are refined between the points)
 STATIC_TABLE = 400  # points of the static-holding profile (computed only for a diagnosis)
-RANK_TOL = 1e-9  # smallest singular value against the largest one anywhere on the path
 
 
 class Diagnosis:
@@ -160,65 +158,10 @@ def check_rank_refined(problem: Problem, c) -> None:
             raise InfeasibleError(msg, s=x)
 
 
-def rank_drops(problem: Problem) -> list:
-    """The s where G drops rank on the path (the precheck's, or the same scan of a TABLE table:
-    cached on the problem); [] without tendons."""
-    if not problem.has_tendons or problem.path is None:
-        return []
-    return _rank_cache(problem)[0]
-
-
-def rank_scale(problem: Problem) -> float | None:
-    """The largest singular value of G on the path where G drops rank somewhere, else None. A
-    rank test against it (RANK_TOL times it: an absolute threshold, so G = 1e-17 at theta = 0 is
-    0) replaces each point's own relative one there."""
-    return _rank_cache(problem)[1] if rank_drops(problem) else None
-
-
-def _rank_cache(problem: Problem):
-    cached = problem.__dict__.get("_rank_drops")
-    if cached is None:
-        s = np.linspace(0.0, 1.0, TABLE + 1)
-        cached = _drops(problem, s, problem.coeffs(s).G)
-        object.__setattr__(problem, "_rank_drops", cached)
-    return cached
-
-
-def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> tuple[list, float]:
-    """(the table points and refined local minima where sigma_min(G) <= RANK_TOL * sigma_max,
-    sigma_max: the largest singular value of G on the table)."""
-    sv = np.linalg.svd(G, compute_uv=False)
-    scale = float(np.max(sv[:, 0]))
-    if not np.isfinite(scale) or scale <= 0:
-        raise InfeasibleError("G = 0 on the whole path: the tendons produce no generalized force", s=0.0)
-    lo = sv[:, -1]
-    cand = np.nonzero((lo <= np.r_[np.inf, lo[:-1]]) & (lo <= np.r_[lo[1:], np.inf]) & (lo < 0.05 * scale))[0]
-    path, model = problem.path, problem.model
-
-    def smin(x: float) -> float:
-        Gx = model.G_batch(path(np.array([x]), 0))[0]
-        return float(np.linalg.svd(Gx, compute_uv=False)[-1])
-
-    hits = []
-    for i in cand:
-        x, v = float(s[i]), float(lo[i])
-        if v > RANK_TOL * scale:
-            from scipy.optimize import minimize_scalar
-
-            # in u = x - s_i: Brent's relative x tolerance is then ~1e-12 of the table step
-            r = minimize_scalar(lambda u: smin(s[i] + u), bounds=(s[max(i - 1, 0)] - s[i], s[min(i + 1, len(s) - 1)] - s[i]),
-                                method="bounded", options={"xatol": 1e-15})
-            if r.fun < v:
-                x, v = float(s[i] + r.x), float(r.fun)
-        if v <= RANK_TOL * scale:
-            hits.append(x)
-    return hits, scale
-
-
 def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):
     """S (N,) of the tensions that hold the path at rest (tau = g), by the allocation mode (the
     least S over all t with G t = g for free / minmax), and the tendon at that S."""
-    from .certify import tensions_for
+    from .recompute import tensions_for
 
     t, S = tensions_for(problem, G, g_s)
     t_min, t_max = problem.model.t_min, problem.model.t_max
@@ -335,60 +278,6 @@ def accel_range(problem: Problem, s: float, b: float):
             out.append((-sense * np.inf, None))
     (f, t_f), (g, t_g) = out
     return f, g, t_f, t_g
-
-
-class _LP(NamedTuple):
-    status: int  # as scipy's linprog: 0 optimal, 2 infeasible, 3 unbounded, 4 other
-    x: np.ndarray | None
-
-
-def linprog_highs(c, A_ub=None, b_ub=None, A_eq=None, b_eq=None, bounds=None) -> _LP:
-    """``scipy.optimize.linprog(c, A_ub, b_ub, A_eq, b_eq, bounds, method="highs")`` on highspy
-    directly, with the same model (rows A_ub x <= b_ub, then A_eq x = b_eq; the nonzeros by
-    column), HiGHS's defaults (dual simplex, presolve) and scipy's status codes. Importing
-    scipy.optimize costs about half a second of every ``tot solve``; highspy a twentieth."""
-    import highspy
-
-    from .allocation.highs import quiet_highs
-
-    inf = highspy.kHighsInf
-    c = np.asarray(c, dtype=float)
-    nv = len(c)
-    blocks, lo, hi = [], [], []
-    if A_ub is not None:
-        blocks.append(np.asarray(A_ub, dtype=float).reshape(-1, nv))
-        hi.append(np.asarray(b_ub, dtype=float))
-        lo.append(np.full(len(hi[-1]), -np.inf))
-    if A_eq is not None:
-        blocks.append(np.asarray(A_eq, dtype=float).reshape(-1, nv))
-        lo.append(np.asarray(b_eq, dtype=float))
-        hi.append(lo[-1])
-    A = np.vstack(blocks) if blocks else np.zeros((0, nv))
-    bounds = [(0.0, None)] * nv if bounds is None else bounds
-    col_lo = np.array([-np.inf if b[0] is None else float(b[0]) for b in bounds])
-    col_hi = np.array([np.inf if b[1] is None else float(b[1]) for b in bounds])
-
-    def finite(v):
-        return np.where(np.isposinf(v), inf, np.where(np.isneginf(v), -inf, v))
-
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = nv, A.shape[0]
-    lp.col_cost_ = c
-    lp.col_lower_, lp.col_upper_ = finite(col_lo), finite(col_hi)
-    lp.row_lower_ = finite(np.concatenate(lo)) if lo else np.zeros(0)
-    lp.row_upper_ = finite(np.concatenate(hi)) if hi else np.zeros(0)
-    nz = A.T != 0  # column by column, the structural nonzeros (as scipy's csc_array)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = np.r_[0, np.cumsum(nz.sum(axis=1))].astype(np.int32)
-    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
-    lp.a_matrix_.value_ = A.T[nz]
-    h = quiet_highs(highspy)
-    h.passModel(lp)
-    h.run()
-    st, S = h.getModelStatus(), highspy.HighsModelStatus
-    if st == S.kOptimal:
-        return _LP(0, np.asarray(h.getSolution().col_value, dtype=float))
-    return _LP({S.kInfeasible: 2, S.kModelError: 2, S.kUnbounded: 3}.get(st, 4), None)
 
 
 def _at_bounds(problem: Problem, t) -> str:

@@ -143,7 +143,7 @@ class Certificate:
     ok: bool = False
     tolerance: float = 1e-6  # per tendon x the width of its box; per limit x its cap
     # the verdict (tot.certify): a bound of the excess over whole segments, not only at samples
-    max_violation_bound: float = float("nan")  # N, worst tension excess anywhere (tot.certify._bound)
+    max_violation_bound: float = float("nan")  # N, worst tension excess anywhere (tot.segment_bound)
     violation_ratio: float = float("nan")  # worst bound / that tendon's tolerance: ok needs <= 1
     limit_violation_bound: float = float("nan")  # worst relative limit excess anywhere: ok needs <= tolerance
     bound_s: float | None = None  # segment midpoint of the worst ratio when it exceeds 1

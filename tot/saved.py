@@ -23,7 +23,7 @@ from typing import Annotated, Literal, Union
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import SpecError, TotError
 
 SUMMARY_MAX_BYTES = 64 * 2**20  # a summary is a few kB per solver
 # tot's own results agree to 0 .. 1.1e-16 (relative to T) on the node times, to 0 .. 3.6e-15 on
@@ -275,3 +275,42 @@ def _short(x) -> str:
 
 
 __all__ = ["ARRAYS", "RTOL", "check_samples", "check_spec", "read_samples", "read_summary", "spec_digest"]
+
+
+def load_result(directory: str | Path, solver: str | None = None):
+    """A Result rebuilt from a ``tot solve`` output directory (summary.json and
+    samples_<solver>.npz), with its problem attached (from spec.yaml in the directory, else the
+    spec path recorded in summary.json). ``solver`` defaults to the first optimal one.
+
+    Everything read is checked first (tot.saved: the summary's schema, the spec against the
+    digest stored at solve time, the samples' shapes and values against the spec and the
+    summary): a broken or tampered directory is a SpecError in one line."""
+    from .problem import Problem
+    from .result import Certificate, Result, Status, SwitchPoint
+    from .spec import load_spec
+
+    d = Path(directory)
+    summary = read_summary(d / "summary.json")
+    entries = [r for r in summary["results"] if r["status"] == "optimal" and (solver is None or r["solver"] == solver)]
+    if not entries:
+        raise TotError(f"{d}: no optimal result" + (f" of solver {solver!r}" if solver else ""))
+    e = entries[0]
+    npz = d / f"samples_{e['solver']}.npz"
+    if not npz.is_file():
+        raise SpecError(f"{npz}: missing")
+    spec_file = d / "spec.yaml"
+    spec = load_spec(spec_file if spec_file.exists() else summary["problem"]["spec"])
+    problem = Problem.from_spec(spec)
+    check_spec(d, summary, spec, problem)
+    if e["allocation"] != problem.allocation:
+        problem = problem.replace(allocation=e["allocation"])
+    z = read_samples(npz, problem.model.n, problem.model.m)
+    check_samples(npz, z, float(e["duration"]), problem)
+    cert = Certificate.from_summary(e["certificate"])
+    res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL, duration=float(e["duration"]),
+                 solve_time_s=float("nan") if e["solve_time_s"] is None else float(e["solve_time_s"]),
+                 message=e["message"],
+                 switch_points=[SwitchPoint(sp["s"], sp["sdot"], sp["kind"]) for sp in e["switch_point_details"]],
+                 certificate=cert, **z)
+    res.problem = problem
+    return res

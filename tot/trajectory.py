@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpecError, TotError
+from .errors import TotError
 
 UNITS_ANGLE = ("rad", "rad/s", "rad/s^2", "N m")
 UNITS_LENGTH = ("m", "m/s", "m/s^2", "N")
@@ -112,13 +112,13 @@ class Samples:
 
     def write_json(self, path: str | Path) -> Path:
         """{"meta", "coords", "tendons", "units": {name: unit}, "data": {name: [values]}}."""
-        from .result import write_json
+        from .output import write_text
 
         cols = self.columns()
         payload = {"meta": self.meta, "coords": list(self.coords), "tendons": list(self.tendons),
                    "units": {k: u for k, (u, _) in cols.items()},
                    "data": {k: [None if not math.isfinite(x) else float(x) for x in v] for k, (_, v) in cols.items()}}
-        write_json(path, payload)
+        write_text(path, json.dumps(payload, indent=2))  # atomic (as tot.result.write_json)
         return Path(path)
 
 
@@ -149,9 +149,7 @@ class Trajectory:
     return single arrays. ``traj.resample(dt)`` evaluates on a uniform time grid."""
 
     def __init__(self, result, problem=None, tensions: str = "model"):
-        from .result import Status
-
-        if result.status != Status.OPTIMAL or len(result.s) < 2:
+        if result.status != "optimal" or len(result.s) < 2:  # (tot.result.Status is a str)
             raise TotError(f"{result.solver}: no trajectory for a {result.status.value} result")
         if tensions not in ("model", "interp"):
             raise ValueError(f"tensions: 'model' or 'interp', got {tensions!r}")
@@ -247,7 +245,7 @@ class Trajectory:
         N = len(q)
         if not p.needs_dynamics:
             return np.full_like(q, np.nan), np.zeros((N, 0)), np.full(N, np.nan)
-        from .certify import _dynamics
+        from .recompute import dynamics as _dynamics
 
         tau, G = _dynamics(p, q, qdot, qddot)  # the certificate's inverse dynamics (one batch call)
         if not p.has_tendons:
@@ -255,7 +253,7 @@ class Trajectory:
         if self.mode == "interp":
             ten, sat = self._interp_tensions(t)
             return tau, ten, sat
-        from .certify import tensions_for
+        from .recompute import tensions_for
 
         ten, sat = tensions_for(p, G, tau)
         return tau, ten, sat
@@ -336,42 +334,3 @@ class Trajectory:
 
 
 # ---------------------------------------------------------------------- saved results
-
-def load_result(directory: str | Path, solver: str | None = None):
-    """A Result rebuilt from a ``tot solve`` output directory (summary.json and
-    samples_<solver>.npz), with its problem attached (from spec.yaml in the directory, else the
-    spec path recorded in summary.json). ``solver`` defaults to the first optimal one.
-
-    Everything read is checked first (tot.saved: the summary's schema, the spec against the
-    digest stored at solve time, the samples' shapes and values against the spec and the
-    summary): a broken or tampered directory is a SpecError in one line."""
-    from .problem import Problem
-    from .result import Certificate, Result, Status, SwitchPoint
-    from .saved import check_samples, check_spec, read_samples, read_summary
-    from .spec import load_spec
-
-    d = Path(directory)
-    summary = read_summary(d / "summary.json")
-    entries = [r for r in summary["results"] if r["status"] == "optimal" and (solver is None or r["solver"] == solver)]
-    if not entries:
-        raise TotError(f"{d}: no optimal result" + (f" of solver {solver!r}" if solver else ""))
-    e = entries[0]
-    npz = d / f"samples_{e['solver']}.npz"
-    if not npz.is_file():
-        raise SpecError(f"{npz}: missing")
-    spec_file = d / "spec.yaml"
-    spec = load_spec(spec_file if spec_file.exists() else summary["problem"]["spec"])
-    problem = Problem.from_spec(spec)
-    check_spec(d, summary, spec, problem)
-    if e["allocation"] != problem.allocation:
-        problem = problem.replace(allocation=e["allocation"])
-    z = read_samples(npz, problem.model.n, problem.model.m)
-    check_samples(npz, z, float(e["duration"]), problem)
-    cert = Certificate.from_summary(e["certificate"])
-    res = Result(e["solver"], e["allocation"], int(e["grid"]), Status.OPTIMAL, duration=float(e["duration"]),
-                 solve_time_s=float("nan") if e["solve_time_s"] is None else float(e["solve_time_s"]),
-                 message=e["message"],
-                 switch_points=[SwitchPoint(sp["s"], sp["sdot"], sp["kind"]) for sp in e["switch_point_details"]],
-                 certificate=cert, **z)
-    res.problem = problem
-    return res

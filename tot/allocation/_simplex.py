@@ -1,10 +1,14 @@
 """Compiled kernels of the min-max allocation LP (numba): Chebyshev problem in a QR null space,
-solved by the dual simplex (Stiefel's exchange method). Used by :class:`tot.allocation.minmax.MinMaxAllocator`.
+solved by the dual simplex (Stiefel's exchange method), and the exact 1-D minimum of a null space of
+one column. Used by :class:`tot.allocation.minmax.MinMaxAllocator`; the QR kernels are in
+:mod:`tot.allocation._qr`.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from ._qr import _null_qr, _null_qr_into
 
 ## In scaled deviations u = D (t - t_d) the allocation LP is  min ||u||_inf  s.t.  (G D^-1) u = r,
 # r = tau - G t_d. With u = u_p + Z eta (Z a basis of null(G D^-1), rho columns) it is the discrete
@@ -339,120 +343,6 @@ def _cheb(Z, up, ks0, sg0, max_iter):
 
 
 @njit(cache=True)
-def _null_qr(G, tau, d, t_d, cond_max):
-    """Householder QR of (G D^-1)^T = Q R: (ok, Z, u_p) with Z = Q[:, n:] (orthonormal basis of
-    null(G D^-1)) and u_p = Q[:, :n] R^-T (tau - G t_d) (the least-squares deviation).
-    ok is False if cond_1(R) > cond_max (then the caller decides rank and existence by SVD)."""
-    n, m = G.shape
-    rho = m - n
-    Z = np.empty((m, rho))
-    up = np.empty(m)
-    ok = _null_qr_into(G, tau, d, t_d, cond_max, np.empty((m, n)), np.empty(n), np.empty((m, n)), np.empty(n),
-                       np.empty(max(n, rho + 1)), Z, up, np.empty((n, n)), np.empty((m, rho + 1)))
-    return ok, Z, up
-
-
-@njit(cache=True, inline="always")  # inlined: no call (and array refcounts) per point
-def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y):
-    """:func:`_null_qr` into work arrays (A, V (m, n), r, beta (n,), dots (max(n, rho+1),),
-    Rinv (n, n), Y (m, rho+1)) and the outputs Z (m, rho), up (m,): the same operations, no
-    allocation (a batch over many points reuses them). Returns ok."""
-    n, m = G.shape
-    rho = m - n
-    for k in range(m):
-        for i in range(n):
-            A[k, i] = G[i, k] / d[k]
-    for i in range(n):
-        acc = tau[i]
-        for k in range(m):
-            acc -= G[i, k] * t_d[k]
-        r[i] = acc
-    for i in range(m):  # (a loop: numba's slice fill is slower)
-        for j in range(n):
-            V[i, j] = 0.0
-    for j in range(n):
-        nrm = 0.0
-        for i in range(j, m):
-            nrm += A[i, j] * A[i, j]
-        nrm = np.sqrt(nrm)
-        if nrm == 0.0:
-            return False
-        a0 = A[j, j]
-        alpha = -nrm if a0 >= 0.0 else nrm
-        vv = 0.0
-        for i in range(j, m):
-            V[i, j] = A[i, j]
-        V[j, j] = a0 - alpha
-        for i in range(j, m):
-            vv += V[i, j] * V[i, j]
-        beta[j] = 2.0 / vv
-        A[j, j] = alpha
-        for i in range(j + 1, m):
-            A[i, j] = 0.0
-        for c in range(j + 1, n):
-            dots[c] = 0.0
-        for i in range(j, m):
-            vi = V[i, j]
-            for c in range(j + 1, n):
-                dots[c] += vi * A[i, c]
-        for i in range(j, m):
-            f = beta[j] * V[i, j]
-            for c in range(j + 1, n):
-                A[i, c] -= f * dots[c]
-    # cond_1(R) = ||R||_1 ||R^-1||_1, R^-1 by back substitution
-    for i in range(n):  # (a loop: numba's slice fill is slower)
-        for j in range(n):
-            Rinv[i, j] = 0.0
-    for c in range(n):
-        Rinv[c, c] = 1.0 / A[c, c]
-        for i in range(c - 1, -1, -1):
-            acc = 0.0
-            for k in range(i + 1, c + 1):
-                acc += A[i, k] * Rinv[k, c]
-            Rinv[i, c] = -acc / A[i, i]
-    n1 = 0.0
-    n1i = 0.0
-    for c in range(n):
-        sa = 0.0
-        si = 0.0
-        for i in range(c + 1):
-            sa += abs(A[i, c])
-            si += abs(Rinv[i, c])
-        n1 = max(n1, sa)
-        n1i = max(n1i, si)
-    if not (n1 * n1i <= cond_max):
-        return False
-    # Y = Q [[w, 0], [0, I]],  w = R^-T r
-    p = rho + 1
-    for i in range(m):  # (a loop: numba's slice fill is slower)
-        for j in range(p):
-            Y[i, j] = 0.0
-    for i in range(n):
-        acc = r[i]
-        for k in range(i):
-            acc -= A[k, i] * Y[k, 0]
-        Y[i, 0] = acc / A[i, i]
-    for c in range(rho):
-        Y[n + c, 1 + c] = 1.0
-    for j in range(n - 1, -1, -1):
-        for c in range(p):
-            dots[c] = 0.0
-        for i in range(j, m):
-            vi = V[i, j]
-            for c in range(p):
-                dots[c] += vi * Y[i, c]
-        for i in range(j, m):
-            f = beta[j] * V[i, j]
-            for c in range(p):
-                Y[i, c] -= f * dots[c]
-    for k in range(m):
-        up[k] = Y[k, 0]
-        for c in range(rho):
-            Z[k, c] = Y[k, 1 + c]
-    return True
-
-
-@njit(cache=True)
 def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     """QR null space + dual simplex: (code, t, S, bk, bs, pivots, warm), t = t_d + u / d,
     S = max_k |d_k (t_k - t_d,k)| (as :func:`saturation`). code is _FAST_FAIL also when the
@@ -481,143 +371,6 @@ def _fast_minmax(G, tau, d, t_d, ks0, sg0, cond_max, max_iter):
     if code == _FAST_OK and not (res <= 1e-9 * max(1.0, taumax, gmax * tmax)):
         code = _FAST_FAIL
     return code, t, S, bk, bs, pivots, warm
-
-
-@njit(cache=True)
-def _least_squares_batch(G, tau, t_d, cond_max):
-    """Least-squares allocation t = t_d + G_pinv (tau - G t_d) at every point of G (K, n, m),
-    tau (K, n), m >= n: Householder QR G^T = Q R, t = t_d + Q R^-T r with r = tau - G t_d.
-    (t (K, m), ok (K,)); ok is False (t NaN) where cond_1(R) > cond_max or R is singular (rank n
-    not certain): there the caller decides rank and existence by the SVD."""
-    K, n, m = G.shape
-    t = np.full((K, m), np.nan)
-    ok = np.zeros(K, dtype=np.bool_)
-    A = np.empty((m, n))
-    beta = np.empty(n)
-    r = np.empty(n)
-    w = np.empty(n)
-    y = np.empty(m)
-    Rinv = np.empty((n, n))
-    held = 0  # what A, beta, w hold: 0 nothing, 1 the factors of G[k - 1], 2 G[k - 1] was not factored (ok False)
-    for k in range(K):
-        # G[k] equal to G[k - 1] entry by entry (signed zeros too): the same factors, not computed
-        # again (a node and a sample at it with another acceleration: the same q, the same G)
-        same = held != 0
-        if same:
-            for i in range(n):
-                for j in range(m):
-                    g, g0 = G[k, i, j], G[k - 1, i, j]
-                    if g != g0 or (g == 0.0 and np.copysign(1.0, g) != np.copysign(1.0, g0)):
-                        same = False
-                        break
-                if not same:
-                    break
-        for i in range(n):
-            acc = tau[k, i]
-            for j in range(m):
-                acc -= G[k, i, j] * t_d[j]
-            r[i] = acc
-        if same:
-            if held == 2:
-                continue
-        else:
-            if not _householder(G, k, A, beta, w) or not (_cond1(A, w, Rinv) <= cond_max):
-                held = 2
-                continue
-            held = 1
-        # z = R^-T r (forward substitution), y = Q [z; 0] (reflectors in reverse)
-        for i in range(n):
-            acc = r[i]
-            for l in range(i):
-                acc -= A[l, i] * y[l]
-            y[i] = acc / w[i]
-        for i in range(n, m):
-            y[i] = 0.0
-        for j in range(n - 1, -1, -1):
-            dot = 0.0
-            for i in range(j, m):
-                dot += A[i, j] * y[i]
-            f = beta[j] * dot
-            for i in range(j, m):
-                y[i] -= f * A[i, j]
-        for j in range(m):
-            t[k, j] = t_d[j] + y[j]
-        ok[k] = True
-    return t, ok
-
-
-@njit(cache=True)
-def _householder(G, k, A, beta, w):
-    """Householder QR of G[k]^T = Q R (m, n) in place: reflector v_j in A[j:, j] (v_j[0] =
-    a_jj - alpha_j), beta_j = 2 / |v_j|^2, R's diagonal in w, its strict upper part in A.
-    False where a column vanishes (A, beta, w then partial)."""
-    n, m = G.shape[1], G.shape[2]
-    for i in range(m):
-        for j in range(n):
-            A[i, j] = G[k, j, i]
-    for j in range(n):
-        nrm = 0.0
-        for i in range(j, m):
-            nrm += A[i, j] * A[i, j]
-        nrm = np.sqrt(nrm)
-        if nrm == 0.0:
-            return False
-        a0 = A[j, j]
-        alpha = -nrm if a0 >= 0.0 else nrm
-        A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
-        vv = 0.0
-        for i in range(j, m):
-            vv += A[i, j] * A[i, j]
-        beta[j] = 2.0 / vv
-        for c in range(j + 1, n):
-            dot = 0.0
-            for i in range(j, m):
-                dot += A[i, j] * A[i, c]
-            f = beta[j] * dot
-            for i in range(j, m):
-                A[i, c] -= f * A[i, j]
-        w[j] = alpha  # R[j, j]
-    return True
-
-
-@njit(cache=True)
-def _cond1(A, w, Rinv):
-    """cond_1(R) of :func:`_householder`'s R (diagonal w, strict upper part in A), R^-1 into Rinv."""
-    n = w.shape[0]
-    for c in range(n):
-        Rinv[c, c] = 1.0 / w[c]
-        for i in range(c - 1, -1, -1):
-            acc = 0.0
-            for l in range(i + 1, c + 1):
-                acc += A[i, l] * Rinv[l, c]
-            Rinv[i, c] = -acc / w[i]
-    n1 = 0.0
-    n1i = 0.0
-    for c in range(n):
-        sa = abs(w[c])
-        si = 0.0
-        for i in range(c):
-            sa += abs(A[i, c])
-        for i in range(c + 1):
-            si += abs(Rinv[i, c])
-        n1 = max(n1, sa)
-        n1i = max(n1i, si)
-    return n1 * n1i
-
-
-@njit(cache=True)
-def _cond1_R(G):
-    """cond_1(R) of the Householder QR G^T = Q R at every point of G (K, n, m), m >= n (inf
-    where a column vanishes): n cond_1(R) bounds cond_2(G) from above."""
-    K, n, m = G.shape
-    out = np.empty(K)
-    A = np.empty((m, n))
-    beta = np.empty(n)
-    w = np.empty(n)
-    Rinv = np.empty((n, n))
-    for k in range(K):
-        out[k] = _cond1(A, w, Rinv) if _householder(G, k, A, beta, w) else np.inf
-    return out
 
 
 @njit(cache=True)

@@ -254,7 +254,7 @@ def least_squares_batch(G, tau, t_min, t_max, tol: float | None = None) -> np.nd
     if tol is None and 0 < n <= m and N:
         # compiled QR of G^T where rank n is certain (cond_2(G) <= n cond_1(R) far below the SVD
         # threshold 1 / (max(n, m) eps)); the SVD below only for the other points
-        from ._simplex import _least_squares_batch
+        from ._least_squares import _least_squares_batch
 
         cond_max = 1.0 / (100.0 * max(n, m) * np.finfo(float).eps * n)
         t, ok = _least_squares_batch(np.ascontiguousarray(G), np.ascontiguousarray(tau), t_d, cond_max)

@@ -7,6 +7,8 @@ of which only the n equality rows change between calls. Used by
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 
@@ -95,3 +97,55 @@ class HighsMinMax:
             kb = hs.HighsBasisStatus.kBasic
             ks = np.array([k for k in range(2 * m) if rs[k] != kb], dtype=int)
         return "optimal", np.asarray(sol.col_value[:m]), (ks % m, np.where(ks < m, 1.0, -1.0))
+
+
+class _LP(NamedTuple):
+    status: int  # as scipy's linprog: 0 optimal, 2 infeasible, 3 unbounded, 4 other
+    x: np.ndarray | None
+
+
+def linprog_highs(c, A_ub=None, b_ub=None, A_eq=None, b_eq=None, bounds=None) -> _LP:
+    """``scipy.optimize.linprog(c, A_ub, b_ub, A_eq, b_eq, bounds, method="highs")`` on highspy
+    directly, with the same model (rows A_ub x <= b_ub, then A_eq x = b_eq; the nonzeros by
+    column), HiGHS's defaults (dual simplex, presolve) and scipy's status codes. Importing
+    scipy.optimize costs about half a second of every ``tot solve``; highspy a twentieth."""
+    import highspy
+
+    inf = highspy.kHighsInf
+    c = np.asarray(c, dtype=float)
+    nv = len(c)
+    blocks, lo, hi = [], [], []
+    if A_ub is not None:
+        blocks.append(np.asarray(A_ub, dtype=float).reshape(-1, nv))
+        hi.append(np.asarray(b_ub, dtype=float))
+        lo.append(np.full(len(hi[-1]), -np.inf))
+    if A_eq is not None:
+        blocks.append(np.asarray(A_eq, dtype=float).reshape(-1, nv))
+        lo.append(np.asarray(b_eq, dtype=float))
+        hi.append(lo[-1])
+    A = np.vstack(blocks) if blocks else np.zeros((0, nv))
+    bounds = [(0.0, None)] * nv if bounds is None else bounds
+    col_lo = np.array([-np.inf if b[0] is None else float(b[0]) for b in bounds])
+    col_hi = np.array([np.inf if b[1] is None else float(b[1]) for b in bounds])
+
+    def finite(v):
+        return np.where(np.isposinf(v), inf, np.where(np.isneginf(v), -inf, v))
+
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = nv, A.shape[0]
+    lp.col_cost_ = c
+    lp.col_lower_, lp.col_upper_ = finite(col_lo), finite(col_hi)
+    lp.row_lower_ = finite(np.concatenate(lo)) if lo else np.zeros(0)
+    lp.row_upper_ = finite(np.concatenate(hi)) if hi else np.zeros(0)
+    nz = A.T != 0  # column by column, the structural nonzeros (as scipy's csc_array)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = np.r_[0, np.cumsum(nz.sum(axis=1))].astype(np.int32)
+    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
+    lp.a_matrix_.value_ = A.T[nz]
+    h = quiet_highs(highspy)
+    h.passModel(lp)
+    h.run()
+    st, S = h.getModelStatus(), highspy.HighsModelStatus
+    if st == S.kOptimal:
+        return _LP(0, np.asarray(h.getSolution().col_value, dtype=float))
+    return _LP({S.kInfeasible: 2, S.kModelError: 2, S.kUnbounded: 3}.get(st, 4), None)

@@ -134,7 +134,7 @@ class MinMaxAllocator:
                  rank_tol: float | None = None):
         # box: a TensionBox with these bounds (validated already: its t_min, t_max are taken as they are)
         # rank_tol: singular values of G at or below it are 0 (an absolute threshold: a path where G
-        # drops rank, tot.feasibility.rank_scale); None: the relative test of decompose()
+        # drops rank, tot.rank.rank_scale); None: the relative test of decompose()
         self.rank_tol = rank_tol
         self.box = TensionBox(t_min, t_max) if box is None else _unshrunk(box)
         self.t_min, self.t_max = self.box.t_min, self.box.t_max

@@ -27,7 +27,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..plots.animation import animate
     from ..output import OutputDir, safe_name
-    from ..trajectory import load_result
+    from ..saved import load_result
 
     if args.frames < 2:
         raise SpecError(f"--frames: need at least 2, got {args.frames}")
@@ -76,7 +76,7 @@ def _latest(directory: Path, spec: Path, args):
     (its spec.yaml has the same text) and holds an optimal result (of --solver, if given);
     else None. --grid given explicitly asks for a new solve."""
     from ..errors import TotError as _Err
-    from ..trajectory import load_result
+    from ..saved import load_result
 
     if args.grid is not None or not (directory / "summary.json").is_file():
         return None

@@ -258,7 +258,7 @@ def run(args) -> int:
                     continue
                 path = None
                 if spec.path is not None:
-                    from ..path.paths import make_path
+                    from ..path import make_path
 
                     path = make_path(spec, model)
                 if path is not None:

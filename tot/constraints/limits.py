@@ -6,7 +6,7 @@ A limit bounds some quantity along the path; each Limit says, for a Problem,
   (tot.problem.PathCoeffs), or None;
 - ``b_max(problem, c)``: a cap on b = sdot^2 (velocity-type limits), or None;
 - ``excess(problem, x)``: the certificate's check, the worst relative excess (<= 0 inside) on
-  recomputed samples x (tot.certify.Samples: q, qdot, qddot, tau);
+  recomputed samples x (tot.recompute.Recomputed: q, qdot, qddot, tau);
 - ``excess_rows(problem, x)``: the same per sample and one-sided row, (K, r) relative to the
   cap (x_i / cap_i - 1 and -x_i / cap_i - 1: each smooth along the path, so the certificate can
   bound it between samples), or None (absent, or a limit that gives only ``excess``);

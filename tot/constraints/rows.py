@@ -22,11 +22,11 @@ import numpy as np
 
 from ..errors import InfeasibleError, TotError
 from ..problem import PathCoeffs, Problem
+from ..rank import RANK_TOL  # G counts as rank-deficient on the path where sigma_min <= RANK_TOL sigma_max
 from .facets import facet_count, facet_normals, support
 from .limits import LIMITS
 
 FACET_LIMIT = 20000
-RANK_TOL = 1e-9  # G counts as rank-deficient on the path where sigma_min <= RANK_TOL sigma_max
 
 
 class FacetLimitError(TotError):
@@ -57,7 +57,7 @@ def deficient(G: np.ndarray, scale: float | None = None) -> np.ndarray:
         return bad
     unsure = np.ones(N, dtype=bool)
     if n <= m:  # compiled QR: rank n is certain where n cond_1(R) < 1 / RANK_TOL
-        from ..allocation._simplex import _cond1_R
+        from ..allocation._qr import _cond1_R
 
         unsure = ~(n * _cond1_R(np.ascontiguousarray(G)) < 0.01 / RANK_TOL)
     if scale is not None:
@@ -87,7 +87,7 @@ def check_rank(c: PathCoeffs, who: str = "", scale: float | None = None) -> None
     (s, direction) where no b >= 0 and a give U_0^T (m_s a + c_s b + g_s) = 0. Where some (a, b)
     does (coasting through with a = 0, say), the point is kept: the tendon rows there are the
     flat zonotope's (equality rows along U_0, facets in the range). ``scale``: the path's largest
-    singular value of G (tot.feasibility.rank_scale), if known."""
+    singular value of G (tot.rank.rank_scale), if known."""
     if c.G.shape[2] == 0 or not len(c.s):
         return
     bad = np.nonzero(deficient(c.G, scale))[0]
@@ -126,7 +126,7 @@ def need_outside_range(c: PathCoeffs, scale) -> str:
     U_0^T tau = 0 (tau = m_s a + c_s b + g_s), else the message naming s and the direction u
     (the vector of U_0 along which tau would need a component). Coefficients below NEED_RTOL of
     their path scale count as 0 (the point s is known to ~1e-13 only)."""
-    from ..feasibility import linprog_highs
+    from ..allocation.highs import linprog_highs
 
     _, U0 = split_range(c.G[0], scale[0])
     if U0.shape[1] == 0:
@@ -318,7 +318,7 @@ def canonical(problem: Problem, c: PathCoeffs, allocation: str | None = None,
     N, n = c.q.shape
     rows: list[tuple] = []
     if problem.has_tendons and tendons:
-        from ..feasibility import rank_scale
+        from ..rank import rank_scale
 
         scale = rank_scale(problem)  # None: G keeps full row rank on the whole path
         check_rank(c, scale=scale)

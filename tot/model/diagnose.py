@@ -60,7 +60,7 @@ class Structure:
 
 def _cone(Gn: np.ndarray, rhs: np.ndarray) -> bool:
     """Whether Gn t = rhs has a solution 0 <= t <= T_CAP (HiGHS)."""
-    from ..feasibility import linprog_highs
+    from ..allocation.highs import linprog_highs
 
     m = Gn.shape[1]
     r = linprog_highs(np.zeros(m), A_eq=Gn, b_eq=rhs, bounds=[(0.0, T_CAP)] * m)
@@ -96,7 +96,7 @@ def diagnose(model, G: np.ndarray, margin: float = 1.0) -> Structure:
     S0 = float(allocate(G, np.zeros(n), model.t_min, model.t_max).S) if m else float("inf")
     slack: tuple[str, ...] = ()
     if m and not S0 < 1 - 1e-9:
-        from ..feasibility import linprog_highs
+        from ..allocation.highs import linprog_highs
 
         out = []
         for j in range(m):  # max t_j over G t = 0, 0 <= t <= 1

@@ -213,7 +213,7 @@ def animate(result, problem=None, out: str | Path | None = None, frames: int = 6
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from ..trajectory import load_result
+    from ..saved import load_result
 
     src_dir = None
     if isinstance(result, (str, Path)):

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 from .. import allocation as alloc
-from ..certify import Samples
+from ..recompute import Recomputed
 from ..constraints.limits import active_limits
 from ..errors import InfeasibleError, SpecError, TotError
 from ..problem import Problem
@@ -280,7 +280,7 @@ def certify_smooth(setup: Setup, traj: Trajectory) -> Certificate:
     cert.worst_rate_s, cert.worst_rate_tendon = float(traj.s[k]), where[j]
     checks.append(Residual("rate", "max_k,j |tdot_j| / R_j, |taudot_i| / tau_rate_i (eq. 9)", cert.max_rate,
                            1 + TOL_REL, s=cert.worst_rate_s, tendon=cert.worst_rate_tendon))
-    x = Samples(ev["q"], ev["qdot"], ev["qddot"], tau_id, G)
+    x = Recomputed(ev["q"], ev["qdot"], ev["qddot"], tau_id, G)
     cert.limit_violation = max([0.0] + [lim.excess(problem, x) for lim in active_limits(problem)])
     cert.sdot_start, cert.sdot_end = float(traj.sdot[0]), float(traj.sdot[-1])
     cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end),

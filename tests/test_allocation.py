@@ -133,7 +133,7 @@ def test_exists_against_lstsq_residual():
         assert (res < 1e-9 * max(np.linalg.norm(tau), 1e-300) or not tau.any()) == want
         assert al.exists(G, tau) == want
     out = al.allocate(G, tau_out, np.zeros(5), np.full(5, 10.0))
-    assert out.status is al.Status.NO_SOLUTION and not out.feasible
+    assert out.status is al.AllocationStatus.NO_SOLUTION and not out.feasible
     assert np.isinf(out.S) and np.all(np.isnan(out.t))
 
 
@@ -251,7 +251,7 @@ def test_eta_inf_admissible_iff_any_admissible():
             np.testing.assert_allclose(G @ out.t, tau, atol=1e-8 * max(1, np.abs(tau).max()))
             assert al.saturation(out.t, t_min, t_max) == pytest.approx(out.S, abs=1e-15)
         else:
-            assert out.status is al.Status.NO_SOLUTION
+            assert out.status is al.AllocationStatus.NO_SOLUTION
         n_feas += feas
         n_infeas += not feas
     assert n_feas > 30 and n_infeas > 30                    # both kinds were exercised
@@ -279,7 +279,7 @@ def check_against_lp(alloc, G, tau, t_min, t_max):
     out = alloc(G, tau)
     S_lp, _ = lp_minmax(G, tau, t_min, t_max)
     if not np.isfinite(S_lp):
-        assert out.status is al.Status.NO_SOLUTION
+        assert out.status is al.AllocationStatus.NO_SOLUTION
         return out
     assert out.S == pytest.approx(S_lp, abs=1e-9)
     assert out.feasible == (S_lp <= 1 + al.FEAS_TOL)
@@ -302,7 +302,7 @@ def test_realtime_allocator_agrees_with_lp_random():
                 G[-1] = G[0]
             tau = rng.normal(size=n) * rng.uniform(0.1, 15)
             statuses.add(check_against_lp(alloc, G, tau, t_min, t_max).status)
-    assert statuses == set(al.Status)
+    assert statuses == set(al.AllocationStatus)
 
 
 def test_realtime_allocator_agrees_with_lp_along_trajectories():
@@ -332,7 +332,7 @@ def test_least_squares_batch_matches_pointwise():
     t = al.least_squares_batch(G, tau, t_min, t_max)
     for k in range(N):
         out = al.allocate(G[k], tau[k], t_min, t_max, "least_squares")
-        if out.status is al.Status.NO_SOLUTION:
+        if out.status is al.AllocationStatus.NO_SOLUTION:
             assert np.all(np.isnan(t[k]))
         else:
             np.testing.assert_allclose(t[k], out.t, atol=1e-10)
@@ -382,7 +382,7 @@ def test_fast_path_agrees_with_lp_independent():
         statuses.add(check_against_lp(alloc, G, tau, t_min, t_max).status)
         for key in total:
             total[key] += alloc.stats[key]
-    assert {al.Status.ADMISSIBLE, al.Status.SATURATED} <= statuses
+    assert {al.AllocationStatus.ADMISSIBLE, al.AllocationStatus.SATURATED} <= statuses
     assert total["svd"] < 60                             # integer G is sometimes rank-deficient
     assert total["fast"] >= 1200 - 12 and total["fallback"] == total["highs"] <= 12
     assert total["reuse"] == 0
@@ -405,7 +405,7 @@ def test_fast_path_reused_allocator_and_rank_deficient():
             if i % 2 == 0:
                 tau = G @ rng.uniform(t_min, t_max)
         statuses.add(check_against_lp(alloc, G, tau, t_min, t_max).status)
-    assert statuses == set(al.Status)
+    assert statuses == set(al.AllocationStatus)
     st = alloc.stats
     assert st["svd"] == 100 and st["fast"] + st["reuse"] + st["fallback"] == 200
     assert st["fallback"] <= 3 and st["highs"] == st["fallback"]

@@ -196,7 +196,7 @@ def clearly_admissible(problem: Problem, s: float, b: float, start: bool) -> boo
     and True means that range is nonempty, and (at rest) reaches above 0 at the start / below 0
     at the end, each by CLEAR_MARGIN times its scale (in a and in every row). Anything else,
     tendons, or rows not finite: False, and accel_range decides by LP (HiGHS) as before. A `tot
-    solve` of such a problem then needs no HiGHS (its import: ~30 ms)."""
+    solve` of such a problem then needs no HiGHS (nor its import)."""
     if problem.has_tendons:
         return False
     from .constraints import canonical

@@ -286,8 +286,8 @@ class Result:
         }
 
     def save_samples(self, path: str | Path) -> None:
-        # not compressed: float samples deflate by ~10 % only, and deflating cost ~35 ms of a
-        # robot6 `tot solve` at N = 1000 (np.load reads either)
+        # not compressed: float samples barely deflate, and deflating costs time on every solve
+        # (figures: benchmarks/speed.md; np.load reads either)
         np.savez(path, s=self.s, sdot=self.sdot, sddot=self.sddot, sddot_end=self.sddot_end,
                  mvc=self.mvc, time=self.time, q=self.q, qdot=self.qdot, qddot=self.qddot,
                  tensions=self.tensions, saturation=self.saturation)

@@ -12,13 +12,14 @@ The real-time allocator (numba) is loaded on first use.
 """
 from __future__ import annotations
 
-from .box import TensionBox, bounds, gamma, saturation, scaling
-from .formulas import (EXIST_RTOL, FEAS_TOL, Allocation, Status, allocate, decompose, eta_2, eta_inf,
-                       exists, least_squares_batch, leverage_k, pulley_bound, rank, rho, tensegrity_bound,
-                       tensions)
+from .box import TensionBox, check_bounds, gamma, saturation, scaling
+from .formulas import (EXIST_RTOL, FEAS_TOL, Allocation, AllocationStatus, allocate, decompose, eta_2,
+                       eta_inf, exists, least_squares_batch, leverage_k, pulley_bound, rank, rho,
+                       tensegrity_bound, tensions)
 
 __all__ = [
-    "EXIST_RTOL", "FEAS_TOL", "Status", "Allocation", "TensionBox", "bounds", "scaling", "decompose",
+    "EXIST_RTOL", "FEAS_TOL", "AllocationStatus", "Allocation", "TensionBox", "check_bounds", "scaling",
+    "decompose",
     "rank", "rho", "exists", "eta_2", "eta_inf", "tensions", "saturation", "gamma", "allocate",
     "least_squares_batch", "minmax_1d", "MinMaxAllocator", "pulley_bound", "leverage_k",
     "tensegrity_bound", "quiet_highs",

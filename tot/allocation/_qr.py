@@ -8,6 +8,18 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _reflector(A, j, m):
+    """The Householder reflector of column j below the diagonal: (|A[j:, j]|, A[j, j], alpha)
+    with alpha = -sign(A[j, j]) |A[j:, j]| (|.| = 0: a vanishing column)."""
+    nrm = 0.0
+    for i in range(j, m):
+        nrm += A[i, j] * A[i, j]
+    nrm = np.sqrt(nrm)
+    a0 = A[j, j]
+    return nrm, a0, -nrm if a0 >= 0.0 else nrm
+
+
 @njit(cache=True)
 def _null_qr(G, tau, d, t_d, cond_max):
     """Householder QR of (G D^-1)^T = Q R: (ok, Z, u_p) with Z = Q[:, n:] (orthonormal basis of
@@ -41,14 +53,9 @@ def _null_qr_into(G, tau, d, t_d, cond_max, A, r, V, beta, dots, Z, up, Rinv, Y)
         for j in range(n):
             V[i, j] = 0.0
     for j in range(n):
-        nrm = 0.0
-        for i in range(j, m):
-            nrm += A[i, j] * A[i, j]
-        nrm = np.sqrt(nrm)
+        nrm, a0, alpha = _reflector(A, j, m)
         if nrm == 0.0:
             return False
-        a0 = A[j, j]
-        alpha = -nrm if a0 >= 0.0 else nrm
         vv = 0.0
         for i in range(j, m):
             V[i, j] = A[i, j]
@@ -132,14 +139,9 @@ def _householder(G, k, A, beta, w):
         for j in range(n):
             A[i, j] = G[k, j, i]
     for j in range(n):
-        nrm = 0.0
-        for i in range(j, m):
-            nrm += A[i, j] * A[i, j]
-        nrm = np.sqrt(nrm)
+        nrm, a0, alpha = _reflector(A, j, m)
         if nrm == 0.0:
             return False
-        a0 = A[j, j]
-        alpha = -nrm if a0 >= 0.0 else nrm
         A[j, j] = a0 - alpha  # v = A[j:, j] with this first entry
         vv = 0.0
         for i in range(j, m):

@@ -27,7 +27,7 @@ TOL_REL = 1e-6  # certificate tolerance per tendon, relative to the width of its
 FLOOR_ULPS = 4096
 
 
-def bounds(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:
+def check_bounds(t_min, t_max) -> tuple[np.ndarray, np.ndarray]:
     """Validated float vectors (t_min, t_max), broadcast to one length; t_max > t_min."""
     t_min = np.atleast_1d(np.asarray(t_min, dtype=float))
     t_max = np.atleast_1d(np.asarray(t_max, dtype=float))
@@ -47,7 +47,7 @@ class TensionBox:
     delta: float = 1.0
 
     def __post_init__(self):
-        t_min, t_max = bounds(self.t_min, self.t_max)
+        t_min, t_max = check_bounds(self.t_min, self.t_max)
         object.__setattr__(self, "t_min", t_min)
         object.__setattr__(self, "t_max", t_max)
 

@@ -43,20 +43,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .box import TensionBox, bounds
+from .box import TensionBox, check_bounds
 
 EXIST_RTOL = 1e-9
 EXIST_ATOL = 1e-9  # N m
 FEAS_TOL = 1e-9
 
 __all__ = [
-    "EXIST_RTOL", "FEAS_TOL", "Status", "Allocation", "decompose", "rank", "rho", "exists",
+    "EXIST_RTOL", "FEAS_TOL", "AllocationStatus", "Allocation", "decompose", "rank", "rho", "exists",
     "eta_2", "eta_inf", "tensions", "allocate", "least_squares_batch",
     "pulley_bound", "leverage_k", "tensegrity_bound",
 ]
 
 
-class Status(enum.Enum):
+class AllocationStatus(enum.Enum):
     """Outcome of an allocation."""
 
     ADMISSIBLE = "admissible"      # S <= delta: t in A (with margin delta)
@@ -70,14 +70,14 @@ class Allocation:
 
     t: (m,) tensions (NaN if no solution); S: saturation ||D (t - t_d)||_inf (inf if no
     solution); eta: free parameters in the G_perp basis (None where not computed);
-    feasible: S <= delta; status: a :class:`Status`; message: one line for humans.
+    feasible: S <= delta; status: a :class:`AllocationStatus`; message: one line for humans.
     """
 
     t: np.ndarray
     S: float
     eta: np.ndarray | None
     feasible: bool
-    status: Status
+    status: AllocationStatus
     message: str
 
 # ----------------------------------------------------------------------------- G = U S V^T
@@ -189,20 +189,20 @@ def tensions(G_pinv, G_perp, tau, eta) -> np.ndarray:
 # ----------------------------------------------------------------------------- allocate
 
 _MSG = {
-    Status.ADMISSIBLE: "admissible tensions",
-    Status.SATURATED: "G t = tau is solvable but no admissible tensions exist (S > delta)",
-    Status.NO_SOLUTION: "G t = tau has no solution (tau not in range(G))",
+    AllocationStatus.ADMISSIBLE: "admissible tensions",
+    AllocationStatus.SATURATED: "G t = tau is solvable but no admissible tensions exist (S > delta)",
+    AllocationStatus.NO_SOLUTION: "G t = tau has no solution (tau not in range(G))",
 }
 
 
 def _result(t, S, eta, delta) -> Allocation:
-    status = Status.ADMISSIBLE if S <= delta + FEAS_TOL else Status.SATURATED
-    return Allocation(t, S, eta, status is Status.ADMISSIBLE, status, _MSG[status])
+    status = AllocationStatus.ADMISSIBLE if S <= delta + FEAS_TOL else AllocationStatus.SATURATED
+    return Allocation(t, S, eta, status is AllocationStatus.ADMISSIBLE, status, _MSG[status])
 
 
 def _no_solution(m) -> Allocation:
-    return Allocation(np.full(m, np.nan), float("inf"), None, False, Status.NO_SOLUTION,
-                      _MSG[Status.NO_SOLUTION])
+    return Allocation(np.full(m, np.nan), float("inf"), None, False, AllocationStatus.NO_SOLUTION,
+                      _MSG[AllocationStatus.NO_SOLUTION])
 
 
 def allocate(G, tau, t_min, t_max, mode: str = "minmax", delta: float = 1.0,
@@ -220,7 +220,7 @@ def allocate(G, tau, t_min, t_max, mode: str = "minmax", delta: float = 1.0,
     n, m = G.shape
     if tau.shape != (n,):
         raise ValueError(f"allocate: tau has shape {tau.shape}, G is {n} x {m}")
-    t_min, t_max = bounds(t_min, t_max)
+    t_min, t_max = check_bounds(t_min, t_max)
     if t_min.size != m:
         raise ValueError(f"allocate: {t_min.size} tension bounds for {m} tendons")
     U, sv, Vt = np.linalg.svd(G)

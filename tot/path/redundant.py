@@ -152,9 +152,9 @@ class _Dop853Table:
     "left", clipped) and, per point, the same floating-point operations in the same order as
     ``Dop853DenseOutput._call_impl``, so the values are bit for bit those of ``sol(s)``.
 
-    ``OdeSolution.__call__`` loops in Python over the steps the points fall in (about 180 here,
-    ~25 ms per call at N = 1000: most of three_link_redundant's path evaluation); this is a few
-    vectorized numpy passes. tests/test_redundant.py pins the equality with scipy's own call."""
+    ``OdeSolution.__call__`` loops in Python over the steps the points fall in; this is a few
+    vectorized numpy passes (timing: benchmarks/speed.md). tests/test_redundant.py pins the
+    equality with scipy's own call."""
 
     def __init__(self, ts, t_old, h, y_old, F):
         # per step: t_old, h (steps,); y_old (n, steps); F reversed, (m, n, steps): point-last layout

@@ -60,3 +60,15 @@ def test_smooth_without_a_rate_bound(fig2):
     assert fig2.tension_rate is None and fig2.tau_rate is None
     with pytest.raises(SpecError, match="^no rate bound"):
         smooth(fig2)
+
+
+def test_knots_rule(tmp_path, capsys):
+    from tot.cli import main
+    from tot.validate import check_knots
+
+    assert check_knots(None) is None and check_knots(4) == 4
+    for bad in (3, 0, True, 4.5):
+        with pytest.raises(SpecError, match="^--knots: need at least 4"):
+            check_knots(bad)
+    assert main(["smooth", str(SYS1), "--knots", "3", "--tension-rate", "100", "--out", str(tmp_path / "s")]) == 2
+    assert "--knots: need at least 4, got 3" in capsys.readouterr().err

@@ -46,6 +46,15 @@ def check_options(solver, options: dict) -> None:
                         f"{', '.join(map(repr, unknown))}; valid options: {', '.join(valid) or '(none)'}")
 
 
+def check_knots(knots, flag: str = "--knots") -> int | None:
+    """Smoothing's resolution: None (the method's default) or an integer >= 4."""
+    if knots is None:
+        return None
+    if isinstance(knots, bool) or not isinstance(knots, numbers.Integral) or knots < 4:
+        raise SpecError(f"{flag}: need at least 4, got {knots!r}")
+    return int(knots)
+
+
 def check_solve(solver, problem, grid, options: dict) -> int:
     """What ``Solver.solve`` checks before any work: a Problem, a valid grid (returned as int),
     options the solver knows."""

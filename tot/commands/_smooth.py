@@ -67,8 +67,6 @@ def run(args) -> int:
 
     # argument and spec checks before any model is built (a missing rate fails in well under a second)
     rates = _rates(args.tension_rate)
-    if args.knots is not None and args.knots < 4:
-        raise SpecError(f"--knots: need at least 4, got {args.knots}")
     js = JsonTarget(args.json)  # output locations are checked before any model is built
     path = spec_path(args.spec)
     spec = load(args.spec)

@@ -59,12 +59,10 @@ def run(args) -> int:
     """Arguments and the spec's rate limits are checked first (a missing rate bound fails in
     well under a second); the implementation lives in tot.commands._smooth (heavy imports)."""
     from ..errors import SpecError
+    from ..validate import NO_RATE, check_knots
 
-    if args.knots is not None and args.knots < 4:
-        raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    check_knots(args.knots)
     if args.tension_rate is None and _no_rate_in_spec(args.spec):
-        from ..validate import NO_RATE
-
         raise SpecError(NO_RATE)
     from ._smooth import run as _run
 

@@ -1,4 +1,4 @@
-"""URDF arms (issue 24, tot.model.urdf): a URDF copy of problems/two_link_pulley.yaml's arm has
+"""URDF arms (issue 24, tot.spec.urdf): a URDF copy of problems/two_link_pulley.yaml's arm has
 the native spec's M, G and minimum time (1e-9); a branched spatial URDF (rpy origins, inertial
 rpy, full tensors, fixed and continuous joints) against pinocchio's own URDF reader to 1e-12;
 files relative to the spec's directory; unsupported joints, loops and bad files are one-line

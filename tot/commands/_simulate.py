@@ -10,6 +10,7 @@ from ..errors import SpecError, TotError
 from ..output import JsonTarget, OutputDir, safe_name
 from ..problem import Problem
 from ..result import Status, write_json
+from ..validate import check_grid
 from . import ui
 from .common import load
 
@@ -80,8 +81,7 @@ def _check(args) -> None:
         raise SpecError(f"--initial-error: must be a finite number, got {args.initial_error}")
     if args.eps is not None and not (args.eps > 0 and math.isfinite(args.eps)):
         raise SpecError(f"--eps: must be positive, got {args.eps}")
-    if args.grid < 2:
-        raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+    check_grid(args.grid, "--grid")
 
 
 def _kd(text):

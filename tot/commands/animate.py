@@ -5,6 +5,7 @@ import time
 from pathlib import Path
 
 from ..errors import SpecError, TotError
+from ..validate import check_grid
 
 
 def register(sub) -> None:
@@ -26,7 +27,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..plots.animation import animate
     from ..output import OutputDir, safe_name
-    from ..trajectory import load_result
+    from ..saved import load_result
 
     if args.frames < 2:
         raise SpecError(f"--frames: need at least 2, got {args.frames}")
@@ -42,8 +43,8 @@ def run(args) -> int:
         from ..problem import Problem
         from .common import spec_path
 
-        if args.grid is not None and args.grid < 2:
-            raise SpecError(f"--grid: need at least 2 segments, got {args.grid}")
+        if args.grid is not None:
+            check_grid(args.grid, "--grid")
         from ..spec import load_spec
 
         path = spec_path(args.source)
@@ -75,7 +76,7 @@ def _latest(directory: Path, spec: Path, args):
     (its spec.yaml has the same text) and holds an optimal result (of --solver, if given);
     else None. --grid given explicitly asks for a new solve."""
     from ..errors import TotError as _Err
-    from ..trajectory import load_result
+    from ..saved import load_result
 
     if args.grid is not None or not (directory / "summary.json").is_file():
         return None

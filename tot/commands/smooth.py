@@ -64,9 +64,9 @@ def run(args) -> int:
     """Arguments and the spec's rate limits are checked first (a missing rate bound fails in
     well under a second); the implementation lives in tot.commands._smooth (heavy imports)."""
     from ..errors import SpecError
+    from ..validate import NO_RATE, check_knots
 
-    if args.knots is not None and args.knots < 4:
-        raise SpecError(f"--knots: need at least 4, got {args.knots}")
+    check_knots(args.knots)
     import math
 
     if args.dt is not None and not (args.dt > 0 and math.isfinite(args.dt)):
@@ -74,7 +74,7 @@ def run(args) -> int:
     if args.dt is not None and not args.export:
         raise SpecError("--dt: only with --export csv|json")
     if args.tension_rate is None and _no_rate_in_spec(args.spec):
-        raise SpecError("no rate bound: give --tension-rate R or limits.tension_rate / limits.tau_rate in the spec")
+        raise SpecError(NO_RATE)
     from ._smooth import run as _run
 
     return _run(args)

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..spec_tree import TreeSpec, inertia_matrix
+from ..spec.tree import TreeSpec, inertia_matrix
+from .body import Body
 
 
 def rpy_matrix(rpy) -> np.ndarray:
@@ -65,7 +66,6 @@ class Link:
 def tree_body(spec: TreeSpec, q: ca.SX):
     """The Body of a tree: its links (in spec order, parents first), its revolute joints as
     coordinates and pulley joints."""
-    from .bodies import Body  # bodies imports this module to register the builder
 
     spec = spec.tree()
     body = Body(spec.name, spec.joint_names())

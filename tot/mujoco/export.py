@@ -165,7 +165,7 @@ def _floors(spec) -> tuple[float, float]:
 
 
 def _tree(world, tree, size, floors) -> None:
-    """A tree body (tot.spec_tree): one MuJoCo body per link at its origin (pos, quat from rpy),
+    """A tree body (tot.spec.tree): one MuJoCo body per link at its origin (pos, quat from rpy),
     its hinge at the body origin along its axis, the inertia rotated into the link frame
     (fullinertia); links that move get at least the mass and moments ``floors`` (1e-12 of the
     largest: a massless link between two hinges, a point mass), which changes M by <= 1e-12
@@ -173,7 +173,7 @@ def _tree(world, tree, size, floors) -> None:
     from scipy.spatial.transform import Rotation
 
     from ..model.tree import rpy_matrix
-    from ..spec_tree import inertia_matrix
+    from ..spec.tree import inertia_matrix
 
     m_min, i_min = floors
     els = {"world": world}

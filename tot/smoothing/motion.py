@@ -2,7 +2,7 @@
 and every export of a smooth result evaluate; stored as ``Result.extra["motion"]``).
 
 * time grid (tot.smoothing.timegrid): the first-order hold on the jerk is exact,
-  s(t) is a quartic on every interval (``_hold``), z(t) a quadratic;
+  s(t) is a quartic on every interval (``hold``), z(t) a quadratic;
 * spline (tot.smoothing.spline): b(s) = w(s) beta(sigma(s)) (tot.smoothing.profile), with
   t(s) = t_k + int_s_k^s ds / sqrt(b) (Gauss per cell, the quadrature that gives the node
   times); s(t) is the root of t(s) = t: a quintic Hermite guess in t through (s, sdot, a) at the
@@ -23,6 +23,15 @@ from .common import Setup, Trajectory, evaluate
 
 NEWTON = 4  # steps on t(s) = t from the quintic guess
 END_GAP = 1e-10  # 1 - s below which s(t) is not resolved in double precision (SplineMotion.evaluate)
+
+
+def hold(h, s, v, a, j0, j1, tau):
+    """s, sdot, a, j at time tau into an interval (first-order hold on j); works on arrays."""
+    dj = (j1 - j0) / h
+    return (s + v * tau + a * tau ** 2 / 2 + j0 * tau ** 3 / 6 + dj * tau ** 4 / 24,
+            v + a * tau + j0 * tau ** 2 / 2 + dj * tau ** 3 / 6,
+            a + j0 * tau + dj * tau ** 2 / 2,
+            j0 + dj * tau)
 
 
 class Motion:
@@ -48,15 +57,13 @@ class TimeGridMotion(Motion):
         self.nodes = tuple(np.asarray(x, float) if x is not None else None for x in (s, v, a, j, z, zd))
 
     def state(self, t) -> Trajectory:
-        from .timegrid import _hold
-
         s, v, a, j, z, zd = self.nodes
         N = len(s) - 1
         h = self.duration / N
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         k = np.clip((t // h).astype(int), 0, N - 1)
         tau = t - k * h
-        S, V, A, J = _hold(h, s[k], v[k], a[k], j[k], j[k + 1], tau)
+        S, V, A, J = hold(h, s[k], v[k], a[k], j[k], j[k + 1], tau)
         m = self.setup.m
         if z is not None:
             dzd = (zd[k + 1] - zd[k]) / h

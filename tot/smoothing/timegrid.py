@@ -30,6 +30,7 @@ import numpy as np
 from ..result import Result, Status
 from .common import (MAX_WALL_S, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result, evaluate, failed,
                      limit_excess, limit_rows, worst_point)
+from .motion import TimeGridMotion, hold
 from .rates import rate_coeffs
 
 DEFAULT_INTERVALS = 100
@@ -43,15 +44,6 @@ PER_SWING = 80
 MAX_INTERVALS = 800
 TABLE = 1001
 WARM_KNOTS = 12
-
-
-def _hold(h, s, v, a, j0, j1, tau):
-    """s, sdot, a, j at time tau into an interval (first-order hold on j); works on arrays."""
-    dj = (j1 - j0) / h
-    return (s + v * tau + a * tau ** 2 / 2 + j0 * tau ** 3 / 6 + dj * tau ** 4 / 24,
-            v + a * tau + j0 * tau ** 2 / 2 + dj * tau ** 3 / 6,
-            a + j0 * tau + dj * tau ** 2 / 2,
-            j0 + dj * tau)
 
 
 def _table(setup: Setup):
@@ -110,7 +102,7 @@ class _NLP:
             xs += [ca.vec(zn), ca.vec(zdn)]
         g = ConstraintList()
         # exact first-order-hold integration
-        s1, v1, a1, _ = _hold(h, s[:-1], v[:-1], a[:-1], j[:-1], j[1:], h)
+        s1, v1, a1, _ = hold(h, s[:-1], v[:-1], a[:-1], j[:-1], j[1:], h)
         g.add(s[1:] - s1, 0, 0)
         g.add((v[1:] - v1) * T_scale, 0, 0)
         g.add((a[1:] - a1) * T_scale ** 2, 0, 0)
@@ -132,7 +124,7 @@ class _NLP:
         g.add(v, 0, np.inf)
         g.add(s, 0, 1)
         # constraint points: nodes and midpoints
-        sm, vm, am, jm = _hold(h, s[:-1], v[:-1], a[:-1], j[:-1], j[1:], h / 2)
+        sm, vm, am, jm = hold(h, s[:-1], v[:-1], a[:-1], j[:-1], j[1:], h / 2)
         S, V, A, J = (ca.vertcat(x, y) for x, y in zip((s, v, a, j), (sm, vm, am, jm)))
         if free:
             zm = z[:-1, :] + h / 2 * zd[:-1, :] + h / 8 * (zd[1:, :] - zd[:-1, :])
@@ -204,7 +196,7 @@ def _samples(setup: Setup, T, s, v, a, j, z, zd, per_interval: int, include_end:
     N = len(s) - 1
     h = T / N
     tau = np.arange(per_interval) / per_interval * h
-    S, V, A, J = (np.asarray(x).ravel() for x in _hold(h, s[:-1, None], v[:-1, None], a[:-1, None],
+    S, V, A, J = (np.asarray(x).ravel() for x in hold(h, s[:-1, None], v[:-1, None], a[:-1, None],
                                                          j[:-1, None], j[1:, None], tau[None, :]))
     time = (np.arange(N)[:, None] * h + tau[None, :]).ravel()
     m = setup.m
@@ -326,7 +318,6 @@ def solve_time(setup: Setup, intervals: int | None, reference: Result | None, wa
                         "rate_factor": rate_factor, "note": note,
                         "warm_start_duration": float(wref.duration)})
     res.duration = float(sol[0])
-    from .motion import TimeGridMotion
 
     res.extra["motion"] = TimeGridMotion(setup, *sol)  # what trajectory() and the exports evaluate
     if bang is not None:

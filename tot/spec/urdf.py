@@ -1,4 +1,4 @@
-"""A URDF file -> the spatial tree body (tot.spec_tree.TreeSpec), read with yourdfpy.
+"""A URDF file -> the data of the spatial tree body (tot.spec.tree.TreeSpec), read with yourdfpy.
 
 Revolute and continuous joints become revolute links, fixed joints fixed ones; the root link
 hangs on the world by a fixed joint ``world_<root>``. Masses, centres of mass and full inertia
@@ -62,12 +62,9 @@ def _load(path: Path):
 
 
 def read_urdf(path: Path, name: str, points: dict):
-    """The :class:`~tot.spec_tree.TreeSpec` of a URDF file, with ``points`` ({link: {point:
-    xyz}}) added to its links; links ordered parents first, in the file's joint order."""
-    from pydantic import ValidationError
-
-    from ..spec_tree import TreeSpec
-
+    """The data of a :class:`~tot.spec.tree.TreeSpec` read from a URDF file, with ``points``
+    ({link: {point: xyz}}) added to its links; links ordered parents first, in the file's joint
+    order (tot.spec.tree validates it)."""
     robot = _load(path)
     links = {x.name: x for x in robot.links}
     child_of: dict[str, object] = {}
@@ -110,16 +107,7 @@ def read_urdf(path: Path, name: str, points: dict):
         stack.extend(reversed(children.get(j.child, [])))
     if len(out) != len(links):
         raise ValueError("file: some links are not reachable from the root (a closed loop)")
-    try:
-        return TreeSpec.model_validate({"type": "tree", "name": name, "links": out})
-    except ValidationError as err:
-        e = err.errors(include_url=False)[0]
-        loc, msg = ".".join(str(x) for x in e["loc"]), e["msg"].removeprefix("Value error, ")
-        if not loc and ": " in msg:  # the tree's own validator names its key
-            loc, msg = msg.split(": ", 1)
-        k = loc.split(".")[1] if loc.startswith("links.") else ""
-        where = f"link {out[int(k)]['name']!r} ({loc})" if k.isdigit() else f"the URDF's {loc}"
-        raise ValueError(f"file: {where}: {msg}") from None
+    return {"type": "tree", "name": name, "links": out}
 
 
 def _link(link, parent: str, joint: dict, points: dict) -> dict:

@@ -1,7 +1,7 @@
 """Spec of the spatial multibodies: ``type: tree`` (links joined by revolute / fixed joints,
-full inertia tensors) and ``type: urdf`` (a URDF file read into the same tree, tot.model.urdf).
+full inertia tensors) and ``type: urdf`` (a URDF file read into the same tree, tot.spec.urdf).
 
-The schema is /work/notes/tree-body.md, documented in docs/spec.md. Imported by tot.spec, which
+Documented in docs/spec.md. Imported by tot.spec.bodies, which
 registers both in BODY_TYPES.
 """
 from __future__ import annotations
@@ -12,8 +12,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import AfterValidator, Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
-from . import spec as _spec
-from .spec import _NAME_RE, MAX_NAME, NAME_CHARS, Num, Vec3, _Frozen
+from .base import _NAME_RE, MAX_NAME, NAME_CHARS, Num, Vec3, _Frozen, _short
 
 INERTIA_TOL = 1e-12  # relative tolerance of the PSD and triangle checks (of the largest moment)
 MAX_LINKS = 200
@@ -22,7 +21,7 @@ MAX_LINKS = 200
 def _tree_point_names(points: dict) -> dict:
     for k in points:
         if k == "origin" or not k or "." in k:
-            raise ValueError(f"point name {_spec._short(k)} is reserved or malformed (not empty, no '.', not 'origin')")
+            raise ValueError(f"point name {_short(k)} is reserved or malformed (not empty, no '.', not 'origin')")
     return points
 
 
@@ -31,7 +30,7 @@ TreePoints = Annotated[dict[str, Vec3], AfterValidator(_tree_point_names)]
 
 def _name(x: str) -> str:
     if not _NAME_RE.fullmatch(x) or "." in x:
-        raise ValueError(f"a name is 1 to {MAX_NAME} characters of {NAME_CHARS} without '.', got {_spec._short(x)}")
+        raise ValueError(f"a name is 1 to {MAX_NAME} characters of {NAME_CHARS} without '.', got {_short(x)}")
     return x
 
 
@@ -108,11 +107,11 @@ def tree_errors(name: str, links) -> None:
     seen, joints = set(), set()
     for i, x in enumerate(links):
         if x.parent != "world" and x.parent not in seen:
-            raise ValueError(f"links.{i}.parent: {_spec._short(x.parent)} is neither 'world' nor an earlier link")
+            raise ValueError(f"links.{i}.parent: {_short(x.parent)} is neither 'world' nor an earlier link")
         if x.name in seen or x.name == "world":
-            raise ValueError(f"links.{i}.name: duplicate link name {_spec._short(x.name)}")
+            raise ValueError(f"links.{i}.name: duplicate link name {_short(x.name)}")
         if x.joint.name in joints:
-            raise ValueError(f"links.{i}.joint.name: duplicate joint name {_spec._short(x.joint.name)}")
+            raise ValueError(f"links.{i}.joint.name: duplicate joint name {_short(x.joint.name)}")
         seen.add(x.name)
         joints.add(x.joint.name)
 
@@ -152,7 +151,7 @@ class TreeSpec(_Frozen):
 
 class UrdfSpec(_Frozen):
     """A URDF file (relative to the spec's directory) read into a :class:`TreeSpec`
-    (tot.model.urdf), plus named points per link."""
+    (tot.spec.urdf), plus named points per link."""
 
     type: Literal["urdf"]
     name: str
@@ -171,9 +170,21 @@ class UrdfSpec(_Frozen):
 
     @model_validator(mode="after")
     def _read(self) -> "UrdfSpec":
-        from .model.urdf import read_urdf
+        from pydantic import ValidationError
 
-        self._tree = read_urdf(Path(self.file), self.name, self.points)
+        from .urdf import read_urdf
+
+        data = read_urdf(Path(self.file), self.name, self.points)
+        try:
+            self._tree = TreeSpec.model_validate(data)
+        except ValidationError as err:
+            e = err.errors(include_url=False)[0]
+            loc, msg = ".".join(str(x) for x in e["loc"]), e["msg"].removeprefix("Value error, ")
+            if not loc and ": " in msg:  # the tree's own validator names its key
+                loc, msg = msg.split(": ", 1)
+            k = loc.split(".")[1] if loc.startswith("links.") else ""
+            where = f"link {data['links'][int(k)]['name']!r} ({loc})" if k.isdigit() else f"the URDF's {loc}"
+            raise ValueError(f"file: {where}: {msg}") from None
         return self
 
     @property

@@ -110,17 +110,30 @@ def test_coasting_through_g_zero_is_solved(coast, oracle, solver, rel, mode):
     assert abs(r.s[k] - 0.5) < 1e-12 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0
 
 
-@pytest.mark.xfail(strict=True, reason="the integrator's fitted rows (RowFit) make the strip a = 0 at G = 0 "
-                   "empty by rounding (C = 2.8e-16, 1.1e-16 at s = 0.5)")
-def test_integrator_coasts_through_g_zero(coast, oracle):
-    r = get_solver("integrator").solve(coast, grid=200)
+@pytest.mark.parametrize("mode", ["free", "minmax"])
+def test_integrator_coasts_through_g_zero(coast, oracle, mode):
+    """The integrator passes the rank drop with its limit rows (the strip a = 0 pinned there,
+    tot.constraints.phase.limit_rows) and refines the exact profile near it by sigma_min(G)
+    (tensions ~ row excess / sigma there). Its duration is the continuous optimum: below the
+    first-order oracle at N = 400 by less than twice the oracle's own change from N = 200 to 400
+    (measured: 0.16447224 s, 1.6e-5 below 0.1644886, the oracle's change 3.0e-5: margin 3.7x)."""
+    r = get_solver("integrator").solve(coast.replace(allocation=mode), grid=200)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
+    assert r.certificate.violation_ratio <= 0.2, r.certificate  # measured 0.021
+    T, T200 = oracle["free", 400], oracle["free", 200]
+    assert 0 < T - r.duration <= 2 * (T200 - T), (r.duration, T, T200)
+    k = int(np.argmin(np.abs(r.s - 0.5)))
+    assert r.s[k] == 0.5 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0 with a = 0
+    assert abs(r.sddot[k - 1]) <= 1e-5  # (a crossing of the two bang curves, tangent there, 7e-9 before)
+    assert r.sdot[k] > 9.9
 
 
 def test_integrator_does_not_call_it_infeasible(coast):
-    """Until then it fails (says where and what to use), never 'infeasible'."""
-    r = get_solver("integrator").solve(coast, grid=200)
-    assert r.status == Status.FAILED and abs(r.fail_s - 0.5) < 1e-12 and "reachability" in r.message, r.message
+    """Least squares: its rows have a pole at the rank drop (t = t_d + G_pinv (tau - G t_d), G_pinv
+    ~ 1 / sigma), which the integrator's fitted rows do not resolve: it fails, names s = 0.5 and
+    the cause, never 'infeasible' (the grid solvers solve it: above)."""
+    r = get_solver("integrator").solve(coast.replace(allocation="least_squares"), grid=200)
+    assert r.status == Status.FAILED and abs(r.fail_s - 0.5) < 1e-6, r.message
 
 
 def test_oracle_converges(oracle):

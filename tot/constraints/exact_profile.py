@@ -17,8 +17,9 @@ nodes); then every segment is bisected until
     b:     its Hermite b at w = 1/4, 1/2, 3/4 matches the owner's b to B_RTOL (relative) plus
            B_FLOOR max b (the ODE's absolute accuracy; near rest no bisection could do better);
     rows:  the Hermite (a, b) at w = 1/4, 1/2, 3/4 exceed no row by more than ROW_TOL (relative
-           to the row's scale) beyond the exact profile's own excess there: what the certificate
-           checks at the segment midpoints, with margin.
+           to the row's scale; near a rank drop of G times sigma_min(G) / sigma_1, since the
+           tensions there are the rows' excess over sigma_min: ExactTable.tension_weight) beyond
+           the exact profile's own excess there: what the certificate checks, with margin.
 
 A segment in which the active row of its curve changes (a kink of a) is split at the kink
 (Brent's method on the two rows' bounds along the curve), any other failing one at its midpoint;
@@ -231,7 +232,9 @@ def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.
     # the exact profile's own excess there (within the ODE's and the fit's accuracy of a row)
     own_k = np.repeat(own[k], len(CHECK_W))
     v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel(), 0, w), ex.ravel()).reshape(ss.shape)
-    return bad_b | ~np.all(v <= v_ex + row_tol, axis=1)
+    weight = getattr(env.tab, "tension_weight", None)  # near a rank drop of G: tensions ~ rows / sigma_min
+    tol = row_tol if weight is None else row_tol * weight(ss)
+    return bad_b | ~np.all(v <= v_ex + tol, axis=1)
 
 
 def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float = ROW_TOL,

@@ -230,6 +230,7 @@ class RowFit:
         todo = list(zip(edges[:-1], edges[1:]))
         done: list[tuple[float, float, np.ndarray]] = []
         self.rough: list[tuple[float, float]] = []  # panels left unresolved: a kink or jump of a row inside
+        self.pinned: dict[float, np.ndarray] = {}  # columns at single points (:meth:`pin`)
         self.evaluations = 0
         self.scale = None
         for _ in range(max_rounds):
@@ -308,6 +309,11 @@ class RowFit:
         with np.errstate(divide="ignore"):
             return np.where(m > 1e-300, 1.0 / np.maximum(m, 1e-300), np.inf)
 
+    def pin(self, s: float, cols: np.ndarray) -> None:
+        """Use ``cols`` (the columns at s, as :meth:`_columns` gives them) at exactly s instead of
+        the interpolant (the limit rows at a rank drop of G: :func:`limit_rows`)."""
+        self.pinned[float(s)] = np.asarray(cols, dtype=float)
+
     # -- evaluation ---------------------------------------------------------------------------
     def _panel(self, s: float) -> int:
         j = bisect_right(self._el, s) - 1
@@ -315,6 +321,8 @@ class RowFit:
 
     def at(self, s: float) -> np.ndarray:
         """All columns at one s (Clenshaw-free: T_k(x) by recurrence, then one dot)."""
+        if self.pinned and s in self.pinned:
+            return self.pinned[s]
         j = self._panel(s)
         a, b = self._el[j], self._el[j + 1]
         x = min(max((2 * s - a - b) / (b - a), -1.0), 1.0)
@@ -327,7 +335,10 @@ class RowFit:
         j = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, self.panels - 1)
         a, b = self.edges[j], self.edges[j + 1]
         x = np.clip((2 * s - a - b) / (b - a), -1.0, 1.0)
-        return _cheb_on(self.coef, j, x)
+        out = _cheb_on(self.coef, j, x)
+        for p, cols in self.pinned.items():
+            out[s == p] = cols
+        return out
 
     def split(self, cols: np.ndarray):
         r = self.r
@@ -359,16 +370,37 @@ class ExactTable(PhaseTable):
             B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
             return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
-        self.fit = RowFit(evaluate, knots, tol=tol)
-        # where the rows are not smooth: the path's knots and the edges of the fit's unresolved
-        # panels (kinks of a row); curves are integrated piecewise between them
+        # rank drops of G (tot.feasibility.rank_drops): the rows kink there and their strip
+        # around the line a = a*(b) closes; panel edges and breaks, their limit rows pinned
+        from ..feasibility import rank_drops
+
+        self.drops = np.array(sorted(x for x in rank_drops(problem) if 0 < x < 1), dtype=float)
+        self.fit = RowFit(evaluate, np.union1d(knots, self.drops), tol=tol)
+        for x in self.drops:
+            self.fit.pin(x, limit_rows(self.fit, self.fit._columns(evaluate(np.array([x])))[0]))
+        # where the rows are not smooth: the path's knots, the rank drops and the edges of the
+        # fit's unresolved panels (kinks of a row); curves are integrated piecewise between them
         rough = np.array([x for p in self.fit.rough for x in p], dtype=float)
-        br = np.unique(np.concatenate([knots, rough]))
+        br = np.unique(np.concatenate([knots, self.drops, rough]))
         self.breaks = br[(br > 0) & (br < 1)]
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
         self.n_rows = self.fit.r
         self.labels = self.fit.labels
         self._set(s, self.exact(s))
+
+    def tension_weight(self, s: np.ndarray) -> np.ndarray:
+        """sigma_min(G(s)) / sigma_1 (sigma_1: the path's largest) where G drops rank somewhere on
+        the path, else 1: a row excess relative to the row's scale on the path is a tension
+        excess relative to the box larger by 1 / this (t ~ tau / sigma near a rank drop), so the
+        exact profile's row tolerance is this times its own (tot.constraints.exact_profile)."""
+        s = np.asarray(s, dtype=float)
+        if not self.drops.size:
+            return np.ones(s.shape)
+        G = self.problem.model.G_batch(self.problem.path(s.reshape(-1), 0))
+        sv = np.linalg.svd(G, compute_uv=False)
+        from ..feasibility import rank_scale
+
+        return np.minimum(sv[:, -1] / rank_scale(self.problem), 1.0).reshape(s.shape)
 
     def exact(self, s) -> Canonical:
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -382,6 +414,9 @@ class ExactTable(PhaseTable):
     def row(self, s: float, i: int) -> tuple[float, float, float]:
         """(A_i, B_i, C_i) at one s from the fit (three dot products)."""
         fit, r = self.fit, self.n_rows
+        if fit.pinned and s in fit.pinned:
+            v = fit.pinned[s]
+            return float(v[i]), float(v[r + i]), float(v[2 * r + i])
         j = fit._panel(s)
         a, b = fit._el[j], fit._el[j + 1]
         T = np.cos(fit._k * acos(min(max((2 * s - a - b) / (b - a), -1.0), 1.0)))
@@ -390,11 +425,15 @@ class ExactTable(PhaseTable):
 
     def g(self, s: float, b: float) -> float:
         fit = self.fit
+        if fit.pinned and s in fit.pinned:
+            return PhaseTable.g(self, s, b)
         j = fit._panel(s)
         return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[1]
 
     def f(self, s: float, b: float) -> float:
         fit = self.fit
+        if fit.pinned and s in fit.pinned:
+            return PhaseTable.f(self, s, b)
         j = fit._panel(s)
         return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[0]
 
@@ -411,6 +450,40 @@ class ExactTable(PhaseTable):
         for one point) on the fitted rows, in one loop."""
         can = self.exact(s)
         return _mvc_batch(can.A, can.B, can.C, can.b_max)
+
+
+PINCH = 1e-9  # rows whose bounds on a differ by this (of their scale on the path) meet at a rank drop
+
+
+def limit_rows(fit: RowFit, cols: np.ndarray) -> np.ndarray:
+    """The rows at a rank drop of G (fit columns ``cols`` there): where the needed torque lies in
+    the range of G the admissible set degenerates to a line a = a*(b) = p b + q, an upper row
+    a <= p_i b + q_i meeting a lower one a >= p_j b + q_j (equal up to rounding: the strip between
+    them is empty by 1e-16 or open by as little). Every row of such a pair becomes the common line
+    exactly, written with A = +-1 (a <= p b + q, -a >= -(p b + q)), so f = g = a*(b) there in
+    floating point too; (p, q) the mean over the rows that meet. Rows that meet no other are kept.
+    Rows are compared by their bounds relative to their scale on the path (fit.scale: a bound
+    differing by PINCH of it, with G's rank threshold 1e-9 sigma_max, is the same line)."""
+    r = fit.r
+    A, B, C = cols[:r], cols[r:2 * r], cols[2 * r:3 * r]
+    sA, sB, sC = fit.scale[:r], fit.scale[r:2 * r], fit.scale[2 * r:3 * r]
+    live = np.abs(A) > PINCH * sA
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p, q = np.where(live, -B / A, 0.0), np.where(live, -C / A, 0.0)
+        tp, tq = PINCH * sB / sA, PINCH * sC / sA  # a bound's scale: the row's C (and B b) over A
+    up, dn = np.flatnonzero(live & (A > 0)), np.flatnonzero(live & (A < 0))
+    meet = np.zeros(r, dtype=bool)
+    for i in up:
+        for j in dn:
+            if abs(p[i] - p[j]) <= max(tp[i], tp[j]) and abs(q[i] - q[j]) <= max(tq[i], tq[j]):
+                meet[i] = meet[j] = True
+    if not meet.any():
+        return cols
+    out = cols.copy()
+    pm, qm = float(np.mean(p[meet])), float(np.mean(q[meet]))
+    sgn = np.sign(A[meet])
+    out[:r][meet], out[r:2 * r][meet], out[2 * r:3 * r][meet] = sgn, -sgn * pm, -sgn * qm
+    return out
 
 
 def _speeds(problem: Problem, c, b_max: np.ndarray):
@@ -495,6 +568,8 @@ def _mvc1(A, B, C, cap):
             slope = P[iu] - P[il]
             if slope > 0 or (slope == 0 and Q[iu] >= Q[il]):
                 b = np.inf
+            elif slope == 0:  # parallel lines, the upper below the lower: no b at all
+                b = -1.0
             else:
                 b = (Q[il] - Q[iu]) / slope
         if np.isfinite(b):

@@ -141,28 +141,30 @@ def test_sdot_end_unreachable_infeasible_at_the_end():
         assert r.fail_s == 1.0 and "sdot_end = 1e+06 cannot be reached" in r.message, (name, r.message)
 
 
-@pytest.mark.parametrize("expr, cross", [
-    ("pi/2 + pi * s", 0.5),
-    pytest.param("pi/2 + 1.0003 * pi * s", 0.5 / 1.0003, marks=pytest.mark.xfail(strict=True, reason=(
-        "G = 0 between grid points: the grid solvers' trajectory needs 58,875 N (t2 -58,775 N) at "
-        "s = 0.49985 (tau = 0.0376 N m there, 400 samples per segment); the certificate's bound over "
-        "whole segments fails it (issue 30); a node at the rank drop would let them coast through")))])
+@pytest.mark.parametrize("expr, cross", [("pi/2 + pi * s", 0.5), ("pi/2 + 1.0003 * pi * s", 0.5 / 1.0003)])
 def test_G_vanishing_on_the_path_coasted_through(expr, cross):
     """The link passes theta = pi between the anchors (both tendons along the bar: G = 0), on a
     grid point and between grid points. No gravity: the path needs no force there (a = 0), so it
-    is feasible (issue 30, tests/test_rank_drop.py): the grid solvers solve it and agree; the
-    integrator (not yet through G = 0) never returns an uncertified optimum."""
+    is feasible (issue 30, tests/test_rank_drop.py): every solver solves it and they agree. The
+    grid solvers get the rank drop as a node (tot.constraints.discretization.grid_nodes; without
+    it the second case needed 58,875 N between the nodes), the integrator pins its limit rows
+    there. Margins measured (N = 50): certificate ratio integrator <= 0.045, reachability
+    3e-8, collocation 4.9e-6, toppra 3.6e-10; the integrator (the continuous optimum) 1.2e-4
+    below the second-order grid solvers' discrete optimum in both cases."""
     from tot.feasibility import rank_drops
 
     p = problem(spec(ANCHORED, path={"type": "expression", "q": [expr]}))
-    assert len(rank_drops(p)) == 1 and abs(rank_drops(p)[0] - cross) < 1e-6  # found between grid points too
+    assert len(rank_drops(p)) == 1 and abs(rank_drops(p)[0] - cross) < 1e-15  # found between grid points too
     res = solve_all(p)
     assert_never_uncertified_optimal(res)
-    for name in ("reachability", "collocation", "toppra"):
+    for name in SOLVERS:
         assert res[name].status == Status.OPTIMAL and res[name].certificate.ok, (name, res[name].message)
+        assert res[name].certificate.violation_ratio <= 0.2, (name, res[name].certificate)
+        assert np.min(np.abs(res[name].s - rank_drops(p)[0])) == 0.0, name  # a node at the rank drop
     T = res["reachability"].duration
     assert abs(res["collocation"].duration - T) <= 1e-6 * T
     assert abs(res["toppra"].duration - T) <= 1e-2 * T  # first order at N = 50: 4.8e-3 measured
+    assert 0 < T - res["integrator"].duration <= 3e-4 * T  # second order at N = 50: 1.2e-4 measured
 
 
 # -- diagnosis that names the cause -------------------------------------------------------------------

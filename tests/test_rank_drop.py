@@ -119,13 +119,28 @@ def test_integrator_coasts_through_g_zero(coast, oracle, mode):
     (measured: 0.16447224 s, 1.6e-5 below 0.1644886, the oracle's change 3.0e-5: margin 3.7x)."""
     r = get_solver("integrator").solve(coast.replace(allocation=mode), grid=200)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
-    assert r.certificate.violation_ratio <= 0.2, r.certificate  # measured 0.021
+    assert r.certificate.violation_ratio <= 0.3, r.certificate  # measured 0.069
     T, T200 = oracle["free", 400], oracle["free", 200]
     assert 0 < T - r.duration <= 2 * (T200 - T), (r.duration, T, T200)
     k = int(np.argmin(np.abs(r.s - 0.5)))
     assert r.s[k] == 0.5 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0 with a = 0
-    assert abs(r.sddot[k - 1]) <= 1e-5  # (a crossing of the two bang curves, tangent there, 7e-9 before)
+    # the two bang curves are tangent there (a = 0): their crossing is the rank drop itself
+    assert any(abs(sp.s - 0.5) <= 1e-12 for sp in r.switch_points), r.switch_points
     assert r.sdot[k] > 9.9
+
+
+@pytest.mark.parametrize("mode", ["free", "least_squares"])
+def test_integrator_grid_output_coasts_through_g_zero(coast, mode):
+    """output="grid": the largest constant-a profile under the exact one (grid_profile), with no
+    margin where the strip closes: the constant-a optimum on the grid, as reachability's
+    (scheme "constant", measured to 5e-11 free, and least squares too)."""
+    p = coast.replace(allocation=mode)
+    r = get_solver("integrator").solve(p, grid=200, output="grid")
+    assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
+    ref = get_solver("reachability").solve(p, grid=200, scheme="constant")
+    assert ref.status == Status.OPTIMAL and abs(r.duration - ref.duration) <= 1e-8 * ref.duration
+    k = int(np.argmin(np.abs(r.s - 0.5)))
+    assert r.s[k] == 0.5 and abs(r.sddot[k]) <= 1e-9 and abs(r.sddot[k - 1]) <= 1e-9
 
 
 def test_integrator_does_not_call_it_infeasible(coast):

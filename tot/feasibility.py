@@ -211,8 +211,34 @@ def _drops(problem: Problem, s: np.ndarray, G: np.ndarray) -> tuple[list, float]
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
         if v <= RANK_TOL * scale:
-            hits.append(x)
+            h = float(s[min(i + 1, len(s) - 1)] - s[max(i - 1, 0)])
+            hits.append(_signed_root(problem, x, v, h))
     return hits, scale
+
+
+def _signed_root(problem: Problem, x: float, v: float, h: float) -> float:
+    """A rank drop found as a minimum of sigma_min (to ~1e-12: sigma_min is |.|-shaped there)
+    refined to a root of the signed smallest singular value u^T G(s) v (u, v: the singular
+    vectors at x; Brent's method to rounding within x +- h), kept if sigma_min is smaller there."""
+    from scipy.optimize import brentq
+
+    path, model = problem.path, problem.model
+
+    def G(y: float) -> np.ndarray:
+        return model.G_batch(path(np.array([y]), 0))[0]
+
+    U, sv, Vt = np.linalg.svd(G(x))
+    j = len(sv) - 1
+    u, w = U[:, j], Vt[j]
+    lo, hi = max(x - h, 0.0), min(x + h, 1.0)
+    phi = lambda y: float(u @ G(y) @ w)  # noqa: E731
+    try:
+        if not phi(lo) * phi(hi) < 0:
+            return x
+        r = float(brentq(phi, lo, hi, xtol=1e-300, rtol=8.9e-16))
+    except ValueError:
+        return x
+    return r if np.linalg.svd(G(r), compute_uv=False)[-1] < v else x
 
 
 def static_saturation(problem: Problem, G: np.ndarray, g_s: np.ndarray):

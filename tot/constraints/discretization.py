@@ -34,6 +34,28 @@ SCHEMES = ("linear", "constant")  # the grid solvers' option scheme=; the first 
 ORDER = {"linear": 2, "constant": 1}  # T(N) - T* ~ c / N^order
 
 
+def grid_nodes(problem, N: int) -> np.ndarray:
+    """The grid solvers' nodes: N uniform segments, with every rank drop of G on the path
+    (tot.feasibility.rank_drops, located to ~1e-15 between table points) made a node: the
+    nearest interior node moved there (N segments still). The rows hold only at nodes and
+    midpoints; a rank drop inside a segment would let a profile pass it with a != a*(b), which
+    only enormous tensions produce between the nodes (the certificate fails it). At a node the
+    rows there force the limit a = a*(b) (coasting through, a = 0, where the path needs no force)."""
+    s = np.linspace(0.0, 1.0, int(N) + 1)
+    from ..feasibility import rank_drops
+
+    for x in rank_drops(problem) if getattr(problem, "has_tendons", False) and N >= 2 else ():
+        k = int(np.argmin(np.abs(s - x)))
+        if s[k] == x or not 0.0 < x < 1.0:
+            continue
+        k = min(max(k, 1), len(s) - 2)  # the ends stay
+        if s[k - 1] < x < s[k + 1]:
+            s[k] = x
+        else:  # (a second drop took the node nearest to this one)
+            s = np.sort(np.append(s, x))
+    return s
+
+
 def segment_points(s: np.ndarray):
     """Start, midpoint and end of every segment: the 2N+1 distinct points (nodes and midpoints)
     and, for the 3N evaluation points (segment k: 3k, 3k+1, 3k+2), their index into them, the

@@ -18,7 +18,8 @@ nodes); then every segment is bisected until
            B_FLOOR max b (the ODE's absolute accuracy; near rest no bisection could do better);
     rows:  the Hermite (a, b) at w = 1/4, 1/2, 3/4 exceed no row by more than ROW_TOL (relative
            to the row's scale; near a rank drop of G times sigma_min(G) / sigma_1, since the
-           tensions there are the rows' excess over sigma_min: ExactTable.tension_weight) beyond
+           tensions there are the rows' excess over sigma_min: ExactTable.tension_weight, but
+           not below the rows' own accuracy FIT_TOL, or it would bisect on their noise) beyond
            the exact profile's own excess there: what the certificate checks, with margin.
 
 A segment in which the active row of its curve changes (a kink of a) is split at the kink
@@ -37,6 +38,7 @@ from .mvc import bounds
 B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
 B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)
 ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
+FIT_TOL = 1e-11  # the rows' own accuracy (ExactTable's fit): no row tolerance below it
 CHECK_W = np.array([0.25, 0.5, 0.75])
 NEAR = 1e-9  # a grid point this close to a switch point or curve end is dropped
 LINEAR_BELOW = 1e-9  # segments narrower than this: constant a (their Hermite a would be noise)
@@ -233,7 +235,7 @@ def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.
     own_k = np.repeat(own[k], len(CHECK_W))
     v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel(), 0, w), ex.ravel()).reshape(ss.shape)
     weight = getattr(env.tab, "tension_weight", None)  # near a rank drop of G: tensions ~ rows / sigma_min
-    tol = row_tol if weight is None else row_tol * weight(ss)
+    tol = row_tol if weight is None else np.maximum(row_tol * weight(ss), FIT_TOL)
     return bad_b | ~np.all(v <= v_ex + tol, axis=1)
 
 

@@ -157,7 +157,9 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
 
     Each segment's rows are affine in (y, x) = (b_k, b_k+1): alpha x + beta y + gamma <= 0, so
     one backward pass (largest y given x) and one forward pass (largest x given y) do it in
-    closed form. The rows at s and at the midpoints are taken from the table (exact there)."""
+    closed form. The rows at s and at the midpoints are taken from the table (exact there).
+    ``tighten``: a margin (of each row's scale) the rows are held by, times
+    ExactTable.tension_weight (none where G drops rank: the strip there is a line)."""
     idx = np.searchsorted(tab.s, s - 1e-12)
     mid = 0.5 * (s[:-1] + s[1:])
     im = np.searchsorted(tab.s, mid - 1e-12)
@@ -172,6 +174,8 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
     K = len(s) - 1
     k2 = 1.0 / (2 * np.diff(s))[:, None]
     sc = tighten * tab.row_scale
+    weight = getattr(tab, "tension_weight", None)  # near a rank drop the strip closes: no margin there
+    wn, wm = (np.ones(len(s)), np.ones(K)) if weight is None else (weight(s), weight(mid))
     # rows per segment at [node k, node k+1, midpoint]; a_k = (x - y) / (2 ds), x = b_k+1, y = b_k
     alpha, beta = [], []
     for A, B, w in ((An[:-1], Bn[:-1], 0.0), (An[1:], Bn[1:], 1.0), (Am, Bm, 0.5)):
@@ -179,7 +183,7 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
         alpha.append(Aa * k2 + Bk1)
         beta.append(-Aa * k2 + Bk)
     alpha, beta = np.hstack(alpha), np.hstack(beta)
-    gamma = np.hstack([Cn[:-1], Cn[1:], Cm]) + np.hstack([sc, sc, sc])
+    gamma = np.hstack([Cn[:-1], Cn[1:], Cm]) + np.hstack([sc * wn[:-1, None], sc * wn[1:, None], sc * wm[:, None]])
     u = np.minimum(np.asarray(b_guide, dtype=float), cap_n)
     u[0], u[-1] = b0, b1
     v = u.copy()

@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from ..constraints import canonical, check_rank, check_rest, mvc, segment_points, three_point
 from ..constraints.rows import deficient, flat_zonotope
 from ..feasibility import rank_scale
-from ..constraints.discretization import ORDER, check_scheme, linear_point, time_nodes
+from ..constraints.discretization import ORDER, check_scheme, grid_nodes, linear_point, time_nodes
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from .base import Profile, Solver, register
@@ -117,7 +117,7 @@ class CollocationSolver(Solver):
         problem.require_path()
         linear = check_scheme(scheme) == "linear"
         N = int(grid)
-        s = np.linspace(0.0, 1.0, N + 1)
+        s = grid_nodes(problem, N)
         ds = np.diff(s)
         mode = problem.allocation
         n, m = problem.model.n, problem.model.m

@@ -65,6 +65,7 @@ from ..result import SwitchPoint
 from .base import Profile, Solver, register
 from ..constraints import bounds
 from ..constraints.curves import Candidate, Curve, _dense, _Envelope
+from ..constraints.discretization import grid_nodes
 from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from ..constraints.mvc import mvc_rows
 from ..constraints.phase import ExactTable, PhaseTable, grid_profile
@@ -78,6 +79,8 @@ KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter 
 KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
+DROP_SNAP = 1e-4  # a crossing this close to a rank drop of G, where the curves agree ...
+DROP_BTOL = 1e-10  # ... to this (relative to b), is at the rank drop
 
 
 @register
@@ -177,6 +180,7 @@ class IntegratorSolver(Solver):
         S[-1] = 1.0
         fns = ExactEnvelope(tab, curves, MVC_TOL, self._atol).fns  # (the MVC with the curves' MVC_TOL)
         S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
+        S, crossings = self._at_drops(tab, S, crossings, fns)
         S, b, who = self._sample(S, fns)
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
             raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
@@ -198,7 +202,7 @@ class IntegratorSolver(Solver):
         env_x = ExactEnvelope(tab, curves, MVC_TOL, self._atol)
         info["duration_optimum"] = float(np.sum(exact_times(env_x, S, b, env_x.owners(S))))
         # the largest admissible constant-a profile on the output grid under the exact one
-        s_out = np.linspace(0.0, 1.0, int(grid) + 1)
+        s_out = grid_nodes(problem, int(grid))  # (rank drops of G as nodes, as the grid solvers')
         b_out = grid_profile(tab, s_out, self._sample(s_out, fns)[1], b0, b1)
         return Profile(s_out, b_out, mvc_b=tab.mvc_on(s_out), switch_points=switch, **info)
 
@@ -259,6 +263,33 @@ class IntegratorSolver(Solver):
             act[m[done]] = False
         new = x[keep]
         return (np.unique(np.concatenate([S, new])) if new.size else S), new
+
+    def _at_drops(self, tab, S, crossings, fns):
+        """A crossing within DROP_SNAP of a rank drop of G where the two curves agree (to
+        DROP_BTOL b + atol) is at the rank drop: both have a = a*(b) there (f = g), so they are
+        tangent and the root of their difference lies ~sqrt(rounding) off it (6e-9 for a 1e-15
+        difference); a segment that short next to the drop has a Hermite a of rounding noise,
+        which the tensions (~ row excess / sigma_min there) amplify to ~65 N."""
+        drops = getattr(tab, "drops", np.zeros(0))
+        if not drops.size or not crossings.size:
+            return S, crossings
+        keep, add = np.ones(len(crossings), dtype=bool), []
+        for i, x in enumerate(crossings):
+            d = float(drops[np.argmin(np.abs(drops - x))])
+            w = abs(x - d)
+            if w == 0 or w > DROP_SNAP:
+                continue
+            side = np.array([min(x, d) - w, max(x, d) + w])
+            vals = np.vstack([fn(side) for fn in fns])
+            I, J = np.argmin(vals, axis=0)
+            at = [float(fns[o](np.array([d]))[0]) for o in (I, J)]
+            if I != J and abs(at[0] - at[1]) <= DROP_BTOL * max(at) + self._atol:
+                keep[i] = False
+                add.append(d)
+        if keep.all():
+            return S, crossings
+        S = np.union1d(S[~np.isin(S, crossings[~keep])], add)
+        return S, np.union1d(crossings[keep], add)
 
     @staticmethod
     def _owners(S, fns):
@@ -401,6 +432,7 @@ class IntegratorSolver(Solver):
         pieces, kinks = [], []
         s, b = s0, b0
         breaks = np.asarray(getattr(tab, "breaks", ()), dtype=float)  # rows not smooth there: no step across
+        drops, met = set(getattr(tab, "drops", ()).tolist() if hasattr(tab, "drops") else ()), False
         for _ in range(MAX_PIECES):
             ahead = breaks[breaks > s] if direction > 0 else breaks[breaks < s][::-1]
             stop_at = float(ahead[0]) if ahead.size else s_end
@@ -411,6 +443,9 @@ class IntegratorSolver(Solver):
                 pieces.append(sol)
             if sol.status == 0 and stop_at != s_end:  # a break of the rows: continue from there
                 s, b = stop_at, float(sol.y[0, -1])
+                if env is not None and s in drops and b >= env.at(s) * (1 - DROP_BTOL) - self._atol:
+                    met = True  # it meets the envelope at a rank drop, where both are tangent (a = a*)
+                    break
                 active[0] = _active_row(tab, s, b, kind, direction)
                 kinks.append(s)
                 continue
@@ -441,6 +476,7 @@ class IntegratorSolver(Solver):
             stop = "end" if direction > 0 else "start"
         else:
             stop = "stuck"
+        stop = "meet" if met else stop
         nodes = np.concatenate([np.asarray(p.t) for p in pieces]) if pieces else np.array([s0])
         if sol is not None and s_stop != s0:  # the MVC between the steps (events see only step ends)
             cross = self._first_above_mvc(tab, sol, nodes, s0, s_stop)

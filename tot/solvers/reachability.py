@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
-from ..constraints.discretization import ORDER, check_scheme, error_estimate
+from ..constraints.discretization import ORDER, check_scheme, error_estimate, grid_nodes
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
@@ -357,7 +357,7 @@ def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str
     """Where a motion from the start state first fails, on the grid of the discrete problem
     (the reachable sets swept forward from s = 0): (s, why), or None if the end state is
     reachable (or the rows cannot be listed)."""
-    s = np.linspace(0.0, 1.0, int(grid) + 1)
+    s = grid_nodes(problem, int(grid))
     try:
         alpha, beta, gamma, ds, _ = rows if rows is not None else stage_rows(problem, s)
     except FacetLimitError:
@@ -391,7 +391,7 @@ class ReachabilitySolver(Solver):
         grid = int(grid)
         if scheme == "linear":
             problem.require_path()
-            s = np.linspace(0.0, 1.0, grid + 1)
+            s = grid_nodes(problem, grid)
             can = linear_canonical(problem, s)
             prof = self._solve_linear(problem, s, can)
             prof.time = prof.times()  # the representation's own times, once (finish reuses them)
@@ -411,7 +411,7 @@ class ReachabilitySolver(Solver):
 
     def _solve(self, problem: Problem, N: int, scheme: str = "linear") -> Profile:
         problem.require_path()
-        s = np.linspace(0.0, 1.0, N + 1)
+        s = grid_nodes(problem, N)
         if scheme == "linear":
             return self._solve_linear(problem, s)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)

@@ -226,10 +226,13 @@ class ToppraSolver(Solver):
         return out
 
     def instance(self, problem: Problem, grid: int, solver_wrapper: str = "seidel"):
-        """The toppra.algorithm.TOPPRA instance on gridpoints linspace(0, 1, grid + 1)."""
+        """The toppra.algorithm.TOPPRA instance on the grid solvers' gridpoints (grid uniform
+        segments, rank drops of G as nodes: tot.constraints.discretization.grid_nodes)."""
+        from ..constraints.discretization import grid_nodes
+
         ta = _toppra()
         path = _geometric_path_class()(problem.require_path())
-        gridpoints = np.linspace(0.0, 1.0, int(grid) + 1)
+        gridpoints = grid_nodes(problem, int(grid))
         constraints = self.constraints(problem, gridpoints, path)
         return ta.algorithm.TOPPRA(constraints, path, gridpoints=gridpoints,
                                    solver_wrapper=solver_wrapper, parametrizer="ParametrizeConstAccel")

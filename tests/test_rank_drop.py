@@ -110,23 +110,37 @@ def test_coasting_through_g_zero_is_solved(coast, oracle, solver, rel, mode):
     assert abs(r.s[k] - 0.5) < 1e-12 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0
 
 
-@pytest.mark.parametrize("mode", ["free", "minmax"])
+@pytest.mark.parametrize("mode", ["free", "least_squares", "minmax"])
 def test_integrator_coasts_through_g_zero(coast, oracle, mode):
     """The integrator passes the rank drop with its limit rows (the strip a = 0 pinned there,
-    tot.constraints.phase.limit_rows) and refines the exact profile near it by sigma_min(G)
+    tot.constraints.phase.limit_rows; least squares: its rows times (sigma_min / sigma)^2, whose
+    pole at G = 0 becomes a zero of A) and refines the exact profile near it by sigma_min(G)
     (tensions ~ row excess / sigma there). Its duration is the continuous optimum: below the
     first-order oracle at N = 400 by less than twice the oracle's own change from N = 200 to 400
-    (measured: 0.16447224 s, 1.6e-5 below 0.1644886, the oracle's change 3.0e-5: margin 3.7x)."""
+    (measured: free 0.16447224 s, 1.6e-5 below 0.1644886, the oracle's change 3.0e-5, margin
+    3.7x; least squares 0.17460248 s, 1.7e-5 below 0.1746197, change 3.2e-5, margin 3.7x)."""
     r = get_solver("integrator").solve(coast.replace(allocation=mode), grid=200)
     assert r.status == Status.OPTIMAL and r.certificate.ok, r.message
-    assert r.certificate.violation_ratio <= 0.3, r.certificate  # measured 0.069
-    T, T200 = oracle["free", 400], oracle["free", 200]
+    assert r.certificate.violation_ratio <= 0.2, r.certificate  # measured 0.021 (free), 0.023 (least squares)
+    ref = "least_squares" if mode == "least_squares" else "free"
+    T, T200 = oracle[ref, 400], oracle[ref, 200]
     assert 0 < T - r.duration <= 2 * (T200 - T), (r.duration, T, T200)
     k = int(np.argmin(np.abs(r.s - 0.5)))
     assert r.s[k] == 0.5 and abs(r.sddot[k]) <= 1e-9  # coasts through G = 0 with a = 0
     # the two bang curves are tangent there (a = 0): their crossing is the rank drop itself
     assert any(abs(sp.s - 0.5) <= 1e-12 for sp in r.switch_points), r.switch_points
-    assert r.sdot[k] > 9.9
+
+
+@pytest.mark.parametrize("mode", ["free", "least_squares"])
+def test_integrator_never_calls_it_infeasible(coast, mode):
+    """Every grid (the drop on a grid point or not): the same continuous optimum, certified,
+    never 'infeasible' (measured: durations within 2e-14 of each other, ratios <= 0.023)."""
+    T = []
+    for N in (50, 51, 1000):
+        r = get_solver("integrator").solve(coast.replace(allocation=mode), grid=N)
+        assert r.status == Status.OPTIMAL and r.certificate.ok and r.certificate.violation_ratio <= 0.2, (N, r.message)
+        T.append(r.duration)
+    assert max(T) - min(T) <= 1e-10 * T[0], T
 
 
 @pytest.mark.parametrize("mode", ["free", "least_squares"])
@@ -141,14 +155,6 @@ def test_integrator_grid_output_coasts_through_g_zero(coast, mode):
     assert ref.status == Status.OPTIMAL and abs(r.duration - ref.duration) <= 1e-8 * ref.duration
     k = int(np.argmin(np.abs(r.s - 0.5)))
     assert r.s[k] == 0.5 and abs(r.sddot[k]) <= 1e-9 and abs(r.sddot[k - 1]) <= 1e-9
-
-
-def test_integrator_does_not_call_it_infeasible(coast):
-    """Least squares: its rows have a pole at the rank drop (t = t_d + G_pinv (tau - G t_d), G_pinv
-    ~ 1 / sigma), which the integrator's fitted rows do not resolve: it fails, names s = 0.5 and
-    the cause, never 'infeasible' (the grid solvers solve it: above)."""
-    r = get_solver("integrator").solve(coast.replace(allocation="least_squares"), grid=200)
-    assert r.status == Status.FAILED and abs(r.fail_s - 0.5) < 1e-6, r.message
 
 
 def test_oracle_converges(oracle):

@@ -18,9 +18,11 @@ nodes); then every segment is bisected until
            B_FLOOR max b (the ODE's absolute accuracy; near rest no bisection could do better);
     rows:  the Hermite (a, b) at w = 1/4, 1/2, 3/4 exceed no row by more than ROW_TOL (relative
            to the row's scale; near a rank drop of G times sigma_min(G) / sigma_1, since the
-           tensions there are the rows' excess over sigma_min: ExactTable.tension_weight, but
-           not below the rows' own accuracy FIT_TOL, or it would bisect on their noise) beyond
+           tensions there are the rows' excess over sigma_min: ExactTable.tension_weight) beyond
            the exact profile's own excess there: what the certificate checks, with margin.
+           A segment within its own width of a rank drop of G is split again only while
+           splitting shrinks that excess (by CONVERGE): below some width next to the drop the
+           Hermite a is the rounding of b over ds, which splitting makes worse.
 
 A segment in which the active row of its curve changes (a kink of a) is split at the kink
 (Brent's method on the two rows' bounds along the curve), any other failing one at its midpoint;
@@ -38,7 +40,7 @@ from .mvc import bounds
 B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
 B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)
 ROW_TOL = 1e-8  # relative row excess of the Hermite (a, b) inside a segment
-FIT_TOL = 1e-11  # the rows' own accuracy (ExactTable's fit): no row tolerance below it
+CONVERGE = 0.5  # near a rank drop: a segment whose split did not shrink its row excess by this is kept
 CHECK_W = np.array([0.25, 0.5, 0.75])
 NEAR = 1e-9  # a grid point this close to a switch point or curve end is dropped
 LINEAR_BELOW = 1e-9  # segments narrower than this: constant a (their Hermite a would be noise)
@@ -235,8 +237,10 @@ def _check(env: Envelope, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) -> np.
     own_k = np.repeat(own[k], len(CHECK_W))
     v_ex = env.tab.violation(ss.ravel(), env.a(own_k, ss.ravel(), ex.ravel(), 0, w), ex.ravel()).reshape(ss.shape)
     weight = getattr(env.tab, "tension_weight", None)  # near a rank drop of G: tensions ~ rows / sigma_min
-    tol = row_tol if weight is None else np.maximum(row_tol * weight(ss), FIT_TOL)
-    return bad_b | ~np.all(v <= v_ex + tol, axis=1)
+    tol = row_tol if weight is None else row_tol * weight(ss)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.max((v - v_ex) / tol, axis=1)
+    return bad_b | ~np.all(v <= v_ex + tol, axis=1), np.where(np.isnan(ratio), np.inf, ratio)
 
 
 def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float = ROW_TOL,
@@ -250,14 +254,24 @@ def build(env: Envelope, S: np.ndarray, max_nodes: int = 20_000, row_tol: float 
     a1 = env.a(own, S[1:], b[1:], -1, np.diff(S))  # left limits at the segment ends
     b_floor = B_FLOOR * float(np.max(b))  # the ODE's own absolute accuracy (its atol)
     k = np.arange(len(S) - 1)
+    drops = np.asarray(getattr(env.tab, "drops", ()))
+    prev = np.full(len(S) - 1, np.inf)  # the row excess ratio of each segment's parent
     for _ in range(60 if refine else 0):
-        bad = _check(env, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor) & (S[k + 1] - S[k] > MIN_WIDTH)
+        bad_k, ratio = _check(env, S, b, a0, a1, own, k, row_tol, b_rtol, b_floor)
+        bad = bad_k & (S[k + 1] - S[k] > MIN_WIDTH)
+        if drops.size:  # next to a drop, a split that did not shrink the excess: rounding noise
+            x0, x1 = S[k], S[k + 1]
+            gap = np.min([np.maximum(np.maximum(x0 - d, d - x1), 0.0) for d in drops], axis=0)
+            bad &= ~((ratio > CONVERGE * prev[k]) & (gap <= x1 - x0))
         kb = k[bad]
         if not kb.size or len(S) + kb.size > max_nodes:
             break
+        r_kb = ratio[bad]
         mid = env.split_points(own[kb], S[kb], S[kb + 1])
         S = np.insert(S, kb + 1, mid)
         first = kb + np.arange(kb.size)  # the new left halves' indices; right halves: first + 1
+        prev = np.insert(prev, kb + 1, 0.0)
+        prev[first], prev[first + 1] = r_kb, r_kb
         k = np.sort(np.concatenate([first, first + 1]))
         own = np.insert(own, kb + 1, own[kb])
         own[k] = env.owners_of(S, k)  # a crossing the nodes missed is found by the bisection

@@ -360,7 +360,7 @@ class ExactTable(PhaseTable):
         knots = knots[(knots > 0) & (knots < 1)]
         self.polygons = None
 
-        def evaluate(s):
+        def evaluate(s, at_drop: bool = False):
             c = problem.coeffs(s)
             can = None
             if self.polygons is None:
@@ -371,17 +371,21 @@ class ExactTable(PhaseTable):
             can = can if can is not None else self.polygons.canonical(c)
             # rounding noise in B (e.g. c_s = 2e-17 on a 1-DOF link) would make the MVC a finite
             # 1e17 with spurious switch-point candidates: such B are zero
+            if ls_scale:
+                can = _through_rank_drop(can, c.G, ls_scale, at_drop)
             B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
             return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
         # rank drops of G (tot.feasibility.rank_drops): the rows kink there and their strip
         # around the line a = a*(b) closes; panel edges and breaks, their limit rows pinned
-        from ..feasibility import rank_drops
+        from ..feasibility import rank_drops, rank_scale
 
         self.drops = np.array(sorted(x for x in rank_drops(problem) if 0 < x < 1), dtype=float)
+        ls_scale = rank_scale(problem) if self.drops.size and problem.allocation == "least_squares" else None
+        self.ls_scale = ls_scale
         self.fit = RowFit(evaluate, np.union1d(knots, self.drops), tol=tol)
         for x in self.drops:
-            self.fit.pin(x, limit_rows(self.fit, self.fit._columns(evaluate(np.array([x])))[0]))
+            self.fit.pin(x, limit_rows(self.fit, self.fit._columns(evaluate(np.array([x]), at_drop=True))[0]))
         # where the rows are not smooth: the path's knots, the rank drops and the edges of the
         # fit's unresolved panels (kinks of a row); curves are integrated piecewise between them
         rough = np.array([x for p in self.fit.rough for x in p], dtype=float)
@@ -395,8 +399,9 @@ class ExactTable(PhaseTable):
     def tension_weight(self, s: np.ndarray) -> np.ndarray:
         """sigma_min(G(s)) / sigma_1 (sigma_1: the path's largest) where G drops rank somewhere on
         the path, else 1: a row excess relative to the row's scale on the path is a tension
-        excess relative to the box larger by 1 / this (t ~ tau / sigma near a rank drop), so the
-        exact profile's row tolerance is this times its own (tot.constraints.exact_profile)."""
+        excess relative to the box larger by 1 / this (t ~ tau / sigma near a rank drop; least
+        squares: its square, the rows' factor of :func:`_through_rank_drop`), so the exact
+        profile's row tolerance is this times its own (tot.constraints.exact_profile)."""
         s = np.asarray(s, dtype=float)
         if not self.drops.size:
             return np.ones(s.shape)
@@ -404,7 +409,8 @@ class ExactTable(PhaseTable):
         sv = np.linalg.svd(G, compute_uv=False)
         from ..feasibility import rank_scale
 
-        return np.minimum(sv[:, -1] / rank_scale(self.problem), 1.0).reshape(s.shape)
+        w = np.minimum(sv[:, -1] / rank_scale(self.problem), 1.0).reshape(s.shape)
+        return w * w if self.ls_scale else w  # least squares: rows times (sigma_min / sigma)^2
 
     def exact(self, s) -> Canonical:
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -481,13 +487,32 @@ def limit_rows(fit: RowFit, cols: np.ndarray) -> np.ndarray:
         for j in dn:
             if abs(p[i] - p[j]) <= max(tp[i], tp[j]) and abs(q[i] - q[j]) <= max(tq[i], tq[j]):
                 meet[i] = meet[j] = True
-    if not meet.any():
-        return cols
     out = cols.copy()
+    gone = ~live & (np.abs(B) <= PINCH * sB) & (np.abs(C) <= PINCH * sC)  # rows that vanish there: 0 <= 0
+    out[:r][gone], out[r:2 * r][gone], out[2 * r:3 * r][gone] = 0.0, 0.0, 0.0
+    if not meet.any():
+        return out
     pm, qm = float(np.mean(p[meet])), float(np.mean(q[meet]))
     sgn = np.sign(A[meet])
     out[:r][meet], out[r:2 * r][meet], out[2 * r:3 * r][meet] = sgn, -sgn * pm, -sgn * qm
     return out
+
+
+def _through_rank_drop(can: Canonical, G: np.ndarray, sigma: float, at_drop: bool) -> Canonical:
+    """Least-squares rows on a path through a rank drop of G: the tendon rows t = t_0 + G_pinv tau
+    in the box have a pole there (G_pinv ~ 1 / sigma_min), so each is multiplied by
+    (sigma_min / sigma)^2 > 0 (the same constraint where G keeps its rank): smooth, and its A
+    crosses zero at the drop (a singular point of the phase plane, its bound -(B b + C) / A -> the
+    limit a*). The rank-drop rows (nonzero only where G drops rank) are zero but at the drop
+    itself (``at_drop``), where they are the line a = a*(b) (:func:`limit_rows`)."""
+    sv = np.linalg.svd(G, compute_uv=False)[:, -1] / sigma
+    w = (sv * sv)[:, None]
+    ten = np.array([lab.startswith("tendon ") for lab in can.labels])
+    flat = np.array([lab.startswith("rank-drop row") for lab in can.labels])
+    A, B, C = (np.where(ten, X * w, X) for X in (can.A, can.B, can.C))
+    if not at_drop:
+        A, B, C = (np.where(flat, 0.0, X) for X in (A, B, C))
+    return Canonical(can.s, A, B, C, can.b_max, can.labels)
 
 
 def _speeds(problem: Problem, c, b_max: np.ndarray):

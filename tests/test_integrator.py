@@ -13,7 +13,7 @@ from tot.problem import Problem
 from tot.solvers.base import get_solver
 from tot.solvers.integrator import IntegratorSolver
 from tot.constraints import bounds, mvc_rows
-from tot.constraints.phase import PhaseTable
+from tot.solvers.integrator.phase import PhaseTable
 
 
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"
@@ -195,7 +195,7 @@ def test_stacked_dense_output_is_scipys():
     """Curves evaluate DOP853's dense output stacked: bit for bit scipy's OdeSolution."""
     from scipy.integrate import solve_ivp
 
-    from tot.constraints.curves import _Stacked
+    from tot.solvers.integrator.curves import _Stacked
 
     rng = np.random.default_rng(5)
     for span in ((0.0, 1.0), (1.0, 0.2)):

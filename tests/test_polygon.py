@@ -1,4 +1,4 @@
-"""LP polygons for free / minmax allocation (tot.constraints.polygon): the rows agree with the explicit
+"""LP polygons for free / minmax allocation (tot.solvers.integrator.polygon): the rows agree with the explicit
 zonotope facets where those can be listed, and the integrator gives the same optimum through
 either; beyond FACET_LIMIT the integrator still returns a certified optimum."""
 from __future__ import annotations
@@ -14,8 +14,8 @@ from tot.problem import Problem
 from tot.result import Status
 from tot.solvers.integrator import IntegratorSolver
 from tot.constraints import bounds, mvc_rows
-from tot.constraints.phase import PhaseTable
-from tot.constraints.polygon import PolygonRows, polygon_rows
+from tot.solvers.integrator.phase import PhaseTable
+from tot.solvers.integrator.polygon import PolygonRows, polygon_rows
 from tot.spec import parse_spec
 
 PROBLEMS_DIR = Path(__file__).resolve().parent.parent / "problems"

@@ -4,13 +4,11 @@
   (least-squares rows, zonotope facets), then every limit of limits.LIMITS;
 - limits.py: joint limits as row builders (rows, velocity caps, certificate check, toppra form);
 - facets.py: zonotope facet normals (the one implementation) and support values;
-- discretization.py: the three-point grid scheme, segment times and durations;
-- mvc.py: acceleration bounds f, g and the maximum-velocity curve;
-- polygon.py: exact LP polygons where the zonotope has too many facets;
-- phase.py: the integrator's phase-plane tables (interpolated; ExactTable: rows fitted to 1e-11);
-- curves.py: the integrator's curves (ODE dense output), candidates, their envelope;
-- exact_profile.py: the integrator's exact profile as Hermite segments (nodes, one-sided a,
-  refinement, exact times).
+- discretization.py: the three-point grid scheme, the grid nodes, segment times and durations;
+- mvc.py: acceleration bounds f, g and the maximum-velocity curve.
+
+The integrator's phase-plane machinery (tables, curves, switch points, exact profile, LP
+polygons) lives with it in tot.solvers.integrator.
 """
 from .discretization import POSITIONS, duration, segment_points, segment_times, three_point, times
 from .facets import facet_count, facet_normal, facet_normals

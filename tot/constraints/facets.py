@@ -4,7 +4,7 @@ A facet of G [-1, 1]^m is spanned by n-1 columns G_S; its unit normal nu is orth
 oriented so that det([nu, G_S]) > 0 (nu is then the normalised cofactor vector c of G_S, the c
 with c . x = det([x, G_S])), and its support value is h(nu) = nu . G t_c + sum_j |nu . G_j| r_j.
 This is the one place that computes facet normals: the explicit rows (tot.constraints.rows) and
-the LP polygons (tot.constraints.polygon) both call :func:`facet_normal`.
+the LP polygons (tot.solvers.integrator.polygon) both call :func:`facet_normal`.
 """
 from __future__ import annotations
 

@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import TotError
-from ..hermite import hermite_b, hermite_db
-from .mvc import bounds
+from ...constraints.mvc import bounds
+from ...errors import TotError
+from ...hermite import hermite_b, hermite_db
 
 B_RTOL = 1e-11  # Hermite b vs the owner's b inside a segment (relative) ...
 B_FLOOR = 1e-12  # ... plus this fraction of max b (the ODE's absolute accuracy: atol)

@@ -1,17 +1,17 @@
 """Switching-point integrator: the bang-bang solution of Theorem 2, computed directly.
 
 Phase plane (s, b = sdot^2), db/ds = 2 sddot = 2 a. Admissible a: f(s, b) <= a <= g(s, b)
-(tot.constraints.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
+(tot.solvers.integrator.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
 (maximum deceleration) and switches between them at points on the MVC (Bobrow; Slotine & Yang;
 Pham's TOPP for dynamic singularities):
 
-    1. Rows exact at every s: tot.constraints.phase.RowFit, piecewise Chebyshev interpolants of
+    1. Rows exact at every s: tot.solvers.integrator.phase.RowFit, piecewise Chebyshev interpolants of
        the rows (degree 16) on panels bisected until they match the exactly evaluated rows at
        interleaved check points to 1e-11 (relative), so the ODE sees the rows themselves, not
        a piecewise-linear table. The MVC at any s is Newton on those rows (exact). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
-       polygons P(s) at table points (tot.constraints.polygon), exact in closed form elsewhere.
-    2. Switch-point candidates on the MVC (tot.constraints.switch_points): tangent points
+       polygons P(s) at table points (tot.solvers.integrator.polygon), exact in closed form elsewhere.
+    2. Switch-point candidates on the MVC (tot.solvers.integrator.switch_points): tangent points
        (Delta = 2 a_mvc - b_mvc' changes sign from + to -, or the MVC kinks there),
        discontinuities (jumps of the MVC, the path's knots, and on the velocity cap of
        first-order limits: where following it starts or stops being admissible, where the MVC
@@ -36,7 +36,7 @@ Pham's TOPP for dynamic singularities):
        It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
        integration stuck at a singularity, no switch point found).
     5. Output. ``output="exact"`` (default): the exact profile itself
-       (tot.constraints.exact_profile): nodes = the output grid (N = grid uniform segments) and
+       (tot.solvers.integrator.exact_profile): nodes = the output grid (N = grid uniform segments) and
        every curve end, candidate and crossing, the exact b there and per segment the exact
        one-sided accelerations (a = g or f of the segment's own curve at its start and end), so
        b is the cubic Hermite of tot.hermite; segments are bisected where the Hermite b or
@@ -59,17 +59,17 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ..errors import InfeasibleError, TotError
-from ..problem import Problem
-from ..result import SwitchPoint
-from .base import Profile, Solver, register
-from ..constraints import bounds
-from ..constraints.curves import Candidate, Curve, _dense, _Envelope
-from ..constraints.discretization import grid_nodes
-from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
-from ..constraints.mvc import mvc_rows
-from ..constraints.phase import ExactTable, PhaseTable, grid_profile
-from ..constraints.switch_points import SAME_S, active_text, candidates
+from ...constraints import bounds
+from ...constraints.discretization import grid_nodes
+from ...constraints.mvc import mvc_rows
+from ...errors import InfeasibleError, TotError
+from ...problem import Problem
+from ...result import SwitchPoint
+from ..base import Profile, Solver, register
+from .curves import Candidate, Curve, _dense, _Envelope
+from .exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
+from .phase import ExactTable, PhaseTable, grid_profile
+from .switch_points import SAME_S, active_text, candidates
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
@@ -97,7 +97,7 @@ class IntegratorSolver(Solver):
         except InfeasibleError as err:
             # curves integrated backward fail where their sweep stopped; name the first s where a
             # motion from the start fails instead (the forward reachable sets on the output grid)
-            from .reachability import first_infeasible
+            from ..reachability import first_infeasible
 
             where = first_infeasible(problem, grid)
             if where is None or (err.s is not None and abs(where[0] - err.s) <= 1.0 / grid):

@@ -46,11 +46,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..allocation.highs import quiet_highs
-from .facets import facet_normal
-from .rows import Canonical, canonical, check_rank
-from ..errors import TotError
-from ..problem import PathCoeffs, Problem
+from ...allocation.highs import quiet_highs
+from ...constraints.facets import facet_normal
+from ...constraints.rows import Canonical, canonical, check_rank
+from ...errors import TotError
+from ...problem import PathCoeffs, Problem
 
 CAP = 1e9            # |a| <= CAP, b <= CAP: keeps every LP bounded; edges on the caps are dropped
 TIGHT = 1e-8         # a row is tight at a vertex when |row| <= TIGHT * (|A a| + |B b| + |C|)

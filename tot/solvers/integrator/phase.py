@@ -24,7 +24,7 @@ rows from the path dynamics where accuracy matters (switch-point location).
 
 Free / minmax allocation with more zonotope facets than ``FACET_LIMIT``: the tendon rows are
 the facets that are edges of the admissible polygon P(s) at some table point, found by LP
-(tot.constraints.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
+(tot.solvers.integrator.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
 set in closed form at any s.
 """
 from __future__ import annotations
@@ -35,10 +35,10 @@ from math import acos
 import numpy as np
 from numba import njit
 
-from .discretization import three_point
-from .mvc import mvc_rows
-from .rows import Canonical, FacetLimitError, canonical
-from ..problem import Problem
+from ...constraints.discretization import three_point
+from ...constraints.mvc import mvc_rows
+from ...constraints.rows import Canonical, FacetLimitError, canonical
+from ...problem import Problem
 from .polygon import PolygonRows
 
 
@@ -378,7 +378,7 @@ class ExactTable(PhaseTable):
 
         # rank drops of G (tot.feasibility.rank_drops): the rows kink there and their strip
         # around the line a = a*(b) closes; panel edges and breaks, their limit rows pinned
-        from ..feasibility import rank_drops, rank_scale
+        from ...feasibility import rank_drops, rank_scale
 
         self.drops = np.array(sorted(x for x in rank_drops(problem) if 0 < x < 1), dtype=float)
         ls_scale = rank_scale(problem) if self.drops.size and problem.allocation == "least_squares" else None
@@ -401,13 +401,13 @@ class ExactTable(PhaseTable):
         the path, else 1: a row excess relative to the row's scale on the path is a tension
         excess relative to the box larger by 1 / this (t ~ tau / sigma near a rank drop; least
         squares: its square, the rows' factor of :func:`_through_rank_drop`), so the exact
-        profile's row tolerance is this times its own (tot.constraints.exact_profile)."""
+        profile's row tolerance is this times its own (tot.solvers.integrator.exact_profile)."""
         s = np.asarray(s, dtype=float)
         if not self.drops.size:
             return np.ones(s.shape)
         G = self.problem.model.G_batch(self.problem.path(s.reshape(-1), 0))
         sv = np.linalg.svd(G, compute_uv=False)
-        from ..feasibility import rank_scale
+        from ...feasibility import rank_scale
 
         w = np.minimum(sv[:, -1] / rank_scale(self.problem), 1.0).reshape(s.shape)
         return w * w if self.ls_scale else w  # least squares: rows times (sigma_min / sigma)^2

@@ -1,5 +1,5 @@
 """Switch-point candidates of the switching-point integrator on the MVC (Sec. 5, Theorem 2;
-tot.solvers.integrator), each located on the exactly evaluated rows (tot.constraints.phase):
+tot.solvers.integrator), each located on the exactly evaluated rows (tot.solvers.integrator.phase):
 
     tangent        Delta(s) = 2 a_mvc(s) - b_mvc'(s) changes sign from + to - (Brent's method);
                    where Delta jumps instead, the kink of the MVC (its active pair of rows
@@ -19,15 +19,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
+from ...constraints.mvc import bounds, mvc_rows
 from .curves import Candidate
-from .mvc import bounds, mvc_rows
 
 SAME_S = 1e-7  # candidates closer than this in s (and 1e-9 in b) are one point
 CAP_STEP = 1e-6  # one-sided differences of the velocity cap for its slope
 
 
 def candidates(tab) -> list[Candidate]:
-    """Every candidate on the table's MVC (tab: tot.constraints.phase.ExactTable), in s order;
+    """Every candidate on the table's MVC (tab: tot.solvers.integrator.phase.ExactTable), in s order;
     candidates at one point (within SAME_S) ordered singular, discontinuity, tangent."""
     s, m = tab.s, tab.mvc
     fin = np.isfinite(m) & (m > 0)

@@ -1,0 +1,14 @@
+"""The switching-point integrator (Sec. 5, Theorem 2) and the phase-plane machinery only it uses:
+
+    solver.py         IntegratorSolver: curves from the start, the switch points and the end,
+                      their lower envelope, the exact or grid output
+    phase.py          the rows exact at every s (RowFit, ExactTable; limit rows at rank drops
+                      of G), the MVC by Newton, grid_profile
+    curves.py         a curve's dense output and the envelope the integration compares with
+    switch_points.py  switch-point candidates on the MVC (tangent, discontinuity, singular)
+    exact_profile.py  the exact profile as Hermite segments with exact one-sided a
+    polygon.py        free / minmax rows as LP polygon edges where the zonotope has too many facets
+"""
+from .solver import IntegratorSolver
+
+__all__ = ["IntegratorSolver"]

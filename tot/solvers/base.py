@@ -240,8 +240,8 @@ def solver_names() -> list[str]:
     _load_all()
     def rank(name: str):
         mod = REGISTRY[name].__module__
-        builtin = mod.startswith("tot.solvers.") and mod.rsplit(".", 1)[-1] in BUILTIN
-        return (0, BUILTIN.index(mod.rsplit(".", 1)[-1]), name) if builtin else (1, 0, name)
+        sub = mod.split(".")[2] if mod.startswith("tot.solvers.") else ""  # (a package: tot.solvers.integrator)
+        return (0, BUILTIN.index(sub), name) if sub in BUILTIN else (1, 0, name)
 
     names = sorted(REGISTRY, key=rank)
     return [n for n in names if REGISTRY[n].available()]

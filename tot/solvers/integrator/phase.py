@@ -433,19 +433,18 @@ class ExactTable(PhaseTable):
         c = fit.coef[j]
         return float(T @ c[:, i]), float(T @ c[:, r + i]), float(T @ c[:, 2 * r + i])
 
-    def g(self, s: float, b: float) -> float:
+    def _fg(self, s: float, b: float) -> tuple[float, float]:
         fit = self.fit
-        if fit.pinned and s in fit.pinned:
-            return PhaseTable.g(self, s, b)
+        if fit.pinned and s in fit.pinned:  # the limit rows at a rank drop
+            return PhaseTable.f(self, s, b), PhaseTable.g(self, s, b)
         j = fit._panel(s)
-        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[1]
+        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)
+
+    def g(self, s: float, b: float) -> float:
+        return self._fg(s, b)[1]
 
     def f(self, s: float, b: float) -> float:
-        fit = self.fit
-        if fit.pinned and s in fit.pinned:
-            return PhaseTable.f(self, s, b)
-        j = fit._panel(s)
-        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[0]
+        return self._fg(s, b)[0]
 
     def rows_on(self, s: np.ndarray):
         A, B, C, _ = self.fit.split(self.fit.on(np.asarray(s, dtype=float)))

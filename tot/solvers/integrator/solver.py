@@ -1,17 +1,17 @@
 """Switching-point integrator: the bang-bang solution of Theorem 2, computed directly.
 
 Phase plane (s, b = sdot^2), db/ds = 2 sddot = 2 a. Admissible a: f(s, b) <= a <= g(s, b)
-(tot.constraints.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
+(tot.solvers.integrator.phase). The time-optimal profile uses a = g (maximum acceleration) or a = f
 (maximum deceleration) and switches between them at points on the MVC (Bobrow; Slotine & Yang;
 Pham's TOPP for dynamic singularities):
 
-    1. Rows exact at every s: tot.constraints.phase.RowFit, piecewise Chebyshev interpolants of
+    1. Rows exact at every s: tot.solvers.integrator.phase.RowFit, piecewise Chebyshev interpolants of
        the rows (degree 16) on panels bisected until they match the exactly evaluated rows at
        interleaved check points to 1e-11 (relative), so the ODE sees the rows themselves, not
        a piecewise-linear table. The MVC at any s is Newton on those rows (exact). Free / minmax
        allocation with more zonotope facets than FACET_LIMIT: the rows are the edges of the LP
-       polygons P(s) at table points (tot.constraints.polygon), exact in closed form elsewhere.
-    2. Switch-point candidates on the MVC (tot.constraints.switch_points): tangent points
+       polygons P(s) at table points (tot.solvers.integrator.polygon), exact in closed form elsewhere.
+    2. Switch-point candidates on the MVC (tot.solvers.integrator.switch_points): tangent points
        (Delta = 2 a_mvc - b_mvc' changes sign from + to -, or the MVC kinks there),
        discontinuities (jumps of the MVC, the path's knots, and on the velocity cap of
        first-order limits: where following it starts or stops being admissible, where the MVC
@@ -36,7 +36,7 @@ Pham's TOPP for dynamic singularities):
        It is checked against the rows (a failure names s and the reason: the MVC reaches zero,
        integration stuck at a singularity, no switch point found).
     5. Output. ``output="exact"`` (default): the exact profile itself
-       (tot.constraints.exact_profile): nodes = the output grid (N = grid uniform segments) and
+       (tot.solvers.integrator.exact_profile): nodes = the output grid (N = grid uniform segments) and
        every curve end, candidate and crossing, the exact b there and per segment the exact
        one-sided accelerations (a = g or f of the segment's own curve at its start and end), so
        b is the cubic Hermite of tot.hermite; segments are bisected where the Hermite b or
@@ -59,16 +59,17 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from ..errors import InfeasibleError, TotError
-from ..problem import Problem
-from ..result import SwitchPoint
-from .base import Profile, Solver, register
-from ..constraints import bounds
-from ..constraints.curves import Candidate, Curve, _dense, _Envelope
-from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
-from ..constraints.mvc import mvc_rows
-from ..constraints.phase import ExactTable, PhaseTable, grid_profile
-from ..constraints.switch_points import SAME_S, active_text, candidates
+from ...constraints import bounds
+from ...constraints.discretization import grid_nodes
+from ...constraints.mvc import mvc_rows
+from ...errors import InfeasibleError, TotError
+from ...problem import Problem
+from ...result import SwitchPoint
+from ..base import Profile, Solver, register
+from .curves import Candidate, Curve, _dense, _Envelope
+from .exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
+from .phase import ExactTable, PhaseTable, grid_profile
+from .switch_points import SAME_S, active_text, candidates
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc
 # straight lead-in out of a singular point (slope a*): its row excess grows as LEAD (1e-5: ~1e-5 f_y)
@@ -78,6 +79,8 @@ KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter 
 KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
+DROP_SNAP = 1e-4  # a crossing this close to a rank drop of G, where the curves agree ...
+DROP_BTOL = 1e-10  # ... to this (relative to b), is at the rank drop
 
 
 @register
@@ -94,7 +97,7 @@ class IntegratorSolver(Solver):
         except InfeasibleError as err:
             # curves integrated backward fail where their sweep stopped; name the first s where a
             # motion from the start fails instead (the forward reachable sets on the output grid)
-            from .reachability import first_infeasible
+            from ..reachability import first_infeasible
 
             where = first_infeasible(problem, grid)
             if where is None or (err.s is not None and abs(where[0] - err.s) <= 1.0 / grid):
@@ -177,6 +180,7 @@ class IntegratorSolver(Solver):
         S[-1] = 1.0
         fns = ExactEnvelope(tab, curves, MVC_TOL, self._atol).fns  # (the MVC with the curves' MVC_TOL)
         S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
+        S, crossings = self._at_drops(tab, S, crossings, fns)
         S, b, who = self._sample(S, fns)
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
             raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
@@ -198,7 +202,7 @@ class IntegratorSolver(Solver):
         env_x = ExactEnvelope(tab, curves, MVC_TOL, self._atol)
         info["duration_optimum"] = float(np.sum(exact_times(env_x, S, b, env_x.owners(S))))
         # the largest admissible constant-a profile on the output grid under the exact one
-        s_out = np.linspace(0.0, 1.0, int(grid) + 1)
+        s_out = grid_nodes(problem, int(grid))  # (rank drops of G as nodes, as the grid solvers')
         b_out = grid_profile(tab, s_out, self._sample(s_out, fns)[1], b0, b1)
         return Profile(s_out, b_out, mvc_b=tab.mvc_on(s_out), switch_points=switch, **info)
 
@@ -259,6 +263,33 @@ class IntegratorSolver(Solver):
             act[m[done]] = False
         new = x[keep]
         return (np.unique(np.concatenate([S, new])) if new.size else S), new
+
+    def _at_drops(self, tab, S, crossings, fns):
+        """A crossing within DROP_SNAP of a rank drop of G where the two curves agree (to
+        DROP_BTOL b + atol) is at the rank drop: both have a = a*(b) there (f = g), so they are
+        tangent and the root of their difference lies ~sqrt(rounding) off it (6e-9 for a 1e-15
+        difference); a segment that short next to the drop has a Hermite a of rounding noise,
+        which the tensions (~ row excess / sigma_min there) amplify to ~65 N."""
+        drops = getattr(tab, "drops", np.zeros(0))
+        if not drops.size or not crossings.size:
+            return S, crossings
+        keep, add = np.ones(len(crossings), dtype=bool), []
+        for i, x in enumerate(crossings):
+            d = float(drops[np.argmin(np.abs(drops - x))])
+            w = abs(x - d)
+            if w == 0 or w > DROP_SNAP:
+                continue
+            side = np.array([min(x, d) - w, max(x, d) + w])
+            vals = np.vstack([fn(side) for fn in fns])
+            I, J = np.argmin(vals, axis=0)
+            at = [float(fns[o](np.array([d]))[0]) for o in (I, J)]
+            if I != J and abs(at[0] - at[1]) <= DROP_BTOL * max(at) + self._atol:
+                keep[i] = False
+                add.append(d)
+        if keep.all():
+            return S, crossings
+        S = np.union1d(S[~np.isin(S, crossings[~keep])], add)
+        return S, np.union1d(crossings[keep], add)
 
     @staticmethod
     def _owners(S, fns):
@@ -401,6 +432,7 @@ class IntegratorSolver(Solver):
         pieces, kinks = [], []
         s, b = s0, b0
         breaks = np.asarray(getattr(tab, "breaks", ()), dtype=float)  # rows not smooth there: no step across
+        drops, met = set(getattr(tab, "drops", ()).tolist() if hasattr(tab, "drops") else ()), False
         for _ in range(MAX_PIECES):
             ahead = breaks[breaks > s] if direction > 0 else breaks[breaks < s][::-1]
             stop_at = float(ahead[0]) if ahead.size else s_end
@@ -411,6 +443,9 @@ class IntegratorSolver(Solver):
                 pieces.append(sol)
             if sol.status == 0 and stop_at != s_end:  # a break of the rows: continue from there
                 s, b = stop_at, float(sol.y[0, -1])
+                if env is not None and s in drops and b >= env.at(s) * (1 - DROP_BTOL) - self._atol:
+                    met = True  # it meets the envelope at a rank drop, where both are tangent (a = a*)
+                    break
                 active[0] = _active_row(tab, s, b, kind, direction)
                 kinks.append(s)
                 continue
@@ -441,6 +476,7 @@ class IntegratorSolver(Solver):
             stop = "end" if direction > 0 else "start"
         else:
             stop = "stuck"
+        stop = "meet" if met else stop
         nodes = np.concatenate([np.asarray(p.t) for p in pieces]) if pieces else np.array([s0])
         if sol is not None and s_stop != s0:  # the MVC between the steps (events see only step ends)
             cross = self._first_above_mvc(tab, sol, nodes, s0, s_stop)

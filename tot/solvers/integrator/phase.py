@@ -24,7 +24,7 @@ rows from the path dynamics where accuracy matters (switch-point location).
 
 Free / minmax allocation with more zonotope facets than ``FACET_LIMIT``: the tendon rows are
 the facets that are edges of the admissible polygon P(s) at some table point, found by LP
-(tot.constraints.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
+(tot.solvers.integrator.polygon.PolygonRows, exact at the table points); ``exact`` evaluates that row
 set in closed form at any s.
 """
 from __future__ import annotations
@@ -35,10 +35,10 @@ from math import acos
 import numpy as np
 from numba import njit
 
-from .discretization import three_point
-from .mvc import mvc_rows
-from .rows import Canonical, FacetLimitError, canonical
-from ..problem import Problem
+from ...constraints.discretization import three_point
+from ...constraints.mvc import mvc_rows
+from ...constraints.rows import Canonical, FacetLimitError, canonical
+from ...problem import Problem
 from .polygon import PolygonRows
 
 
@@ -157,7 +157,9 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
 
     Each segment's rows are affine in (y, x) = (b_k, b_k+1): alpha x + beta y + gamma <= 0, so
     one backward pass (largest y given x) and one forward pass (largest x given y) do it in
-    closed form. The rows at s and at the midpoints are taken from the table (exact there)."""
+    closed form. The rows at s and at the midpoints are taken from the table (exact there).
+    ``tighten``: a margin (of each row's scale) the rows are held by, times
+    ExactTable.tension_weight (none where G drops rank: the strip there is a line)."""
     idx = np.searchsorted(tab.s, s - 1e-12)
     mid = 0.5 * (s[:-1] + s[1:])
     im = np.searchsorted(tab.s, mid - 1e-12)
@@ -172,6 +174,8 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
     K = len(s) - 1
     k2 = 1.0 / (2 * np.diff(s))[:, None]
     sc = tighten * tab.row_scale
+    weight = getattr(tab, "tension_weight", None)  # near a rank drop the strip closes: no margin there
+    wn, wm = (np.ones(len(s)), np.ones(K)) if weight is None else (weight(s), weight(mid))
     # rows per segment at [node k, node k+1, midpoint]; a_k = (x - y) / (2 ds), x = b_k+1, y = b_k
     alpha, beta = [], []
     for A, B, w in ((An[:-1], Bn[:-1], 0.0), (An[1:], Bn[1:], 1.0), (Am, Bm, 0.5)):
@@ -179,7 +183,7 @@ def grid_profile(tab: PhaseTable, s: np.ndarray, b_guide: np.ndarray, b0: float,
         alpha.append(Aa * k2 + Bk1)
         beta.append(-Aa * k2 + Bk)
     alpha, beta = np.hstack(alpha), np.hstack(beta)
-    gamma = np.hstack([Cn[:-1], Cn[1:], Cm]) + np.hstack([sc, sc, sc])
+    gamma = np.hstack([Cn[:-1], Cn[1:], Cm]) + np.hstack([sc * wn[:-1, None], sc * wn[1:, None], sc * wm[:, None]])
     u = np.minimum(np.asarray(b_guide, dtype=float), cap_n)
     u[0], u[-1] = b0, b1
     v = u.copy()
@@ -230,6 +234,7 @@ class RowFit:
         todo = list(zip(edges[:-1], edges[1:]))
         done: list[tuple[float, float, np.ndarray]] = []
         self.rough: list[tuple[float, float]] = []  # panels left unresolved: a kink or jump of a row inside
+        self.pinned: dict[float, np.ndarray] = {}  # columns at single points (:meth:`pin`)
         self.evaluations = 0
         self.scale = None
         for _ in range(max_rounds):
@@ -308,6 +313,11 @@ class RowFit:
         with np.errstate(divide="ignore"):
             return np.where(m > 1e-300, 1.0 / np.maximum(m, 1e-300), np.inf)
 
+    def pin(self, s: float, cols: np.ndarray) -> None:
+        """Use ``cols`` (the columns at s, as :meth:`_columns` gives them) at exactly s instead of
+        the interpolant (the limit rows at a rank drop of G: :func:`limit_rows`)."""
+        self.pinned[float(s)] = np.asarray(cols, dtype=float)
+
     # -- evaluation ---------------------------------------------------------------------------
     def _panel(self, s: float) -> int:
         j = bisect_right(self._el, s) - 1
@@ -315,6 +325,8 @@ class RowFit:
 
     def at(self, s: float) -> np.ndarray:
         """All columns at one s (Clenshaw-free: T_k(x) by recurrence, then one dot)."""
+        if self.pinned and s in self.pinned:
+            return self.pinned[s]
         j = self._panel(s)
         a, b = self._el[j], self._el[j + 1]
         x = min(max((2 * s - a - b) / (b - a), -1.0), 1.0)
@@ -327,7 +339,10 @@ class RowFit:
         j = np.clip(np.searchsorted(self.edges, s, side="right") - 1, 0, self.panels - 1)
         a, b = self.edges[j], self.edges[j + 1]
         x = np.clip((2 * s - a - b) / (b - a), -1.0, 1.0)
-        return _cheb_on(self.coef, j, x)
+        out = _cheb_on(self.coef, j, x)
+        for p, cols in self.pinned.items():
+            out[s == p] = cols
+        return out
 
     def split(self, cols: np.ndarray):
         r = self.r
@@ -345,7 +360,7 @@ class ExactTable(PhaseTable):
         knots = knots[(knots > 0) & (knots < 1)]
         self.polygons = None
 
-        def evaluate(s):
+        def evaluate(s, at_drop: bool = False):
             c = problem.coeffs(s)
             can = None
             if self.polygons is None:
@@ -356,19 +371,46 @@ class ExactTable(PhaseTable):
             can = can if can is not None else self.polygons.canonical(c)
             # rounding noise in B (e.g. c_s = 2e-17 on a 1-DOF link) would make the MVC a finite
             # 1e17 with spurious switch-point candidates: such B are zero
+            if ls_scale:
+                can = _through_rank_drop(can, c.G, ls_scale, at_drop)
             B = np.where(np.abs(can.B) <= 1e-14 * (np.abs(can.A) + np.abs(can.C)), 0.0, can.B)
             return Canonical(can.s, can.A, B, can.C, can.b_max, can.labels), _speeds(problem, c, can.b_max)
 
-        self.fit = RowFit(evaluate, knots, tol=tol)
-        # where the rows are not smooth: the path's knots and the edges of the fit's unresolved
-        # panels (kinks of a row); curves are integrated piecewise between them
+        # rank drops of G (tot.rank.rank_drops): the rows kink there and their strip
+        # around the line a = a*(b) closes; panel edges and breaks, their limit rows pinned
+        from ...rank import rank_drops, rank_scale
+
+        self.drops = np.array(sorted(x for x in rank_drops(problem) if 0 < x < 1), dtype=float)
+        ls_scale = rank_scale(problem) if self.drops.size and problem.allocation == "least_squares" else None
+        self.ls_scale = ls_scale
+        self.fit = RowFit(evaluate, np.union1d(knots, self.drops), tol=tol)
+        for x in self.drops:
+            self.fit.pin(x, limit_rows(self.fit, self.fit._columns(evaluate(np.array([x]), at_drop=True))[0]))
+        # where the rows are not smooth: the path's knots, the rank drops and the edges of the
+        # fit's unresolved panels (kinks of a row); curves are integrated piecewise between them
         rough = np.array([x for p in self.fit.rough for x in p], dtype=float)
-        br = np.unique(np.concatenate([knots, rough]))
+        br = np.unique(np.concatenate([knots, self.drops, rough]))
         self.breaks = br[(br > 0) & (br < 1)]
         s = np.union1d(np.union1d(np.linspace(0.0, 1.0, size + 1), knots), self.fit.edges)
         self.n_rows = self.fit.r
         self.labels = self.fit.labels
         self._set(s, self.exact(s))
+
+    def tension_weight(self, s: np.ndarray) -> np.ndarray:
+        """sigma_min(G(s)) / sigma_1 (sigma_1: the path's largest) where G drops rank somewhere on
+        the path, else 1: a row excess relative to the row's scale on the path is a tension
+        excess relative to the box larger by 1 / this (t ~ tau / sigma near a rank drop; least
+        squares: its square, the rows' factor of :func:`_through_rank_drop`), so the exact
+        profile's row tolerance is this times its own (tot.solvers.integrator.exact_profile)."""
+        s = np.asarray(s, dtype=float)
+        if not self.drops.size:
+            return np.ones(s.shape)
+        G = self.problem.model.G_batch(self.problem.path(s.reshape(-1), 0))
+        sv = np.linalg.svd(G, compute_uv=False)
+        from ...feasibility import rank_scale
+
+        w = np.minimum(sv[:, -1] / rank_scale(self.problem), 1.0).reshape(s.shape)
+        return w * w if self.ls_scale else w  # least squares: rows times (sigma_min / sigma)^2
 
     def exact(self, s) -> Canonical:
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -382,21 +424,27 @@ class ExactTable(PhaseTable):
     def row(self, s: float, i: int) -> tuple[float, float, float]:
         """(A_i, B_i, C_i) at one s from the fit (three dot products)."""
         fit, r = self.fit, self.n_rows
+        if fit.pinned and s in fit.pinned:
+            v = fit.pinned[s]
+            return float(v[i]), float(v[r + i]), float(v[2 * r + i])
         j = fit._panel(s)
         a, b = fit._el[j], fit._el[j + 1]
         T = np.cos(fit._k * acos(min(max((2 * s - a - b) / (b - a), -1.0), 1.0)))
         c = fit.coef[j]
         return float(T @ c[:, i]), float(T @ c[:, r + i]), float(T @ c[:, 2 * r + i])
 
-    def g(self, s: float, b: float) -> float:
+    def _fg(self, s: float, b: float) -> tuple[float, float]:
         fit = self.fit
+        if fit.pinned and s in fit.pinned:  # the limit rows at a rank drop
+            return PhaseTable.f(self, s, b), PhaseTable.g(self, s, b)
         j = fit._panel(s)
-        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[1]
+        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)
+
+    def g(self, s: float, b: float) -> float:
+        return self._fg(s, b)[1]
 
     def f(self, s: float, b: float) -> float:
-        fit = self.fit
-        j = fit._panel(s)
-        return _fg_cheb(fit.coef[j], fit._el[j], fit._el[j + 1], s, self.n_rows, b)[0]
+        return self._fg(s, b)[0]
 
     def rows_on(self, s: np.ndarray):
         A, B, C, _ = self.fit.split(self.fit.on(np.asarray(s, dtype=float)))
@@ -411,6 +459,59 @@ class ExactTable(PhaseTable):
         for one point) on the fitted rows, in one loop."""
         can = self.exact(s)
         return _mvc_batch(can.A, can.B, can.C, can.b_max)
+
+
+PINCH = 1e-9  # rows whose bounds on a differ by this (of their scale on the path) meet at a rank drop
+
+
+def limit_rows(fit: RowFit, cols: np.ndarray) -> np.ndarray:
+    """The rows at a rank drop of G (fit columns ``cols`` there): where the needed torque lies in
+    the range of G the admissible set degenerates to a line a = a*(b) = p b + q, an upper row
+    a <= p_i b + q_i meeting a lower one a >= p_j b + q_j (equal up to rounding: the strip between
+    them is empty by 1e-16 or open by as little). Every row of such a pair becomes the common line
+    exactly, written with A = +-1 (a <= p b + q, -a >= -(p b + q)), so f = g = a*(b) there in
+    floating point too; (p, q) the mean over the rows that meet. Rows that meet no other are kept.
+    Rows are compared by their bounds relative to their scale on the path (fit.scale: a bound
+    differing by PINCH of it, with G's rank threshold 1e-9 sigma_max, is the same line)."""
+    r = fit.r
+    A, B, C = cols[:r], cols[r:2 * r], cols[2 * r:3 * r]
+    sA, sB, sC = fit.scale[:r], fit.scale[r:2 * r], fit.scale[2 * r:3 * r]
+    live = np.abs(A) > PINCH * sA
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p, q = np.where(live, -B / A, 0.0), np.where(live, -C / A, 0.0)
+        tp, tq = PINCH * sB / sA, PINCH * sC / sA  # a bound's scale: the row's C (and B b) over A
+    up, dn = np.flatnonzero(live & (A > 0)), np.flatnonzero(live & (A < 0))
+    meet = np.zeros(r, dtype=bool)
+    for i in up:
+        for j in dn:
+            if abs(p[i] - p[j]) <= max(tp[i], tp[j]) and abs(q[i] - q[j]) <= max(tq[i], tq[j]):
+                meet[i] = meet[j] = True
+    out = cols.copy()
+    gone = ~live & (np.abs(B) <= PINCH * sB) & (np.abs(C) <= PINCH * sC)  # rows that vanish there: 0 <= 0
+    out[:r][gone], out[r:2 * r][gone], out[2 * r:3 * r][gone] = 0.0, 0.0, 0.0
+    if not meet.any():
+        return out
+    pm, qm = float(np.mean(p[meet])), float(np.mean(q[meet]))
+    sgn = np.sign(A[meet])
+    out[:r][meet], out[r:2 * r][meet], out[2 * r:3 * r][meet] = sgn, -sgn * pm, -sgn * qm
+    return out
+
+
+def _through_rank_drop(can: Canonical, G: np.ndarray, sigma: float, at_drop: bool) -> Canonical:
+    """Least-squares rows on a path through a rank drop of G: the tendon rows t = t_0 + G_pinv tau
+    in the box have a pole there (G_pinv ~ 1 / sigma_min), so each is multiplied by
+    (sigma_min / sigma)^2 > 0 (the same constraint where G keeps its rank): smooth, and its A
+    crosses zero at the drop (a singular point of the phase plane, its bound -(B b + C) / A -> the
+    limit a*). The rank-drop rows (nonzero only where G drops rank) are zero but at the drop
+    itself (``at_drop``), where they are the line a = a*(b) (:func:`limit_rows`)."""
+    sv = np.linalg.svd(G, compute_uv=False)[:, -1] / sigma
+    w = (sv * sv)[:, None]
+    ten = np.array([lab.startswith("tendon ") for lab in can.labels])
+    flat = np.array([lab.startswith("rank-drop row") for lab in can.labels])
+    A, B, C = (np.where(ten, X * w, X) for X in (can.A, can.B, can.C))
+    if not at_drop:
+        A, B, C = (np.where(flat, 0.0, X) for X in (A, B, C))
+    return Canonical(can.s, A, B, C, can.b_max, can.labels)
 
 
 def _speeds(problem: Problem, c, b_max: np.ndarray):
@@ -495,6 +596,8 @@ def _mvc1(A, B, C, cap):
             slope = P[iu] - P[il]
             if slope > 0 or (slope == 0 and Q[iu] >= Q[il]):
                 b = np.inf
+            elif slope == 0:  # parallel lines, the upper below the lower: no b at all
+                b = -1.0
             else:
                 b = (Q[il] - Q[iu]) / slope
         if np.isfinite(b):

@@ -82,3 +82,30 @@ def test_cli_initial_error_and_sign(tmp_path):
     for key in ("lyapunov_increase", "lyapunov_steps_outside", "kd_required", "kd_required_apriori",
                 "gain_condition", "steps_outside_boundary_layer"):
         assert key in d
+
+
+def test_plant1_default_kd_from_the_tension_headroom():
+    """Plant 1, margin 0.5, P = 0.1: no |k_d| satisfies (5) a priori (g_bar bound 3.28 >= 1);
+    covering ||d_t|| (1.5 x 97.2 = 147 N) saturated (455 clipped steps, max |z| 0.131 rad), the
+    old true-plant gain gave 0.056 rad. The default is capped at the headroom the plan leaves
+    (measured |k_d| = 15.9, max |z| 0.0268 rad, 36 clipped steps)."""
+    import numpy as np
+
+    from tot.control.reference import Reference
+    from tot.control.simulate import _nominal_plan, kd_headroom
+
+    p1 = Problem.from_file(PROBLEMS / "plant1.yaml").replace(margin=0.5)
+    r1 = get_solver("reachability").solve(p1, grid=1000)
+    s = simulate(p1, r1, controller="robust", uncertainty=0.1, disturbance=0.05, seed=0).stats
+    assert s["kd_required_apriori"] is None or not np.isfinite(s["kd_required_apriori"])
+    assert s["kd_source"].startswith("tension headroom") and s["kd"] == pytest.approx(s["kd_headroom"])
+    assert s["max_tracking_error"] < 0.056 and s["clipped_steps"] < 100  # measured 0.0268, 36
+    # the cap is tight: a unit force on one coordinate fits at |k_d| and leaves the box 1 % above it
+    ref = Reference(r1)
+    _, G, t = _nominal_plan(p1.model, ref, "least_squares")
+    push = np.abs(np.linalg.pinv(G))  # (N, m, n): the tension change per unit force on coordinate i
+    for kd, inside in ((s["kd"], True), (1.01 * s["kd"], False)):
+        hi, lo = t[:, :, None] + kd * push, t[:, :, None] - kd * push
+        ok = np.all(hi <= p1.model.t_max[None, :, None] + 1e-9) and np.all(lo >= p1.model.t_min[None, :, None] - 1e-9)
+        assert ok == inside
+    assert kd_headroom(p1, ref) == pytest.approx(s["kd"])

@@ -155,6 +155,11 @@ def run(args) -> int:
                                  lam=args.lam, k_r=args.kr, eps=args.eps, kd=kd, kd_factor=args.kd_factor,
                                  hold=args.hold, lag_feedforward=not args.no_lag_feedforward,
                                  q0_offset=args.initial_error, robust_term=args.robust_term))
+    for s in sims:
+        if s.stats["kd_source"].startswith("tension headroom"):
+            ui.note(f"{s.controller}: condition (5) cannot hold a priori (g_bar bound "
+                    f"{s.stats['g_bar_apriori']:.3g} >= 1); |k_d| = {s.stats['kd']:.4g} from the tension "
+                    "headroom of the plan (--kd to choose)")
     ui.print_table(*table(sims, f"{problem.name}: {args.reference} reference, P = {args.uncertainty}, "
                                 f"D = {args.disturbance}, T_a = {T_a * 1e3:.3g} ms"))
     if len(sims) == 1:

@@ -42,7 +42,8 @@ class SimResult:
     lyapunov_increase_inside (the same inside the layer), max_tension_rate (of the commands, N/s),
     gain_condition (max norm(d_t)_inf / ((1 - g_bar) abs(k_d)) along the run with the true plant's
     d_t: a diagnostic; kd_required_apriori / condition_5_holds_apriori: (5) from the a-priori
-    bound of the uncertainty, ``apriori_condition``, what k_d is chosen by),
+    bound of the uncertainty, ``apriori_condition``, what k_d is chosen by; kd_source: how
+    k_d was chosen, kd_headroom: ``kd_headroom``, the cap when (5) cannot hold a priori),
     error_bound / ultimate_error_bound (boundary-layer predictions for max abs(z) and for abs(z)
     after the transient), kd, kd_required, g_bar, timing."""
 
@@ -214,6 +215,22 @@ def apriori_condition(problem: Problem, ref: Reference, P: float, d_bound: float
     return {"kd_required": need, "d_bound": d_max, "g_bar": g_bar, "parameters": count}
 
 
+def kd_headroom(problem: Problem, ref: Reference, allocator: str = "least_squares") -> float:
+    """The largest |k_d| whose robust term fits the tension headroom the plan leaves: along the
+    reference, u_r = k_d G_pinv_hat sat(r / eps) with sat saturated on any one coordinate
+    (|sat_i| = 1) stays inside t_min <= t_hat + u_r <= f_y,
+
+        |k_d| <= min_k min_j min(f_y,j - t_hat,j, t_hat,j - t_min,j) / max_i |G_pinv_hat,ji|.
+
+    Nominal model only (what a controller knows); the default when (5) cannot hold a priori."""
+    nom = problem.model
+    _, G_h, t = _nominal_plan(nom, ref, allocator)
+    head = np.minimum(nom.t_max - t, t - nom.t_min)
+    col = np.max(np.abs(np.linalg.pinv(G_h)), axis=2)
+    with np.errstate(divide="ignore"):
+        return float(max(np.min(head / col), 0.0))
+
+
 def _fine_lyapunov(plant: Plant, ref: Reference, gains, rho: float, times, X, fine_x):
     """V1 = r^T M r / 2 on the substep grid: (max increase over fine steps with both ends
     outside ||r||_2 > rho, the same inside, number of such outside steps, of them increasing, dt)."""
@@ -249,9 +266,9 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     'sine' at ``disturbance_freq`` Hz, 'noise' band-limited to ``disturbance_freq`` Hz);
     T_a: tendon time constant (s). controller: 'open-loop', 'nominal', 'robust'; allocator:
     'least_squares' (eta_2) or 'minmax' (eta_inf); default from the problem's allocation mode.
-    kd: |k_d| (N or N m), or 'auto': kd_factor times the bound of condition (5) along the
-    reference (``gain_from_condition``; if g_bar >= 1, where (5) cannot hold, kd_factor times
-    the bound on ||d_t||_inf). rate: control rate in Hz (zero-order hold), 0 or None:
+    kd: |k_d| (N or N m), or 'auto': kd_factor times the a-priori bound of condition (5) along
+    the reference (``apriori_condition``; if its g_bar >= 1, where (5) cannot hold, kd_factor
+    times the bound on ||d_t||_inf, at most ``kd_headroom``: stats kd_source). rate: control rate in Hz (zero-order hold), 0 or None:
     continuous (CVODES, least squares). q0_offset: initial error z(0) (default 0: start on the
     reference). integrator: 'rk4' (default) or 'cvodes' for the
     zero-order-hold steps. t_end: default the reference duration + max(0.25 s, 25 %).
@@ -290,11 +307,18 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
     prior = apriori_condition(problem, ref, uncertainty, plant.disturbance.bound, allocator) \
         if controller == "robust" else {"kd_required": float("nan"), "d_bound": float("nan"),
                                           "g_bar": float("nan"), "parameters": 0}
+    head = kd_headroom(problem, ref, allocator) if controller == "robust" else float("nan")
+    kd_source = "given" if kd != "auto" else ("none" if controller != "robust" else "a-priori (5)")
     if kd == "auto":
         # (5) from the a-priori bound; it cannot hold when g_bar >= 1 (the G error alone can
-        # undo u_r): then k_d covers ||d_t|| as if g_bar were 0 (kd_required_apriori = inf)
-        bound = prior["kd_required"] if np.isfinite(prior["kd_required"]) else prior["d_bound"] + plant.disturbance.bound
-        kd_val = kd_factor * bound if controller == "robust" else 0.0
+        # undo u_r): then k_d covers ||d_t|| as if g_bar were 0 (kd_required_apriori = inf),
+        # at most what the tension headroom allows (``kd_headroom``), so the default does not saturate
+        if np.isfinite(prior["kd_required"]):
+            kd_val = kd_factor * prior["kd_required"] if controller == "robust" else 0.0
+        else:
+            kd_val = kd_factor * (prior["d_bound"] + plant.disturbance.bound) if controller == "robust" else 0.0
+            if kd_val > head:
+                kd_val, kd_source = head, "tension headroom ((5) cannot hold a priori)"
     else:
         kd_val = float(kd) if controller == "robust" else 0.0
     gains = default_gains(nom, ref(0.0)[0], lam, k_r, eps, kd_val, ref.t_end, robust_term)
@@ -452,6 +476,8 @@ def simulate(problem: Problem, reference, *, controller: str = "robust", allocat
         "g_bar_apriori": prior["g_bar"],
         "apriori_parameters": prior["parameters"],
         "condition_5": "a-priori, first order in P" if controller == "robust" else "none",
+        "kd_source": kd_source,
+        "kd_headroom": head,
         "condition_5_holds_apriori": bool(kd_gain >= prior["kd_required"]) if controller == "robust" else False,
         "robust_term": robust_term,
         "initial_error": float(np.max(np.abs(z[0]))),

@@ -65,6 +65,28 @@ def default_tension_rate(problem: Problem, given: float | None) -> float | None:
     return R
 
 
+def _lag_plan(problem: Problem, args, T_a: float):
+    """The problem to plan a smooth reference in: with a tendon lag whose inverse is fed forward,
+    the box shrunk by T_a R (``tot.control.reference.lag_margin``), so the commands
+    u = t + T_a tdot stay inside the spec's box (printed); else the problem itself. Returns
+    (problem to plan, the --tension-rate to plan with)."""
+    from ..control.reference import lag_margin
+
+    feeds = T_a > 0 and not args.no_lag_feedforward and args.hold == "average" and args.control_rate > 0
+    if args.reference != "smooth" or not feeds or args.no_lag_headroom:
+        return problem, args.tension_rate
+    rate = default_tension_rate(problem, args.tension_rate)
+    bound = rate if rate is not None else problem.tension_rate
+    if bound is None:
+        ui.note("--reference smooth: no tension-rate bound, so no headroom for the lag inverse is reserved")
+        return problem, rate
+    delta = lag_margin(problem, T_a, bound)
+    ui.note(f"--reference smooth: planned with margin {delta:.4g} (the box shrunk by T_a R = "
+            f"{T_a * float(np.max(bound)):.4g} N each side) so that the lag inverse t + T_a tdot stays inside it "
+            "(--no-lag-headroom: plan in the spec's box)")
+    return problem.replace(margin=delta), rate
+
+
 def _check(args) -> None:
     for flag, v, lo in (("--uncertainty", args.uncertainty, 0), ("--disturbance", args.disturbance, 0),
                         ("--control-rate", args.control_rate, 0)):
@@ -142,8 +164,9 @@ def run(args) -> int:
         1.0 / (2 * math.pi * args.bandwidth) if args.bandwidth else 0.0)
     if js.stdout:
         ui.configure(data_on_stdout=True)
+    plan, rate = _lag_plan(problem, args, T_a)
     with ui.status(f"{args.reference} reference for {problem.name}"):
-        ref = reference_for(problem, args.reference, args.solver, args.grid, args.tension_rate)
+        ref = reference_for(plan, args.reference, args.solver, args.grid, rate)
     kinds = ("open-loop", "nominal", "robust") if args.controller == "all" else (args.controller,)
     sims = []
     for kind in kinds:
@@ -156,6 +179,8 @@ def run(args) -> int:
                                  hold=args.hold, lag_feedforward=not args.no_lag_feedforward,
                                  q0_offset=args.initial_error, robust_term=args.robust_term))
     for s in sims:
+        s.config["plan_margin"] = plan.margin
+        s.config["lag_headroom"] = bool(plan is not problem)
         if s.stats["kd_source"].startswith("tension headroom"):
             ui.note(f"{s.controller}: condition (5) cannot hold a priori (g_bar bound "
                     f"{s.stats['g_bar_apriori']:.3g} >= 1); |k_d| = {s.stats['kd']:.4g} from the tension "

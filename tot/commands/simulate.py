@@ -43,6 +43,9 @@ def register(sub) -> None:
                         "(default), or the plan's value at t_k (sample)")
     p.add_argument("--no-lag-feedforward", action="store_true",
                    help="with a tendon lag: hold the plan itself, not its lag inverse t + T_a dt/dt")
+    p.add_argument("--no-lag-headroom", action="store_true",
+                   help="--reference smooth with a tendon lag: plan in the spec's box, not in the box shrunk by "
+                        "T_a R that keeps the lag inverse inside it")
     p.add_argument("--initial-error", type=float, metavar="Z0",
                    help="start the plant off the reference: q(0) = q_d(0) + Z0 in every coordinate [rad or m]")
     p.add_argument("--robust-term", choices=("sat", "sign"), default="sat",

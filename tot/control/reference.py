@@ -154,3 +154,22 @@ def slowed(result, duration: float):
         sddot=np.asarray(result.sddot) / k**2, sddot_end=np.asarray(result.sddot_end) / k**2,
         qdot=np.asarray(result.qdot) / k, qddot=np.asarray(result.qddot) / k**2,
         tensions=np.zeros((0, 0)), saturation=np.zeros(0), mvc=np.zeros(0), extra={})
+
+
+def lag_margin(problem, T_a: float, rate) -> float:
+    """The margin delta' to plan a rate-bounded (|tdot_j| <= R_j) reference with, so that the
+    lag inverse u = t + T_a tdot of a tendon lag T_a fdot = u - f stays inside the problem's
+    box: each half-width delta (f_y,j - t_min,j) / 2 shrunk by T_a R_j,
+
+        delta' = min_j (delta - 2 T_a R_j / (f_y,j - t_min,j)).
+
+    TotError if the lag inverse needs more headroom than the box has (delta' <= 0)."""
+    model = problem.model
+    width = np.asarray(model.t_max, float) - np.asarray(model.t_min, float)
+    R = np.broadcast_to(np.asarray(rate, float), width.shape)
+    delta = float(np.min(problem.margin - 2.0 * T_a * R / width))
+    if not delta > 0:
+        raise TotError(f"the lag inverse t + T_a tdot needs T_a R = {float(np.max(T_a * R)):.4g} N of headroom "
+                       f"each side, more than the box's half-width {float(np.min(problem.margin * width / 2)):.4g} N "
+                       "at the margin; lower the tension rate or plan in the spec's box (--no-lag-headroom)")
+    return delta

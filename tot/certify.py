@@ -432,12 +432,19 @@ def finish(problem: Problem, solver: str, grid: int, prof: Profile, elapsed: flo
         c = res.certificate
         res.status = Status.FAILED
         res.fail_s = c.bound_s if c.bound_s is not None else c.worst_s
-        res.message = (f"certificate failed: tension violation {c.max_violation:.3g} N at s = {c.worst_s}"
-                       + (f", tendon {c.worst_tendon}" if c.worst_tendon is not None else "")
-                       + f"; bound over every segment {c.max_violation_bound:.3g} N = "
-                       f"{c.violation_ratio:.3g} x the tolerance"
-                       + (f" at s = {c.bound_s:.6g}, tendon {c.bound_tendon}" if c.bound_s is not None else "")
-                       + f"; limit excess {c.limit_violation:.3g} (bound {c.limit_violation_bound:.3g}, "
-                       f"tolerance {c.tolerance:g}); boundary error {c.boundary_error:.3g}")
+        parts = []
+        if c.worst_tendon is not None or c.max_violation > 0 or c.max_violation_bound > 0:
+            parts.append(f"tension violation {c.max_violation:.3g} N"
+                         + (f" at s = {c.worst_s:.6g}" if c.worst_s is not None else "")
+                         + (f", tendon {c.worst_tendon}" if c.worst_tendon is not None else "")
+                         + f"; bound over every segment {c.max_violation_bound:.3g} N = "
+                         f"{c.violation_ratio:.3g} x the tolerance"
+                         + (f" at s = {c.bound_s:.6g}, tendon {c.bound_tendon}" if c.bound_s is not None else ""))
+        if c.limit_violation or c.limit_violation_bound:
+            parts.append(f"limit excess {c.limit_violation:.3g} (bound {c.limit_violation_bound:.3g}, "
+                         f"tolerance {c.tolerance:g})")
+        if c.boundary_error or not parts:
+            parts.append(f"boundary error {c.boundary_error:.3g}")
+        res.message = "certificate failed: " + "; ".join(parts)
         res.extra["certificate_failed"] = True
     return res

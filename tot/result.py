@@ -251,8 +251,9 @@ class Result:
         if self.status == Status.OPTIMAL:
             cert = "certified" if self.certificate.ok else "certificate FAILED"
             sw = ", ".join(f"{sp.s:.3g}" for sp in self.switch_points)
+            sw = f"switches at s = [{sw}], " if sw else ""
             return (f"{head}, T = {self.duration:.6g} s, {cert} (violation "
-                    f"{self.certificate.max_violation:.1e} N), switches at s = [{sw}], "
+                    f"{self.certificate.max_violation:.1e} N), {sw}"
                     f"solve {self.solve_time_s:.3f} s)")
         return f"{head}: {self.message})"
 

@@ -111,7 +111,7 @@ class Samples:
             w.writerow([f"{name} [{unit}]" for name, (unit, _) in cols.items()])
             data = np.column_stack([v for _, v in cols.values()])
             for row in data:
-                w.writerow([repr(float(x)) for x in row])
+                w.writerow([repr(float(x) + 0.0) for x in row])  # + 0.0: no "-0.0"
         tmp.replace(path)
         return path
 

@@ -56,8 +56,9 @@ def run(args) -> int:
                       "\n".join(one_way_sentence(model, d) for d in bad))
         need = (" (needed: " + ("margin delta < 1" if problem.margin < 1 else "t_min > 0") + ")"
                 if structure.needs_prestress else "")
-        table.add_row("prestress at q (G t = 0)", f"S_0 = {structure.S0:.4g} < 1: exists" if structure.prestress
-                      else f"none (S_0 = {structure.S0:.4g})" + (f": {', '.join(structure.slack)} slack in every "
+        S0 = 0.0 if abs(structure.S0) < 1e-12 else structure.S0  # LP rounding (4e-16) reads as 0
+        table.add_row("prestress at q (G t = 0)", f"S_0 = {S0:.4g} < 1: exists" if structure.prestress
+                      else f"none (S_0 = {S0:.4g})" + (f": {', '.join(structure.slack)} slack in every "
                                                                  "G t = 0" if structure.slack else "") + need)
     if problem.path is not None and m:
         ss = np.linspace(0, 1, 201)

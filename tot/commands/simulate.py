@@ -28,7 +28,8 @@ def register(sub) -> None:
     p.add_argument("--uncertainty", type=float, default=0.0, help="relative parameter error P of the plant")
     p.add_argument("--disturbance", type=float, default=0.0,
                    help="disturbance amplitude D, fraction of the peak planned |tau_i| per coordinate")
-    p.add_argument("--disturbance-kind", choices=("constant", "sine", "noise"), default="sine")
+    p.add_argument("--disturbance-kind", choices=("constant", "sine", "noise"), default="sine",
+                   help="disturbance shape: constant, sine at --disturbance-freq (default), or band-limited noise")
     p.add_argument("--disturbance-freq", type=float, default=2.0, help="sine frequency / noise bandwidth [Hz]")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bandwidth", type=float, help="tendon bandwidth [Hz]: T_a = 1 / (2 pi HZ) (default ideal)")
@@ -52,7 +53,8 @@ def register(sub) -> None:
                    help="u_r = k_d G_pinv sat(r / eps) (default) or the paper's discontinuous k_d G_pinv sgn(r)")
     p.add_argument("--kd", help="|k_d| [N or N m], or 'auto': --kd-factor times the a-priori bound of (5) "
                                 "from P and D (default)")
-    p.add_argument("--kd-factor", type=float, default=1.5)
+    p.add_argument("--kd-factor", type=float, default=1.5,
+                   help="with --kd auto: |k_d| = this factor times the a-priori bound of (5) (default 1.5)")
     p.add_argument("--lam", type=float, help="Lambda = LAM I [1/s] (default max(10, 5/T))")
     p.add_argument("--kr", type=float, help="K_r = KR diag(M_hat(q_d(0))) [1/s] (default max(10, 5/T))")
     p.add_argument("--eps", type=float, help="boundary layer of sat(r/eps) [rad/s or m/s] (default 0.05, "

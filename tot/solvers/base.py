@@ -71,6 +71,7 @@ class Solver(ABC):
     requires: tuple[str, ...] = ()  # importable modules this back-end needs (optional extras)
     external: bool = False  # an outside reference: its certificate is reported, not enforced
     backoff: bool = False  # re-solve with tightened bounds until the trajectory is certified
+    deferred_estimate: bool = False  # profile(error_estimate=False), then estimate() once, on the last solve
 
     @classmethod
     def available(cls) -> bool:
@@ -89,7 +90,7 @@ class Solver(ABC):
         diag = None
         try:
             diag = precheck(problem)  # necessary conditions, the same verdict for every solver
-            prof = self.profile(problem, grid, **options)
+            prof = self.profile(problem, grid, **self._round_options(options))
         except InfeasibleError as err:
             msg = str(err)
             if diag is not None and diag.static:
@@ -104,13 +105,28 @@ class Solver(ABC):
                           fail_s=err.s, solve_time_s=time.perf_counter() - t0)
         elapsed = time.perf_counter() - t0
         res = finish(problem, self.name, grid, prof, elapsed)
+        last = (problem, prof)  # the problem (backed off or not) and profile of the returned result
         if self.backoff and not res.certificate.ok and np.isfinite(res.duration):
-            res = self._back_off(problem, grid, options, res, t0)
+            res, last = self._back_off(problem, grid, options, res, t0, last)
+        if self.deferred_estimate and options.get("error_estimate", True):
+            res.extra.update(self.estimate(last[0], grid, last[1], **options))
+            res.solve_time_s = time.perf_counter() - t0
         res.extra["external"] = self.external
         res.problem = problem  # for result.trajectory()
         return res
 
-    def _back_off(self, problem: Problem, grid: int, options: dict, res: Result, t0: float) -> Result:
+    def _round_options(self, options: dict) -> dict:
+        """The options of every solve of the back-off rounds: the error estimate deferred to
+        :meth:`estimate` (once, on the last solve) where the back-end allows it."""
+        return {**options, "error_estimate": False} if self.deferred_estimate else options
+
+    def estimate(self, problem: Problem, grid: int, prof: Profile, **options) -> dict:
+        """With ``deferred_estimate``: the error-estimate keys of the profile ``prof`` of
+        ``problem`` (duration_error_estimate, duration_extrapolated), {} if there is none."""
+        return {}
+
+    def _back_off(self, problem: Problem, grid: int, options: dict, res: Result, t0: float,
+                  last: tuple) -> tuple[Result, tuple]:
         """Re-solve with the tendon bounds and limit caps moved in, on the segments (and
         BACKOFF_SPREAD neighbours each side) where the certificate measured an excess, by what
         it measured there (module docstring); the final result is certified against
@@ -172,12 +188,13 @@ class Solver(ABC):
             tight = self._tightened(problem, edges, lo_by, hi_by, caps)
             rounds += 1
             try:
-                prof = self.profile(tight, grid, **options)
+                prof = self.profile(tight, grid, **self._round_options(options))
             except TotError as err:
                 why = f"the backed-off problem (round {rounds}) failed: {err}"
                 rounds -= 1
                 break
             res = finish(problem, self.name, grid, prof, time.perf_counter() - t0)
+            last = (tight, prof)
             res.extra["backoff_uniform"] = uniform
         res.solve_time_s = time.perf_counter() - t0
         touched = np.zeros(N, dtype=bool)
@@ -199,14 +216,17 @@ class Solver(ABC):
         if not res.certificate.ok:
             res.message += f" (after {rounds} back-off round{'s' if rounds != 1 else ''}"
             res.message += f": {why})" if why else ")"
-        return res
+        return res, last
 
     @staticmethod
     def _tightened(problem: Problem, edges, lo_by, hi_by, caps: dict) -> Problem:
         """``problem`` with the local back-off (tot.problem.Backoff): per segment of ``edges``
         the box [lo + lo_by, hi - hi_by] and the caps scaled by (1 - by); the box and caps
         themselves unchanged (every consumer applies it at its points)."""
-        return dataclasses.replace(problem, backoff=Backoff(np.asarray(edges, dtype=float), lo_by, hi_by, dict(caps)))
+        tight = dataclasses.replace(problem, backoff=Backoff(np.asarray(edges, dtype=float), lo_by, hi_by, dict(caps)))
+        if "_workspace" in problem.__dict__:  # what does not depend on the back-off (tot.solvers.stages)
+            object.__setattr__(tight, "_workspace", problem.__dict__["_workspace"])
+        return tight
 
     @abstractmethod
     def profile(self, problem: Problem, grid: int, **options) -> Profile:

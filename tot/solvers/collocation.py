@@ -322,16 +322,16 @@ class CollocationSolver(Solver):
                     rows_used=int(np.sum(active)), rows_total=int(active.size),
                     warm_started=warm_start is not None, scheme=scheme)
         if linear:
-            from .reachability import _linear_profile
+            from .stages import linear_profile
 
-            prof = _linear_profile(s, bs, a, (bs[1:] - bs[:-1]) / ds - a, **diag)
+            prof = linear_profile(s, bs, a, (bs[1:] - bs[:-1]) / ds - a, **diag)
         else:
             prof = Profile(s, bs, a=a, **diag)
         # error estimate from N/2: the same discrete problem, solved fast by reachability where it
         # can pose it (explicit rows)
         coarse = _fast_start(problem, N // 2, scheme) if N >= 4 else None
         if coarse is not None:
-            from .reachability import add_error_estimate
+            from .stages import add_error_estimate
 
             add_error_estimate(prof, coarse.duration, N // 2, N, ORDER[scheme])
         return prof
@@ -393,13 +393,13 @@ def _ipopt(A, lbg_lin, ubg_lin, objective, nx, x0, lbx, ubx, opts):
 
 
 def _first_infeasible(problem: Problem, N: int):
-    """The first s where a motion from the start fails on this grid (the reachability sweep of
-    the same discrete problem), or None."""
+    """The first s where a motion from the start fails on this grid (the forward sweep of the
+    same discrete problem, tot.solvers.stages), or None."""
     from importlib.util import find_spec
 
     if find_spec("numba") is None:
         return None
-    from .reachability import first_infeasible
+    from .stages import first_infeasible
 
     return first_infeasible(problem, N)
 
@@ -417,15 +417,16 @@ def _near_active(A, lbg, ubg, x, frac: float = 0.05, by_value: bool = False) -> 
 
 
 def _fast_start(problem: Problem, N: int, scheme: str = "linear") -> Profile | None:
-    """The reachability solution of the same discrete problem, if it can be had (explicit rows)."""
+    """The sweeps' solution of the same discrete problem (tot.solvers.stages), if it can be had
+    (explicit rows)."""
     from importlib.util import find_spec
 
     if find_spec("numba") is None:
         return None
-    from .reachability import ReachabilitySolver
+    from .stages import sweep_profile
 
     try:
-        return ReachabilitySolver().profile(problem, N, error_estimate=False, scheme=scheme)
+        return sweep_profile(problem, N, error_estimate=False, scheme=scheme)
     except TotError:  # infeasible or not representable: collocation diagnoses on its own
         return None
 

@@ -261,7 +261,7 @@ def _first_infeasible(problem: Problem, N: int):
 
     if find_spec("numba") is None:
         return None
-    from .reachability import first_infeasible
+    from .stages import first_infeasible
 
     return first_infeasible(problem, N)
 

@@ -1,0 +1,513 @@
+"""The reachable-set sweeps of the discrete problem, shared by every back-end (issue 23): the stage
+rows, the backward / forward passes, :func:`first_infeasible`, the error estimate. The
+reachability back-end (tot.solvers.reachability) is these sweeps; collocation takes its warm
+start and error estimate from here, toppra and the integrator their diagnosis.
+
+The collocation discretization solved in O(N) (TOPP-RA style).
+
+Same discrete problem as ``collocation`` (tot.constraints.discretization): rows enforced at the
+start, midpoint and end of every segment, in one of two schemes (option ``scheme``).
+
+scheme "linear" (default, second order): a linear on segment k from a+_k to a-_k, b quadratic;
+stage k in (b_k, b_k+1, a+_k) (a- = (b_k+1 - b_k) / ds - a+ eliminated):
+
+    stage k:  G_k (b_k, b_k+1, a+_k) <= h_k   (rows at w = 0, 1/2, 1; b(w) <= b_max; b(1/2) >= 0)
+
+1. backward pass: the controllable sets [lo_k, hi_k] = the projection on b_k of the stage
+   polytope with b_k+1 in [lo_k+1, hi_k+1]: two 3-variable LPs per stage (compiled dual simplex,
+   tot.solvers._lp3, warm-started from the previous stage's bases);
+2. forward pass: from b_k the largest b_k+1 in the next controllable set (one LP), then the
+   largest a+ for that pair (b(w) grows with a+ between the nodes).
+
+scheme "constant" (first order, the former default and toppra's): constant a_k on segment k,
+b there = b_k + 2 w ds a_k:
+
+    stage k:  alpha_i a_k + beta_i b_k + gamma_i <= 0,   lo_{k+1} <= b_k + 2 ds a_k <= hi_{k+1}
+
+1. backward pass: each set a 1-D projection (Fourier-Motzkin over a) of the stage's polygon;
+2. forward pass: from b_0 take the largest a_k that keeps b_{k+1} controllable.
+
+Greedy maximal b_k+1 inside the controllable sets is the discrete optimum where the largest
+reachable b_k+1 grows with b_k (Pham & Pham, TOPP-RA, 2018); rows whose a-coefficient nearly
+vanishes at a segment midpoint (a b-cap there) break that slightly, in both schemes: measured
+against IPOPT on the same discrete problem, at most 2e-6 relative above its optimum at N = 200
+(robot6_vel_acc) and 4.5e-9 at N = 1000. The passes are compiled with numba; the rows for the
+whole grid are built in one vectorized (constant) or compiled (linear) call.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
+from ..constraints.discretization import ORDER, check_scheme, error_estimate
+from ..errors import InfeasibleError, TotError
+from ..problem import Problem
+from ..result import Profile
+from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
+
+def stage_rows(problem: Problem, s: np.ndarray):
+    """Rows (alpha, beta, gamma), each (N, R), of every stage in (a_k, b_k), and the node rows."""
+    N = len(s) - 1
+    ds = np.diff(s)
+    fine, idx, seg, w = segment_points(s)
+    try:
+        can = canonical(problem, problem.coeffs(fine)).take(idx)
+    except FacetLimitError as err:
+        raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
+                              "free allocation here") from None
+    two_w_ds = (2 * w * ds[seg])[:, None]
+    Aa, Bk, Bk1 = three_point(can.A, can.B, w)  # eliminate b_k+1 = b_k + 2 ds a_k
+    alpha = Aa + 2 * ds[seg][:, None] * Bk1
+    beta, gamma = Bk + Bk1, can.C
+    # velocity limits b + 2 w ds a <= b_max (inert where unlimited)
+    fin = np.isfinite(can.b_max)
+    v_alpha = np.where(fin, two_w_ds[:, 0], 0.0)[:, None]
+    v_beta = np.where(fin, 1.0, 0.0)[:, None]
+    v_gamma = np.where(fin, -np.where(fin, can.b_max, 0.0), -1.0)[:, None]
+    alpha = np.hstack([alpha, v_alpha])
+    beta = np.hstack([beta, v_beta])
+    gamma = np.hstack([gamma, v_gamma])
+    R = alpha.shape[1]
+    shape = (N, 3 * R)
+    node = np.r_[np.arange(0, 3 * N, 3), 3 * N - 1]
+    return (alpha.reshape(shape), beta.reshape(shape), gamma.reshape(shape), ds,
+            (can.A[node], can.B[node], can.C[node], can.b_max[node]))
+
+
+@njit(cache=True)
+def _interval(al, be, ga, lo_next, hi_next, two_ds):
+    """[b_lo, b_hi] of {b >= 0: exists a, rows al a + be b + ga <= 0, lo_next <= b + two_ds a <= hi_next}
+    (empty: b_lo > b_hi): the stage rows and the two rows of the next set, projected by :func:`_project`."""
+    R = al.shape[0]
+    A = np.empty(R + 2)
+    B = np.empty(R + 2)
+    C = np.empty(R + 2)
+    A[:R], B[:R], C[:R] = al, be, ga
+    A[R], B[R], C[R] = two_ds, 1.0, -hi_next
+    A[R + 1], B[R + 1], C[R + 1] = -two_ds, -1.0, lo_next
+    return _project(A, B, C)
+
+
+@njit(cache=True)
+def _backward(alpha, beta, gamma, ds, b_end):
+    N = alpha.shape[0]
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[N] = hi[N] = b_end
+    for k in range(N - 1, -1, -1):
+        l, h = _interval(alpha[k], beta[k], gamma[k], lo[k + 1], hi[k + 1], 2 * ds[k])
+        if l > h * (1 + 1e-12) + 1e-14:
+            return lo, hi, k
+        lo[k], hi[k] = l, max(h, l)
+    return lo, hi, -1
+
+
+@njit(cache=True)
+def _forward(alpha, beta, gamma, ds, lo, hi, b0):
+    N = alpha.shape[0]
+    b = np.empty(N + 1)
+    a = np.empty(N)
+    b[0] = b0
+    for k in range(N):
+        two_ds = 2 * ds[k]
+        bk = b[k]
+        a_hi = (hi[k + 1] - bk) / two_ds
+        a_lo = (lo[k + 1] - bk) / two_ds
+        for i in range(alpha.shape[1]):
+            A = alpha[k, i]
+            if A == 0.0:
+                continue
+            x = -(beta[k, i] * bk + gamma[k, i]) / A
+            if A > 0:
+                a_hi = min(a_hi, x)
+            else:
+                a_lo = max(a_lo, x)
+        ak = max(a_hi, a_lo)  # a_lo > a_hi only by rounding inside a controllable set
+        bn = min(max(bk + two_ds * ak, lo[k + 1]), hi[k + 1])
+        a[k] = (bn - bk) / two_ds
+        b[k + 1] = bn
+    return b, a
+
+
+@njit(cache=True)
+def _project(A, B, C):
+    """[x_lo, x_hi] of {x >= 0: exists y with A y + B x + C <= 0} (Fourier-Motzkin over y;
+    empty: x_lo > x_hi)."""
+    R = A.shape[0]
+    P = np.empty(R)
+    Q = np.empty(R)
+    kind = np.zeros(R, dtype=np.int8)
+    x_lo, x_hi = 0.0, np.inf
+    nrow = 0
+    for i in range(R):
+        scale = abs(B[i]) + abs(C[i]) + 1e-300
+        if abs(A[i]) <= 1e-13 * scale:
+            if B[i] > 0:
+                x_hi = min(x_hi, -C[i] / B[i])
+            elif B[i] < 0:
+                x_lo = max(x_lo, -C[i] / B[i])
+            elif C[i] > 1e-12:
+                return 1.0, -1.0
+            continue
+        P[nrow] = -B[i] / A[i]
+        Q[nrow] = -C[i] / A[i]
+        kind[nrow] = 1 if A[i] > 0 else -1
+        nrow += 1
+    for u in range(nrow):
+        if kind[u] != 1:
+            continue
+        for l in range(nrow):
+            if kind[l] != -1:
+                continue
+            d = P[l] - P[u]
+            r = Q[u] - Q[l]
+            if d > 0:
+                x_hi = min(x_hi, r / d)
+            elif d < 0:
+                x_lo = max(x_lo, r / d)
+            elif r < -1e-12 * (abs(Q[u]) + abs(Q[l]) + 1.0):
+                return 1.0, -1.0
+    return x_lo, x_hi
+
+
+@njit(cache=True)
+def _forward_sets(alpha, beta, gamma, ds, b0):
+    """The reachable sets [lo_k, hi_k] of b_k from b_0 (the end ignored), and the first stage k
+    from which no admissible motion reaches s_k+1 (-1 if none)."""
+    N, R = alpha.shape
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[0] = hi[0] = b0
+    A = np.empty(R + 2)
+    B = np.empty(R + 2)
+    C = np.empty(R + 2)
+    for k in range(N):
+        t = 2 * ds[k]
+        for i in range(R):  # b_k+1 = b_k + 2 ds a_k: eliminate b_k, keep x = b_k+1
+            A[i] = beta[k, i] - alpha[k, i] / t
+            B[i] = alpha[k, i] / t
+            C[i] = gamma[k, i]
+        A[R], B[R], C[R] = 1.0, 0.0, -hi[k]
+        A[R + 1], B[R + 1], C[R + 1] = -1.0, 0.0, lo[k]
+        l, h = _project(A, B, C)
+        if l > h * (1 + 1e-12) + 1e-14:
+            return lo, hi, k
+        lo[k + 1], hi[k + 1] = l, max(h, l)
+    return lo, hi, -1
+
+
+# -- scheme "linear" (second order) ---------------------------------------------------------------
+# Stage k in v = (x, y, z) = (b_k, b_k+1, a+_k) (tot.constraints.discretization.linear_point):
+# at w = 0, 1/2, 1 every row A a(w) + B b(w) + C <= 0, b(w) <= b_max, and b(1/2) >= 0, as
+# G v <= h (rows scaled to unit size). Backward: K_k = [min x, max x] over the stage polytope with
+# y in K_k+1 (two LPs, tot.solvers._lp3); forward: from x = b_k the largest y in K_k+1 (one LP),
+# then the largest a+ for that (x, y) (the profile b(w) grows with a+ between the nodes).
+
+def path_coeffs(problem: Problem, s: np.ndarray):
+    """problem.coeffs at the 2N+1 points of scheme "linear" on the nodes s, kept in the problem's
+    workspace (:func:`workspace`) for the next solve on the same grid (they depend on the path
+    and the plant only, not on the limits or the back-off)."""
+    ws = workspace(problem)
+    key = ("coeffs", len(s), float(s[0]), float(s[-1]))
+    c = ws.get(key)
+    if c is None or not np.array_equal(c.s[::2], s):
+        c = ws[key] = problem.coeffs(segment_points(s)[0])
+    return c
+
+
+def workspace(problem: Problem) -> dict:
+    """What a solve of ``problem`` keeps for the next one (issue 23: a reusable workspace, as OSQP's
+    and acados'): keyed by what it depends on. Shared by the backed-off copies of the problem
+    (tot.solvers.base), which differ from it in the back-off only."""
+    ws = problem.__dict__.get("_workspace")
+    if ws is None:
+        ws = {}
+        object.__setattr__(problem, "_workspace", ws)  # frozen dataclass: a cache, not a field
+    return ws
+
+
+def linear_canonical(problem: Problem, s: np.ndarray):
+    """The canonical rows at the 2N+1 distinct points of scheme "linear" (nodes and midpoints,
+    in order: point 2k is node k)."""
+    try:
+        return canonical(problem, path_coeffs(problem, s))
+    except FacetLimitError as err:
+        raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
+                              "free allocation here") from None
+
+
+def stage_rows_linear(problem: Problem, s: np.ndarray, can=None):
+    """Rows G (N, R, 3), h (N, R) of every stage in (b_k, b_k+1, a+_k), and the node rows
+    (``can``: the rows of :func:`linear_canonical`, if already evaluated)."""
+    fine = 2 * len(s) - 1
+    if can is None:
+        can = linear_canonical(problem, s)
+    G, h = _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
+                        np.ascontiguousarray(can.b_max), np.diff(s))
+    node = np.arange(0, fine, 2)
+    return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
+
+
+@njit(cache=True)
+def _linear_rows(A, B, C, b_max, ds):
+    """The stage rows from the canonical rows at the 2N+1 points (nodes and midpoints): for every
+    segment its rows at w = 0, 1/2, 1, then b(w) <= b_max there (inert where unlimited), then
+    b(1/2) >= 0; each scaled to max |coefficient| = 1."""
+    N = ds.shape[0]
+    R = A.shape[1]
+    nr = 3 * (R + 1) + 1
+    G = np.zeros((N, nr, 3))
+    h = np.empty((N, nr))
+    for k in range(N):
+        d = ds[k]
+        for p in range(3):
+            w = 0.5 * p
+            e = 2 * k + p  # index into the fine points
+            ca0, ca1, ca2 = -w / d, w / d, 1.0 - 2.0 * w
+            cb0, cb1, cb2 = 1.0 - w * w, w * w, 2.0 * d * w * (1.0 - w)
+            base = p * (R + 1)
+            for i in range(R):
+                g0 = A[e, i] * ca0 + B[e, i] * cb0
+                g1 = A[e, i] * ca1 + B[e, i] * cb1
+                g2 = A[e, i] * ca2 + B[e, i] * cb2
+                sc = max(abs(g0), abs(g1), abs(g2))
+                sc = 1.0 / sc if sc > 0 else 1.0
+                G[k, base + i, 0], G[k, base + i, 1], G[k, base + i, 2] = g0 * sc, g1 * sc, g2 * sc
+                h[k, base + i] = -C[e, i] * sc
+            r = base + R
+            if np.isfinite(b_max[e]):
+                sc = 1.0 / max(cb0, cb1, cb2)
+                G[k, r, 0], G[k, r, 1], G[k, r, 2] = cb0 * sc, cb1 * sc, cb2 * sc
+                h[k, r] = b_max[e] * sc
+            else:
+                h[k, r] = 1.0
+        sc = 1.0 / 0.75
+        G[k, nr - 1, 0], G[k, nr - 1, 1], G[k, nr - 1, 2] = -0.75 * sc, -0.25 * sc, -0.5 * d * sc
+        h[k, nr - 1] = 0.0
+    return G, h
+
+
+_TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
+
+
+@njit(cache=True)
+def _fin(x):
+    return x if x < 0.5 * BIG else np.inf
+
+
+@njit(cache=True)
+def _rest_ok(h, R):
+    """v = (0, 0, 0) satisfies the stage rows G v <= h (the LP's own tolerance: a row is violated
+    where -h_i > tol (1 + |h_i|))."""
+    for i in range(R):
+        if -h[i] > _TOL * (1.0 + abs(h[i])):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _backward_linear(G, h, x_cap, b_end):
+    """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
+    (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
+    N, R = h.shape[0], h.shape[1]
+    lo = np.empty(N + 1)
+    hi = np.empty(N + 1)
+    lo[N] = hi[N] = b_end
+    bmax = -np.ones(3, dtype=np.int64)
+    bmin = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    cmax = np.array([1.0, 0.0, 0.0])
+    cmin = np.array([-1.0, 0.0, 0.0])
+    for k in range(N - 1, -1, -1):
+        vlo[0], vhi[0] = 0.0, min(x_cap[k], BIG)
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, cmax, vlo, vhi, bmax, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        x_hi = _fin(v[0])
+        if vlo[1] <= 0.0 and _rest_ok(h[k], R):  # v = 0 (rest through the stage) is admissible:
+            lo[k], hi[k] = 0.0, x_hi  # min x = 0, its lower bound (no LP needed)
+            continue
+        st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
+        if st != OPTIMAL:
+            return lo, hi, k, st
+        lo[k], hi[k] = max(v[0], 0.0), max(x_hi, v[0])
+    return lo, hi, -1, OPTIMAL
+
+
+@njit(cache=True)
+def _forward_linear(G, h, ds, lo, hi, b0):
+    """From b_0: b (N + 1,), a+ and a- (N,) of the greedy profile, and the stage at which the LP
+    failed (-1 if none)."""
+    N, R = h.shape[0], h.shape[1]
+    b = np.empty(N + 1)
+    ap = np.empty(N)
+    am = np.empty(N)
+    b[0] = b0
+    basis = -np.ones(3, dtype=np.int64)
+    v = np.empty(3)
+    vlo = np.empty(3)
+    vhi = np.empty(3)
+    c = np.array([0.0, 1.0, 0.0])
+    for k in range(N):
+        x = b[k]
+        vlo[0], vhi[0] = x, x
+        vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
+        vlo[2], vhi[2] = -BIG, BIG
+        st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, _TOL)
+        if st != OPTIMAL:  # x is in K_k up to rounding: accept a little more
+            basis[0] = -1
+            st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, 1e3 * _TOL)
+            if st != OPTIMAL:
+                return b, ap, am, k
+        y = min(max(v[1], lo[k + 1]), hi[k + 1])
+        z_hi, z_lo = np.inf, -np.inf  # a+ for (x, y): the largest the rows allow
+        for i in range(R):
+            p = G[k, i, 2]
+            rest = h[k, i] - G[k, i, 0] * x - G[k, i, 1] * y
+            if p > 1e-13:
+                z_hi = min(z_hi, rest / p)
+            elif p < -1e-13:
+                z_lo = max(z_lo, rest / p)
+        z = z_hi if (z_hi >= z_lo and z_hi < np.inf) else v[2]
+        b[k + 1] = y
+        ap[k] = z
+        am[k] = (y - x) / ds[k] - z
+    return b, ap, am, -1
+
+
+def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str] | None:
+    """Where a motion from the start state first fails, on the grid of the discrete problem
+    (the reachable sets swept forward from s = 0): (s, why), or None if the end state is
+    reachable (or the rows cannot be listed)."""
+    s = np.linspace(0.0, 1.0, int(grid) + 1)
+    try:
+        alpha, beta, gamma, ds, _ = rows if rows is not None else stage_rows(problem, s)
+    except FacetLimitError:
+        return None
+    b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+    lo, hi, k = _forward_sets(alpha, beta, gamma, ds, b0)
+    if k >= 0:
+        return float(s[k]), (f"from sdot_start = {problem.sdot_start:g} no admissible motion gets past "
+                             f"s = {s[k]:.6g} (reachable sdot there [{np.sqrt(lo[k]):.6g}, {np.sqrt(hi[k]):.6g}]; "
+                             "the tendons / limits cannot keep the path moving)")
+    if b1 > hi[-1] * (1 + 1e-9) + 1e-14:
+        return 1.0, (f"sdot_end = {problem.sdot_end:g} cannot be reached: from the start the path speed "
+                     f"at s = 1 is at most {np.sqrt(hi[-1]):.6g}")
+    if b1 < lo[-1] * (1 - 1e-9) - 1e-14:
+        return 1.0, (f"sdot_end = {problem.sdot_end:g} cannot be reached: the path cannot slow down to it, "
+                     f"the path speed at s = 1 is at least {np.sqrt(lo[-1]):.6g}")
+    return None
+
+
+def linear_profile(s, b, a_plus, a_minus, **extra) -> Profile:
+    """The Profile of scheme "linear" (a from a+ to a- on each segment)."""
+    return Profile(s, b, a=a_plus, a_end=a_minus, **extra)
+
+
+def add_error_estimate(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int = 1) -> None:
+    """duration_error_estimate (the fine duration's excess over the continuous optimum, from the
+    fit T(N) = T* + c / N^order through N_coarse and N_fine) and duration_extrapolated (T*)."""
+    prof.extra.update(_estimate_keys(prof, coarse_duration, n_coarse, n_fine, order))
+
+
+def _estimate_keys(prof: Profile, coarse_duration: float, n_coarse: int, n_fine: int, order: int) -> dict:
+    T = float(prof.time[-1]) if prof.time is not None else prof.duration
+    est = error_estimate(T, coarse_duration, n_coarse, n_fine, order)
+    return {"duration_error_estimate": float(est), "duration_extrapolated": float(T - est)}
+
+
+def sweep_profile(problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear") -> Profile:
+    """The discrete optimum on N = grid segments by ``scheme`` ("linear": a linear on each
+    segment, second order, the default; "constant": constant a, first order, the scheme of
+    toppra and of earlier versions); with ``error_estimate`` also on N/2, for
+    duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
+    check_scheme(scheme)
+    grid = int(grid)
+    if scheme == "linear":
+        problem.require_path()
+        s = np.linspace(0.0, 1.0, grid + 1)
+        can = linear_canonical(problem, s)
+        prof = solve_linear(problem, s, can)
+        prof.time = prof.times()  # the representation's own times, once (finish reuses them)
+        prof.rows = can  # for estimate() (not part of the Result)
+    else:
+        prof = solve_grid(problem, grid, scheme)
+    if error_estimate:
+        prof.extra.update(estimate(problem, grid, prof, scheme))
+    return prof
+
+
+def estimate(problem: Problem, grid: int, prof: Profile, scheme: str = "linear") -> dict:
+    """duration_error_estimate and duration_extrapolated of the fine profile ``prof`` of
+    :func:`sweep_profile` from the same discrete problem on N/2 ({} below N = 4 or if N/2
+    fails): scheme "linear" with N even takes every other node (the coarse grid's nodes and
+    midpoints are the fine nodes, whose rows and MVC are known)."""
+    if grid < 4:
+        return {}
+    try:
+        can = getattr(prof, "rows", None)
+        if scheme == "linear" and grid % 2 == 0 and can is not None:
+            coarse = solve_linear(problem, prof.s[::2], can.take(slice(None, None, 2)), prof.mvc_b[::2])
+        else:
+            coarse = solve_grid(problem, grid // 2, scheme)
+    except TotError:
+        return {}
+    return _estimate_keys(prof, coarse.duration, grid // 2, grid, ORDER[scheme])
+
+
+def solve_grid(problem: Problem, N: int, scheme: str = "linear") -> Profile:
+    """The discrete optimum on N uniform segments by ``scheme``."""
+    problem.require_path()
+    s = np.linspace(0.0, 1.0, N + 1)
+    if scheme == "linear":
+        return solve_linear(problem, s)
+    alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
+    b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+    mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+    lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1)
+    if k_fail >= 0 or not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
+        where = first_infeasible(problem, N, (alpha, beta, gamma, ds, None))
+        if where is not None:  # the first s, not the last stage the backward sweep reached
+            raise InfeasibleError(f"reachability: {where[1]}", s=where[0])
+    if k_fail >= 0:
+        raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
+                              "(controllable set empty)", s=float(s[k_fail]))
+    if not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
+        raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
+                              f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
+    b, a = _forward(alpha, beta, gamma, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+    return Profile(s, b, a=a, mvc_b=mvc_b, scheme="constant")
+
+def solve_linear(problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profile:
+    """Scheme "linear" on the nodes s (``can``: their rows by :func:`linear_canonical`,
+    ``mvc_b``: the MVC at the nodes, if known)."""
+    N = len(s) - 1
+    G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s, can)
+    b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+    if mvc_b is None:
+        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+    lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
+    if status not in (OPTIMAL, INFEASIBLE):
+        raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
+    inside = k_fail < 0 and lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14
+    if not inside:
+        where = first_infeasible(problem, N)  # diagnosis on the constant scheme's grid
+        if where is not None:
+            raise InfeasibleError(f"reachability: {where[1]}", s=where[0])
+    if k_fail >= 0:
+        raise InfeasibleError(f"no admissible motion reaches the end from s = {s[k_fail]:.6g} "
+                              "(controllable set empty)", s=float(s[k_fail]))
+    if not inside:
+        raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
+                              f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
+    b, ap, am, k_bad = _forward_linear(G, h, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+    if k_bad >= 0:
+        raise TotError(f"reachability: the forward pass found no admissible step at s = {s[k_bad]:.6g} "
+                       "(rounding inside a controllable set)")
+    return linear_profile(s, b, ap, am, mvc_b=mvc_b, scheme="linear")
+

@@ -26,6 +26,7 @@ from .constraints.limits import LIMITS
 from .hermite import at, segment_times
 from .problem import Problem
 from .result import Certificate, Profile, Result, Status
+from .segment_bound import bound5
 
 
 
@@ -166,7 +167,17 @@ def _bound(F: np.ndarray) -> np.ndarray:
     chord, and need no remainder.
 
     Evaluated exactly only where the cheap bound max F + SAFETY max |D| / 8 (>= it) is positive:
-    elsewhere that cheap bound (<= 0: inside) stands in. Returns (nk, r); NaN gives inf."""
+    elsewhere that cheap bound (<= 0: inside) stands in. Returns (nk, r); NaN gives inf.
+    Compiled (tot.segment_bound.bound5, the same arithmetic) where the five values are finite."""
+    out = bound5(np.ascontiguousarray(F, dtype=float), SAFETY)
+    k = np.unique(np.nonzero(np.isnan(out))[0])
+    if k.size:  # a value not finite (each (segment, row) is bounded on its own)
+        out[k] = _bound_numpy(F[k])
+    return out
+
+
+def _bound_numpy(F: np.ndarray) -> np.ndarray:
+    """:func:`_bound` in numpy, for every segment (not finite values included)."""
     with np.errstate(invalid="ignore"):
         D = F[:, :-2] - 2.0 * F[:, 1:-1] + F[:, 2:]  # (nk, 3, r): centers 1, 2, 3
         out = np.max(F, axis=1) + (SAFETY / 8.0) * np.max(np.abs(D), axis=1)

@@ -421,18 +421,27 @@ def _estimate_keys(prof: Profile, coarse_duration: float, n_coarse: int, n_fine:
     return {"duration_error_estimate": float(est), "duration_extrapolated": float(T - est)}
 
 
-def sweep_profile(problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear") -> Profile:
+def sweep_profile(problem: Problem, grid: int, error_estimate: bool = True, scheme: str = "linear",
+                  predict: bool = False) -> Profile:
     """The discrete optimum on N = grid segments by ``scheme`` ("linear": a linear on each
     segment, second order, the default; "constant": constant a, first order, the scheme of
     toppra and of earlier versions); with ``error_estimate`` also on N/2, for
-    duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order)."""
+    duration_error_estimate (Richardson with the scheme's order: T(N) - T* ~ c / N^order);
+    ``predict`` (scheme "linear"): the rows moved in where the certificate's excess between the
+    nodes is predicted (tot.solvers.predict)."""
     check_scheme(scheme)
     grid = int(grid)
     if scheme == "linear":
         problem.require_path()
         s = np.linspace(0.0, 1.0, grid + 1)
         can = linear_canonical(problem, s)
-        prof = solve_linear(problem, s, can)
+        if predict:
+            from .predict import tightened
+
+            prof, can, n = tightened(problem, can, s, lambda c: solve_linear(problem, s, c))
+            prof.extra["predicted_rounds"] = n
+        else:
+            prof = solve_linear(problem, s, can)
         prof.time = prof.times()  # the representation's own times, once (finish reuses them)
         prof.rows = can  # for estimate() (not part of the Result)
     else:

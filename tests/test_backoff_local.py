@@ -60,16 +60,19 @@ def test_robot6_local_backoff_certified_and_accurate(robot6, optimum6, name):
     res = get_solver(name).solve(robot6, 1000)
     assert res.certificate.ok, res.message
     ex = res.extra
-    assert ex["backoff_rounds"] >= 1  # the grid profile exceeds qdot between points (6.6e-4 at s = 0.02)
+    # the grid profile exceeds qdot between points (6.6e-4 at s = 0.02): backed off after the
+    # certificate (collocation) or where tot.solvers.predict predicts it (reachability: 3 re-solves)
+    assert ex.get("backoff_rounds", 0) + ex.get("predicted_rounds", 0) >= 1
     # measured +1.26e-4 over the continuous optimum (the grid optimum itself is +4.2e-5); a
     # uniform back-off of the caps over the whole path gave +2.05e-3: margin 3x, 5x below it
     assert res.duration - optimum6 < 4e-4, (res.duration, optimum6)
-    assert res.duration >= ex["duration_before_backoff"] - 1e-12
+    assert res.duration >= ex.get("duration_before_backoff", ex.get("duration_before_prediction")) - 1e-12
     # the speed cap is exceeded near 6 points: backed off on 98 of 1000 segments in both
-    # solvers (each excess and 5 tapered neighbours each side, 3 rounds; uniform: all 1000);
-    # the acceleration cap's 2e-5 excesses lie on 36 % of the path (366 / 357 segments), 42 % in all
-    assert ex["backoff_segments_qdot"] <= 150, ex
-    assert ex["backoff_segments_rel"] <= 0.6, ex
+    # solvers (each excess and 5 tapered neighbours each side, 3 rounds; uniform: all 1000;
+    # predicted: 102); the acceleration cap's 2e-5 excesses lie on 36 % of the path (366 / 357
+    # segments), 42 % in all (predicted: 43 %)
+    assert ex.get("backoff_segments_qdot", ex.get("predicted_segments_b_max")) <= 150, ex
+    assert ex.get("backoff_segments_rel", ex.get("predicted_segments_rel")) <= 0.6, ex
     X = res.trajectory()(np.concatenate([np.linspace(res.time[k], res.time[k + 1], DENSE, endpoint=False)
                                          for k in range(len(res.time) - 1)] + [res.time[-1:]]))
     assert np.max(np.abs(X.qdot) / robot6.qdot_max) <= 1 + TOL_REL
@@ -86,8 +89,10 @@ def test_pulley_local_backoff_costs_little(name, allocation):
     ref = get_solver("integrator").solve(p, 1000)
     res = get_solver(name).solve(p, 1000)
     assert ref.certificate.ok and res.certificate.ok, res.message
-    assert res.extra["backoff_rounds"] >= 1
+    ex = res.extra
+    assert ex.get("backoff_rounds", 0) + ex.get("predicted_rounds", 0) >= 1
     # measured +4.1e-6 over the integrator's 0.5641672 in all six (grid optimum +2.3e-6;
     # uniform back-off +1.5e-5): margin 2.4x
     assert res.duration - ref.duration < 1e-5, (res.duration, ref.duration)
-    assert res.extra["backoff_segments_tension"] < 0.5 * 1000  # measured 280 .. 317 (uniform: all)
+    # measured 280 .. 317 (uniform: all; predicted, least squares: 320)
+    assert ex.get("backoff_segments_tension", ex.get("predicted_segments")) < 0.5 * 1000

@@ -133,9 +133,11 @@ def test_certified_trajectory_stays_in_the_box(pulley, name, N):
         exc = np.max(np.maximum(X.tensions - pulley.box.hi, pulley.box.lo - X.tensions) / tol)
         assert exc <= 1.0, (name, N, side, exc)  # measured <= 0.03 (integrator), < 0 (back-off)
     assert res.duration == res.time[-1] == res.trajectory().duration
-    if name in ("reachability", "collocation"):
-        assert res.extra["backoff_rounds"] >= 1 and res.extra["backoff_tension_N"] > 0
-        assert res.duration >= res.extra["duration_before_backoff"]
+    if name in ("reachability", "collocation"):  # backed off: after the certificate, or where
+        ex = res.extra  # tot.solvers.predict predicts the excess (reachability)
+        assert ex.get("backoff_rounds", 0) + ex.get("predicted_rounds", 0) >= 1
+        assert ex.get("backoff_tension_N", 0.0) + ex.get("predicted_tension_N", 0.0) > 0
+        assert res.duration >= ex.get("duration_before_prediction", ex.get("duration_before_backoff"))
 
 
 def test_backoff_cost_in_duration(pulley):
@@ -144,7 +146,7 @@ def test_backoff_cost_in_duration(pulley):
     ref = get_solver("integrator").solve(pulley, 1000)
     res = get_solver("reachability").solve(pulley, 1000)
     assert ref.ok and res.ok
-    assert res.extra["backoff_tension_N"] < 0.01
+    assert res.extra.get("backoff_tension_N", 0.0) + res.extra.get("predicted_tension_N", 0.0) < 0.01
     assert ref.duration <= res.duration <= ref.duration * (1 + 1e-4)
 
 

@@ -40,8 +40,9 @@ def test_matches_collocation(spec):
     # 5.4e-7 above the NLP optimum; N = 1000: <= 4.5e-9, tests/test_accuracy.py); collocation is
     # never above it (IPOPT's tolerance, objective scaled: ~1e-10)
     # the discrete optima (before the back-off of tot.solvers.base, which tightens each
-    # solver's bounds by its own measured between-point excess)
-    Tr, Tc = (x.extra.get("duration_before_backoff", x.duration) for x in (r, c))
+    # solver's bounds by its own measured between-point excess, and reachability's predicted one)
+    Tr, Tc = (x.extra.get("duration_before_prediction", x.extra.get("duration_before_backoff", x.duration))
+              for x in (r, c))
     assert Tc <= Tr * (1 + 1e-9)
     assert Tr - Tc <= 1e-5 * Tc
     assert np.max(np.abs(r.sdot - c.sdot)) <= 1e-3 * np.max(c.sdot)

@@ -72,6 +72,7 @@ class Solver(ABC):
     external: bool = False  # an outside reference: its certificate is reported, not enforced
     backoff: bool = False  # re-solve with tightened bounds until the trajectory is certified
     deferred_estimate: bool = False  # profile(error_estimate=False), then estimate() once, on the last solve
+    predictive: bool = False  # solve() passes predict=True (the back-end's own back-off before the certificate)
 
     @classmethod
     def available(cls) -> bool:
@@ -116,9 +117,13 @@ class Solver(ABC):
         return res
 
     def _round_options(self, options: dict) -> dict:
-        """The options of every solve of the back-off rounds: the error estimate deferred to
-        :meth:`estimate` (once, on the last solve) where the back-end allows it."""
-        return {**options, "error_estimate": False} if self.deferred_estimate else options
+        """The options of every solve of solve() and its back-off rounds: the error estimate
+        deferred to :meth:`estimate` (once, on the last solve) where the back-end allows it,
+        ``predict`` on by default where the back-end predicts its excess (``predictive``)."""
+        out = {**options, "error_estimate": False} if self.deferred_estimate else dict(options)
+        if self.predictive:
+            out.setdefault("predict", True)
+        return out
 
     def estimate(self, problem: Problem, grid: int, prof: Profile, **options) -> dict:
         """With ``deferred_estimate``: the error-estimate keys of the profile ``prof`` of
@@ -141,6 +146,7 @@ class Solver(ABC):
         lo_by, hi_by = np.zeros((N, m)), np.zeros((N, m))
         caps = {lim.name: np.zeros((N, lim.components(problem))) for lim in LIMITS if lim.components(problem)}
         first = res.duration
+        discrete = res.extra.get("duration_before_prediction")  # the first solve's, before its rows moved
         rounds, why = 0, ""
         while not res.certificate.ok and rounds <= BACKOFF_ROUNDS:
             # the rounds back off locally; if they do not certify, one last round takes every
@@ -213,6 +219,8 @@ class Solver(ABC):
         for name, v in caps.items():
             res.extra[f"backoff_segments_{name}"] = int(np.sum(np.any(v > 0, axis=1)))
         res.extra["duration_before_backoff"] = float(first)
+        if discrete is not None:
+            res.extra["duration_before_prediction"] = discrete
         if not res.certificate.ok:
             res.message += f" (after {rounds} back-off round{'s' if rounds != 1 else ''}"
             res.message += f": {why})" if why else ")"

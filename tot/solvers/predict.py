@@ -105,8 +105,12 @@ def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
     """Solve (``solve(can) -> Profile``), then re-solve with the rows whose predicted bound
     exceeds half their tolerance (:func:`row_tolerance`; b <= b_max: 2 TOL_REL b_max, qdot's)
     moved in (module docstring), at most PREDICT_ROUNDS times, and while the back-off stays
-    within PREDICT_MAX of a row's size. Returns the last profile, its rows and the re-solves."""
+    within PREDICT_MAX of a row's scale. Returns the last profile, its rows, and what was done
+    (for Result.extra: predicted_rounds, predicted_segments[_rel], predicted_segments_b_max,
+    predicted_rel: the largest move of a row / its scale, predicted_tension_N: of a tendon's
+    bound, duration_before_prediction: the discrete optimum)."""
     prof = solve(can)
+    first = prof.duration
     tol = row_tolerance(problem, can)
     with np.errstate(invalid="ignore"):
         tol_b = np.where(np.isfinite(can.b_max), 2.0 * TOL_REL * np.abs(can.b_max), np.inf)[0:-1:2]
@@ -114,8 +118,8 @@ def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
     cur, rounds = can, 0
     for rounds in range(PREDICT_ROUNDS + 1):
         E = predicted(can.A, can.B, can.C, can.b_max, s, prof.b, prof.a, prof.a_end, SAFETY)
-        over, overb = ~(E[:, :-1] <= 0.5 * tol), E[:, -1] > 0.5 * tol_b  # (NaN: not finite, left alone)
-        over &= np.isfinite(E[:, :-1])
+        over = np.isfinite(E[:, :-1]) & (E[:, :-1] > 0.5 * tol)
+        overb = E[:, -1] > 0.5 * tol_b
         if rounds == PREDICT_ROUNDS or not (np.any(over) or np.any(overb)):
             break
         newC = byC + _at_points(_taper(np.where(over, PREDICT_GAIN * E[:, :-1], 0.0)))
@@ -128,4 +132,13 @@ def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
             cur = Canonical(can.s, can.A, can.B, can.C + byC,
                             np.where(np.isfinite(can.b_max), can.b_max - byb, can.b_max), can.labels)
         prof = solve(cur)
-    return prof, cur, rounds
+    seg_C = np.any((byC[0:-1:2] > 0) | (byC[1::2] > 0) | (byC[2::2] > 0), axis=1)
+    seg_b = (byb[0:-1:2] > 0) | (byb[1::2] > 0) | (byb[2::2] > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = [float(np.max(np.where(byC > 0, byC * TOL_REL / tol, 0.0), initial=0.0)),
+               float(np.max(np.where(byb > 0, byb / np.abs(can.b_max), 0.0), initial=0.0))]
+    tendon = np.array([lab.startswith("tendon ") for lab in can.labels], dtype=bool)
+    info = {"predicted_rounds": rounds, "predicted_tension_N": float(np.max(byC[:, tendon], initial=0.0)), "predicted_segments": int(np.sum(seg_C | seg_b)),
+            "predicted_segments_rel": float(np.mean(seg_C | seg_b)), "predicted_segments_b_max": int(np.sum(seg_b)),
+            "predicted_rel": max(rel), "duration_before_prediction": float(first)}
+    return prof, cur, info

@@ -438,8 +438,8 @@ def sweep_profile(problem: Problem, grid: int, error_estimate: bool = True, sche
         if predict:
             from .predict import tightened
 
-            prof, can, n = tightened(problem, can, s, lambda c: solve_linear(problem, s, c))
-            prof.extra["predicted_rounds"] = n
+            prof, can, info = tightened(problem, can, s, lambda c: solve_linear(problem, s, c))
+            prof.extra.update(info)
         else:
             prof = solve_linear(problem, s, can)
         prof.time = prof.times()  # the representation's own times, once (finish reuses them)

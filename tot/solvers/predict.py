@@ -68,13 +68,13 @@ def row_tolerance(problem: Problem, can: Canonical) -> np.ndarray:
 
 
 @njit(cache=True)
-def predicted(A, B, C, b_max, s, b, ap, am, safety):
-    """The certificate's bound of every row over every segment (N, R + 1; the last: b <= b_max,
-    -inf where unlimited), predicted from the rows at the 2N+1 points (A, B, C, b_max) and the
-    profile (b at the nodes s, a from a+ to a- on each segment): the quadratic through the
-    three enforced values of a row gives its values at the quarter points (module docstring)."""
+def predicted(A, B, C, b_max, s, b, ap, am, safety, E):
+    """The certificate's bound of every row over every segment, into E (N, R + 1; the last:
+    b <= b_max, -inf where unlimited), predicted from the rows at the 2N+1 points (A, B, C,
+    b_max) and the profile (b at the nodes s, a from a+ to a- on each segment): the quadratic
+    through the three enforced values of a row gives its values at the quarter points (module
+    docstring)."""
     N, R = s.shape[0] - 1, A.shape[1]
-    E = np.empty((N, R + 1))
     f5 = np.empty(5)
     fa = np.empty(3)
     fb = np.empty(3)
@@ -98,14 +98,13 @@ def predicted(A, B, C, b_max, s, b, ap, am, safety):
             f5[1] = (3.0 * f5[0] + 6.0 * f5[2] - f5[4]) / 8.0
             f5[3] = (-f5[0] + 6.0 * f5[2] + 3.0 * f5[4]) / 8.0
             E[k, i] = bound_one(f5, safety)
-    return E
 
 
-def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
+def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve, workspace: dict):
     """Solve (``solve(can) -> Profile``), then re-solve with the rows whose predicted bound
     exceeds half their tolerance (:func:`row_tolerance`; b <= b_max: 2 TOL_REL b_max, qdot's)
     moved in (module docstring), at most PREDICT_ROUNDS times, and while the back-off stays
-    within PREDICT_MAX of a row's scale. Returns the last profile, its rows, and what was done
+    within PREDICT_MAX of a row's scale (``workspace``: where its arrays are kept). Returns the last profile, its rows, and what was done
     (for Result.extra: predicted_rounds, predicted_segments[_rel], predicted_segments_b_max,
     predicted_rel: the largest move of a row / its scale, predicted_tension_N: of a tendon's
     bound, duration_before_prediction: the discrete optimum)."""
@@ -114,10 +113,13 @@ def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
     tol = row_tolerance(problem, can)
     with np.errstate(invalid="ignore"):
         tol_b = np.where(np.isfinite(can.b_max), 2.0 * TOL_REL * np.abs(can.b_max), np.inf)[0:-1:2]
-    byC, byb = np.zeros(can.C.shape), np.zeros(len(can.b_max))
+    byC, byb = 0.0, 0.0  # the back-off so far at the points ((2N+1, R), (2N+1,) once moved)
+    E = workspace.get(("predicted", can.C.shape))
+    if E is None:
+        E = workspace[("predicted", can.C.shape)] = np.empty((len(s) - 1, can.C.shape[1] + 1))
     cur, rounds = can, 0
     for rounds in range(PREDICT_ROUNDS + 1):
-        E = predicted(can.A, can.B, can.C, can.b_max, s, prof.b, prof.a, prof.a_end, SAFETY)
+        predicted(can.A, can.B, can.C, can.b_max, s, prof.b, prof.a, prof.a_end, SAFETY, E)
         over = np.isfinite(E[:, :-1]) & (E[:, :-1] > 0.5 * tol)
         overb = E[:, -1] > 0.5 * tol_b
         if rounds == PREDICT_ROUNDS or not (np.any(over) or np.any(overb)):
@@ -132,6 +134,10 @@ def tightened(problem: Problem, can: Canonical, s: np.ndarray, solve):
             cur = Canonical(can.s, can.A, can.B, can.C + byC,
                             np.where(np.isfinite(can.b_max), can.b_max - byb, can.b_max), can.labels)
         prof = solve(cur)
+    if not rounds:  # nothing moved
+        return prof, cur, {"predicted_rounds": 0, "predicted_tension_N": 0.0, "predicted_segments": 0,
+                           "predicted_segments_rel": 0.0, "predicted_segments_b_max": 0, "predicted_rel": 0.0,
+                           "duration_before_prediction": float(first)}
     seg_C = np.any((byC[0:-1:2] > 0) | (byC[1::2] > 0) | (byC[2::2] > 0), axis=1)
     seg_b = (byb[0:-1:2] > 0) | (byb[1::2] > 0) | (byb[2::2] > 0)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -230,8 +230,13 @@ def workspace(problem: Problem) -> dict:
 def linear_canonical(problem: Problem, s: np.ndarray):
     """The canonical rows at the 2N+1 distinct points of scheme "linear" (nodes and midpoints,
     in order: point 2k is node k)."""
+    key = ("canonical", len(s), float(s[0]), float(s[-1]))  # the problem's own rows (no back-off)
+    ws = workspace(problem) if problem.backoff is None else {}
+    if key in ws and np.array_equal(ws[key].s[::2], s):
+        return ws[key]
     try:
-        return canonical(problem, path_coeffs(problem, s))
+        can = ws[key] = canonical(problem, path_coeffs(problem, s))
+        return can
     except FacetLimitError as err:
         raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "
                               "free allocation here") from None
@@ -243,22 +248,26 @@ def stage_rows_linear(problem: Problem, s: np.ndarray, can=None):
     fine = 2 * len(s) - 1
     if can is None:
         can = linear_canonical(problem, s)
-    G, h = _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
-                        np.ascontiguousarray(can.b_max), np.diff(s))
-    node = np.arange(0, fine, 2)
+    N, nr = len(s) - 1, 3 * (can.A.shape[1] + 1) + 1
+    ws = workspace(problem)  # the stage rows' arrays, overwritten by every solve on this grid
+    G, h = ws.get(("stage_rows", N, nr)) or (np.empty((N, nr, 3)), np.empty((N, nr)))
+    ws[("stage_rows", N, nr)] = (G, h)
+    _linear_rows(np.ascontiguousarray(can.A), np.ascontiguousarray(can.B), np.ascontiguousarray(can.C),
+                 np.ascontiguousarray(can.b_max), np.diff(s), G, h)
+    node = slice(0, fine, 2)  # (views)
     return G, h, np.diff(s), (can.A[node], can.B[node], can.C[node], can.b_max[node])
 
 
 @njit(cache=True)
-def _linear_rows(A, B, C, b_max, ds):
-    """The stage rows from the canonical rows at the 2N+1 points (nodes and midpoints): for every
-    segment its rows at w = 0, 1/2, 1, then b(w) <= b_max there (inert where unlimited), then
-    b(1/2) >= 0; each scaled to max |coefficient| = 1."""
+def _linear_rows(A, B, C, b_max, ds, G, h):
+    """The stage rows G (N, nr, 3), h (N, nr) (written in place) from the canonical rows at the
+    2N+1 points (nodes and midpoints): for every segment its rows at w = 0, 1/2, 1, then
+    b(w) <= b_max there (inert where unlimited), then b(1/2) >= 0; each scaled to max
+    |coefficient| = 1."""
     N = ds.shape[0]
     R = A.shape[1]
     nr = 3 * (R + 1) + 1
-    G = np.zeros((N, nr, 3))
-    h = np.empty((N, nr))
+    G[:] = 0.0
     for k in range(N):
         d = ds[k]
         for p in range(3):
@@ -285,7 +294,6 @@ def _linear_rows(A, B, C, b_max, ds):
         sc = 1.0 / 0.75
         G[k, nr - 1, 0], G[k, nr - 1, 1], G[k, nr - 1, 2] = -0.75 * sc, -0.25 * sc, -0.5 * d * sc
         h[k, nr - 1] = 0.0
-    return G, h
 
 
 _TOL = 1e-11  # LP feasibility tolerance (relative, rows of unit size)
@@ -438,7 +446,7 @@ def sweep_profile(problem: Problem, grid: int, error_estimate: bool = True, sche
         if predict:
             from .predict import tightened
 
-            prof, can, info = tightened(problem, can, s, lambda c: solve_linear(problem, s, c))
+            prof, can, info = tightened(problem, can, s, lambda c: solve_linear(problem, s, c), workspace(problem))
             prof.extra.update(info)
         else:
             prof = solve_linear(problem, s, can)
@@ -461,7 +469,12 @@ def estimate(problem: Problem, grid: int, prof: Profile, scheme: str = "linear")
     try:
         can = getattr(prof, "rows", None)
         if scheme == "linear" and grid % 2 == 0 and can is not None:
-            coarse = solve_linear(problem, prof.s[::2], can.take(slice(None, None, 2)), prof.mvc_b[::2])
+            ws = workspace(problem)
+            if ws.get(("coarse", grid), (None,))[0] is not can:  # (the problem's own rows: kept)
+                half = can.take(slice(None, None, 2))
+                ws[("coarse", grid)] = (can, Canonical(*(np.ascontiguousarray(x) for x in
+                                                         (half.s, half.A, half.B, half.C, half.b_max)), half.labels))
+            coarse = solve_linear(problem, prof.s[::2], ws[("coarse", grid)][1], prof.mvc_b[::2])
         else:
             coarse = solve_grid(problem, grid // 2, scheme)
     except TotError:
@@ -499,7 +512,10 @@ def solve_linear(problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profi
     G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s, can)
     b0, b1 = problem.sdot_start**2, problem.sdot_end**2
     if mvc_b is None:
-        mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
+        ws = workspace(problem)
+        if ws.get(("mvc", N), (None,))[0] is not can or can is None:  # (kept for the problem's own rows)
+            ws[("mvc", N)] = (can, check_rest(Canonical(s, An, Bn, Cn, bmax_n, ())))
+        mvc_b = ws[("mvc", N)][1].copy()  # (N + 1,): the Profile owns its array
     lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
     if status not in (OPTIMAL, INFEASIBLE):
         raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")

@@ -41,6 +41,7 @@ from numba import njit
 
 from ..constraints import Canonical, FacetLimitError, canonical, check_rest, segment_points, three_point
 from ..constraints.discretization import ORDER, check_scheme, error_estimate
+from ..constraints.limits import LIMITS
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import Profile
@@ -230,12 +231,16 @@ def workspace(problem: Problem) -> dict:
 def linear_canonical(problem: Problem, s: np.ndarray):
     """The canonical rows at the 2N+1 distinct points of scheme "linear" (nodes and midpoints,
     in order: point 2k is node k)."""
-    key = ("canonical", len(s), float(s[0]), float(s[-1]))  # the problem's own rows (no back-off)
+    key = ("canonical", len(s), float(s[0]), float(s[-1]))  # the problem's own rows (no back-off),
+    lims = tuple(LIMITS)  # kept while the registry holds the same limits
     ws = workspace(problem) if problem.backoff is None else {}
-    if key in ws and np.array_equal(ws[key].s[::2], s):
-        return ws[key]
+    hit = ws.get(key)
+    if (hit is not None and len(hit[0]) == len(lims) and all(a is b for a, b in zip(hit[0], lims))
+            and np.array_equal(hit[1].s[::2], s)):
+        return hit[1]
     try:
-        can = ws[key] = canonical(problem, path_coeffs(problem, s))
+        can = canonical(problem, path_coeffs(problem, s))
+        ws[key] = (lims, can)
         return can
     except FacetLimitError as err:
         raise FacetLimitError(f"reachability: {err}; use the collocation or integrator solver for "

@@ -92,7 +92,7 @@ def test_plant1_default_kd_from_the_tension_headroom():
     import numpy as np
 
     from tot.control.reference import Reference
-    from tot.control.simulate import _nominal_plan, kd_headroom
+    from tot.control.gains import _nominal_plan, kd_headroom
 
     p1 = Problem.from_file(PROBLEMS / "plant1.yaml").replace(margin=0.5)
     r1 = get_solver("reachability").solve(p1, grid=1000)

@@ -22,7 +22,7 @@ lambda = k_r = max(10, 5 / T) [1/s], T the reference duration (10 1/s for the tw
 44 1/s for Plant 1's 0.11 s move); the boundary layer eps = DEFAULT_EPS = 0.05 [rad/s, or m/s
 for translational coordinates], whatever |k_d| is (inside it the robust term is the linear
 gain |k_d| / eps, outside it is |k_d|: a larger |k_d| acts more strongly in both); |k_d| from
-the a-priori bound of (5) with a safety factor 1.5 (``tot.control.simulate.apriori_condition``)
+the a-priori bound of (5) with a safety factor 1.5 (``tot.control.gains.apriori_condition``)
 or by hand.
 """
 from __future__ import annotations

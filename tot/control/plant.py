@@ -33,7 +33,7 @@ def perturb_spec(spec: Spec, P: float, seed: int = 0, only: int | None = None) -
 
     Returns (perturbed spec, {parameter path: relative change}). P = 0 returns the spec itself.
     ``only``: the only parameter changed (by +P, in the order of the returned dict; the others
-    are left as they are): the one-at-a-time perturbations of ``tot.control.simulate.apriori_condition``.
+    are left as they are): the one-at-a-time perturbations of ``tot.control.gains.apriori_condition``.
     """
     if P < 0 or P >= 1:
         raise TotError(f"uncertainty P = {P}: need 0 <= P < 1")

@@ -97,7 +97,7 @@ class IntegratorSolver(Solver):
         except InfeasibleError as err:
             # curves integrated backward fail where their sweep stopped; name the first s where a
             # motion from the start fails instead (the forward reachable sets on the output grid)
-            from ..reachability import first_infeasible
+            from ..stages import first_infeasible
 
             where = first_infeasible(problem, grid)
             if where is None or (err.s is not None and abs(where[0] - err.s) <= 1.0 / grid):

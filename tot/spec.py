@@ -167,6 +167,9 @@ class PulleySpec(_Frozen):
     angle: Literal["theta", "phi"] = "theta"
 
 
+from .spec_wrap import WrapSpec, wrap_segments  # noqa: E402 (needs Num, _Frozen)
+
+
 class TendonSpec(_Frozen):
     """A straight tendon through two or more nodes (the middle ones frictionless eyelets), or a
     pulley-routed tendon.
@@ -179,6 +182,8 @@ class TendonSpec(_Frozen):
                                           description="straight tendon from the first node to the last, "
                                           "through the middle ones (via points)")
     pulleys: list[PulleySpec] | None = Field(default=None, description="pulley-routed tendon (Fig. 1a,b)")
+    wraps: list[WrapSpec] | None = Field(default=None, description="wrapping cylinders on segments of a "
+                                         "straight tendon (tot.spec_wrap)")
     rest_length: Num | None = Field(default=None, gt=0, description="routed tendon length at q = 0 [m]")
     f_y: Num | None = Field(default=None, gt=0, description="yield force, the upper tension bound [N]")
     t_min: Num | None = Field(default=None, ge=0, description="lower tension bound [N]; default 0")
@@ -189,6 +194,10 @@ class TendonSpec(_Frozen):
             raise ValueError("give exactly one of 'nodes' (straight) or 'pulleys' (routed)")
         if self.pulleys is not None and len(self.pulleys) == 0:
             raise ValueError("'pulleys' must not be empty")
+        if self.wraps is not None:
+            if self.nodes is None:
+                raise ValueError("'wraps' needs a straight tendon ('nodes')")
+            wrap_segments(self.nodes, self.wraps)
         return self
 
 

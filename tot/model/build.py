@@ -167,7 +167,13 @@ def _tendons(spec: Spec, q: ca.SX, bodies: list[Body], nodes: dict[str, ca.SX]):
     H = ca.jacobian(P, q).T if moving else ca.SX(n, 0)  # n x 3N, tau = H f
     cols, lengths = [], []
     for t in spec.tendons:
-        if t.nodes is not None:
+        if t.wraps:
+            from .wrap import wrapped_tendon
+
+            col, Lj = wrapped_tendon(t, q, nodes)
+            cols.append(col)
+            lengths.append(Lj)
+        elif t.nodes is not None:
             col, Lj = _straight(t, q, nodes, H, idx, owner)
             cols.append(col)
             lengths.append(Lj)

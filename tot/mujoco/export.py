@@ -16,6 +16,8 @@ K_rot = J/2 |betadot|^2, no inertia about its own axis; MuJoCo requires a positi
 = 1e-12 of J, which changes a spatial bar's M by at most 1e-12 relative and a planar one's not). Anchors and chain bases are world
 sites, bar nodes and points sites of their bar. A straight tendon (with via points) is a
 spatial tendon through those sites (MuJoCo's length: the sum of the segments, as tot's). A
+wrap (tot.spec_wrap) is a cylinder geom on the body of its centre node between the segment's
+sites (with its side node as sidesite). A
 pulley tendon is a fixed tendon L = sum c_i qpos_i with c_i = -r_i (tot: L = L0 - r . angle);
 its rest length L0 is kept in <custom><numeric name="tot.rest_length.NAME">. A payload (a point
 mass at a node) is a body without joints at the node, welded to the node's body.
@@ -31,6 +33,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import SpecError
+from ..spec_wrap import wrap_segments
 
 RADIUS = 0.01  # visual bar radius per metre of the longest bar
 # a thin bar has no inertia about its axis, MuJoCo needs it positive (> mjMINVAL = 1e-15): AXIAL J,
@@ -209,6 +212,32 @@ def _joint_name(spec, pulley) -> str:
     raise SpecError(f"pulleys: unknown joint {pulley.joint!r}")
 
 
+def _site(root, name: str):
+    """(MJCF body element, local position) of the site of node ``name``."""
+    for body in [root.find("worldbody"), *root.iter("body")]:
+        for site in body.findall("site"):
+            if site.get("name") == name:
+                return body, np.array([float(v) for v in site.get("pos").split()])
+    raise SpecError(f"wraps: node {name!r} has no site in the exported model")
+
+
+def _cylinder(root, name: str, w) -> str:
+    """A wrapping cylinder geom (tot.spec_wrap) in the body of its centre node, its z axis along
+    centre -> axis node (both on that body); its name."""
+    body, c = _site(root, w.center)
+    body_a, e = _site(root, w.axis)
+    if body_a is not body:
+        raise SpecError(f"wraps of {name.rsplit('.', 1)[0]!r}: centre {w.center!r} and axis {w.axis!r} are "
+                        "on different bodies (a MuJoCo cylinder is fixed on one body)")
+    u = (e - c) / np.linalg.norm(e - c)
+    quat = np.array([1.0 + u[2], -u[1], u[0], 0.0])  # z -> u: (1 + z.u, z x u), normalized by MuJoCo
+    if np.linalg.norm(quat) < 1e-9:
+        quat = np.array([0.0, 1.0, 0.0, 0.0])
+    ET.SubElement(body, "geom", name=name, type="cylinder", pos=_v(c), quat=_v(quat / np.linalg.norm(quat)),
+                  size=_v((w.radius, w.radius)), contype="0", conaffinity="0", group="2")
+    return name
+
+
 def _tendons(spec, root) -> None:
     if not spec.tendons:
         return
@@ -218,8 +247,13 @@ def _tendons(spec, root) -> None:
     for t in spec.tendons:
         if t.nodes is not None:
             el = ET.SubElement(tendon, "spatial", name=t.name, width=_f(0.002))
-            for nm in t.nodes:
+            wraps = wrap_segments(t.nodes, t.wraps) if t.wraps else {}
+            for k, nm in enumerate(t.nodes):
                 ET.SubElement(el, "site", site=nm)
+                if k in wraps:
+                    w = wraps[k]
+                    g = _cylinder(root, f"{t.name}.wrap{k}", w)
+                    ET.SubElement(el, "geom", geom=g, **({"sidesite": w.side} if w.side else {}))
         else:
             el = ET.SubElement(tendon, "fixed", name=t.name)
             coef: dict[str, float] = {}

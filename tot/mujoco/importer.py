@@ -12,15 +12,17 @@ the last; a body without joints is a fixed link. World sites are anchors, body s
 
 Tendons: a fixed tendon L = sum c_i qpos_i is a pulley tendon with radius -c_i on joint i
 (tot: L = L0 - r q, so G = -c: a positive coefficient means pulling turns the joint
-negatively); a spatial tendon through sites is a straight tendon with via points. Bounds: the
+negatively); a spatial tendon through sites is a straight tendon with via points, and a
+cylinder geom between two of its sites a wrap on that segment (tot.spec_wrap: centre and axis
+nodes added on the geom's body, its sidesite as the wrap's side). Bounds: the
 tendon's motor gives t = -gear gain ctrl (tot's t >= 0 pulls, MuJoCo's force acts along
 increasing length), so ctrlrange and forcerange map to [t_min, f_y] (t_min at least 0: a tendon
 cannot push); a tendon without bounds takes ``f_y`` (``--f-y``) or is an error.
 
 Everything tot cannot represent is an error naming the element: slide, ball and free joints,
 equality constraints, contacts that can occur (contact pairs, or two geoms of different bodies
-whose contype/conaffinity collide, unless contacts are disabled), wrapping spheres, cylinders
-and pulleys, joint or tendon springs, dampers, friction and armature, actuators not on a
+whose contype/conaffinity collide, unless contacts are disabled), wrapping spheres, sidesites
+inside a cylinder and pulleys, joint or tendon springs, dampers, friction and armature, actuators not on a
 tendon or not plain motors, mocap bodies, gravity compensation, fluid forces, flexes.
 Joint ranges (limits MuJoCo enforces only when reached) are listed in ``notes``, not imported.
 """
@@ -270,7 +272,65 @@ def _bounds(mj, i: int, what: str, f_y: float | None) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-def _tendons(mj, tree: str, joint_of: dict, node: dict, f_y: float | None):
+def _cylinders(mj, links, where, tree: str, anchors: list) -> dict:
+    """Wrapping cylinder geoms -> (centre node, axis node): points of the geom's link (or anchors
+    for world geoms) at the geom's centre and one metre along its z axis."""
+    mujoco = require()
+    out = {}
+    by_name = {x["name"]: x for x in links}
+    used = {a["name"] for a in anchors}
+    geoms = sorted({int(mj.wrap_objid[w]) for w in range(mj.nwrap)
+                    if int(mj.wrap_type[w]) == int(mujoco.mjtWrap.mjWRAP_CYLINDER)})
+    for g in geoms:
+        c = np.asarray(mj.geom_pos[g], dtype=float)
+        e = c + _quat_matrix(mj.geom_quat[g])[:, 2]
+        base = _clean(_name(mj, "geom", g), f"geom{g}")
+        b = int(mj.geom_bodyid[g])
+        if b == 0:
+            names = _Names(used)
+            cn, an = names(base, base), names(f"{base}_axis", base)
+            anchors += [{"name": cn, "position": [float(v) for v in c]},
+                        {"name": an, "position": [float(v) for v in e]}]
+            out[g] = (cn, an)
+            continue
+        link, offset = where[b]
+        pts = by_name[link].setdefault("points", {})
+        names = _Names({"origin", *pts})
+        cn, an = names(base, base), names(f"{base}_axis", base)
+        pts[cn], pts[an] = [float(v) for v in c - offset], [float(v) for v in e - offset]
+        out[g] = (f"{tree}.{link}.{cn}", f"{tree}.{link}.{an}")
+    return out
+
+
+def _wrapped(mj, what: str, wraps, node: dict, cylinder: dict):
+    """(nodes, wraps) of a spatial tendon site - cylinder [sidesite] - site ... (tot.spec_wrap)."""
+    mujoco = require()
+    W = mujoco.mjtWrap
+    nodes, out = [], []
+    wraps = list(wraps)
+    data = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, data)
+    for k, w in enumerate(wraps):
+        if int(mj.wrap_type[w]) == int(W.mjWRAP_SITE):
+            nodes.append(node[int(mj.wrap_objid[w])])
+            continue
+        g = int(mj.wrap_objid[w])
+        if not nodes or k + 1 >= len(wraps) or int(mj.wrap_type[wraps[k + 1]]) != int(W.mjWRAP_SITE):
+            raise SpecError(f"{what}: a wrapping cylinder must lie between two sites")
+        r = float(mj.geom_size[g, 0])
+        x = {"after": len(nodes) - 1, "center": cylinder[g][0], "axis": cylinder[g][1], "radius": r}
+        side = int(round(float(mj.wrap_prm[w])))
+        if side >= 0:
+            s = data.geom_xmat[g].reshape(3, 3).T @ (data.site_xpos[side] - data.geom_xpos[g])
+            if np.linalg.norm(s) < r:
+                raise SpecError(f"{what}: {_what(mj, 'site', side)} lies inside the cylinder "
+                                f"{_what(mj, 'geom', g)} (MuJoCo's inside wrap) and is not supported")
+            x["side"] = node[side]
+        out.append(x)
+    return nodes, out
+
+
+def _tendons(mj, tree: str, joint_of: dict, node: dict, f_y: float | None, cylinder: dict):
     mujoco = require()
     W = mujoco.mjtWrap
     rest = _rest_lengths(mj)
@@ -292,6 +352,8 @@ def _tendons(mj, tree: str, joint_of: dict, node: dict, f_y: float | None):
                 t["rest_length"] = rest[raw]
         elif all(x == int(W.mjWRAP_SITE) for x in types):
             t["nodes"] = [node[int(mj.wrap_objid[w])] for w in range(adr, adr + num)]
+        elif all(x in (int(W.mjWRAP_SITE), int(W.mjWRAP_CYLINDER)) for x in types):
+            t["nodes"], t["wraps"] = _wrapped(mj, what, range(adr, adr + num), node, cylinder)
         else:
             bad = next(x for x in types if x not in (int(W.mjWRAP_JOINT), int(W.mjWRAP_SITE)))
             kind = {int(W.mjWRAP_SPHERE): "wrapping spheres", int(W.mjWRAP_CYLINDER): "wrapping cylinders",
@@ -337,9 +399,10 @@ def from_mjcf(path, body: str = "mj", f_y: float | None = None) -> tuple[dict, l
                            "coordinates: MuJoCo's qpos (relative hinge angles)",
             "gravity": gravity,
             "bodies": [{"type": "tree", "name": tree, "links": links}]}
+    cylinder = _cylinders(mj, links, where, tree, anchors)
+    tendons = _tendons(mj, tree, joint_of, node, f_y, cylinder)
     if anchors:
         spec["anchors"] = anchors
-    tendons = _tendons(mj, tree, joint_of, node, f_y)
     if tendons:
         spec["tendons"] = tendons
     q0 = [float(v) for v in mj.qpos0]

@@ -208,10 +208,11 @@ def test_unsupported_elements_are_errors_naming_them(kind, tmp_path, capsys):
     assert len(err) == 1 and words in err[0] and not out.exists(), err
 
 
-WRAPS = {
-    "sphere": ('<geom name="wrapS" type="sphere" size="0.05" pos="0.2 0 0"/>', '<geom geom="wrapS"/>', "wrapping spheres"),
-    "cylinder": ('<geom name="wrapC" type="cylinder" size="0.05 0.1" pos="0.2 0 0"/>', '<geom geom="wrapC"/>',
-                 "wrapping cylinders"),
+WRAPS = {  # (geoms and sites, wrap element, message); cylinders import (tests/test_mujoco_wrap.py)
+    "sphere": ('<geom name="wrapS" type="sphere" size="0.05" pos="0.2 0 0"/>', '<geom geom="wrapS"/>',
+               "wrapping spheres are not supported"),
+    "cylinder_inside": ('<geom name="wrapC" type="cylinder" size="0.05 0.1" pos="0.2 0 0"/><site name="in" pos="0.21 0 0"/>',
+                        '<geom geom="wrapC" sidesite="in"/>', r"site 'in' lies inside the cylinder geom 'wrapC' \(MuJoCo's inside wrap\)"),
 }
 
 
@@ -227,7 +228,7 @@ def test_wrapping_geometry_is_an_error(kind, tmp_path):
       <body><joint name="h"/><geom size="0.05" mass="1" pos="0.4 0 0"/><site name="b" pos="0.4 0 0"/></body>
       </worldbody><tendon><spatial name="w"><site site="a"/>{wrap}<site site="b"/></spatial></tendon>
       <actuator><motor tendon="w" gear="-1" ctrlrange="0 10"/></actuator></mujoco>""")
-    with pytest.raises(SpecError, match=f"tendon 'w': {words} are not supported"):
+    with pytest.raises(SpecError, match=f"tendon 'w': {words}"):
         from_mjcf(xml)
 
 

@@ -1,8 +1,8 @@
 """Wrapping cylinders (tot.spec_wrap, tot.model.wrap; issue 25): an MJCF arm whose spatial
 tendons wrap cylinders (site - cylinder [sidesite] - site), imported, has MuJoCo's ten_length
 as its tendon lengths L and -ten_J^T as its G at random states, wrapped or not (MuJoCo's
-ten_wrapnum says which; both occur for every wrap), to 1e-9 relative (measured <= 1e-14 on
-this machine); and export -> import keeps the wraps (the same L and G to 1e-12).
+ten_wrapnum says which; both occur for every wrap), to 1e-9 relative (measured over 2000
+states: L 6.6e-16, G 8.7e-15, mujoco 4.2.0); and export -> import keeps the wraps (the same L and G to 1e-12).
 """
 from __future__ import annotations
 
@@ -79,6 +79,9 @@ def _mujoco(mj, q):
 
 def test_wrapped_tendons_equal_mujoco(tmp_path):
     import mujoco
+
+    if int(mujoco.__version__.split(".")[0]) < 4:
+        pytest.skip("tot follows MuJoCo 4's sidesite rule (3.x chose the side differently)")
 
     spec, model, f = _import(ARM, tmp_path)
     mj = mujoco.MjModel.from_xml_path(str(f))

@@ -82,7 +82,7 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
     if controller == "robust" and not tendons:
         raise SpecError(f"--controller robust: {problem.name} has no tendons to control")
     u = step_averages(traj, edges) if controller == "open-loop" else None
-    law = _robust(problem, result, T, kd) if controller == "robust" else None
+    law = _robust(problem, plan, T, kd) if controller == "robust" else None
     task = getattr(spec.path, "type", None) == "task"
     site = mj.site(spec.path.node).id if task else None
     if task:  # the path node's planned positions at the step ends
@@ -92,7 +92,7 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
     node_err = np.zeros(steps + 1)
     for k in range(steps):
         if law is not None:
-            data.ctrl[:] = law(A_inv @ data.qpos, A_inv @ data.qvel, edges[k])
+            data.ctrl[:] = law(A_inv @ data.qpos, A_inv @ data.qvel, k)
         elif tendons:
             data.ctrl[:] = u[k]
         else:
@@ -111,18 +111,18 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
             "final_q": (A_inv @ data.qpos).tolist(), "planned_final_q": plan.q[-1].tolist()}
 
 
-def _robust(problem, result, T, kd: float):
+def _robust(problem, plan, T, kd: float):
     """The Sec. 6 law on tot's model (tot.control.Controller; the allocator of the spec's mode,
-    as ``tot simulate``), evaluated on MuJoCo's state every step."""
-    from ..control import Controller, Reference, default_gains
+    as ``tot simulate``), evaluated on MuJoCo's state at the start of every step k against the
+    plan's own state there (``plan``: the Trajectory at the step edges, exact, not interpolated
+    from the saved samples)."""
+    from ..control import Controller, default_gains
 
-    ref = Reference(result)
     allocator = "least_squares" if problem.allocation == "least_squares" else "minmax"
-    ctl = Controller(problem.model, "robust", default_gains(problem.model, ref(0.0)[0], kd=kd, duration=T),
+    ctl = Controller(problem.model, "robust", default_gains(problem.model, plan.q[0], kd=kd, duration=T),
                      allocator)
 
-    def law(q, qd, t):
-        q_d, qd_d, qdd_d = ref(t)
-        return ctl(q, qd, q_d, qd_d, qdd_d)[0]
+    def law(q, qd, k):
+        return ctl(q, qd, plan.q[k], plan.qdot[k], plan.qddot[k])[0]
 
     return law

@@ -5,7 +5,8 @@ at 0.25 ms. Measured (reachability, grid 1000): two_link_pulley 1.18e-6 -> 1.97e
 fig2_system2 1.44e-5 -> 1.38e-6 (10.4x). The step averages are exact across a switch. An
 open-loop-unstable plan (three_link_lift: antagonistic tendons near saturation, the error grows
 40x per 0.1 s; tot simulate's open loop diverges alike) diverges open loop and is tracked by the
-Sec. 6 law closed around MuJoCo (measured 8.7e-4 rad at grid 300).
+Sec. 6 law closed around MuJoCo (measured 1.6e-6 rad at grid 300); on stable plans the closed loop
+tracks at least as well as open loop.
 """
 from __future__ import annotations
 
@@ -73,7 +74,19 @@ def test_robust_tracks_an_open_loop_unstable_plan():
     problem, result = _plan("three_link_lift", 300)
     assert replay(result, problem, 5e-4)["max_joint_error"] > 0.1  # open loop: diverges (measured 26 rad)
     closed = replay(result, problem, 5e-4, "robust")
-    assert closed["max_joint_error"] < 5e-3 and closed["controller"] == "robust"  # measured 8.7e-4
+    assert closed["max_joint_error"] < 1e-4 and closed["controller"] == "robust"  # measured 1.6e-6
+
+
+@pytest.mark.parametrize("name", ["two_link_pulley", "three_link_redundant"])
+def test_robust_is_at_least_as_good_as_open_loop_on_a_stable_plan(name):
+    """The closed loop's feedforward is the open loop's exact step average and its reference the
+    plan's own state at the step start, so on a stable plan it tracks at least as well (measured
+    5.2e-7 against 1.18e-6 rad, 1.9e-7 against 5.0e-7)."""
+    from tot.mujoco.replay import replay
+
+    problem, result = _plan(name)
+    open_loop = replay(result, problem, 5e-4)["max_joint_error"]
+    assert replay(result, problem, 5e-4, "robust")["max_joint_error"] <= open_loop
 
 
 def test_replay_cli_on_a_saved_result(tmp_path):

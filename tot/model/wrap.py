@@ -17,7 +17,7 @@ G = -dL/dq by CasADi AD of this expression (the branch in effect at q).
 from __future__ import annotations
 
 from ..errors import SpecError
-from ..spec_wrap import wrap_segments
+from ..spec import wrap_segments  # tot.spec_wrap, through tot.spec (it imports spec)
 
 MINVAL = 1e-15  # MuJoCo's mjMINVAL
 

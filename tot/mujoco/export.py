@@ -33,7 +33,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import SpecError
-from ..spec_wrap import wrap_segments
+from ..spec import wrap_segments  # tot.spec_wrap, through tot.spec (it imports spec)
 
 RADIUS = 0.01  # visual bar radius per metre of the longest bar
 # a thin bar has no inertia about its axis, MuJoCo needs it positive (> mjMINVAL = 1e-15): AXIAL J,

@@ -10,10 +10,15 @@ is O(dt^2), the integrator's O(dt^4)). Errors: max / final |q_mujoco - q_plan| i
 coordinates (A^-1 qpos, absolute angles) and, for a task path, the path node's distance from
 its planned position.
 
-Robust. Every step tot's Sec. 6 law (tot.control.Controller, on tot's model; min-max or
-least-squares allocation as the spec's mode) computes the tensions from MuJoCo's state and the
-reference, held over the step; MuJoCo clips them to [t_min, f_y] (ctrlrange). MuJoCo's plant is
-tot's model (to 1e-13), so condition (5) asks |k_d| >= 0: k_d is 0 unless given (``kd``).
+Robust. Every step k holds the open loop's exact average u_k plus the feedback of tot's Sec. 6
+law (tot.control.Controller, on tot's model; min-max or least-squares allocation as the spec's
+mode) at MuJoCo's state against the plan's own state at t_k (the Trajectory, exact, not the
+samples interpolated): t_k = u_k + law(x, x_d(t_k)) - law(x_d(t_k), x_d(t_k)). On the plan the
+law returns the planned tensions, so the feedback vanishes there and the closed loop is the
+open loop plus a correction (holding law(x) itself would add the hold's O(dt) error:
+4.0e-4 rad on the docs finger, against 4.1e-6 open loop). MuJoCo clips the tensions to
+[t_min, f_y] (ctrlrange). MuJoCo's plant is tot's model (to 1e-13), so condition (5) asks
+|k_d| >= 0: k_d is 0 unless given (``kd``).
 """
 from __future__ import annotations
 
@@ -81,8 +86,8 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
     tendons = model.m > 0
     if controller == "robust" and not tendons:
         raise SpecError(f"--controller robust: {problem.name} has no tendons to control")
-    u = step_averages(traj, edges) if controller == "open-loop" else None
-    law = _robust(problem, plan, T, kd) if controller == "robust" else None
+    u = step_averages(traj, edges) if tendons or controller == "open-loop" else None
+    law = _robust(problem, plan, u, T, kd) if controller == "robust" else None
     task = getattr(spec.path, "type", None) == "task"
     site = mj.site(spec.path.node).id if task else None
     if task:  # the path node's planned positions at the step ends
@@ -111,7 +116,7 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
             "final_q": (A_inv @ data.qpos).tolist(), "planned_final_q": plan.q[-1].tolist()}
 
 
-def _robust(problem, plan, T, kd: float):
+def _robust(problem, plan, u, T, kd: float):
     """The Sec. 6 law on tot's model (tot.control.Controller; the allocator of the spec's mode,
     as ``tot simulate``), evaluated on MuJoCo's state at the start of every step k against the
     plan's own state there (``plan``: the Trajectory at the step edges, exact, not interpolated
@@ -123,6 +128,7 @@ def _robust(problem, plan, T, kd: float):
                      allocator)
 
     def law(q, qd, k):
-        return ctl(q, qd, plan.q[k], plan.qdot[k], plan.qddot[k])[0]
+        ref = plan.q[k], plan.qdot[k], plan.qddot[k]
+        return u[k] + ctl(q, qd, *ref)[0] - ctl(*ref[:2], *ref)[0]
 
     return law

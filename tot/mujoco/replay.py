@@ -1,22 +1,25 @@
 """Replay a plan in MuJoCo (``tot replay --engine mujoco``): the exported model (tot.mujoco.export)
 driven by the planned tensions from the planned start.
 
-Open loop. Step k of MuJoCo holds ctrl = the EXACT average of the planned tensions t(time) over
-[t_k, t_k+1] (Gauss-Legendre on each piece between the plan's node times, so a switch inside a
-step is integrated, not smeared); a plant without tendons gets its planned generalized forces
-tau the same way (qfrc_applied = A^-T tau). The timestep is T / ceil(T / dt), so the last step
-ends at T. MuJoCo's RK4 integrates (the input is constant on a step: the error of the average
-is O(dt^2), the integrator's O(dt^4)). Errors: max / final |q_mujoco - q_plan| in tot's
+Open loop. On a step with one of the plan's node times strictly inside (where the input may
+switch) MuJoCo holds ctrl = the EXACT average of the planned tensions t(time) over [t_k, t_k+1]
+(Gauss-Legendre on each piece between the node times, so a switch inside a step is integrated,
+not smeared). On every other step the input is smooth and MuJoCo's RK4 gets it exactly at its
+stage times t_k, t_k + h/2, t_k+1 (mjcb_control, which MuJoCo calls at every stage): holding the
+average there would add an O(dt^2) error that long plans accumulate (robot6_vel_acc: 2.6e-4 rad
+at 0.5 ms held, 3.1e-5 so). A plant without tendons gets its planned generalized forces tau the
+same way (qfrc_applied = A^-T tau). The timestep is T / ceil(T / dt), so the last step ends at T.
+The control callback is process-global: it is set for the replay and removed after it. Errors: max / final |q_mujoco - q_plan| in tot's
 coordinates (A^-1 qpos, absolute angles) and, for a task path, the path node's distance from
 its planned position.
 
-Robust. Every step k holds the open loop's exact average u_k plus the feedback of tot's Sec. 6
+Robust. Every step k adds to the open loop's input the feedback of tot's Sec. 6
 law (tot.control.Controller, on tot's model; min-max or least-squares allocation as the spec's
 mode) at MuJoCo's state against the plan's own state at t_k (the Trajectory, exact, not the
-samples interpolated): t_k = u_k + law(x, x_d(t_k)) - law(x_d(t_k), x_d(t_k)). On the plan the
-law returns the planned tensions, so the feedback vanishes there and the closed loop is the
-open loop plus a correction (holding law(x) itself would add the hold's O(dt) error:
-4.0e-4 rad on the docs finger, against 4.1e-6 open loop). MuJoCo clips the tensions to
+samples interpolated), held over the step: law(x, x_d(t_k)) - law(x_d(t_k), x_d(t_k)). On the
+plan the law returns the planned tensions, so the feedback vanishes there and the closed loop is
+the open loop plus a correction (holding law(x) itself would add the hold's O(dt) error:
+4.0e-4 rad on the docs finger, against 4.0e-6 open loop). MuJoCo clips the tensions to
 [t_min, f_y] (ctrlrange). MuJoCo's plant is tot's model (to 1e-13), so condition (5) asks
 |k_d| >= 0: k_d is 0 unless given (``kd``).
 """
@@ -34,10 +37,11 @@ GAUSS = 5  # Gauss-Legendre points per smooth piece of a step (exact to degree 9
 CONTROLLERS = ("open-loop", "robust")
 
 
-def planned_input(traj, t: np.ndarray) -> np.ndarray:
-    """The plan's input at times t: the tensions (K, m), or for a plant without tendons the
-    generalized forces tau = M qddot + V qdot + g (K, n) by the model's inverse dynamics."""
-    x = traj(t)
+def planned_input(traj, t: np.ndarray, side: str = "right") -> np.ndarray:
+    """The plan's input at times t (limits from ``side`` at node times): the tensions (K, m), or
+    for a plant without tendons the generalized forces tau = M qddot + V qdot + g (K, n) by the
+    model's inverse dynamics."""
+    x = traj(t, side)
     if traj.problem.model.m:
         return x.tensions
     tau, _ = traj.problem.model.batch("inverse_dynamics")(x.q, x.qdot, x.qddot)
@@ -58,6 +62,20 @@ def step_averages(traj, edges: np.ndarray) -> np.ndarray:
     out = np.zeros((len(edges) - 1, vals.shape[2]))
     np.add.at(out, step, integral)
     return out / np.diff(edges)[:, None]
+
+
+def stage_inputs(traj, edges: np.ndarray):
+    """(smooth, start, mid, end): smooth[k] when no node time of the plan lies strictly inside
+    step k (the input is smooth on it), and the planned input at the RK4 stage times t_k,
+    t_k + h/2 and t_k+1 (the left limit) of every step."""
+    nodes = traj.t_nodes
+    h = np.diff(edges)
+    inner = nodes[(nodes > edges[0]) & (nodes < edges[-1])]
+    k = np.clip(np.searchsorted(edges, inner, side="right") - 1, 0, len(h) - 1)
+    smooth = np.ones(len(h), dtype=bool)
+    smooth[k[inner > edges[k] + 1e-12 * edges[-1]]] = False
+    return (smooth, planned_input(traj, edges[:-1]), planned_input(traj, edges[:-1] + 0.5 * h),
+            planned_input(traj, edges[1:], "left"))
 
 
 def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop", kd: float = 0.0) -> dict:
@@ -86,8 +104,9 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
     tendons = model.m > 0
     if controller == "robust" and not tendons:
         raise SpecError(f"--controller robust: {problem.name} has no tendons to control")
-    u = step_averages(traj, edges) if tendons or controller == "open-loop" else None
-    law = _robust(problem, plan, u, T, kd) if controller == "robust" else None
+    u = step_averages(traj, edges)
+    smooth, *stage = stage_inputs(traj, edges)
+    law = _robust(problem, plan, T, kd) if controller == "robust" else None
     task = getattr(spec.path, "type", None) == "task"
     site = mj.site(spec.path.node).id if task else None
     if task:  # the path node's planned positions at the step ends
@@ -95,28 +114,47 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
         P = np.array([np.asarray(model.nodes(q))[:, k_node] for q in plan.q])
     q_err = np.zeros(steps + 1)
     node_err = np.zeros(steps + 1)
-    for k in range(steps):
-        if law is not None:
-            data.ctrl[:] = law(A_inv @ data.qpos, A_inv @ data.qvel, k)
-        elif tendons:
-            data.ctrl[:] = u[k]
+    now = {"k": 0, "fb": 0.0}
+    h = float(mj.opt.timestep)
+
+    def control(m, d):  # MuJoCo calls it at every RK4 stage, d.time the stage's time
+        k = now["k"]
+        if smooth[k]:
+            f = (d.time - edges[k]) / h
+            v = stage[0][k] if f < 0.25 else stage[1][k] if f < 0.75 else stage[2][k]
         else:
-            data.qfrc_applied[:] = A_inv.T @ u[k]
-        mujoco.mj_step(mj, data)
-        q = A_inv @ data.qpos
-        q_err[k + 1] = np.abs(q - plan.q[k + 1]).max()
-        if task:
-            mujoco.mj_kinematics(mj, data)  # site positions at the new qpos
-            node_err[k + 1] = np.linalg.norm(data.site_xpos[site] - P[k + 1])
+            v = u[k]
+        if tendons:
+            d.ctrl[:] = v + now["fb"]
+        else:
+            d.qfrc_applied[:] = A_inv.T @ v
+
+    mujoco.set_mjcb_control(control)
+    try:
+        for k in range(steps):
+            now["k"] = k
+            if law is not None:
+                now["fb"] = law(A_inv @ data.qpos, A_inv @ data.qvel, k)
+            data.time = edges[k]
+            mujoco.mj_step(mj, data)
+            q = A_inv @ data.qpos
+            q_err[k + 1] = np.abs(q - plan.q[k + 1]).max()
+            if task:
+                mujoco.mj_kinematics(mj, data)  # site positions at the new qpos
+                node_err[k + 1] = np.linalg.norm(data.site_xpos[site] - P[k + 1])
+    finally:
+        mujoco.set_mjcb_control(None)
     return {"engine": "mujoco", "mujoco_version": mujoco.__version__, "controller": controller,
             "timestep": float(mj.opt.timestep), "steps": steps, "duration": T, "integrator": "RK4",
             "max_joint_error": float(q_err.max()), "final_joint_error": float(q_err[-1]),
             "max_node_error": float(node_err.max()) if task else None,
             "node": spec.path.node if task else None, "kd": float(kd) if law is not None else None,
+            "input": "exact at the RK4 stages; the step average on steps with a plan node inside",
+            "averaged_steps": int((~smooth).sum()),
             "final_q": (A_inv @ data.qpos).tolist(), "planned_final_q": plan.q[-1].tolist()}
 
 
-def _robust(problem, plan, u, T, kd: float):
+def _robust(problem, plan, T, kd: float):
     """The Sec. 6 law on tot's model (tot.control.Controller; the allocator of the spec's mode,
     as ``tot simulate``), evaluated on MuJoCo's state at the start of every step k against the
     plan's own state there (``plan``: the Trajectory at the step edges, exact, not interpolated
@@ -127,8 +165,8 @@ def _robust(problem, plan, u, T, kd: float):
     ctl = Controller(problem.model, "robust", default_gains(problem.model, plan.q[0], kd=kd, duration=T),
                      allocator)
 
-    def law(q, qd, k):
+    def law(q, qd, k):  # the feedback: zero on the plan
         ref = plan.q[k], plan.qdot[k], plan.qddot[k]
-        return u[k] + ctl(q, qd, *ref)[0] - ctl(*ref[:2], *ref)[0]
+        return ctl(q, qd, *ref)[0] - ctl(*ref[:2], *ref)[0]
 
     return law

@@ -79,9 +79,10 @@ result = tot.solve(problem, "reachability", grid=1000)
 print(result.status.value, result.certificate.ok, f"T = {result.duration:.6f} s")
 
 # %% [markdown]
-# Replay in MuJoCo from the planned start: each step holds the exact average of the planned
-# tensions, so the drift from the plan is integration error and shrinks when the step halves
-# (4.1e-6 rad at 0.5 ms, 1.5e-6 at 0.25 ms).
+# Replay in MuJoCo from the planned start: the planned tensions (exact at RK4's stages, the
+# exact step average where a step holds a switch), so the drift from the plan is integration
+# error and shrinks when the step halves
+# (4.0e-6 rad at 0.5 ms, 1.35e-6 at 0.25 ms).
 
 # %%
 for dt in (5e-4, 2.5e-4):

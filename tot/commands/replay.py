@@ -16,8 +16,8 @@ def register(sub) -> None:
     p.add_argument("--timestep", type=float, default=5e-4, metavar="DT",
                    help="simulator step [s] (default 0.0005; made T / ceil(T / DT) so the last step ends at T)")
     p.add_argument("--controller", choices=CONTROLLERS, default="open-loop",
-                   help="open-loop: the planned tensions (step averages); robust: tot's Sec. 6 law on "
-                        "the simulator's state")
+                   help="open-loop: the planned tensions (exact at the RK4 stages, step averages across "
+                        "switches); robust: those plus tot's Sec. 6 feedback on the simulator's state")
     p.add_argument("--kd", type=float, default=0.0, help="robust: |k_d| [N or N m] of the robust term "
                    "(default 0: MuJoCo's plant is tot's model, condition (5) needs no more)")
     p.add_argument("--solver", help="the result's solver (a directory: default the first optimal one; "

@@ -9,9 +9,9 @@ stage times t_k, t_k + h/2, t_k+1 (mjcb_control, which MuJoCo calls at every sta
 average there would add an O(dt^2) error that long plans accumulate (robot6_vel_acc: 2.6e-4 rad
 at 0.5 ms held, 3.1e-5 so). A plant without tendons gets its planned generalized forces tau the
 same way (qfrc_applied = A^-T tau). The timestep is T / ceil(T / dt), so the last step ends at T.
-The control callback is process-global: it is set for the replay and removed after it. Errors: max / final |q_mujoco - q_plan| in tot's
-coordinates (A^-1 qpos, absolute angles) and, for a task path, the path node's distance from
-its planned position.
+The control callback is process-global: it is set for the replay and the previous one restored.
+Errors: max / final |q_mujoco - q_plan| in tot's coordinates (A^-1 qpos, absolute angles) and,
+for a task path, the path node's distance from its planned position.
 
 Robust. Every step k adds to the open loop's input the feedback of tot's Sec. 6
 law (tot.control.Controller, on tot's model; min-max or least-squares allocation as the spec's
@@ -129,6 +129,7 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
         else:
             d.qfrc_applied[:] = A_inv.T @ v
 
+    previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(control)
     try:
         for k in range(steps):
@@ -143,7 +144,7 @@ def replay(result, problem, timestep: float = 5e-4, controller: str = "open-loop
                 mujoco.mj_kinematics(mj, data)  # site positions at the new qpos
                 node_err[k + 1] = np.linalg.norm(data.site_xpos[site] - P[k + 1])
     finally:
-        mujoco.set_mjcb_control(None)
+        mujoco.set_mjcb_control(previous)
     return {"engine": "mujoco", "mujoco_version": mujoco.__version__, "controller": controller,
             "timestep": float(mj.opt.timestep), "steps": steps, "duration": T, "integrator": "RK4",
             "max_joint_error": float(q_err.max()), "final_joint_error": float(q_err[-1]),

@@ -15,6 +15,7 @@ from .base import (ALLOCATIONS, Expr, MAX_ABS, MAX_DEPTH, MAX_ERRORS, MAX_EXPR, 
                    MAX_NAME, MAX_VALUES, MAX_VIA, NAME_CHARS, Num, Points, RESERVED_POINTS, Vec3)
 from .bodies import BODY_TYPES, BarSpec, BodySpec, ChainSpec, FreeBarSpec, PayloadSpec, TreeSpec, UrdfSpec
 from .tendons import AnchorSpec, PulleySpec, TendonDefaults, TendonSpec
+from .wrap import WrapSpec, wrap_segments
 from .paths import ExpressionPath, PathSpec, TaskPath, WaypointPath
 from .document import Limit, LimitsSpec, Spec
 from .parse import parse_spec
@@ -24,4 +25,4 @@ __all__ = ["SpecError", "ALLOCATIONS", "AnchorSpec", "BODY_TYPES", "BarSpec", "B
     "Expr", "ExpressionPath", "FreeBarSpec", "Limit", "LimitsSpec", "MAX_ABS", "MAX_DEPTH", "MAX_ERRORS",
     "MAX_EXPR", "MAX_FILE_BYTES", "MAX_ITEM", "MAX_NAME", "MAX_VALUES", "MAX_VIA", "NAME_CHARS", "Num",
     "PathSpec", "PayloadSpec", "Points", "PulleySpec", "RESERVED_POINTS", "Spec", "TaskPath", "TendonDefaults",
-    "TendonSpec", "TreeSpec", "UrdfSpec", "Vec3", "WaypointPath", "default_spec_path", "load_spec", "load_text", "parse_spec"]
+    "TendonSpec", "TreeSpec", "UrdfSpec", "Vec3", "WaypointPath", "WrapSpec", "wrap_segments", "default_spec_path", "load_spec", "load_text", "parse_spec"]

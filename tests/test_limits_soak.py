@@ -319,15 +319,15 @@ def _link(bc: str, q=((0.0,), (1.0,))) -> dict:
             "path": {"type": "waypoints", "q": [list(x) for x in q], "bc": bc}}
 
 
-def test_clamped_two_point_spline_is_a_clear_one_line_error_naming_the_end():
-    """q' = 0 at an end is refused with a message saying why (the solvers fix sdot = 0 there; the
-    integrator failed with an IndexError on such a path), an interior stop as before."""
+def test_clamped_two_point_spline_is_solved_an_interior_stop_refused():
+    """q' = 0 at an end is a rest condition (sdot free there: tests/test_rest_ends.py against the
+    bang-bang closed form); an interior stop is refused with a one-line error naming the s."""
+    import tot
     from tot.errors import SpecError
     from tot.problem import Problem
 
-    with pytest.raises(SpecError) as e:
-        Problem.from_spec(parse_spec(_link("clamped")))
-    assert "\n" not in str(e.value) and "q'(s) = 0 at s = 0 (an end at rest" in str(e.value)
+    res = tot.solve(Problem.from_spec(parse_spec(_link("clamped"))), solver="reachability", grid=100)
+    assert res.ok, res.message
     with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0\.5"):  # 0 -> 1 -> 0: stops inside
         Problem.from_spec(parse_spec(_link("natural", ((0.0,), (1.0,), (0.0,)))))
     assert Problem.from_spec(parse_spec(_link("natural"))).path is not None

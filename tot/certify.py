@@ -475,6 +475,20 @@ def _streams(problem: Problem, s, a_seg, b, nodes: _Nodes | None, a_end=None):
         yield (ss, x, at), (quarter[0], xb)
 
 
+def boundary_error(problem, sdot_start: float, sdot_end: float) -> float:
+    """|sdot - sdot_start| at s = 0 and |sdot - sdot_end| at s = 1; at an end at rest (q' = 0:
+    tot.path.paths.rest_ends) the condition is on qdot = q' sdot, which holds for any sdot, so
+    the error there is |q'| |sdot - sdot_start| (zero up to the rounding of q')."""
+    from .path.paths import rest_ends
+
+    err = [abs(sdot_start - problem.sdot_start), abs(sdot_end - problem.sdot_end)]
+    rest = rest_ends(problem.path) if problem.path is not None else (False, False)
+    if any(rest):
+        qs = np.max(np.abs(problem.path(np.array([0.0, 1.0]), 1)), axis=1)
+        err = [e * float(q) if r else e for e, q, r in zip(err, qs, rest)]
+    return max(err)
+
+
 def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=None, dt=None) -> Certificate:
     """Check the profile densely: every segment at W5 = 0, 1/4, 1/2, 3/4, 1 (both ends included,
     so every node is checked with the accelerations of both adjacent segments: a_end of the one
@@ -517,7 +531,7 @@ def certify(problem: Problem, s, a_seg, b, _nodes: _Nodes | None = None, a_end=N
     cert.tolerance_floor = box.floor
     cert.tolerance_min = float(np.min(box.tolerance)) if box.m else 0.0
     cert.sdot_start, cert.sdot_end = float(np.sqrt(b[0])), float(np.sqrt(b[-1]))
-    cert.boundary_error = max(abs(cert.sdot_start - problem.sdot_start), abs(cert.sdot_end - problem.sdot_end))
+    cert.boundary_error = boundary_error(problem, cert.sdot_start, cert.sdot_end)
     res_ok = not problem.has_tendons or resid <= 1e-6 * max(1.0, tau_max)
     rest_ok = bool(cert.boundary_error <= 1e-6 and res_ok and np.all(np.isfinite(s))
                    and np.isfinite(_duration(s, b, a_seg, a_end, dt)))

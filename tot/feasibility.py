@@ -103,8 +103,11 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
 
     _check_motion(problem, c, holding)
     b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+    from .path.paths import rest_ends
+
+    rest = rest_ends(problem.path)
     for k, sk, b, name in ((0, 0.0, b0, "sdot_start"), (-1, 1.0, b1, "sdot_end")):
-        if clearly_admissible(problem, sk, b, start=k == 0):
+        if rest[k] or clearly_admissible(problem, sk, b, start=k == 0):  # at rest: sdot free there
             continue  # the LP below could only agree (and its numbers only enter the messages)
         f, g, t_f, t_g = accel_range(problem, sk, b)
         speed = problem.sdot_start if k == 0 else problem.sdot_end

@@ -86,6 +86,7 @@ class Path:
 
     n: int
     knots: np.ndarray = np.array([])  # spline knots (q''' jumps there)
+    rest: tuple[bool, bool] | None = None  # (q'(0) = 0, q'(1) = 0), set by check_path (rest_ends)
 
     def __call__(self, s, order: int = 0) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -113,9 +114,13 @@ class SplinePath(Path):
 
         self._cs = CubicSpline(s, q, axis=0, bc_type=bc_type)  # C2: q'' continuous at knots
         self.knots = s[1:-1]
+        self._clamped = bc_type == "clamped"
 
     def _eval(self, s, order):
-        return self._cs(s, order)
+        out = self._cs(s, order)
+        if order == 1 and self._clamped:  # q'(1) = 0 exactly (the cubic evaluated at s = 1 rounds)
+            out[s == 1.0] = 0.0
+        return out
 
 
 class ExpressionPath(Path):
@@ -345,6 +350,7 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
     scale = float(np.max(speed))
     if scale == 0.0:
         raise SpecError("path: q(s) does not move (q' = 0 for every s)")
+    path.rest = (bool(speed[0] <= STALL_RTOL * scale), bool(speed[-1] <= STALL_RTOL * scale))
     cand = np.nonzero((speed <= np.r_[np.inf, speed[:-1]]) & (speed <= np.r_[speed[1:], np.inf])
                       & (speed < 1e-2 * scale))[0]
     if knots.size:
@@ -360,16 +366,21 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
                                 bounds=(lo - s[i], hi - s[i]), method="bounded", options={"xatol": 1e-15})
             if r.fun < v:
                 x, v = float(s[i] + r.x), float(r.fun)
-        if v <= STALL_RTOL * scale and not _interior(x, s[1] - s[0]):
-            # an end at rest (a clamped spline): well posed (qdot = q' sdot = 0 for any sdot there),
-            # but the solvers fix sdot = 0 at the ends and the integrator cannot start there yet
-            raise SpecError(f"path: q'(s) = 0 at s = {round(x):d} (an end at rest, |q'| = {v:.3g}, largest {scale:.3g}): "
-                            "paths at rest at an end are not supported by the solvers yet; use bc: natural "
-                            "(or not-a-knot) instead of clamped")
-        if v <= STALL_RTOL * scale:
+        if v <= STALL_RTOL * scale and _interior(x, s[1] - s[0]):  # an end at rest is rest_ends
             raise SpecError(f"path: q'(s) = 0 at s = {x:.6g} (|q'| = {v:.3g}, largest {scale:.3g}): the "
-                            "path stops there, so the path speed sdot is undefined; reparametrize it "
-                            "(e.g. bc: natural instead of clamped for a two-point spline)")
+                            "path stops inside, so the path speed sdot is undefined there; only an end may be at "
+                            "rest: split the path there (two rest-to-rest paths) or reparametrize it")
+
+
+def rest_ends(path: Path) -> tuple[bool, bool]:
+    """Whether q'(s) = 0 at s = 0 and at s = 1 (a clamped spline: rest to rest). There
+    qdot = q' sdot = 0 for any sdot, so sdot is free at that end (bounded by the MVC only) and
+    sdot_start / sdot_end hold trivially, as in toppra."""
+    if path.rest is None:
+        speed = np.max(np.abs(np.asarray(path(np.linspace(0.0, 1.0, 201), 1), dtype=float)), axis=1)
+        scale = float(np.max(speed))
+        path.rest = (bool(speed[0] <= STALL_RTOL * scale), bool(speed[-1] <= STALL_RTOL * scale))
+    return path.rest
 
 
 def _interior(x: float, h: float) -> bool:

@@ -216,6 +216,16 @@ class Solver(ABC):
 REGISTRY: dict[str, type[Solver]] = {}
 
 
+def end_sets(problem: Problem) -> tuple[tuple[float, float], tuple[float, float]]:
+    """[lo, hi] of b = sdot^2 at s = 0 and at s = 1: sdot_start^2 (sdot_end^2), or [0, inf] at
+    an end where q' = 0 (tot.path.paths.rest_ends: qdot = 0 for any sdot, the MVC bounds it)."""
+    from ..path.paths import rest_ends
+
+    rest = rest_ends(problem.require_path())
+    b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+    return (0.0, np.inf) if rest[0] else (b0, b0), (0.0, np.inf) if rest[1] else (b1, b1)
+
+
 def register(cls: type[Solver]) -> type[Solver]:
     """Class decorator: make a back-end available under ``cls.name``."""
     REGISTRY[cls.name] = cls

@@ -42,7 +42,7 @@ from ..feasibility import rank_scale
 from ..constraints.discretization import ORDER, check_scheme, linear_point, time_nodes
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
-from .base import Profile, Solver, register
+from .base import Profile, Solver, end_sets, register
 
 MAX_ITER = 1000  # IPOPT iterations over all lazy rounds (the shipped problems need < 100)
 MAX_TIME = 300.0  # s of IPOPT wall time over all rounds
@@ -223,13 +223,13 @@ class CollocationSolver(Solver):
         ubx = np.full(nx, np.inf)
         lbx[ib:ib + K] = 0.0
         ubx[ib:ib + K] = np.where(np.isfinite(can.b_max), can.b_max, np.inf)
-        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
-        lbx[ib], ubx[ib] = b0, b0
-        lbx[ib + N], ubx[ib + N] = b1, b1
+        (b0, b0_hi), (b1, b1_hi) = end_sets(problem)  # b free in [0, b_max] at an end at rest
+        lbx[ib], ubx[ib] = b0, min(b0_hi, ubx[ib])
+        lbx[ib + N], ubx[ib + N] = b1, min(b1_hi, ubx[ib + N])
         if not linear:
             lbx[iv:iv + K] = 0.0
-            lbx[iv], ubx[iv] = problem.sdot_start, problem.sdot_start
-            lbx[iv + N], ubx[iv + N] = problem.sdot_end, problem.sdot_end
+            lbx[iv], ubx[iv] = np.sqrt(lbx[ib]), np.sqrt(ubx[ib])
+            lbx[iv + N], ubx[iv + N] = np.sqrt(lbx[ib + N]), np.sqrt(ubx[ib + N])
         if tendon_vars and mode == "free":
             lbx[it:] = lo.ravel()
             ubx[it:] = hi.ravel()
@@ -246,7 +246,8 @@ class CollocationSolver(Solver):
             bw = np.full(K, 1e-2)
             cap = ubx[ib:ib + K]
             bw = np.minimum(bw, 0.5 * np.where(np.isfinite(cap), cap, 1.0))
-        bw[0], bw[-1] = b0, b1
+        bw[0] = b0 if b0_hi == b0 else min(bw[1], ubx[ib])
+        bw[-1] = b1 if b1_hi == b1 else min(bw[-2], ubx[ib + N])
         x0[ib:ib + K] = bw
         x0[ia:ia + N] = np.diff(bw) / (2 * ds)
         same_grid = warm_start is not None and len(warm_start.s) == K and np.allclose(warm_start.s, s)
@@ -254,8 +255,8 @@ class CollocationSolver(Solver):
             x0[ia:ia + N] = warm_start.a  # a+ of the same grid
         if not linear:
             x0[iv:iv + K] = np.sqrt(np.maximum(bw, 1e-8))
-            x0[iv], x0[iv + N] = problem.sdot_start, problem.sdot_end
-        objective = _objective_linear(s, b0, b1, ib, ia, nx) if linear else _objective_constant(ds, ib, iv, K, nx)
+            x0[iv], x0[iv + N] = np.sqrt(bw[0]), np.sqrt(bw[-1])
+        objective = _objective_linear(s, b0_hi, b1_hi, ib, ia, nx) if linear else _objective_constant(ds, ib, iv, K, nx)
         if tendon_vars and mode == "free":
             x0[it:] = (0.5 * (lo + hi)).ravel()
 
@@ -269,7 +270,8 @@ class CollocationSolver(Solver):
         interior = same_grid and linear and not (tendon_vars and mode == "minmax")
         if interior:  # strictly inside: see WARM_SHRINK (fixed end values kept)
             x0[:it] *= 1.0 - WARM_SHRINK
-            x0[ib], x0[ib + N] = b0, b1
+            x0[ib] = b0 if b0_hi == b0 else x0[ib]  # fixed end values kept
+            x0[ib + N] = b1 if b1_hi == b1 else x0[ib + N]
         opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.bound_relax_factor": 1e-10}

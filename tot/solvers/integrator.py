@@ -62,7 +62,7 @@ from scipy.optimize import brentq
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ..result import SwitchPoint
-from .base import Profile, Solver, register
+from .base import Profile, Solver, end_sets, register
 from ..constraints import bounds
 from ..constraints.curves import Candidate, Curve, _dense, _Envelope
 from ..constraints.exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
@@ -104,8 +104,13 @@ class IntegratorSolver(Solver):
     def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
                    output: str = "exact", max_samples: int = 20_000, **options) -> Profile:
         problem.require_path()
-        tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+        rest = [k for k, free in zip((0, 1), end_sets(problem)) if free[1] > free[0]]
+        if rest:  # a = -(B b + C) / A is 0 / 0 there and the curves into that end are stiff
+            raise TotError(f"integrator: the path is at rest at s = {rest[0]} (q' = 0, sdot free there); the "
+                           "integrator does not handle such ends yet: use --solver reachability, collocation "
+                           "or toppra", s=float(rest[0]))
+        tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         self._check_mvc(tab, b0, b1)
         self._max_step = 1.0 / 64
         self._rtol = rtol

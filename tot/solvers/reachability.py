@@ -39,7 +39,7 @@ from ..constraints.discretization import ORDER, check_scheme, error_estimate
 from ..errors import InfeasibleError, TotError
 from ..problem import Problem
 from ._lp3 import BIG, INFEASIBLE, OPTIMAL, lp3
-from .base import Profile, Solver, register
+from .base import Profile, Solver, end_sets, register
 
 def stage_rows(problem: Problem, s: np.ndarray):
     """Rows (alpha, beta, gamma), each (N, R), of every stage in (a_k, b_k), and the node rows."""
@@ -85,11 +85,11 @@ def _interval(al, be, ga, lo_next, hi_next, two_ds):
 
 
 @njit(cache=True)
-def _backward(alpha, beta, gamma, ds, b_end):
+def _backward(alpha, beta, gamma, ds, b_end, b_end_hi):
     N = alpha.shape[0]
     lo = np.empty(N + 1)
     hi = np.empty(N + 1)
-    lo[N] = hi[N] = b_end
+    lo[N], hi[N] = b_end, b_end_hi  # the end set: one b, or [0, b_max] at an end at rest
     for k in range(N - 1, -1, -1):
         l, h = _interval(alpha[k], beta[k], gamma[k], lo[k + 1], hi[k + 1], 2 * ds[k])
         if l > h * (1 + 1e-12) + 1e-14:
@@ -167,13 +167,13 @@ def _project(A, B, C):
 
 
 @njit(cache=True)
-def _forward_sets(alpha, beta, gamma, ds, b0):
+def _forward_sets(alpha, beta, gamma, ds, b0, b0_hi):
     """The reachable sets [lo_k, hi_k] of b_k from b_0 (the end ignored), and the first stage k
     from which no admissible motion reaches s_k+1 (-1 if none)."""
     N, R = alpha.shape
     lo = np.empty(N + 1)
     hi = np.empty(N + 1)
-    lo[0] = hi[0] = b0
+    lo[0], hi[0] = b0, b0_hi
     A = np.empty(R + 2)
     B = np.empty(R + 2)
     C = np.empty(R + 2)
@@ -280,13 +280,13 @@ def _rest_ok(h, R):
 
 
 @njit(cache=True)
-def _backward_linear(G, h, x_cap, b_end):
+def _backward_linear(G, h, x_cap, b_end, b_end_hi):
     """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
     (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
     N, R = h.shape[0], h.shape[1]
     lo = np.empty(N + 1)
     hi = np.empty(N + 1)
-    lo[N] = hi[N] = b_end
+    lo[N], hi[N] = b_end, b_end_hi
     bmax = -np.ones(3, dtype=np.int64)
     bmin = -np.ones(3, dtype=np.int64)
     v = np.empty(3)
@@ -362,12 +362,14 @@ def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str
         alpha, beta, gamma, ds, _ = rows if rows is not None else stage_rows(problem, s)
     except FacetLimitError:
         return None
-    b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
-    lo, hi, k = _forward_sets(alpha, beta, gamma, ds, b0)
+    (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
+    lo, hi, k = _forward_sets(alpha, beta, gamma, ds, b0, min(b0_hi, BIG))
     if k >= 0:
         return float(s[k]), (f"from sdot_start = {problem.sdot_start:g} no admissible motion gets past "
                              f"s = {s[k]:.6g} (reachable sdot there [{np.sqrt(lo[k]):.6g}, {np.sqrt(hi[k]):.6g}]; "
                              "the tendons / limits cannot keep the path moving)")
+    if b1_hi > b1:  # an end at rest: any b reached there will do
+        return None
     if b1 > hi[-1] * (1 + 1e-9) + 1e-14:
         return 1.0, (f"sdot_end = {problem.sdot_end:g} cannot be reached: from the start the path speed "
                      f"at s = 1 is at most {np.sqrt(hi[-1]):.6g}")
@@ -415,9 +417,10 @@ class ReachabilitySolver(Solver):
         if scheme == "linear":
             return self._solve_linear(problem, s)
         alpha, beta, gamma, ds, (An, Bn, Cn, bmax_n) = stage_rows(problem, s)
-        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
         mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
-        lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1)
+        lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1, min(b1_hi, mvc_b[-1], BIG))
+        b0 = hi[0] if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
         if k_fail >= 0 or not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
             where = first_infeasible(problem, N, (alpha, beta, gamma, ds, None))
             if where is not None:  # the first s, not the last stage the backward sweep reached
@@ -436,10 +439,12 @@ class ReachabilitySolver(Solver):
         ``mvc_b``: the MVC at the nodes, if known)."""
         N = len(s) - 1
         G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s, can)
-        b0, b1 = problem.sdot_start**2, problem.sdot_end**2
+        (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
         if mvc_b is None:
             mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
-        lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1)
+        lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1,
+                                                  min(b1_hi, mvc_b[-1], BIG))
+        b0 = min(hi[0], BIG) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
         if status not in (OPTIMAL, INFEASIBLE):
             raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
         inside = k_fail < 0 and lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14

@@ -240,7 +240,8 @@ class ToppraSolver(Solver):
         t0 = time.perf_counter()
         inst = self.instance(problem, grid, solver_wrapper)
         t1 = time.perf_counter()
-        sdd, sd, _v, K = inst.compute_parameterization(problem.sdot_start, problem.sdot_end, return_data=True)
+        sd_start, sd_end = _free_ends(problem, inst)
+        sdd, sd, _v, K = inst.compute_parameterization(sd_start, sd_end, return_data=True)
         t2 = time.perf_counter()
         s = inst.gridpoints
         code = inst.problem_data.return_code
@@ -254,6 +255,24 @@ class ToppraSolver(Solver):
             raise TotError(f"toppra: parameterization failed ({code.name}: {code.value})")
         return Profile(s, sd**2, a=sdd, toppra_return_code=code.name, toppra_setup_s=t1 - t0,
                        toppra_solve_s=t2 - t1, toppra_solver_wrapper=solver_wrapper)
+
+
+def _free_ends(problem: Problem, inst) -> tuple[float, float]:
+    """toppra's (sd_start, sd_end); at an end at rest (q' = 0: tot.solvers.base.end_sets) sdot is
+    free: the controllable sets are computed from the end set [0, MVC(1)] (toppra's own
+    ``compute_controllable_sets(sdmin, sdmax)``, kept for ``compute_parameterization``) and the
+    start is the largest controllable sdot."""
+    from ..constraints import canonical, mvc
+    from .base import end_sets
+
+    (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
+    if b0_hi == b0 and b1_hi == b1:
+        return problem.sdot_start, problem.sdot_end
+    b1_hi = min(b1_hi, float(mvc(canonical(problem, problem.coeffs(np.array([1.0]))))[0]))
+    K = inst.compute_controllable_sets(np.sqrt(b1), np.sqrt(max(b1_hi, b1)))
+    inst.compute_controllable_sets = lambda *_: K  # compute_parameterization(sd, sd_end) asks again
+    ok = not np.isnan(K).any()
+    return (float(np.sqrt(K[0, 1])) if ok and b0_hi > b0 else problem.sdot_start), 0.0
 
 
 def _first_infeasible(problem: Problem, N: int):

@@ -146,74 +146,165 @@ def test_json_to_a_fifo_and_to_devices(tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- kill -9 (issue 29)
 
-DRIVER = r'''
-import json, os, random, signal, sys, time
+# Each command in two variants with different results (the second spec: fig2_system2 for model).
+KILL = {
+    "solve": (["--grid", "40"], ["--grid", "41"]),
+    "saturation": (["--points", "5"], ["--points", "6"]),
+    "model": ([], []),
+    "smooth": (["--tension-rate", "2000"], ["--tension-rate", "2500"]),
+    "simulate": (["--t-end", "0.05"], ["--t-end", "0.06"]),
+    "sweep": (["--param", "margin=0.8:0.9:2"], ["--param", "margin=0.8:0.95:2"]),
+    "animate": (["--frames", "2"], ["--frames", "3"]),
+}
+
+DRIVER = r"""
+import hashlib, json, os, random, re, signal, sys, time
 import numpy as np
 from tot.cli import main
+from tot.output import MARKER, read_marker
 
-spec, out, trials, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
-RATES = (2000, 2500, 3000)
-args = lambda rate: ["smooth", spec, "--tension-rate", str(rate), "--knots", "8", "--no-plots", "--out", out, "-q"]
+cfg = json.loads(sys.argv[1])
+out, file_target = cfg["out"], cfg["file"]
+parent = os.path.dirname(out)
+stage = ".tot-" + re.sub(r"[^A-Za-z0-9_-]", "_", os.path.basename(out)) + ".p%d."  # tot.output's staging (not its probe)
+
+def digest(path):
+    # a content digest of one complete file; raises on a truncated one (JSON, npz members with
+    # their CRC, parquet footer, PNG/GIF trailer, text ending in a newline)
+    data = open(path, "rb").read()
+    ext = os.path.splitext(path)[1]
+    if ext == ".json":
+        return hashlib.sha256(json.dumps(json.loads(data), sort_keys=True).encode()).hexdigest()
+    if ext == ".npz":
+        with np.load(path) as z:
+            h = hashlib.sha256()
+            for k in sorted(z.files):
+                h.update(k.encode()); h.update(np.ascontiguousarray(z[k]).tobytes())
+            return h.hexdigest()
+    if ext == ".parquet":
+        import pyarrow.parquet as pq
+        return hashlib.sha256(repr(pq.read_table(path).to_pydict()).encode()).hexdigest()
+    if ext == ".png":
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[-8:-4] == b"IEND", path
+    elif ext == ".gif":
+        assert data[:4] == b"GIF8" and data[-1:] == b";", path
+    elif ext in (".csv", ".yaml", ".txt"):
+        assert data.endswith(b"\n"), path
+    return hashlib.sha256(data).hexdigest()
 
 def state():
-    """The directory is one whole run: every entry listed in the marker and present, smooth.json
-    and both sample files readable to the end, the samples' duration that of smooth.json."""
-    from tot.output import read_marker
+    # {entry: digest} of one whole result: every entry listed in the marker and complete
+    if file_target:
+        return {"file": digest(out)}
     listed = read_marker(__import__("pathlib").Path(out))
-    names = set(os.listdir(out)) - {".tot-output"}
+    names = set(os.listdir(out)) - {MARKER}
     assert listed is not None and set(listed) == names, (listed, names)
-    js = json.load(open(os.path.join(out, "smooth.json")))
-    with np.load(os.path.join(out, "samples_smooth-spline.npz")) as z:
-        arrays = {k: z[k] for k in z.files}  # reads and CRC-checks every member
-    with np.load(os.path.join(out, "samples_reachability.npz")) as z:
-        [z[k] for k in z.files]
-    assert abs(arrays["time"][-1] - js["duration"]) <= 1e-9 * js["duration"], (arrays["time"][-1], js["duration"])
-    return js["rate"]
+    fp = {}
+    for root, dirs, files in os.walk(out):
+        for f in files:
+            rel = os.path.relpath(os.path.join(root, f), out)
+            if rel != MARKER:
+                key = re.sub(r"part-[0-9a-f-]+", "part-*", rel)  # sweep's table parts: random names
+                fp.setdefault(key, []).append(digest(os.path.join(root, f)))
+    return {k: tuple(sorted(v)) for k, v in fp.items()}
 
-def forked(rate):
+def forked(v):
     pid = os.fork()
     if pid == 0:
-        os._exit(main(args(rate)))
+        os._exit(main(cfg["argv"][v]))
     return pid
 
-t0 = time.perf_counter(); assert main(args(RATES[0])) == 0; warm = time.perf_counter() - t0
-t0 = time.perf_counter(); pid = forked(RATES[1]); os.waitpid(pid, 0); run = time.perf_counter() - t0
-assert state() == RATES[1]
-rng = random.Random(seed)
-report = {"warm_s": warm, "run_s": run, "trials": []}
-prev = RATES[1]
-for k in range(trials):
-    rate = RATES[k % 3]
-    t = rng.uniform(0.3, 1.1) * run if k < trials - 1 else 3 * run  # the last one most likely finished
-    pid = forked(rate)
+def run(v):
+    t0 = time.perf_counter(); pid = forked(v); _, st = os.waitpid(pid, 0)
+    assert os.WIFEXITED(st) and os.WEXITSTATUS(st) == 0, st
+    return time.perf_counter() - t0
+
+assert main(cfg["argv"][0]) == 0  # cold: imports, compiled kernels
+ref = [state(), None]
+run_s = run(1); ref[1] = state()
+run_s = min(run_s, run(0)); again = state()  # (the first forked run is the slower one)
+# entries whose digest repeats between two whole runs of the same variant tell the runs apart
+det = {k for k in ref[0] if again.get(k) == ref[0][k]}
+assert ref[0].keys() == again.keys(), (ref[0].keys(), again.keys())
+
+def which(fp):
+    # the variants fp is a whole result of (every repeatable entry that of one run)
+    return [v for v in (0, 1) if fp.keys() == ref[v].keys() and all(fp[k] == ref[v][k] for k in det)]
+
+assert which(ref[0]) == [0] and which(ref[1]) == [1], "the two variants' results cannot be told apart"
+rng = random.Random(cfg["seed"])
+report = {"run_s": run_s, "repeatable": sorted(det), "trials": []}
+prev = 0
+for k in range(cfg["trials"]):
+    new = 1 - prev
+    # every other kill while the files are written: 0 to 30 ms after the staging entry (a
+    # .tot-*.tmp beside OUT) appears; the others anywhere in a run; the last one most likely finishes
+    t = rng.uniform(0.02, 1.0) * run_s if k % 2 or k == cfg["trials"] - 1 else rng.uniform(0.0, 0.03)
+    t = 3 * run_s if k == cfg["trials"] - 1 else t
+    pid = forked(new)
+    t0 = time.perf_counter()
+    if k % 2 == 0 and k < cfg["trials"] - 1:
+        while time.perf_counter() - t0 < 5 * run_s and not any(
+                n.startswith(stage % pid) for n in os.listdir(parent)):
+            time.sleep(0.001)
     time.sleep(t)
     os.kill(pid, signal.SIGKILL)
     _, status = os.waitpid(pid, 0)
-    now = state()
     killed = os.WIFSIGNALED(status)
-    assert now in (prev, rate) and (killed or now == rate), (now, prev, rate, killed)
-    report["trials"].append({"t": t, "killed": killed, "rate": rate, "prev": prev, "now": now})
-    prev = now
-assert main(args(RATES[2])) == 0 and state() == RATES[2]
-report["left"] = sorted(os.listdir(os.path.dirname(out)))
+    now = which(state())
+    assert now in ([prev], [new]) and (killed or now == [new]), (k, now, prev, new, killed)
+    litter = [n for n in os.listdir(parent) if n != os.path.basename(out)]  # the killed run's staging
+    report["trials"].append({"t": round(t, 3), "killed": killed, "now": now[0], "litter": len(litter)})
+    prev = now[0]
+run(1 - prev)  # the next run removes what the killed ones left beside OUT
+assert which(state()) == [1 - prev]
+report["left"] = sorted(os.listdir(parent))
 print(json.dumps(report))
-'''
+"""
 
 
-def test_smooth_killed_at_random_moments_leaves_a_whole_result(tmp_path):
-    """SIGKILL by PID of forked, warm `tot smooth` runs at 5 random moments (uniform over 0.3 to
-    1.1 of a run) and one at 3 runs: each time OUT holds the previous whole result or the new one
-    (the new one if the run finished), never a truncated sample file or a new smooth.json beside
-    old samples (9 of 12 trials did before); the next run removes the staging directories of the
-    killed ones. ~6 s (a cold run, then 7 forked ones)."""
-    out = tmp_path / "o"
-    proc = subprocess.run([sys.executable, "-c", DRIVER, str(SYS1), str(out), "6", "29"], capture_output=True,
+@pytest.mark.parametrize("cmd", list(KILL))
+def test_command_killed_at_random_moments_leaves_a_whole_result(cmd, tmp_path):
+    """Issue 29: SIGKILL by PID of forked, warm runs of each command at 10 random moments (uniform
+    over 0.02 to 1 of a run, or 0 to 30 ms after its staging entry (.tot-o.p<pid>.*) appears: while it
+    writes; the
+    last at 3 runs), alternating two variants with different
+    results: each time OUT holds the previous whole result or the new one (the new one if the run
+    finished): every entry listed in the marker, every file complete (JSON, npz members, parquet,
+    PNG/GIF trailers) and every entry that repeats between runs that of one run (never a mix);
+    the next run removes the staging directories (for model --json, temporary files) of the
+    killed ones. tot smooth left a truncated samples file beside a new smooth.json in 9 of 12
+    trials before. ~5 to 15 s per command (a cold run, then 14 forked ones)."""
+    spec2 = SYS1.parent / "fig2_system2.yaml"
+    out = tmp_path / "p" / ("m.json" if cmd == "model" else "o")
+    out.parent.mkdir()
+    argv = []
+    for v, extra in enumerate(KILL[cmd]):
+        spec = spec2 if (cmd == "model" and v == 1) else SYS1
+        base = [a for a in _argv(cmd, spec) if a != "m.json"]
+        if cmd == "model":
+            base = base[:base.index("--json") + 1] + [str(out)] + base[base.index("--json") + 1:]
+        else:
+            base += ["--out", str(out)]
+        flags = {f for f in extra if f.startswith("--")}
+        keep, skip = [], False
+        for a in base:  # drop the default setting that the variant sets
+            if skip:
+                skip = False
+                continue
+            if a in flags:
+                skip = True
+                continue
+            keep.append(a)
+        argv.append(keep + extra)
+    cfg = {"out": str(out), "file": cmd == "model", "argv": argv, "trials": 10, "seed": 29}
+    proc = subprocess.run([sys.executable, "-c", DRIVER, json.dumps(cfg)], capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     report = json.loads(proc.stdout.splitlines()[-1])
-    assert report["left"] == ["o"], report  # no .tot-*.tmp of the killed runs remains
-    assert len(report["trials"]) == 6 and sum(t["killed"] for t in report["trials"]) >= 2, report
-    print(report)
+    assert report["left"] == [out.name], report  # no .tot-*.tmp of the killed runs remains
+    assert len(report["trials"]) == 10 and sum(t["killed"] for t in report["trials"]) >= 1, report
+    print(cmd, report)
 
 
 def test_study_writes_through_the_output_module(tmp_path, monkeypatch):

@@ -331,3 +331,20 @@ def test_clamped_two_point_spline_is_solved_an_interior_stop_refused():
     with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0\.5"):  # 0 -> 1 -> 0: stops inside
         Problem.from_spec(parse_spec(_link("natural", ((0.0,), (1.0,), (0.0,)))))
     assert Problem.from_spec(parse_spec(_link("natural"))).path is not None
+
+
+@pytest.mark.parametrize("spec, limit", [(lambda: chain_spec(101), "at most 200"),
+                                         (lambda: tendon_spec(2001), "at most 2000"),
+                                         (lambda: {**chain_spec(30), "tendons": tendon_spec(1000)["tendons"],
+                                                   "anchors": tendon_spec(1000)["anchors"]}, "at most 50,000")])
+def test_models_beyond_the_limits_are_refused_up_front(spec, limit):
+    """Model building grows as n^2 in the coordinates (benchmarks/model_scaling.py, docs/limits.md):
+    beyond 200 coordinates, 2000 tendons or 50,000 entries of G a one-line SpecError naming the
+    limit, before any symbolic work (measured < 0.1 s; bound 5 s)."""
+    from tot.errors import SpecError
+
+    parsed = parse_spec(spec())
+    c0 = time.process_time()
+    with pytest.raises(SpecError, match=limit) as e:
+        build_model(parsed)
+    assert "\n" not in str(e.value) and time.process_time() - c0 < 5.0

@@ -26,6 +26,11 @@ from ..spec import Spec, SpecError
 # import CasADi at all (about 70 ms: the import and the derivation).
 _DERIVE_LOCK = threading.Lock()
 COMPILE_MAX = 20_000  # instructions of a function compiled by default (about 7 s of cc -O2)
+# Model size (docs/limits.md): path_coeffs grows as n^2 (a 100-bar 3-D chain, n = 200: 383k
+# instructions, 5 s CPU, 370 MB) and linearly in m; every solver holds G (n x m) at each grid point.
+MAX_COORDS = 200  # generalized coordinates
+MAX_TENDONS = 2000
+MAX_G = 50_000  # entries of G = n x m
 
 
 def _symbolic(name: str):
@@ -239,6 +244,15 @@ def build_model(spec: Spec) -> Model:
     use (:class:`Model`); at once when the plant has tendons, so that their errors (unknown
     nodes or joints) are raised here."""
     n = sum(b.n_coords for b in spec.bodies)
+    m = len(spec.tendons)
+    if n > MAX_COORDS:
+        raise SpecError(f"bodies: {n} generalized coordinates, at most {MAX_COORDS} (model building grows as "
+                        f"n^2: a 100-bar 3-D chain, n = 200, takes about 5 s; docs/limits.md)")
+    if m > MAX_TENDONS:
+        raise SpecError(f"tendons: {m} tendons, at most {MAX_TENDONS} (docs/limits.md)")
+    if n * m > MAX_G:
+        raise SpecError(f"tendons: G would be {n} x {m} = {n * m:,} entries, at most {MAX_G:,} (n generalized "
+                        f"coordinates x m tendons: every solver holds G at each grid point; docs/limits.md)")
     t_min = np.array([t.t_min if t.t_min is not None else spec.tendon_defaults.t_min for t in spec.tendons])
     t_max = np.array([t.f_y if t.f_y is not None else spec.tendon_defaults.f_y for t in spec.tendons], dtype=float)
     for t, lo, hi in zip(spec.tendons, t_min, t_max):

@@ -348,3 +348,54 @@ def test_models_beyond_the_limits_are_refused_up_front(spec, limit):
     with pytest.raises(SpecError, match=limit) as e:
         build_model(parsed)
     assert "\n" not in str(e.value) and time.process_time() - c0 < 5.0
+
+
+# ----------------------------------------------------------------------------- meaningless paths
+
+BIG_WAYPOINTS = r"""
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (1_500_000_000, 1_500_000_000))
+from tot.cli import main
+sys.exit(main(["solve", sys.argv[1], "--no-plots", "--out", sys.argv[2], "-q"]))
+"""
+
+
+def test_waypoints_near_1e6_are_refused_in_bounded_time_and_memory(tmp_path):
+    """Issue 29: waypoints with magnitudes near 1e6 (within the spec's numeric range) took 5 GB and
+    more than 400 s (the integrator's row fit bisecting panels of rows that oscillate 1e5 times).
+    Now a one-line error naming the path's travel (int |q'| ds > 1000), under a 1.5 GB address
+    space limit (measured: 6 s wall under load, 210 MB peak)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    d = yaml.safe_load((Path(__file__).parents[1] / "problems" / "two_link_pulley.yaml").read_text())
+    d["path"] = {"type": "waypoints", "q": [[0.5, 0.1], [9.9e5, -9.7e5], [1.0, 2.0]]}
+    spec = tmp_path / "big.yaml"
+    spec.write_text(yaml.safe_dump(d))
+    p = subprocess.run([sys.executable, "-c", BIG_WAYPOINTS, str(spec), str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr[-2000:]
+    line = p.stderr.strip()
+    assert "\n" not in line and "travels 1.98e+06" in line and "at most 1000" in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_row_fit_work_is_bounded():
+    """The integrator's row fit (tot.constraints.phase.RowFit) stops at MAX_PANELS panels with a
+    TotError naming where, instead of bisecting to 1e-7 (up to 1e7 panels of 33 evaluations)."""
+    from tot.constraints import Canonical
+    from tot.constraints.phase import RowFit
+    from tot.errors import TotError
+
+    def evaluate(s):
+        one = np.ones((len(s), 1))
+        return Canonical(s, np.sin(1e6 * s)[:, None], one, -one, np.full(len(s), np.inf), ("x",))
+
+    c0 = time.process_time()
+    with pytest.raises(TotError, match="vary too fast") as e:
+        RowFit(evaluate)
+    assert e.value.s is not None and 0 <= e.value.s <= 1
+    assert time.process_time() - c0 < 20.0  # measured ~1 s

@@ -217,6 +217,8 @@ class RowFit:
     interpolated by the chord between their end values (a degree-16 interpolant of a jump
     overshoots: spurious dips of the MVC inside)."""
 
+    MAX_PANELS = 16384  # bisected panels at most (33 evaluations each): bounded work and memory
+
     def __init__(self, evaluate, knots=(), degree: int = 16, tol: float = 1e-11, panels: int = 16,
                  min_width: float = 1e-7, max_rounds: int = 40):
         self.evaluate, self.d, self.tol = evaluate, degree, tol
@@ -259,6 +261,13 @@ class RowFit:
                 else:
                     done.append((a, b, coef[k]))
             todo = nxt
+            if len(todo) + len(done) > self.MAX_PANELS:
+                from ..errors import TotError
+
+                at = 0.5 * (todo[0][0] + todo[-1][1])
+                raise TotError(f"the path's rows vary too fast to be resolved (more than {self.MAX_PANELS} "
+                               f"panels, near s = {todo[0][0]:.6g} to {todo[-1][1]:.6g}): a path oscillating "
+                               "this fast is not meaningful; use a grid solver (reachability)", s=float(at))
         for a, b in todo:  # out of rounds: the chord
             self.rough.append((a, b))
             pts = 0.5 * (a + b) + 0.5 * (b - a) * self._x

@@ -310,6 +310,7 @@ def _solve(J: np.ndarray, b: np.ndarray, s: np.ndarray, what: str) -> np.ndarray
 
 CHECK_POINTS = 2000  # intervals of the validation grid (nodes and midpoints are evaluated)
 STALL_RTOL = 1e-8  # |q'| below this fraction of its largest value: the path stops there
+MAX_TRAVEL = 1e3  # int |q_i'| ds of one coordinate: 159 turns of a joint, 1 km of a free bar
 
 
 def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
@@ -333,6 +334,12 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
         if np.any(bad):
             raise SpecError(f"path: {name}(s) is not finite at s = {s[int(np.argmax(bad))]:.6g} "
                             "(a pole or an expression undefined there)")
+    travel = np.sum(np.abs(Q[1]), axis=0) * (s[1] - s[0])  # sum |q'| ds: never less than max - min of q
+    if np.any(travel > MAX_TRAVEL):
+        i = int(np.argmax(travel))
+        raise SpecError(f"path: coordinate {i} travels {travel[i]:.3g} along the path (int |q'| ds; at most "
+                        f"{MAX_TRAVEL:g}: {MAX_TRAVEL / (2 * np.pi):.0f} turns of a joint, or {MAX_TRAVEL:g} m): "
+                        "not a meaningful motion, and the rows along it could not be resolved")
     h = s[2] - s[0]
     for k in (0, 1):  # q(s1) - q(s0) against Simpson's rule on q' (and q' against q'')
         X, D = Q[k], Q[k + 1]

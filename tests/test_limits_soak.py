@@ -124,6 +124,9 @@ def test_names_are_checked_at_validation(where, name, ok):
     "name: x\nvals: [" + ",".join(["1"] * 3_900_000) + "]\n",  # 7.4 MB flow list (was 133 s, 750 MB)
     "name: x\nvals:\n" + "- 1.5\n" * 1_300_000,  # block list
     "name: x\n" + "".join(f"{i:x}:\n" for i in range(1_050_000)),  # block mapping (null values)
+    "name: x\nv: [" + ",".join(["1"] * 450_000) + "]\n"
+    + "".join(f"{i:x}:\t1\n" for i in range(600_000)),  # 'key:<tab>value' lines (were not counted)
+    "name: x\n" + "".join(f"? {i:x}\n" for i in range(1_000_001)),  # explicit keys
 ])
 def test_value_limit_is_enforced_on_the_text_in_under_a_second(tmp_path, text):
     from tot.errors import SpecError

@@ -501,10 +501,11 @@ for _tag in ("binary", "omap", "pairs", "set"):
 _SpecLoader.add_constructor(None, _reject)
 
 
-# one value per ',' and per block item ('- x') or mapping line ('key: x'): a lower bound of the
-# values of the text (before aliases), counted in C-speed passes (0.3 s for 8 MB) where composing
-# the YAML node tree costs 2 us and 300 bytes per value (17 s and 1.1 GB for 3.9 million)
-_BLOCK_ITEM = re.compile(r"^[ \t]*(?:-[ \n]|[^ \t#\n][^\n:#]*:[ \n])", re.M)
+# one value per ',' and per block item ('- x'), explicit key or value ('? x', ': x') or mapping
+# line ('key: x', 'key:<tab>x'): a lower bound of the values of the text (before aliases), counted
+# in C-speed passes (0.3 s for 8 MB) where composing the YAML node tree costs 2 us and 300 bytes
+# per value (17 s and 1.1 GB for 3.9 million)
+_BLOCK_ITEM = re.compile(r"^[ \t]*(?:[-?:][ \t\r\n]|[^ \t#\n][^\n:#]*:[ \t\r\n])", re.M)
 
 
 def _check_text_size(text: str, where: str) -> None:

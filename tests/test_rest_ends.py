@@ -87,3 +87,17 @@ def test_only_an_interior_stop_is_refused():
     with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0\.5 ") as e:
         Problem.from_dict(d)
     assert "\n" not in str(e.value)
+
+
+def test_two_link_with_gravity_clamped_solvers_agree():
+    """two_link_pulley (gravity, 2 DOF) on a clamped two-point spline: reachability and collocation
+    certified and within 1e-6 (measured 7e-8 at N = 400); both schemes of reachability."""
+    d = yaml.safe_load((SYS1.parent / "two_link_pulley.yaml").read_text())
+    d["path"] = {"type": "waypoints", "q": [[0.2, 0.3], [1.0, 1.5]], "bc": "clamped"}
+    p = Problem.from_dict(d)
+    r = tot.solve(p, solver="reachability", grid=400)
+    c = tot.solve(p, solver="collocation", grid=400)
+    assert r.ok and c.ok, (r.message, c.message)
+    assert abs(r.duration - c.duration) <= 1e-6 * r.duration
+    r1 = tot.solve(p, solver="reachability", grid=400, scheme="constant")  # first order: above, within 1e-2
+    assert r1.ok and 0 <= r1.duration - r.duration <= 1e-2 * r.duration

@@ -420,7 +420,7 @@ class ReachabilitySolver(Solver):
         (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
         mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
         lo, hi, k_fail = _backward(alpha, beta, gamma, ds, b1, min(b1_hi, mvc_b[-1], BIG))
-        b0 = hi[0] if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
+        b0 = min(hi[0], mvc_b[0]) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
         if k_fail >= 0 or not (lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14):
             where = first_infeasible(problem, N, (alpha, beta, gamma, ds, None))
             if where is not None:  # the first s, not the last stage the backward sweep reached
@@ -444,7 +444,7 @@ class ReachabilitySolver(Solver):
             mvc_b = check_rest(Canonical(s, An, Bn, Cn, bmax_n, ()))
         lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1,
                                                   min(b1_hi, mvc_b[-1], BIG))
-        b0 = min(hi[0], BIG) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
+        b0 = min(hi[0], mvc_b[0], BIG) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
         if status not in (OPTIMAL, INFEASIBLE):
             raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
         inside = k_fail < 0 and lo[0] - 1e-12 <= b0 <= hi[0] * (1 + 1e-12) + 1e-14

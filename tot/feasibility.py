@@ -105,7 +105,7 @@ def _precheck(problem: Problem, table: int) -> Diagnosis:
     b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
     from .path.paths import rest_ends
 
-    rest = rest_ends(problem.path)
+    rest = rest_ends(problem.path) if problem.path is not None else (False, False)
     for k, sk, b, name in ((0, 0.0, b0, "sdot_start"), (-1, 1.0, b1, "sdot_end")):
         if rest[k] or clearly_admissible(problem, sk, b, start=k == 0):  # at rest: sdot free there
             continue  # the LP below could only agree (and its numbers only enter the messages)

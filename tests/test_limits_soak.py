@@ -402,3 +402,17 @@ def test_row_fit_work_is_bounded():
         RowFit(evaluate)
     assert e.value.s is not None and 0 <= e.value.s <= 1
     assert time.process_time() - c0 < 20.0  # measured ~1 s
+
+
+def test_integrator_candidates_are_bounded(monkeypatch, problems_dir):
+    """Two ODE curves per switch-point candidate: a path whose active constraint changes thousands
+    of times (0.5 + s + 0.001 sin(2000 s): 2609 candidates) ran past 300 s; beyond MAX_CANDIDATES
+    the integrator says so in one line naming an s (here with the bound lowered to 1: plant1 has 2)."""
+    import tot
+    import tot.solvers.integrator as integ
+    from tot.problem import Problem
+
+    monkeypatch.setattr(integ, "MAX_CANDIDATES", 1)
+    res = tot.solve(Problem.from_file(problems_dir / "plant1.yaml"), solver="integrator", grid=100)
+    assert not res.ok and "switch-point candidates" in res.message and "\n" not in res.message
+    assert res.fail_s is not None and 0 <= res.fail_s <= 1

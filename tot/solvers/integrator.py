@@ -77,6 +77,7 @@ MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
 KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
 KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
+MAX_CANDIDATES = 256  # switch-point candidates at most (robot6_vel_acc: 37; 2 cos(2000 s) path: 2609, > 300 s)
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
 
 
@@ -124,6 +125,10 @@ class IntegratorSolver(Solver):
         self._atol = 1e-14 * scale
 
         cands = self._candidates(tab)
+        if len(cands) > MAX_CANDIDATES:  # two ODE curves each: a path whose rows change this often
+            raise TotError(f"integrator: {len(cands)} switch-point candidates along the path (more than "
+                           f"{MAX_CANDIDATES}: the active constraint changes too often, e.g. an oscillating "
+                           "path); use --solver reachability", s=float(cands[MAX_CANDIDATES].s))
         env = _Envelope()
         curves: list[Curve] = []
         used: list[tuple[Candidate, Curve]] = []

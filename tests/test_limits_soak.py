@@ -124,6 +124,9 @@ def test_names_are_checked_at_validation(where, name, ok):
     "name: x\nvals: [" + ",".join(["1"] * 3_900_000) + "]\n",  # 7.4 MB flow list (was 133 s, 750 MB)
     "name: x\nvals:\n" + "- 1.5\n" * 1_300_000,  # block list
     "name: x\n" + "".join(f"{i:x}:\n" for i in range(1_050_000)),  # block mapping (null values)
+    "name: x\nv: [" + ",".join(["1"] * 450_000) + "]\n"
+    + "".join(f"{i:x}:\t1\n" for i in range(600_000)),  # 'key:<tab>value' lines (were not counted)
+    "name: x\n" + "".join(f"? {i:x}\n" for i in range(1_000_001)),  # explicit keys
 ])
 def test_value_limit_is_enforced_on_the_text_in_under_a_second(tmp_path, text):
     from tot.errors import SpecError
@@ -319,15 +322,97 @@ def _link(bc: str, q=((0.0,), (1.0,))) -> dict:
             "path": {"type": "waypoints", "q": [list(x) for x in q], "bc": bc}}
 
 
-def test_clamped_two_point_spline_is_a_clear_one_line_error_naming_the_end():
-    """q' = 0 at an end is refused with a message saying why (the solvers fix sdot = 0 there; the
-    integrator failed with an IndexError on such a path), an interior stop as before."""
+def test_clamped_two_point_spline_is_solved_an_interior_stop_refused():
+    """q' = 0 at an end is a rest condition (sdot free there: tests/test_rest_ends.py against the
+    bang-bang closed form); an interior stop is refused with a one-line error naming the s."""
+    import tot
     from tot.errors import SpecError
     from tot.problem import Problem
 
-    with pytest.raises(SpecError) as e:
-        Problem.from_spec(parse_spec(_link("clamped")))
-    assert "\n" not in str(e.value) and "q'(s) = 0 at s = 0 (an end at rest" in str(e.value)
+    res = tot.solve(Problem.from_spec(parse_spec(_link("clamped"))), solver="reachability", grid=100)
+    assert res.ok, res.message
     with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0\.5"):  # 0 -> 1 -> 0: stops inside
         Problem.from_spec(parse_spec(_link("natural", ((0.0,), (1.0,), (0.0,)))))
     assert Problem.from_spec(parse_spec(_link("natural"))).path is not None
+
+
+@pytest.mark.parametrize("spec, limit", [(lambda: chain_spec(101), "at most 200"),
+                                         (lambda: tendon_spec(2001), "at most 2000"),
+                                         (lambda: {**chain_spec(30), "tendons": tendon_spec(1000)["tendons"],
+                                                   "anchors": tendon_spec(1000)["anchors"]}, "at most 50,000")])
+def test_models_beyond_the_limits_are_refused_up_front(spec, limit):
+    """Model building grows as n^2 in the coordinates (benchmarks/model_scaling.py, docs/limits.md):
+    beyond 200 coordinates, 2000 tendons or 50,000 entries of G a one-line SpecError naming the
+    limit, before any symbolic work (measured < 0.1 s; bound 5 s)."""
+    from tot.errors import SpecError
+
+    parsed = parse_spec(spec())
+    c0 = time.process_time()
+    with pytest.raises(SpecError, match=limit) as e:
+        build_model(parsed)
+    assert "\n" not in str(e.value) and time.process_time() - c0 < 5.0
+
+
+# ----------------------------------------------------------------------------- meaningless paths
+
+BIG_WAYPOINTS = r"""
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (1_500_000_000, 1_500_000_000))
+from tot.cli import main
+sys.exit(main(["solve", sys.argv[1], "--no-plots", "--out", sys.argv[2], "-q"]))
+"""
+
+
+def test_waypoints_near_1e6_are_refused_in_bounded_time_and_memory(tmp_path):
+    """Issue 29: waypoints with magnitudes near 1e6 (within the spec's numeric range) took 5 GB and
+    more than 400 s (the integrator's row fit bisecting panels of rows that oscillate 1e5 times).
+    Now a one-line error naming the path's travel (int |q'| ds > 1000), under a 1.5 GB address
+    space limit (measured: 6 s wall under load, 210 MB peak)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    d = yaml.safe_load((Path(__file__).parents[1] / "problems" / "two_link_pulley.yaml").read_text())
+    d["path"] = {"type": "waypoints", "q": [[0.5, 0.1], [9.9e5, -9.7e5], [1.0, 2.0]]}
+    spec = tmp_path / "big.yaml"
+    spec.write_text(yaml.safe_dump(d))
+    p = subprocess.run([sys.executable, "-c", BIG_WAYPOINTS, str(spec), str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2, p.stderr[-2000:]
+    line = p.stderr.strip()
+    assert "\n" not in line and "travels 1.98e+06" in line and "at most 1000" in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_row_fit_work_is_bounded():
+    """The integrator's row fit (tot.solvers.integrator.phase.RowFit) stops at MAX_PANELS panels with a
+    TotError naming where, instead of bisecting to 1e-7 (up to 1e7 panels of 33 evaluations)."""
+    from tot.constraints import Canonical
+    from tot.solvers.integrator.phase import RowFit
+    from tot.errors import TotError
+
+    def evaluate(s):
+        one = np.ones((len(s), 1))
+        return Canonical(s, np.sin(1e6 * s)[:, None], one, -one, np.full(len(s), np.inf), ("x",))
+
+    c0 = time.process_time()
+    with pytest.raises(TotError, match="vary too fast") as e:
+        RowFit(evaluate)
+    assert e.value.s is not None and 0 <= e.value.s <= 1
+    assert time.process_time() - c0 < 20.0  # measured ~1 s
+
+
+def test_integrator_candidates_are_bounded(monkeypatch, problems_dir):
+    """Two ODE curves per switch-point candidate: a path whose active constraint changes thousands
+    of times (0.5 + s + 0.001 sin(2000 s): 2609 candidates) ran past 300 s; beyond MAX_CANDIDATES
+    the integrator says so in one line naming an s (here with the bound lowered to 1: plant1 has 2)."""
+    import tot
+    import tot.solvers.integrator.solver as integ
+    from tot.problem import Problem
+
+    monkeypatch.setattr(integ, "MAX_CANDIDATES", 1)
+    res = tot.solve(Problem.from_file(problems_dir / "plant1.yaml"), solver="integrator", grid=100)
+    assert not res.ok and "switch-point candidates" in res.message and "\n" not in res.message
+    assert res.fail_s is not None and 0 <= res.fail_s <= 1

@@ -54,11 +54,11 @@ def _interval(al, be, ga, lo_next, hi_next, two_ds):
 
 
 @njit(cache=True)
-def _backward(alpha, beta, gamma, ds, b_end):
+def _backward(alpha, beta, gamma, ds, b_end, b_end_hi):
     N = alpha.shape[0]
     lo = np.empty(N + 1)
     hi = np.empty(N + 1)
-    lo[N] = hi[N] = b_end
+    lo[N], hi[N] = b_end, b_end_hi  # the end set: one b, or [0, b_max] at an end at rest
     for k in range(N - 1, -1, -1):
         l, h = _interval(alpha[k], beta[k], gamma[k], lo[k + 1], hi[k + 1], 2 * ds[k])
         if l > h * (1 + 1e-12) + 1e-14:
@@ -136,13 +136,13 @@ def _project(A, B, C):
 
 
 @njit(cache=True)
-def _forward_sets(alpha, beta, gamma, ds, b0):
+def _forward_sets(alpha, beta, gamma, ds, b0, b0_hi):
     """The reachable sets [lo_k, hi_k] of b_k from b_0 (the end ignored), and the first stage k
     from which no admissible motion reaches s_k+1 (-1 if none)."""
     N, R = alpha.shape
     lo = np.empty(N + 1)
     hi = np.empty(N + 1)
-    lo[0] = hi[0] = b0
+    lo[0], hi[0] = b0, b0_hi
     A = np.empty(R + 2)
     B = np.empty(R + 2)
     C = np.empty(R + 2)

@@ -65,7 +65,7 @@ from ...constraints.mvc import mvc_rows
 from ...errors import InfeasibleError, TotError
 from ...problem import Problem
 from ...result import SwitchPoint
-from ..base import Profile, Solver, register
+from ..base import Profile, Solver, end_sets, register
 from .curves import Candidate, Curve, _dense, _Envelope
 from .exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from .phase import ExactTable, PhaseTable, grid_profile
@@ -78,6 +78,7 @@ MAX_PIECES = 400  # ODE restarts per curve (one per kink of a)
 KINK_TOL = 1e-10  # relative: another row takes over a curve once it is tighter by this (a kink)
 KINK_STEP = 1e-9  # rows tied at a point: the active one is the tighter this far along the curve
 WELL_POSED = 1e-3  # a curve follows its active row alone while |A_i| >= this x max_s |A_i|
+MAX_CANDIDATES = 256  # switch-point candidates at most (robot6_vel_acc: 37; 2 cos(2000 s) path: 2609, > 300 s)
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
 DROP_SNAP = 1e-4  # a crossing this close to a rank drop of G, where the curves agree ...
 DROP_BTOL = 1e-10  # ... to this (relative to b), is at the rank drop
@@ -107,8 +108,13 @@ class IntegratorSolver(Solver):
     def _bang_bang(self, problem: Problem, grid: int, table: int = 2000, rtol: float = 1e-12,
                    output: str = "exact", max_samples: int = 20_000, **options) -> Profile:
         problem.require_path()
-        tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
+        rest = [k for k, free in zip((0, 1), end_sets(problem)) if free[1] > free[0]]
+        if rest:  # a = -(B b + C) / A is 0 / 0 there and the curves into that end are stiff
+            raise TotError(f"integrator: the path is at rest at s = {rest[0]} (q' = 0, sdot free there); the "
+                           "integrator does not handle such ends yet: use --solver reachability, collocation "
+                           "or toppra", s=float(rest[0]))
+        tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
         self._check_mvc(tab, b0, b1)
         self._max_step = 1.0 / 64
         self._rtol = rtol
@@ -122,6 +128,10 @@ class IntegratorSolver(Solver):
         self._atol = 1e-14 * scale
 
         cands = self._candidates(tab)
+        if len(cands) > MAX_CANDIDATES:  # two ODE curves each: a path whose rows change this often
+            raise TotError(f"integrator: {len(cands)} switch-point candidates along the path (more than "
+                           f"{MAX_CANDIDATES}: the active constraint changes too often, e.g. an oscillating "
+                           "path); use --solver reachability", s=float(cands[MAX_CANDIDATES].s))
         env = _Envelope()
         curves: list[Curve] = []
         used: list[tuple[Candidate, Curve]] = []

@@ -42,12 +42,14 @@ CHANGES = {
     "limits": {"qdot": 0.3, "tau": 30.0},
     "sdot_start": 0.2,
     "sdot_end": 0.1,
+    "payload": {"node": "arm.l2.tip", "mass": 0.5},  # M changes
 }
 
 BAD = {
     "name": 5, "description": 5, "gravity": [0.0, 0.0], "bodies": [], "anchors": [{"name": "post"}],
     "tendon_defaults": {"f_y": -1.0}, "tendons": [{"name": "t1"}], "q0": [1.0], "path": {"type": "spiral"},
     "allocation": "fastest", "margin": 2.0, "limits": {"qdot": -1.0}, "sdot_start": -1.0, "sdot_end": "fast",
+    "payload": {"node": "nowhere", "mass": 1.0},
 }
 
 

@@ -22,13 +22,19 @@ def new_figure(nrows: int = 1, ncols: int = 1, figsize=(7.5, 4.2), **kw):
 
 
 def no_offset(fig) -> None:
-    """Every linear axis of ``fig`` with plain tick labels: no additive offset (``1e-6+9e1``)."""
-    from matplotlib.ticker import ScalarFormatter
+    """Every linear axis of ``fig`` with plain tick labels: no additive offset (``1e-6+9e1``) and
+    no multiplier above the axis (``1e-5``): ticks of very small or large values are written
+    each in full (``2e-06``)."""
+    from matplotlib.ticker import FuncFormatter, ScalarFormatter
 
     for ax in fig.axes:
         for axis in (getattr(ax, n, None) for n in ("xaxis", "yaxis", "zaxis")):
-            if axis is not None and isinstance(axis.get_major_formatter(), ScalarFormatter):
-                axis.get_major_formatter().set_useOffset(False)
+            if axis is None or not isinstance(axis.get_major_formatter(), ScalarFormatter):
+                continue
+            axis.get_major_formatter().set_useOffset(False)
+            lo, hi = sorted(abs(v) for v in axis.get_view_interval())
+            if 0 < hi < 1e-3 or hi >= 1e5:
+                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
 
 
 def save(fig, path: str | Path | None) -> None:

@@ -82,6 +82,8 @@ MAX_CANDIDATES = 256  # switch-point candidates at most (robot6_vel_acc: 37; 2 c
 SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many points per ODE step
 DROP_SNAP = 1e-4  # a crossing this close to a rank drop of G, where the curves agree ...
 DROP_BTOL = 1e-10  # ... to this (relative to b), is at the rank drop
+REST_LEAD = 1e-7  # straight lead-in out of a rest end (q' = 0)
+REST_CAP = 1e6  # with a rest end: a curve stops at b = REST_CAP x the MVC's scale (a ~ 1/q' into a rest end)
 
 
 @register
@@ -109,12 +111,10 @@ class IntegratorSolver(Solver):
                    output: str = "exact", max_samples: int = 20_000, **options) -> Profile:
         problem.require_path()
         b0, b1 = problem.sdot_start ** 2, problem.sdot_end ** 2
-        rest = [k for k, free in zip((0, 1), end_sets(problem)) if free[1] > free[0]]
-        if rest:  # a = -(B b + C) / A is 0 / 0 there and the curves into that end are stiff
-            raise TotError(f"integrator: the path is at rest at s = {rest[0]} (q' = 0, sdot free there); the "
-                           "integrator does not handle such ends yet: use --solver reachability, collocation "
-                           "or toppra", s=float(rest[0]))
+        rest = [free[1] > free[0] for free in end_sets(problem)]  # q' = 0: sdot free there
         tab = ExactTable(problem, size=table)  # rows exact at every s (RowFit), not tied to grid
+        b0 = _rest_b(tab, 0.0) if rest[0] else b0
+        b1 = _rest_b(tab, 1.0) if rest[1] else b1
         self._check_mvc(tab, b0, b1)
         self._max_step = 1.0 / 64
         self._rtol = rtol
@@ -126,6 +126,7 @@ class IntegratorSolver(Solver):
         scale = scale if np.isfinite(scale) else 1.0
         scale = max(scale, 1e-6, b0, b1)
         self._atol = 1e-14 * scale
+        self._cap = REST_CAP * scale if any(rest) else np.inf  # a ~ 1 / q' into a rest end: b -> inf
 
         cands = self._candidates(tab)
         if len(cands) > MAX_CANDIDATES:  # two ODE curves each: a path whose rows change this often
@@ -137,7 +138,8 @@ class IntegratorSolver(Solver):
         used: list[tuple[Candidate, Curve]] = []
         clean: list[Candidate] = []
 
-        first = self._integrate(tab, 0.0, b0, +1, "acc", origin="start")
+        first = (self._from_rest(tab, 0.0, b0, +1, None) if rest[0]
+                 else self._integrate(tab, 0.0, b0, +1, "acc", origin="start"))
         curves.append(first)
         env.add(first)
         if first.stop == "zero":
@@ -171,7 +173,8 @@ class IntegratorSolver(Solver):
                 if cv is not None:
                     env.add(cv)
             used.append((c, bwd))
-        last = self._integrate(tab, 1.0, b1, -1, "dec", origin="end", env=env)
+        last = (self._from_rest(tab, 1.0, b1, -1, env) if rest[1]
+                else self._integrate(tab, 1.0, b1, -1, "dec", origin="end", env=env))
         curves.append(last)
         env.add(last)
         if last.stop == "zero":
@@ -192,6 +195,10 @@ class IntegratorSolver(Solver):
         S, crossings = self._crossings(S, fns, [cv.at for cv in curves] + [tab.mvc_at])
         S, crossings = self._at_drops(tab, S, crossings, fns)
         S, b, who = self._sample(S, fns)
+        if np.any(b >= self._cap * (1 - 1e-6)):  # (never without a rest end: the cap is inf)
+            k = int(np.argmax(b >= self._cap * (1 - 1e-6)))
+            raise TotError(f"integrator: the curves out of the rest ends do not meet below b = {self._cap:.3g} "
+                           f"(near s = {S[k]:.6g}); use --solver reachability", s=float(S[k]))
         if b[-1] < b1 * (1 - 1e-6) - self._atol:  # the end state lies above every admissible profile
             raise InfeasibleError(f"sdot_end = {problem.sdot_end:g} cannot be reached: maximum acceleration "
                                   f"from the start reaches at most sdot = {np.sqrt(max(b[-1], 0.0)):.6g} at s = 1",
@@ -377,6 +384,25 @@ class IntegratorSolver(Solver):
             cv.lo, cv.hi = min(cv.lo, c.s), max(cv.hi, c.s)
         return cv
 
+    def _from_rest(self, tab, s_r: float, b_r: float, direction: int, env) -> Curve:
+        """The curve out of a rest end (q'(s_r) = 0): there every row's a-coefficient A = M q'
+        vanishes, so b_r is the largest b the rows admit (_rest_b) and the ODE is 0 / 0; a straight
+        lead-in of REST_LEAD with the slope a that solves the active row at its far end (as the
+        singular points' L'Hopital slope), then the ODE (it contracts toward this curve, ~ s^-2)."""
+        kind = "acc" if direction > 0 else "dec"
+        s1 = s_r + direction * REST_LEAD
+        i = _active_row(tab, s1, b_r, kind, direction)
+        if i < 0:
+            raise TotError(f"integrator: no row bounds the path acceleration next to the rest end s = {s_r:g}",
+                           s=s_r)
+        A, B, C = tab.row(s1, i)
+        a = -(B * b_r + C) / (A + 2 * B * (s1 - s_r))  # a on the row at (s1, b_r + 2 a (s1 - s_r))
+        lead = (s_r, s1, b_r, float(a))
+        cv = self._integrate(tab, s1, b_r + 2 * a * (s1 - s_r), direction, kind,
+                             origin="start" if direction > 0 else "end", env=env, lead=lead)
+        cv.lo, cv.hi = min(cv.lo, s_r), max(cv.hi, s_r)
+        return cv
+
     def _integrate(self, tab: PhaseTable, s0: float, b0: float, direction: int, kind: str,
                    origin: str = "", env: _Envelope | None = None, lead=None) -> Curve:
         """One curve b' = 2 g (acc) or 2 f (dec) from (s0, b0) until the MVC, rest, the envelope
@@ -405,7 +431,9 @@ class IntegratorSolver(Solver):
 
         def hit_mvc(s, y):
             m = tab.mvc_at(s)
-            return -1.0 if m == np.inf else y[0] - m * (1 + MVC_TOL) - self._atol
+            if m == np.inf:  # (the cap: only with a rest end, where the curve into it blows up)
+                return -1.0 if self._cap == np.inf else y[0] - self._cap
+            return y[0] - m * (1 + MVC_TOL) - self._atol
 
         hit_mvc.terminal, hit_mvc.direction = True, 1
 
@@ -554,6 +582,18 @@ class IntegratorSolver(Solver):
         return kept
 
 
+
+
+def _rest_b(tab, s: float) -> float:
+    """The largest b the rows admit at a rest end s (q'(s) = 0): their a-coefficient A = M q'
+    vanishes there (exactly, up to rounding), so each row is B b + C <= 0 alone."""
+    ex = PhaseTable.exact(tab, np.array([s]))
+    A = np.zeros_like(np.asarray(ex.A, dtype=float))
+    b = float(np.asarray(mvc_rows(A, ex.B, ex.C, ex.b_max)).reshape(-1)[0])
+    if not b > 0 or not np.isfinite(b):
+        raise InfeasibleError(f"the rows admit no motion out of the rest end s = {s:g} (largest b there: {b:g})",
+                              s=s)
+    return b
 
 
 def _event(sol, names) -> str:

@@ -1,6 +1,6 @@
 """Paths at rest at an end (issue 29): a clamped two-point spline (q'(0) = q'(1) = 0, the
 rest-to-rest primitive) is solved with sdot free at those ends (qdot = q' sdot = 0 for any sdot,
-as in toppra), against the bang-bang closed form; only an interior stop is refused."""
+as in toppra) by every solver, against the bang-bang closed form; only an interior stop is refused."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -75,10 +75,40 @@ def test_sdot_start_holds_trivially_at_an_end_at_rest():
     assert abs(res.duration - tot.solve(_clamped(), solver="reachability", grid=200).duration) <= 1e-12
 
 
-def test_integrator_says_it_does_not_handle_rest_ends(clamped):
-    res = tot.solve(clamped, solver="integrator", grid=100)
-    assert not res.ok and "\n" not in res.message and "at rest at s = 0" in res.message
-    assert "reachability" in res.message and res.fail_s == 0.0
+def test_integrator_on_a_clamped_spline_against_bang_bang(clamped):
+    """The integrator starts at the largest b the rows admit at s = 0 (A = M q' = 0 there) and
+    decelerates into s = 1 from its own: its exact profile is the continuous optimum, measured
+    +1.8e-13 relative to the closed form (bound 1e-10); its grid profile (N = 1000) is above it,
+    measured +1.4e-4 (bound 5e-4). Reachability at N = 1000 is above the integrator by 6.0e-8
+    (bound 2e-7, 3x)."""
+    T = bang_bang(J, DTH, R, F_Y)
+    sdot0 = np.sqrt(R * F_Y / (J * 6 * DTH))
+    res = tot.solve(clamped, solver="integrator", grid=1000)
+    assert res.ok, res.message  # certified
+    assert res.certificate.boundary_error <= 1e-9
+    assert abs(res.duration - T) <= 1e-10 * T, (res.duration, T)
+    assert abs(res.sdot[0] - sdot0) <= 1e-9 * sdot0 and abs(res.sdot[-1] - sdot0) <= 1e-9 * sdot0
+    assert np.all(np.isfinite(res.qdot)) and np.max(np.abs(res.qdot[[0, -1]])) <= 1e-12  # at rest
+    reach = tot.solve(clamped, solver="reachability", grid=1000).duration
+    assert 0 < reach - res.duration <= 2e-7 * T, (reach, res.duration)
+    g = tot.solve(clamped, solver="integrator", grid=1000, output="grid")
+    assert g.ok and 0 < (g.duration - T) / T <= 5e-4, (g.duration, T)
+    free = tot.solve(_clamped(sdot_start=0.7, sdot_end=0.3), solver="integrator", grid=100)
+    assert free.ok and abs(free.duration - res.duration) <= 1e-10 * T  # sdot_start / sdot_end hold trivially
+
+
+def test_integrator_two_link_clamped_against_reachability_richardson():
+    """two_link_pulley (gravity, 2 DOF) clamped: the integrator's exact optimum against reachability
+    extrapolated from N = 500 and 1000 (Richardson, second order): measured 1.4e-10 relative
+    (bound 1e-8); reachability at N = 1000 above it by 2.0e-7 (bound 6e-7)."""
+    d = yaml.safe_load((SYS1.parent / "two_link_pulley.yaml").read_text())
+    d["path"] = {"type": "waypoints", "q": [[0.2, 0.3], [1.0, 1.5]], "bc": "clamped"}
+    p = Problem.from_dict(d)
+    res = tot.solve(p, solver="integrator", grid=400)
+    assert res.ok, res.message
+    r1, r2 = (tot.solve(p, solver="reachability", grid=n).duration for n in (500, 1000))
+    assert abs(res.duration - (4 * r2 - r1) / 3) <= 1e-8 * r2, (res.duration, r1, r2)
+    assert 0 < r2 - res.duration <= 6e-7 * r2
 
 
 def test_only_an_interior_stop_is_refused():

@@ -4,6 +4,8 @@
                       their lower envelope, the exact or grid output
     phase.py          the rows exact at every s (RowFit, ExactTable; limit rows at rank drops
                       of G), the MVC by Newton, grid_profile
+    integrate.py      the curves: b' = 2 g or 2 f by DOP853 with events, restarted at kinks;
+                      lead-ins out of singular points and rest ends (q' = 0)
     curves.py         a curve's dense output and the envelope the integration compares with
     switch_points.py  switch-point candidates on the MVC (tangent, discontinuity, singular)
     exact_profile.py  the exact profile as Hermite segments with exact one-sided a

@@ -12,7 +12,6 @@ MAX_LINES = 500
 # known exceptions, each with its reason (to be split by their owners)
 LONG = {
     "tot/solvers/integrator/solver.py": "the integrator's solver, to be split inside its package (issue 23)",
-    "tot/solvers/integrator/phase.py": "the integrator's phase-plane table, to be split inside its package (issue 23)",
 }
 # cycles in files other helpers own (issue 23), each with its reason; any other cycle fails
 KNOWN_CYCLES = {

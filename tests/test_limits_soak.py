@@ -387,10 +387,10 @@ def test_waypoints_near_1e6_are_refused_in_bounded_time_and_memory(tmp_path):
 
 
 def test_row_fit_work_is_bounded():
-    """The integrator's row fit (tot.solvers.integrator.phase.RowFit) stops at MAX_PANELS panels with a
+    """The integrator's row fit (tot.solvers.integrator.rowfit.RowFit) stops at MAX_PANELS panels with a
     TotError naming where, instead of bisecting to 1e-7 (up to 1e7 panels of 33 evaluations)."""
     from tot.constraints import Canonical
-    from tot.solvers.integrator.phase import RowFit
+    from tot.solvers.integrator.rowfit import RowFit
     from tot.errors import TotError
 
     def evaluate(s):

@@ -113,7 +113,7 @@ def test_coasting_through_g_zero_is_solved(coast, oracle, solver, rel, mode):
 @pytest.mark.parametrize("mode", ["free", "least_squares", "minmax"])
 def test_integrator_coasts_through_g_zero(coast, oracle, mode):
     """The integrator passes the rank drop with its limit rows (the strip a = 0 pinned there,
-    tot.solvers.integrator.phase.limit_rows; least squares: its rows times (sigma_min / sigma)^2, whose
+    tot.solvers.integrator.exact_table.limit_rows; least squares: its rows times (sigma_min / sigma)^2, whose
     pole at G = 0 becomes a zero of A) and refines the exact profile near it by sigma_min(G)
     (tensions ~ row excess / sigma there). Its duration is the continuous optimum: below the
     first-order oracle at N = 400 by less than twice the oracle's own change from N = 200 to 400

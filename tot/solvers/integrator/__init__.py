@@ -2,8 +2,11 @@
 
     solver.py         IntegratorSolver: curves from the start, the switch points and the end,
                       their lower envelope, the exact or grid output
-    phase.py          the rows exact at every s (RowFit, ExactTable; limit rows at rank drops
-                      of G), the MVC by Newton, grid_profile
+    phase.py          PhaseTable: the rows, velocity caps and MVC on a fine table in s
+    rowfit.py         RowFit: the rows exact at every s (piecewise Chebyshev, refined)
+    exact_table.py    ExactTable: the table on a RowFit, limit rows at rank drops of G, the MVC
+                      by Newton
+    grid.py           grid_profile: the grid output under the exact profile
     curves.py         a curve's dense output and the envelope the integration compares with
     switch_points.py  switch-point candidates on the MVC (tangent, discontinuity, singular)
     exact_profile.py  the exact profile as Hermite segments with exact one-sided a

@@ -68,7 +68,9 @@ from ...result import SwitchPoint
 from ..base import Profile, Solver, end_sets, register
 from .curves import Candidate, Curve, _dense, _Envelope
 from .exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
-from .phase import ExactTable, PhaseTable, grid_profile
+from .exact_table import ExactTable
+from .grid import grid_profile
+from .phase import PhaseTable
 from .switch_points import SAME_S, active_text, candidates
 
 MVC_TOL = 1e-10  # relative: a curve has met the MVC when b > (1 + MVC_TOL) b_mvc

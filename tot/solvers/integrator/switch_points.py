@@ -27,7 +27,7 @@ CAP_STEP = 1e-6  # one-sided differences of the velocity cap for its slope
 
 
 def candidates(tab) -> list[Candidate]:
-    """Every candidate on the table's MVC (tab: tot.solvers.integrator.phase.ExactTable), in s order;
+    """Every candidate on the table's MVC (tab: tot.solvers.integrator.exact_table.ExactTable), in s order;
     candidates at one point (within SAME_S) ordered singular, discontinuity, tangent."""
     s, m = tab.s, tab.mvc
     fin = np.isfinite(m) & (m > 0)

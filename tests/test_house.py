@@ -15,7 +15,6 @@ LONG = {
 }
 # cycles in files other helpers own (issue 23), each with its reason; any other cycle fails
 KNOWN_CYCLES = {
-    frozenset({"tot.solvers.base", "tot.solvers.names"}): "solvers/names.py exists for start-up only (speed)",
     frozenset({"tot.commands.simulate", "tot.commands._simulate"}): "the commands/X.py + _X.py split (start-up)",
 }
 

@@ -17,9 +17,14 @@ class SolverChoices:
     (checking a --solver value or printing ``tot solve --help``), never at start-up."""
 
     def __contains__(self, name) -> bool:
-        from ..solvers.names import is_solver_name
+        from ..solvers.names import builtin_available
 
-        return name == "all" or is_solver_name(name)  # a built-in name imports no solver (nor numpy)
+        known = builtin_available(name)  # a built-in name imports no solver (nor numpy)
+        if known is None:
+            from ..solvers.base import solver_names
+
+            known = name in solver_names()
+        return name == "all" or known
 
     def __iter__(self):
         from ..solvers.base import solver_names

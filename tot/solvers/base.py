@@ -19,7 +19,7 @@ take more than BACKOFF_MAX of a box width or cap, or empty a box) fails with its
 and the advice to refine the grid. result.extra reports the rounds and the back-off used.
 
 Back-ends are found in one place, :func:`solver_names`: the built-in modules in ``BUILTIN``
-(in display order) and any installed package that declares an entry point in the group
+(tot.solvers.names, in display order) and any installed package that declares an entry point in the group
 ``tot.solvers`` (``name = "pkg.module:SolverClass"``). A class decorated with :func:`register`
 is available at once (e.g. from a test or a notebook).
 """
@@ -40,11 +40,10 @@ from ..feasibility import precheck
 from ..problem import Backoff, Problem
 from ..result import Profile, Result, Status
 from ..spec import ALLOCATIONS
-from .names import BUILTIN_NAMES, is_solver_name  # noqa: F401 (is_solver_name: re-exported)
+from .names import BUILTIN, BUILTIN_NAMES
 
 __all__ = ["Solver", "Profile", "register", "get_solver", "solver_names", "BUILTIN", "ALLOCATIONS"]
 
-BUILTIN = ("integrator", "reachability", "collocation", "toppra_adapter")  # modules, display order
 ENTRY_POINT_GROUP = "tot.solvers"
 BACKOFF_ROUNDS = 3  # re-solves at most
 BACKOFF_GAIN = 1.25  # a bound moves in by this x the measured excess (+ its tolerance), x 2 per round

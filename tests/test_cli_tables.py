@@ -141,7 +141,7 @@ def test_no_tendons_limit_failure_names_the_limit():
 
 
 def test_units_on_every_header():
-    from tot.commands._simulate import TABLE_KEYS
+    from tot.commands.simulate import TABLE_KEYS
     from tot.commands._smooth import _table as smooth_table
     from tot.commands.solve import _table as solve_table
 

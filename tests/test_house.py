@@ -14,9 +14,7 @@ LONG = {
     "tot/solvers/integrator/solver.py": "the integrator's solver, to be split inside its package (issue 23)",
 }
 # cycles in files other helpers own (issue 23), each with its reason; any other cycle fails
-KNOWN_CYCLES = {
-    frozenset({"tot.commands.simulate", "tot.commands._simulate"}): "the commands/X.py + _X.py split (start-up)",
-}
+KNOWN_CYCLES: dict[frozenset, str] = {}
 
 
 def modules() -> dict[str, Path]:

@@ -1,7 +1,7 @@
 """What both formulations share: the rate bounds and end conditions of a problem, the
 trajectory samples they return, the certificate and the Result.
 
-A formulation returns a :class:`Trajectory`: samples of s, sdot, a = sddot, j = sdddot and
+A formulation returns a :class:`SmoothState`: samples of s, sdot, a = sddot, j = sdddot and
 the null-space function z (with zdot = dz/dt) on points in increasing time, with the time of
 each. Everything reported (tensions, rates, the certificate) is recomputed from those samples.
 """
@@ -187,7 +187,7 @@ def add_limit_rows(g: ConstraintList, rows, a, b, margin, coeffs=None) -> None:
 
 
 @dataclass
-class Trajectory:
+class SmoothState:
     """Samples in increasing time: s, sdot, a, j (N,), z, zdot = dz/dt (N, m) (z = t_d, zdot = 0
     for least squares)."""
 
@@ -201,7 +201,7 @@ class Trajectory:
     extra: dict = field(default_factory=dict)
 
 
-def evaluate(setup: Setup, traj: Trajectory):
+def evaluate(setup: Setup, traj: SmoothState):
     """Tensions, rates (eq. 9), tau and its rate, q, qdot, qddot at the samples."""
     problem = setup.problem
     rc = rate_coeffs(problem, traj.s)
@@ -216,7 +216,7 @@ def evaluate(setup: Setup, traj: Trajectory):
     return out
 
 
-def certify_smooth(setup: Setup, traj: Trajectory) -> Certificate:
+def certify_smooth(setup: Setup, traj: SmoothState) -> Certificate:
     """Check a densely resampled trajectory independently of the formulation's NLP: tau by the
     model's inverse dynamics (not the path coefficients), least-squares tensions by
     ``allocation.least_squares_batch``, free tensions checked for G t = tau; rates by eq. 9 and
@@ -296,7 +296,7 @@ def certify_smooth(setup: Setup, traj: Trajectory) -> Certificate:
     return cert
 
 
-def build_result(setup: Setup, solver: str, grid: int, out: Trajectory, dense: Trajectory,
+def build_result(setup: Setup, solver: str, grid: int, out: SmoothState, dense: SmoothState,
                  reference: Result | None, elapsed: float, extra: dict) -> Result:
     """The Result: samples of ``out`` (the contract's s, sdot, sddot per segment, time, q, qdot,
     qddot, tensions, saturation; tension rates and jerk in extra) and the certificate of ``dense``."""
@@ -333,7 +333,7 @@ def failed(problem: Problem, solver: str, grid: int, status: Status, message: st
     return Result(solver, problem.allocation, grid, status, message=message, fail_s=s, solve_time_s=elapsed)
 
 
-def worst_point(setup: Setup, traj: Trajectory) -> tuple[str, float, str]:
+def worst_point(setup: Setup, traj: SmoothState) -> tuple[str, float, str]:
     """Where a (failed) iterate is furthest outside its bounds: (tendon or tau[i], s, what)."""
     ev = evaluate(setup, traj)
     cand = []

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import Setup, Trajectory, evaluate
+from .common import Setup, SmoothState, evaluate
 
 NEWTON = 4  # steps on t(s) = t from the quintic guess
 END_GAP = 1e-10  # 1 - s below which s(t) is not resolved in double precision (SplineMotion.evaluate)
@@ -35,16 +35,16 @@ def hold(h, s, v, a, j0, j1, tau):
 
 
 class Motion:
-    """``motion.state(t)``: a Trajectory (s, sdot, a, j, z, zdot) at times t in [0, T];
+    """``motion.state(t)``: a SmoothState (s, sdot, a, j, z, zdot) at times t in [0, T];
     ``motion.evaluate(t)``: that state with the tensions, rates, tau and q of eq. 9."""
 
     setup: Setup
     duration: float
 
-    def state(self, t) -> Trajectory:  # pragma: no cover - interface
+    def state(self, t) -> SmoothState:  # pragma: no cover - interface
         raise NotImplementedError
 
-    def evaluate(self, t) -> tuple[Trajectory, dict]:
+    def evaluate(self, t) -> tuple[SmoothState, dict]:
         tr = self.state(t)
         return tr, evaluate(self.setup, tr)
 
@@ -56,7 +56,7 @@ class TimeGridMotion(Motion):
         self.setup, self.duration = setup, float(T)
         self.nodes = tuple(np.asarray(x, float) if x is not None else None for x in (s, v, a, j, z, zd))
 
-    def state(self, t) -> Trajectory:
+    def state(self, t) -> SmoothState:
         s, v, a, j, z, zd = self.nodes
         N = len(s) - 1
         h = self.duration / N
@@ -71,7 +71,7 @@ class TimeGridMotion(Motion):
             ZD = zd[k] + dzd * tau[:, None]
         else:
             Z, ZD = np.broadcast_to(self.setup.t_d, (len(t), m)).copy(), np.zeros((len(t), m))
-        return Trajectory(t, np.clip(S, 0.0, 1.0), np.maximum(V, 0.0), A, J, Z, ZD)
+        return SmoothState(t, np.clip(S, 0.0, 1.0), np.maximum(V, 0.0), A, J, Z, ZD)
 
 
 from ..control.reference import _H as _H5  # quintic Hermite basis in powers of u (p0, v0 h, a0 h^2, p1, v1 h, a1 h^2)
@@ -80,7 +80,7 @@ from ..control.reference import _H as _H5  # quintic Hermite basis in powers of 
 class SplineMotion(Motion):
     """The spline profile with its output nodes (s_k, t_k, sdot_k, a_k)."""
 
-    def __init__(self, setup: Setup, profile, nodes: Trajectory):
+    def __init__(self, setup: Setup, profile, nodes: SmoothState):
         self.setup, self.profile = setup, profile
         self.s_n, self.t_n = np.asarray(nodes.s, float), np.asarray(nodes.time, float)
         self.v_n, self.a_n = np.asarray(nodes.sdot, float), np.asarray(nodes.a, float)
@@ -105,13 +105,13 @@ class SplineMotion(Motion):
         s[u <= 0], s[u >= 1] = lo[u <= 0], hi[u >= 1]
         return s
 
-    def state(self, t) -> Trajectory:
+    def state(self, t) -> SmoothState:
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         tr = self.profile.state(self.s_of_t(t), self.setup)
         tr.time = t
         return tr
 
-    def evaluate(self, t) -> tuple[Trajectory, dict]:
+    def evaluate(self, t) -> tuple[SmoothState, dict]:
         """As ``Motion.evaluate``; near a rest end at s = 1, where 1 - s < END_GAP and double
         precision no longer resolves s(t) (1 - s ~ j (T - t)^3 / 6), the tensions are the cubic
         Hermite in t between their values and rates at 1 - s = END_GAP and at s = 1 (static,

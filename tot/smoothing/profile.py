@@ -22,7 +22,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from ..result import Result
-from .common import Setup, Trajectory
+from .common import Setup, SmoothState
 
 POINTS = 8  # evaluation points per knot interval
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
@@ -271,14 +271,14 @@ class SplineProfile:
         x, wt = _gauss_pairs(np.asarray(s0, float), np.asarray(s1, float), self.p0, self.p1)
         return np.sum(wt / np.sqrt(np.maximum(self.beta(x), 1e-300)), axis=1)
 
-    def trajectory(self, s, setup: Setup) -> Trajectory:
+    def trajectory(self, s, setup: Setup) -> SmoothState:
         """Samples at s (increasing, may include 0 and 1)."""
         tr = self.state(s, setup)
         s = tr.s
         tr.time = self.times(s) if s[0] == 0 else np.full(len(s), np.nan)
         return tr
 
-    def state(self, s, setup: Setup) -> Trajectory:
+    def state(self, s, setup: Setup) -> SmoothState:
         """sdot, a, j, z, zdot at any s in [0, 1] (time not computed: nan)."""
         s = np.asarray(s, float)
         inner = (s > 0) & (s < 1)
@@ -302,4 +302,4 @@ class SplineProfile:
             zdot = np.zeros((len(s), m))
         else:
             z, zdot = self.z(s), self.z(s, 1) * v["sdot"][:, None]
-        return Trajectory(np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)
+        return SmoothState(np.full(len(s), np.nan), s, v["sdot"], v["a"], v["j"], z, zdot)

@@ -45,7 +45,7 @@ import casadi as ca
 import numpy as np
 
 from ..result import Result, Status
-from .common import (MAX_WALL_S, IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result,
+from .common import (MAX_WALL_S, IPOPT_WARM, MUMPS_UNSCALED, RESAMPLE, ConstraintList, Setup, SmoothState, add_limit_rows, build_result,
                      evaluate, failed, limit_excess, limit_rows, worst_point)
 from .profile import (POINTS, EndMap, SplineProfile, basis, beta_basis, cell_edges, cell_weights, end_exponents, eval_grid,
                       knots, monitor_knots, time_knots, weight)
@@ -282,7 +282,7 @@ def _warm_start(nlp: _NLP, setup: Setup, reference: Result | None):
     return c, zc
 
 
-def _inside(setup: Setup, tr: Trajectory, frac: float) -> bool:
+def _inside(setup: Setup, tr: SmoothState, frac: float) -> bool:
     ev = evaluate(setup, tr)
     ok = True
     if setup.m:

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..result import Result, Status
-from .common import (MAX_WALL_S, RESAMPLE, ConstraintList, Setup, Trajectory, add_limit_rows, build_result, evaluate, failed,
+from .common import (MAX_WALL_S, RESAMPLE, ConstraintList, Setup, SmoothState, add_limit_rows, build_result, evaluate, failed,
                      limit_excess, limit_rows, worst_point)
 from .motion import TimeGridMotion, hold
 from .rates import rate_coeffs
@@ -191,7 +191,7 @@ class _NLP:
         return np.asarray(out["x"]).ravel(), self._solver.stats()
 
 
-def _samples(setup: Setup, T, s, v, a, j, z, zd, per_interval: int, include_end: bool = True) -> Trajectory:
+def _samples(setup: Setup, T, s, v, a, j, z, zd, per_interval: int, include_end: bool = True) -> SmoothState:
     """Exact samples of the first-order-hold trajectory, per_interval points per interval."""
     N = len(s) - 1
     h = T / N
@@ -213,7 +213,7 @@ def _samples(setup: Setup, T, s, v, a, j, z, zd, per_interval: int, include_end:
         Z = np.vstack([Z, z[-1:] if z is not None else setup.t_d[None, :]])
         ZD = np.vstack([ZD, zd[-1:] if zd is not None else np.zeros((1, m))])
     S = np.clip(S, 0.0, 1.0)
-    return Trajectory(time, S, np.maximum(V, 0.0), A, J, Z, ZD)
+    return SmoothState(time, S, np.maximum(V, 0.0), A, J, Z, ZD)
 
 
 def _warm(setup: Setup, N: int, reference: Result | None):

@@ -14,9 +14,9 @@ candidate on dask.distributed, and keep every row, failures included.
 from .evaluate import COLUMNS, STATUSES, TIMING, evaluate
 from .outputs import best_key, strip_none, write_outputs
 from .runner import Outcome, default_workers, final_table, run_sweep
-from .space import Candidate, Param, candidate_key, candidates, parse_param
+from .space import Param, SweepPoint, candidate_key, candidates, parse_param
 
-__all__ = ["COLUMNS", "STATUSES", "TIMING", "Candidate", "Outcome", "Param", "best_key", "candidate_key",
+__all__ = ["COLUMNS", "STATUSES", "TIMING", "Outcome", "Param", "SweepPoint", "best_key", "candidate_key",
            "candidates", "default_workers", "evaluate", "final_table", "parse_param", "run_sweep",
            "strip_none", "write_outputs", "base_spec"]
 

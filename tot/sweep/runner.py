@@ -23,7 +23,7 @@ import pyarrow as pa
 from ..validate import check_grid
 from .cluster import open_client, probe
 from .evaluate import COLUMNS, STATUSES, _row, evaluate
-from .space import Candidate, Param, candidates
+from .space import SweepPoint, Param, candidates
 from .store import RESULT_SCHEMA, Store, write_table_atomic
 
 
@@ -31,7 +31,7 @@ from .store import RESULT_SCHEMA, Store, write_table_atomic
 class Outcome:
     """What a sweep run did: the design, how many candidates it solved now, the final table."""
 
-    candidates: list[Candidate]
+    candidates: list[SweepPoint]
     params: list[Param]
     solved_now: int
     reused: int
@@ -48,7 +48,7 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def final_table(cands: list[Candidate], params: list[Param], rows: dict[str, dict]) -> pa.Table:
+def final_table(cands: list[SweepPoint], params: list[Param], rows: dict[str, dict]) -> pa.Table:
     """One row per candidate of this design that has a result, sorted by the parameter values
     (in --param order) and then the key: independent of completion order and worker count."""
     have = [c for c in cands if c.key in rows]
@@ -106,7 +106,7 @@ def run_sweep(base: dict, params: list[Param], out: str | Path, *, solver: str =
         store.append(pending, names)
         pending, last_flush = [], time.monotonic()
 
-    def take(c: Candidate, row: dict) -> bool:
+    def take(c: SweepPoint, row: dict) -> bool:
         nonlocal solved
         row["params"] = list(c.values)
         pending.append(row)

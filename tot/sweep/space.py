@@ -176,7 +176,7 @@ def lhs_points(params: list[Param], samples: int, seed: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Candidate:
+class SweepPoint:
     index: int  # position in the design (first occurrence)
     key: str
     values: tuple[float, ...]
@@ -184,19 +184,19 @@ class Candidate:
 
 
 def candidates(base: dict, params: list[Param], solver: str, grid: int, samples: int | None = None,
-               seed: int = 0) -> list[Candidate]:
+               seed: int = 0) -> list[SweepPoint]:
     """The design's candidates in design order; design points resolving to the same spec are one
     candidate."""
     if not params:
         raise SpecError("--param: give at least one parameter KEY=LO:HI:N")
     check_params(base, params)
     pts = grid_points(params) if samples is None else lhs_points(params, samples, seed)
-    out: list[Candidate] = []
+    out: list[SweepPoint] = []
     seen: set[str] = set()
     for row in pts:
         spec = resolve(base, params, row)
         key = candidate_key(spec, solver, grid)
         if key not in seen:
             seen.add(key)
-            out.append(Candidate(len(out), key, tuple(float(v) for v in row), spec))
+            out.append(SweepPoint(len(out), key, tuple(float(v) for v in row), spec))
     return out

@@ -92,13 +92,18 @@ def test_path_through_a_pole_rejected_with_its_s(expr, where):
     assert abs(s_named - where) < 2e-3, msg
 
 
-def test_two_point_clamped_spline_rejected_before_solving(tmp_path):
+def test_two_point_clamped_spline_solved_by_every_solver(tmp_path):
+    """Once refused (issue 29): q' = 0 at both ends is a rest end, sdot free there (as toppra);
+    the oracles are in tests/test_rest_ends.py."""
     d = spec(path={"type": "waypoints", "q": [[0.5], [1.5]], "bc": "clamped"})
-    with pytest.raises(SpecError, match=r"q'\(s\) = 0 at s = 0 "):
-        problem(d)
+    problem(d)
     f = tmp_path / "clamped.yaml"
     f.write_text(yaml.safe_dump(d))
-    assert main(["solve", str(f), "--solver", "all", "--grid", "20", "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    for solver in ("reachability", "collocation"):
+        assert main(["solve", str(f), "--solver", solver, "--grid", "200", "--out", str(tmp_path / solver), "--no-plots"]) == 0
+    # the integrator's curves out of this rest end are stiff: bounded work, one line naming the others
+    r = get_solver("integrator").solve(problem(d), grid=200)
+    assert r.status == Status.FAILED and "\n" not in r.message and "reachability" in r.message, r.message
 
 
 @pytest.mark.parametrize("expr, where", [("(s - 0.3)**2 + s", None), ("(s - 0.3)**2", 0.3),

@@ -10,14 +10,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent / "tot"
 MAX_LINES = 500
 # known exceptions, each with its reason (to be split by their owners)
-LONG = {
-    "tot/solvers/integrator/phase.py": "the integrator's phase-plane table, to be split inside its package (issue 23)",
-}
+LONG: dict[str, str] = {}
 # cycles in files other helpers own (issue 23), each with its reason; any other cycle fails
-KNOWN_CYCLES = {
-    frozenset({"tot.solvers.base", "tot.solvers.names"}): "solvers/names.py exists for start-up only (speed)",
-    frozenset({"tot.commands.simulate", "tot.commands._simulate"}): "the commands/X.py + _X.py split (start-up)",
-}
+KNOWN_CYCLES: dict[frozenset, str] = {}
 
 
 def modules() -> dict[str, Path]:

@@ -256,6 +256,11 @@ def test_soak_mutated_specs_in_process(tmp_path, capsys):
     from tot.problem import Problem
 
     outcomes = {"ok": 0, "error": 0}
+    # memory: this worker's peak may predate the soak (xdist runs other tests in it first), so the
+    # bound is on what the soak adds: its peak within 1 GB of the resident size it started from
+    page_kb = resource.getpagesize() // 1024
+    start_kb = int(open("/proc/self/statm").read().split()[1]) * page_kb
+    peak_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     for i, d in enumerate(_soak_specs(300, seed=29)):
         t0 = time.perf_counter()
         try:
@@ -278,7 +283,8 @@ def test_soak_mutated_specs_in_process(tmp_path, capsys):
             assert rc in (0, 1, 2) and "internal error" not in err, (i, err[-500:])
         assert time.perf_counter() - t0 < 30, i
     assert outcomes["ok"] >= 10 and outcomes["error"] >= 100, outcomes  # the mutations reach both ends
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 2**20  # KB: below 1 GB
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KB
+    assert peak <= max(peak_before, start_kb + 2**20), (peak, peak_before, start_kb)  # at most 1 GB added
 
 
 def _limited():
@@ -387,10 +393,10 @@ def test_waypoints_near_1e6_are_refused_in_bounded_time_and_memory(tmp_path):
 
 
 def test_row_fit_work_is_bounded():
-    """The integrator's row fit (tot.solvers.integrator.phase.RowFit) stops at MAX_PANELS panels with a
+    """The integrator's row fit (tot.solvers.integrator.rowfit.RowFit) stops at MAX_PANELS panels with a
     TotError naming where, instead of bisecting to 1e-7 (up to 1e7 panels of 33 evaluations)."""
     from tot.constraints import Canonical
-    from tot.solvers.integrator.phase import RowFit
+    from tot.solvers.integrator.rowfit import RowFit
     from tot.errors import TotError
 
     def evaluate(s):

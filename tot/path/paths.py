@@ -334,12 +334,6 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
         if np.any(bad):
             raise SpecError(f"path: {name}(s) is not finite at s = {s[int(np.argmax(bad))]:.6g} "
                             "(a pole or an expression undefined there)")
-    travel = np.sum(np.abs(Q[1]), axis=0) * (s[1] - s[0])  # sum |q'| ds: never less than max - min of q
-    if np.any(travel > MAX_TRAVEL):
-        i = int(np.argmax(travel))
-        raise SpecError(f"path: coordinate {i} travels {travel[i]:.3g} along the path (int |q'| ds; at most "
-                        f"{MAX_TRAVEL:g}: {MAX_TRAVEL / (2 * np.pi):.0f} turns of a joint, or {MAX_TRAVEL:g} m): "
-                        "not a meaningful motion, and the rows along it could not be resolved")
     h = s[2] - s[0]
     for k in (0, 1):  # q(s1) - q(s0) against Simpson's rule on q' (and q' against q'')
         X, D = Q[k], Q[k + 1]
@@ -353,6 +347,12 @@ def check_path(path: Path, intervals: int = CHECK_POINTS) -> None:
             raise SpecError(f"path: {names[k]}(s) is not continuous near s in [{s[2 * j]:.6g}, "
                             f"{s[2 * j + 2]:.6g}] (a pole or a jump: {names[k]} does not change as "
                             f"{names[k + 1]} says)")
+    travel = np.sum(np.abs(Q[1]), axis=0) * (s[1] - s[0])  # sum |q'| ds: never less than max - min of q
+    if np.any(travel > MAX_TRAVEL):
+        i = int(np.argmax(travel))
+        raise SpecError(f"path: coordinate {i} travels {travel[i]:.3g} along the path (int |q'| ds; at most "
+                        f"{MAX_TRAVEL:g}: {MAX_TRAVEL / (2 * np.pi):.0f} turns of a joint, or {MAX_TRAVEL:g} m): "
+                        "not a meaningful motion, and the rows along it could not be resolved")
     speed = np.max(np.abs(Q[1]), axis=1)
     scale = float(np.max(speed))
     if scale == 0.0:

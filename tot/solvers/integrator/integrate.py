@@ -25,6 +25,8 @@ SUBSTEPS = 8  # a curve's dense output is checked against the MVC at this many p
 DROP_BTOL = 1e-10  # relative to b: a curve at a rank drop of G within this of the envelope meets it there
 REST_LEAD = 1e-7  # straight lead-in out of a rest end (q' = 0)
 REST_CAP = 1e6  # with a rest end: a curve stops at b = REST_CAP x the MVC's scale (a ~ 1/q' into a rest end)
+REST_WORK = 200_000  # with a rest end: ODE right-hand sides per curve at most (a stiff curve out of it: a
+# single pulley link, r = 0.1, ran past 100 s; fig2_system1 and two_link_pulley need far fewer)
 
 
 class CurveIntegration:
@@ -84,7 +86,15 @@ class CurveIntegration:
 
         a_scale = np.max(np.abs(tab.A), axis=0)
 
+        work = [0]
+
         def rhs(s, y):  # the active row's bound (smooth), not g / f, so no step sees a kink ...
+            if self._cap != np.inf:  # a path at rest at an end: bounded work (the curves may be stiff)
+                work[0] += 1
+                if work[0] > REST_WORK:
+                    raise TotError(f"integrator: the curve through s = {s:.6g} out of a rest end (q' = 0) "
+                                   f"needs more than {REST_WORK} steps (stiff there); use --solver "
+                                   "reachability or collocation", s=float(s))
             i = active[0]
             if i >= 0:
                 A, B, C = tab.row(s, i)

@@ -72,7 +72,9 @@ from ..base import Profile, Solver, end_sets, register
 from .curves import Candidate, Curve, _Envelope
 from .exact_profile import Envelope as ExactEnvelope, build, exact_times, initial_nodes
 from .integrate import DROP_BTOL, MVC_TOL, REST_CAP, CurveIntegration, _rest_b
-from .phase import ExactTable, PhaseTable, grid_profile
+from .exact_table import ExactTable
+from .grid import grid_profile
+from .phase import PhaseTable
 from .switch_points import SAME_S, active_text, candidates
 
 MAX_CANDIDATES = 256  # switch-point candidates at most (robot6_vel_acc: 37; 2 cos(2000 s) path: 2609, > 300 s)

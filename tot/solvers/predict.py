@@ -32,13 +32,19 @@ PREDICT_MAX = 0.05  # of a row's scale (cap, box width; b_max): beyond, left to 
 SAFETY = 2.0  # as tot.certify.SAFETY
 
 
+@njit(cache=True)
 def _taper(x: np.ndarray) -> np.ndarray:
     """x (N, r) >= 0 per segment: the max over segments j of x_j (1 - |k - j| / (TAPER + 1))."""
     out = x.copy()
-    for k in range(1, PREDICT_TAPER + 1):
-        w = 1.0 - k / (PREDICT_TAPER + 1)
-        out[k:] = np.maximum(out[k:], w * x[:-k])
-        out[:-k] = np.maximum(out[:-k], w * x[k:])
+    N, r = x.shape
+    for d in range(1, PREDICT_TAPER + 1):
+        w = 1.0 - d / (PREDICT_TAPER + 1)
+        for k in range(N - 1, d - 1, -1):  # out[d:] = max(out[d:], w x[:-d]) ...
+            for i in range(r):
+                out[k, i] = max(out[k, i], w * x[k - d, i])
+        for k in range(N - d):  # ... then out[:-d] = max(out[:-d], w x[d:])
+            for i in range(r):
+                out[k, i] = max(out[k, i], w * x[k + d, i])
     return out
 
 

@@ -149,53 +149,65 @@ def _rest_ok(h, R):
 
 
 @njit(cache=True)
-def _backward_linear(G, h, x_cap, b_end, b_end_hi):
-    """Controllable sets [lo_k, hi_k] (hi = inf: unbounded), and the stage at which one is empty
-    (-1 if none). x_cap (N + 1,): b_max at the nodes (inf: none)."""
+def _backward_linear(G, h, x_cap, lo, hi, Bmax, Bmin, k_start, k_first):
+    """Controllable sets [lo_k, hi_k] (hi = inf: unbounded) into lo, hi (N + 1,), from stage
+    k_start down, and the stage at which one is empty (-1 if none). x_cap (N + 1,): b_max at the
+    nodes (inf: none). Bmax, Bmin (N + 1, 3): the LP bases entering each stage, read at k_start
+    and written. A re-solve (:class:`_Passes`) enters at the last stage whose rows moved, with the
+    previous solve's arrays, and stops below k_first (the first moved stage) where the sets and
+    bases are those of the previous solve: below, every stage repeats it. Returns (stage, status,
+    k_same: the highest index where the previous sets hold from there down; -1 if none)."""
     N, R = h.shape[0], h.shape[1]
-    lo = np.empty(N + 1)
-    hi = np.empty(N + 1)
-    lo[N], hi[N] = b_end, b_end_hi
-    bmax = -np.ones(3, dtype=np.int64)
-    bmin = -np.ones(3, dtype=np.int64)
+    bmax = Bmax[k_start].copy()
+    bmin = Bmin[k_start].copy()
     v = np.empty(3)
     vlo = np.empty(3)
     vhi = np.empty(3)
     cmax = np.array([1.0, 0.0, 0.0])
     cmin = np.array([-1.0, 0.0, 0.0])
-    for k in range(N - 1, -1, -1):
+    same = False  # K_k+1 is the previous solve's
+    for k in range(k_start, -1, -1):
+        if (same and k < k_first and bmax[0] == Bmax[k, 0] and bmax[1] == Bmax[k, 1] and bmax[2] == Bmax[k, 2]
+                and bmin[0] == Bmin[k, 0] and bmin[1] == Bmin[k, 1] and bmin[2] == Bmin[k, 2]):
+            return -1, OPTIMAL, k + 1
+        Bmax[k, :] = bmax
+        Bmin[k, :] = bmin
         vlo[0], vhi[0] = 0.0, min(x_cap[k], BIG)
         vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
         vlo[2], vhi[2] = -BIG, BIG
         st = lp3(G[k], h[k], R, cmax, vlo, vhi, bmax, v, _TOL)
         if st != OPTIMAL:
-            return lo, hi, k, st
+            return k, st, -1
         x_hi = _fin(v[0])
         if vlo[1] <= 0.0 and _rest_ok(h[k], R):  # v = 0 (rest through the stage) is admissible:
-            lo[k], hi[k] = 0.0, x_hi  # min x = 0, its lower bound (no LP needed)
-            continue
-        st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
-        if st != OPTIMAL:
-            return lo, hi, k, st
-        lo[k], hi[k] = max(v[0], 0.0), max(x_hi, v[0])
-    return lo, hi, -1, OPTIMAL
+            new_lo, new_hi = 0.0, x_hi  # min x = 0, its lower bound (no LP needed)
+        else:
+            st = lp3(G[k], h[k], R, cmin, vlo, vhi, bmin, v, _TOL)
+            if st != OPTIMAL:
+                return k, st, -1
+            new_lo, new_hi = max(v[0], 0.0), max(x_hi, v[0])
+        same = new_lo == lo[k] and new_hi == hi[k]
+        lo[k], hi[k] = new_lo, new_hi
+    return -1, OPTIMAL, -1
 
 
 @njit(cache=True)
-def _forward_linear(G, h, ds, lo, hi, b0):
-    """From b_0: b (N + 1,), a+ and a- (N,) of the greedy profile, and the stage at which the LP
-    failed (-1 if none)."""
+def _forward_linear(G, h, ds, lo, hi, b, ap, am, Fb, k_start, k_last):
+    """The greedy profile into b (N + 1,; b_0 set), a+ and a- (N,) from stage k_start on, and
+    the stage at which the LP failed (-1 if none). Fb (N + 1, 3): the LP basis entering each
+    stage, read at k_start and written; past k_last (the last moved stage) it stops where b_k and
+    the basis are the previous solve's (see :func:`_backward_linear`)."""
     N, R = h.shape[0], h.shape[1]
-    b = np.empty(N + 1)
-    ap = np.empty(N)
-    am = np.empty(N)
-    b[0] = b0
-    basis = -np.ones(3, dtype=np.int64)
+    basis = Fb[k_start].copy()
     v = np.empty(3)
     vlo = np.empty(3)
     vhi = np.empty(3)
     c = np.array([0.0, 1.0, 0.0])
-    for k in range(N):
+    same = False  # b_k is the previous solve's
+    for k in range(k_start, N):
+        if same and k > k_last and basis[0] == Fb[k, 0] and basis[1] == Fb[k, 1] and basis[2] == Fb[k, 2]:
+            return -1
+        Fb[k, :] = basis
         x = b[k]
         vlo[0], vhi[0] = x, x
         vlo[1], vhi[1] = lo[k + 1], min(hi[k + 1], BIG)
@@ -205,7 +217,7 @@ def _forward_linear(G, h, ds, lo, hi, b0):
             basis[0] = -1
             st = lp3(G[k], h[k], R, c, vlo, vhi, basis, v, 1e3 * _TOL)
             if st != OPTIMAL:
-                return b, ap, am, k
+                return k
         y = min(max(v[1], lo[k + 1]), hi[k + 1])
         z_hi, z_lo = np.inf, -np.inf  # a+ for (x, y): the largest the rows allow
         for i in range(R):
@@ -216,10 +228,74 @@ def _forward_linear(G, h, ds, lo, hi, b0):
             elif p < -1e-13:
                 z_lo = max(z_lo, rest / p)
         z = z_hi if (z_hi >= z_lo and z_hi < np.inf) else v[2]
+        same = y == b[k + 1]
         b[k + 1] = y
         ap[k] = z
         am[k] = (y - x) / ds[k] - z
-    return b, ap, am, -1
+    return -1
+
+
+class _Passes:
+    """The arrays of the last stage passes on a grid (kept in the workspace), for a re-solve
+    whose rows moved on some stages only (the predicted back-off, tot.solvers.predict): the
+    stage rows, the sets, the profile and the LP bases entering every stage. The passes run from
+    the last moved stage down and from the first changed set on, each until it meets the
+    previous solve again; every number is what the full passes give (the same LPs from the
+    same bases)."""
+
+    def __init__(self, G, h):
+        N = h.shape[0]
+        self.G, self.h = np.empty_like(G), np.empty_like(h)
+        self.ends = None  # (ds, x_cap, b1, b1_hi, mvc_b0) of the kept passes; None: none kept
+        self.lo, self.hi, self.b = np.empty(N + 1), np.empty(N + 1), np.empty(N + 1)
+        self.ap, self.am = np.empty(N), np.empty(N)
+        self.Bmax, self.Bmin, self.Fb = (np.empty((N + 1, 3), dtype=np.int64) for _ in range(3))
+
+    def _window(self, G, h, ends):
+        """(last, first) moved stage, (-1, N) if none, None if the kept passes do not apply."""
+        old = self.ends
+        if (old is None or old[2:] != ends[2:] or not np.array_equal(old[0], ends[0])
+                or not np.array_equal(G, self.G)):
+            return None
+        moved = np.nonzero(np.any(h != self.h, axis=1) | (ends[1][:-1] != old[1][:-1]))[0]
+        return (int(moved[-1]), int(moved[0])) if moved.size else (-1, h.shape[0])
+
+    def backward(self, G, h, ds, x_cap, b1, b1_hi, mvc_b0):
+        """(lo, hi, k_fail, status) of the backward pass (then :meth:`forward`)."""
+        N = h.shape[0]
+        ends = (ds, x_cap, b1, b1_hi, mvc_b0)
+        window = self._window(G, h, ends)
+        self.ends = None  # kept again once both passes succeed
+        k_fail, status, k_same = -1, OPTIMAL, -1
+        if window is not None and window[0] >= 0:
+            k_fail, status, k_same = _backward_linear(G, h, x_cap, self.lo, self.hi, self.Bmax, self.Bmin, *window)
+            if k_fail >= 0 or status != OPTIMAL:
+                window = None
+        if window is None:  # the full pass
+            self.Bmax[:] = -1
+            self.Bmin[:] = -1
+            self.lo[N], self.hi[N] = b1, b1_hi
+            window = (N - 1, -1)
+            k_fail, status, k_same = _backward_linear(G, h, x_cap, self.lo, self.hi, self.Bmax, self.Bmin, *window)
+        self._next = (ends, window, k_same)
+        return self.lo, self.hi, k_fail, status
+
+    def forward(self, G, h, ds, b0):
+        """b (N + 1,), a+, a- (N,) of the greedy profile from b0, and the failed stage (-1)."""
+        ends, (k_last, _), k_same = self._next
+        N = h.shape[0]
+        if k_last >= 0:  # (else nothing moved: the kept profile)
+            if k_same < 0:  # from the start
+                self.Fb[:] = -1
+                self.b[0] = b0
+                k_same, k_last = 0, N
+            k_bad = _forward_linear(G, h, ds, self.lo, self.hi, self.b, self.ap, self.am, self.Fb, k_same, k_last)
+            if k_bad >= 0:
+                return self.b, self.ap, self.am, k_bad
+        self.G[:] = G
+        self.h[:] = h
+        self.ends = (ds.copy(), ends[1].copy(), *ends[2:])
+        return self.b.copy(), self.ap.copy(), self.am.copy(), -1
 
 
 def first_infeasible(problem: Problem, grid: int, rows=None) -> tuple[float, str] | None:
@@ -348,13 +424,17 @@ def solve_linear(problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profi
     N = len(s) - 1
     G, h, ds, (An, Bn, Cn, bmax_n) = stage_rows_linear(problem, s, can)
     (b0, b0_hi), (b1, b1_hi) = end_sets(problem)
+    ws = workspace(problem)
     if mvc_b is None:
-        ws = workspace(problem)
         if ws.get(("mvc", N), (None,))[0] is not can or can is None:  # (kept for the problem's own rows)
             ws[("mvc", N)] = (can, check_rest(Canonical(s, An, Bn, Cn, bmax_n, ())))
         mvc_b = ws[("mvc", N)][1].copy()  # (N + 1,): the Profile owns its array
-    lo, hi, k_fail, status = _backward_linear(G, h, np.where(np.isfinite(bmax_n), bmax_n, np.inf), b1,
-                                              min(b1_hi, mvc_b[-1], BIG))
+    x_cap = np.where(np.isfinite(bmax_n), bmax_n, np.inf)
+    b_end_hi = min(b1_hi, mvc_b[-1], BIG)
+    passes = ws.get(("passes", N, G.shape[1]))
+    if passes is None:
+        passes = ws[("passes", N, G.shape[1])] = _Passes(G, h)
+    lo, hi, k_fail, status = passes.backward(G, h, ds, x_cap, b1, b_end_hi, mvc_b[0])
     b0 = min(hi[0], mvc_b[0], BIG) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
     if status not in (OPTIMAL, INFEASIBLE):
         raise TotError(f"reachability: the stage LP at s = {s[k_fail]:.6g} did not converge")
@@ -369,7 +449,7 @@ def solve_linear(problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profi
     if not inside:
         raise InfeasibleError(f"start speed sdot = {np.sqrt(b0):.6g} is outside the controllable "
                               f"set [{np.sqrt(lo[0]):.6g}, {np.sqrt(hi[0]):.6g}] at s = 0", s=0.0)
-    b, ap, am, k_bad = _forward_linear(G, h, ds, lo, hi, min(max(b0, lo[0]), hi[0]))
+    b, ap, am, k_bad = passes.forward(G, h, ds, min(max(b0, lo[0]), hi[0]))
     if k_bad >= 0:
         raise TotError(f"reachability: the forward pass found no admissible step at s = {s[k_bad]:.6g} "
                        "(rounding inside a controllable set)")

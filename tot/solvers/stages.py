@@ -431,9 +431,10 @@ def solve_linear(problem: Problem, s: np.ndarray, can=None, mvc_b=None) -> Profi
         mvc_b = ws[("mvc", N)][1].copy()  # (N + 1,): the Profile owns its array
     x_cap = np.where(np.isfinite(bmax_n), bmax_n, np.inf)
     b_end_hi = min(b1_hi, mvc_b[-1], BIG)
-    passes = ws.get(("passes", N, G.shape[1]))
-    if passes is None:
-        passes = ws[("passes", N, G.shape[1])] = _Passes(G, h)
+    own = ws.get(("canonical", N + 1, float(s[0]), float(s[-1])), (None, None))[1] is can  # the problem's own
+    passes = ws.get(("passes", N, G.shape[1], own))  # rows and moved rows kept apart: a repeated solve()
+    if passes is None:  # re-runs no pass for the former, and only the last moves for the latter
+        passes = ws[("passes", N, G.shape[1], own)] = _Passes(G, h)
     lo, hi, k_fail, status = passes.backward(G, h, ds, x_cap, b1, b_end_hi, mvc_b[0])
     b0 = min(hi[0], mvc_b[0], BIG) if b0_hi > b0 and k_fail < 0 else b0  # free at an end at rest: the largest
     if status not in (OPTIMAL, INFEASIBLE):

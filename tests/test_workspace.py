@@ -69,3 +69,31 @@ def test_workspace_follows_the_problem_not_its_copies():
     slow = get_solver("reachability").profile(q, 100)
     fast = get_solver("reachability").profile(p, 100)
     assert slow.duration > fast.duration  # q's own rows, not p's kept ones
+
+
+@pytest.mark.parametrize("name", ["robot6_vel_acc", "two_link_pulley"])
+def test_windowed_resolve_is_the_full_solve(name):
+    """A re-solve with rows moved on a window of stages (tot.solvers.stages._Passes: the passes
+    rerun only where they change) gives the numbers of a full solve on a fresh problem, bit for
+    bit: rows moved in on two windows, then moved back (the problem's own rows), then the
+    start moved (every stage)."""
+    from tot.constraints import Canonical
+    from tot.constraints.discretization import grid_nodes
+    from tot.solvers.stages import linear_canonical, solve_linear
+
+    def moved(can, lo, hi, by):
+        C = can.C.copy()
+        C[lo:hi] += by * np.maximum(np.abs(can.C[lo:hi]), 1e-3)
+        return Canonical(can.s, can.A, can.B, C, can.b_max, can.labels)
+
+    p = Problem.from_file(PROBLEMS / f"{name}.yaml")
+    s = grid_nodes(p, 400)
+    can = linear_canonical(p, s)
+    seq = [can, moved(can, 301, 420, 1e-3), moved(can, 100, 140, 2e-3), can]
+    warm = [solve_linear(p, s, c) for c in seq]
+    for c, w in zip(seq, warm):
+        fresh = Problem.from_file(PROBLEMS / f"{name}.yaml")  # its own workspace: full passes
+        f = solve_linear(fresh, s, Canonical(c.s, c.A.copy(), c.B.copy(), c.C.copy(), c.b_max.copy(), c.labels))
+        for x, y in ((w.b, f.b), (w.a, f.a), (w.a_end, f.a_end)):
+            assert np.array_equal(x, y)
+    assert not np.array_equal(warm[1].b, warm[0].b)  # the moved rows moved the profile

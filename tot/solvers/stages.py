@@ -284,8 +284,8 @@ class _Passes:
         """b (N + 1,), a+, a- (N,) of the greedy profile from b0, and the failed stage (-1)."""
         ends, (k_last, _), k_same = self._next
         N = h.shape[0]
-        if k_last >= 0:  # (else nothing moved: the kept profile)
-            if k_same < 0:  # from the start
+        if k_last >= 0 or b0 != self.b[0]:  # (else nothing moved: the kept profile)
+            if k_same < 0 or b0 != self.b[0]:  # from the start
                 self.Fb[:] = -1
                 self.b[0] = b0
                 k_same, k_last = 0, N

@@ -123,18 +123,24 @@ TAU_LABEL = r"load $\tau / f_y$"
 THETA_LABEL = r"configuration $\theta$ [deg]"
 
 
+def _finish_maps(fig, axes, cs, bar, title: str, size: int, png):
+    """The panels' shared colour bar (of ``bar``), the title, each panel's level labels (after the
+    layout is final: label_levels), saved."""
+    _colorbar(fig, bar, axes)
+    fig.suptitle(title, fontsize=size)
+    for a, c in zip(axes, cs):
+        label_levels(a, c)
+    save(fig, png)
+    return fig
+
+
 def one_dof(tau, theta_deg, S_inf, S_2, png=None, name="", ax=None):
     """Two panels over (tau/f_y, theta): S(eta_inf) and S(eta_2). Arrays S are (theta, tau).
     ``ax``: a pair of axes."""
     fig, axes = new_figure(1, 2, figsize=(10, 4.2), sharey=True) if ax is None else (ax[0].figure, ax)
     cs = [_panel(axes[0], tau, theta_deg, S_inf, rf"{name}: $p = \infty$ (min-max $\eta_\infty$)", TAU_LABEL, THETA_LABEL),
           _panel(axes[1], tau, theta_deg, S_2, rf"{name}: $p = 2$ (least squares $\eta_2$)", TAU_LABEL, "")]
-    _colorbar(fig, cs[0], axes)
-    fig.suptitle(r"Percent saturation $S(\eta_p^*)$", fontsize=10)
-    for a, c in zip(axes, cs):
-        label_levels(a, c)
-    save(fig, png)
-    return fig
+    return _finish_maps(fig, axes, cs, cs[0], r"Percent saturation $S(\eta_p^*)$", 10, png)
 
 
 def fig3(panels, png=None, ax=None):
@@ -145,12 +151,7 @@ def fig3(panels, png=None, ax=None):
     for k, (a, (tau, th, S, title)) in enumerate(zip(axes, panels)):
         title = title.replace("p = inf", r"$p = \infty$").replace("p = 2", r"$p = 2$")
         cs.append(_panel(a, tau, th, S, f"({'abc'[k]}) {title}", TAU_LABEL, THETA_LABEL if k == 0 else ""))
-    _colorbar(fig, cs[-1], axes)
-    fig.suptitle(r"Fig. 3: level curves of percent saturation $S(\eta_p^*)$", fontsize=11)
-    for a, c in zip(axes, cs):
-        label_levels(a, c)
-    save(fig, png)
-    return fig
+    return _finish_maps(fig, axes, cs, cs[-1], r"Fig. 3: level curves of percent saturation $S(\eta_p^*)$", 11, png)
 
 
 def path_map(s, b, S_inf, S_2, png=None, name="", ax=None, log_b: bool | None = None):
@@ -163,12 +164,8 @@ def path_map(s, b, S_inf, S_2, png=None, name="", ax=None, log_b: bool | None = 
     ylab = r"load scale $b = \dot{s}^2$ [1/s$^2$]" + (" (log)" if log_b else "")
     cs = [_panel(axes[0], s, b, S_inf, rf"{name}: $p = \infty$", r"path parameter $s$", ylab, log_b),
           _panel(axes[1], s, b, S_2, rf"{name}: $p = 2$", r"path parameter $s$", "", log_b)]
-    _colorbar(fig, cs[0], axes)
-    fig.suptitle(r"Saturation along the path at $\ddot s = 0$: $\tau = c_s(s)\,b + g_s(s)$", fontsize=10)
-    for a, c in zip(axes, cs):
-        label_levels(a, c)
-    save(fig, png)
-    return fig
+    return _finish_maps(fig, axes, cs, cs[0], r"Saturation along the path at $\ddot s = 0$: $\tau = c_s(s)\,b + g_s(s)$",
+                        10, png)
 
 
 def directions(scale, curves, png=None, name="", ax=None):
